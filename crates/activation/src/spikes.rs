@@ -1,0 +1,223 @@
+//! Spike trains and the spike-time CSV format.
+//!
+//! CSV: a header row naming the columns `neuron` and `time_s`, and optionally
+//! `cell`; one spike a row; `#` starts a comment line. `neuron` is the neuron
+//! type (GM, DG, LG, MG, LPG, ...), `cell` tells cells of one type apart
+//! (default `1`). Within each cell, times must be finite, non-negative and
+//! strictly increasing in file order.
+
+use crate::ActivationError;
+use std::collections::BTreeMap;
+
+/// The spike times of one cell, s: finite, non-negative, strictly increasing.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SpikeTrain {
+    times: Vec<f64>,
+}
+
+impl SpikeTrain {
+    /// Validates a list of spike times; errors name `source_name` and the
+    /// 1-based position of the offending time.
+    pub fn new(source_name: &str, times: Vec<f64>) -> Result<Self, ActivationError> {
+        let mut prev: Option<f64> = None;
+        for (i, &t) in times.iter().enumerate() {
+            check_time(source_name, i + 1, t, prev)?;
+            prev = Some(t);
+        }
+        Ok(Self { times })
+    }
+
+    /// A regular train at `frequency_hz` from `start` (inclusive) to `stop`
+    /// (exclusive), s: the pulse train of an isometric experiment.
+    pub fn regular(start: f64, stop: f64, frequency_hz: f64) -> Result<Self, ActivationError> {
+        crate::positive("stimulus.frequency_hz", frequency_hz)?;
+        if !(start.is_finite() && start >= 0.0) {
+            return Err(ActivationError::InvalidParameter {
+                name: "stimulus.start".into(),
+                value: start,
+                rule: "must be finite and >= 0",
+            });
+        }
+        if !(stop.is_finite() && stop >= start) {
+            return Err(ActivationError::InvalidParameter {
+                name: "stimulus.stop".into(),
+                value: stop,
+                rule: "must be finite and >= start",
+            });
+        }
+        let count = ((stop - start) * frequency_hz - 1e-9).ceil().max(0.0) as usize;
+        let times = (0..count)
+            .map(|k| start + k as f64 / frequency_hz)
+            .collect();
+        Ok(Self { times })
+    }
+
+    /// The spike times, s.
+    pub fn times(&self) -> &[f64] {
+        &self.times
+    }
+
+    /// Number of spikes.
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    /// True when there are no spikes.
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+}
+
+fn check_time(
+    source_name: &str,
+    line: usize,
+    t: f64,
+    prev: Option<f64>,
+) -> Result<(), ActivationError> {
+    let bad = |rule: String| ActivationError::BadRow {
+        source_name: source_name.to_owned(),
+        line,
+        rule,
+    };
+    if !t.is_finite() {
+        return Err(bad(format!("spike time {t} is not a finite number")));
+    }
+    if t < 0.0 {
+        return Err(bad(format!("spike time {t} s is negative")));
+    }
+    match prev {
+        Some(p) if t == p => Err(bad(format!("duplicate spike time {t} s in the same cell"))),
+        Some(p) if t < p => Err(bad(format!(
+            "spike time {t} s is earlier than the previous spike of the same cell ({p} s): times must be sorted"
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// Spike trains by neuron type, then by cell.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SpikeTable {
+    /// neuron type -> cell id -> train
+    pub neurons: BTreeMap<String, BTreeMap<String, SpikeTrain>>,
+}
+
+impl SpikeTable {
+    /// The cells of one neuron type, if any.
+    pub fn cells(&self, neuron: &str) -> Option<&BTreeMap<String, SpikeTrain>> {
+        self.neurons.get(neuron)
+    }
+
+    /// Latest spike time over all cells, s.
+    pub fn last_time(&self) -> Option<f64> {
+        self.neurons
+            .values()
+            .flat_map(|cells| cells.values())
+            .filter_map(|train| train.times().last().copied())
+            .reduce(f64::max)
+    }
+}
+
+/// Parses the spike-time CSV (see the module docs). `source_name` (the file
+/// name) and the line number appear in every error.
+pub fn parse_csv(source_name: &str, text: &str) -> Result<SpikeTable, ActivationError> {
+    let bad = |line: usize, rule: String| ActivationError::BadRow {
+        source_name: source_name.to_owned(),
+        line,
+        rule,
+    };
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+    let (header_line, header) = lines
+        .next()
+        .ok_or_else(|| bad(1, "empty file: expected a header `neuron,time_s`".into()))?;
+    let columns: Vec<&str> = header.split(',').map(str::trim).collect();
+    let find = |name: &str| columns.iter().position(|c| *c == name);
+    let neuron_col = find("neuron").ok_or_else(|| {
+        bad(
+            header_line,
+            format!("missing column `neuron` in header `{header}`"),
+        )
+    })?;
+    let time_col = find("time_s").ok_or_else(|| {
+        bad(
+            header_line,
+            format!("missing column `time_s` in header `{header}`"),
+        )
+    })?;
+    let cell_col = find("cell");
+    if let Some(extra) = columns
+        .iter()
+        .find(|c| !matches!(**c, "neuron" | "time_s" | "cell"))
+    {
+        return Err(bad(
+            header_line,
+            format!("unknown column `{extra}` (expected neuron, time_s, optional cell)"),
+        ));
+    }
+
+    let mut raw: BTreeMap<String, BTreeMap<String, Vec<f64>>> = BTreeMap::new();
+    for (line, row) in lines {
+        let fields: Vec<&str> = row.split(',').map(str::trim).collect();
+        if fields.len() != columns.len() {
+            return Err(bad(
+                line,
+                format!("expected {} fields, found {}", columns.len(), fields.len()),
+            ));
+        }
+        let neuron = fields[neuron_col];
+        if neuron.is_empty() {
+            return Err(bad(line, "empty neuron name".into()));
+        }
+        let cell = cell_col.map_or("1", |c| fields[c]);
+        let time: f64 = fields[time_col].parse().map_err(|_| {
+            bad(
+                line,
+                format!("`{}` is not a number (time_s)", fields[time_col]),
+            )
+        })?;
+        let times = raw
+            .entry(neuron.to_owned())
+            .or_default()
+            .entry(cell.to_owned())
+            .or_default();
+        check_time(source_name, line, time, times.last().copied())?;
+        times.push(time);
+    }
+    Ok(SpikeTable {
+        neurons: raw
+            .into_iter()
+            .map(|(neuron, cells)| {
+                let cells = cells
+                    .into_iter()
+                    .map(|(cell, times)| (cell, SpikeTrain { times }))
+                    .collect();
+                (neuron, cells)
+            })
+            .collect(),
+    })
+}
+
+/// Writes a spike table as CSV (`neuron,cell,time_s`), sorted by time.
+pub fn to_csv(table: &SpikeTable) -> String {
+    let mut rows: Vec<(f64, &str, &str)> = table
+        .neurons
+        .iter()
+        .flat_map(|(n, cells)| {
+            cells.iter().flat_map(move |(c, train)| {
+                train
+                    .times()
+                    .iter()
+                    .map(move |&t| (t, n.as_str(), c.as_str()))
+            })
+        })
+        .collect();
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(b.1)).then(a.2.cmp(b.2)));
+    let mut out = String::from("neuron,cell,time_s\n");
+    for (t, n, c) in rows {
+        out.push_str(&format!("{n},{c},{t}\n"));
+    }
+    out
+}

@@ -1,0 +1,208 @@
+//! Tests of the activation dynamics (eq. 4) and the neural drive.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+use activation::{
+    ActivationError, ActivationParams, Drive, DriveParams, SampledDrive, SpikeDrive, SpikeTrain,
+    spikes,
+};
+use integrator::{Method, OutputGrid, Rk4, State};
+use proptest::prelude::*;
+use std::ops::ControlFlow;
+
+const DRIVE: DriveParams = DriveParams {
+    f_ref_hz: 20.0,
+    kernel_tau: 0.05,
+};
+
+#[test]
+fn one_spike_gives_the_alpha_kernel() {
+    let train = SpikeTrain::new("test", vec![1.0]).unwrap();
+    let d = SpikeDrive::new(&[&train], &DRIVE).unwrap();
+    assert_eq!(d.n(0.5), 0.0);
+    assert_eq!(d.n(1.0), 0.0);
+    for s in [0.01, 0.05, 0.2] {
+        let exact = s / 0.05f64.powi(2) * (-s / 0.05f64).exp() / 20.0;
+        assert!((d.n(1.0 + s) - exact).abs() < 1e-12, "s = {s}");
+    }
+}
+
+#[test]
+fn regular_train_has_mean_drive_frequency_over_reference() {
+    for f in [5.0, 10.0, 20.0, 40.0] {
+        let train = SpikeTrain::regular(0.0, 20.0, f).unwrap();
+        let d = SpikeDrive::new(&[&train], &DRIVE).unwrap();
+        // Average over whole periods well inside the train.
+        let (t0, periods, samples) = (10.0, 20, 4000);
+        let span = periods as f64 / f;
+        let mean: f64 = (0..samples)
+            .map(|i| d.n(t0 + span * (i as f64 + 0.5) / samples as f64))
+            .sum::<f64>()
+            / samples as f64;
+        assert!(
+            (mean - f / 20.0).abs() < 1e-3 * f / 20.0,
+            "f = {f}: mean {mean}"
+        );
+    }
+}
+
+#[test]
+fn cells_of_one_type_are_averaged() {
+    let a = SpikeTrain::regular(0.0, 10.0, 10.0).unwrap();
+    let b = SpikeTrain::regular(0.05, 10.0, 10.0).unwrap();
+    let one = SpikeDrive::new(&[&a], &DRIVE).unwrap();
+    let two = SpikeDrive::new(&[&a, &b], &DRIVE).unwrap();
+    let other = SpikeDrive::new(&[&b], &DRIVE).unwrap();
+    for t in [3.0, 3.013, 5.07] {
+        assert!((two.n(t) - 0.5 * (one.n(t) + other.n(t))).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn regular_train_counts_pulses_with_stop_exclusive() {
+    let t = SpikeTrain::regular(1.0, 2.0, 10.0).unwrap();
+    assert_eq!(t.len(), 10);
+    assert_eq!(t.times()[0], 1.0);
+    assert!(SpikeTrain::regular(1.0, 0.5, 10.0).is_err());
+    assert!(SpikeTrain::regular(0.0, 1.0, 0.0).is_err());
+}
+
+fn csv_error(text: &str) -> (usize, String) {
+    match spikes::parse_csv("spikes.csv", text) {
+        Err(ActivationError::BadRow {
+            source_name,
+            line,
+            rule,
+        }) => {
+            assert_eq!(source_name, "spikes.csv");
+            (line, rule)
+        }
+        other => panic!("expected a row error, got {other:?}"),
+    }
+}
+
+#[test]
+fn spike_csv_parses_types_and_cells() {
+    let text = "# synthetic example\nneuron,cell,time_s\nGM,1,0.1\nGM,2,0.1\nDG,1,0.3\nGM,1,0.2\n";
+    let table = spikes::parse_csv("x.csv", text).unwrap();
+    assert_eq!(table.cells("GM").unwrap().len(), 2);
+    assert_eq!(table.cells("GM").unwrap()["1"].times(), &[0.1, 0.2]);
+    assert_eq!(table.last_time(), Some(0.3));
+    // Round trip through the writer.
+    let again = spikes::parse_csv("y.csv", &spikes::to_csv(&table)).unwrap();
+    assert_eq!(again, table);
+}
+
+#[test]
+fn bad_spike_rows_are_named_by_line() {
+    let (line, rule) = csv_error("neuron,time_s\nGM,0.2\nGM,0.1\n");
+    assert_eq!(line, 3);
+    assert!(rule.contains("sorted"), "{rule}");
+    let (line, rule) = csv_error("neuron,time_s\nGM,0.2\nGM,0.2\n");
+    assert_eq!(line, 3);
+    assert!(rule.contains("duplicate"), "{rule}");
+    let (line, rule) = csv_error("neuron,time_s\nGM,-0.2\n");
+    assert_eq!(line, 2);
+    assert!(rule.contains("negative"), "{rule}");
+    let (line, rule) = csv_error("neuron,time_s\nGM,NaN\n");
+    assert_eq!(line, 2);
+    assert!(rule.contains("finite"), "{rule}");
+    let (line, rule) = csv_error("neuron,time_s\nGM,abc\n");
+    assert_eq!(line, 2);
+    assert!(rule.contains("not a number"), "{rule}");
+    let (line, rule) = csv_error("neuron,t\nGM,1\n");
+    assert_eq!(line, 1);
+    assert!(rule.contains("time_s"), "{rule}");
+    let (line, _) = csv_error("neuron,time_s\nGM,1,2\n");
+    assert_eq!(line, 2);
+    // The same time in two different cells is fine.
+    assert!(spikes::parse_csv("ok.csv", "neuron,cell,time_s\nGM,1,0.2\nGM,2,0.2\n").is_ok());
+    let msg = spikes::parse_csv("a.csv", "neuron,time_s\nGM,1\nGM,0.5\n")
+        .unwrap_err()
+        .to_string();
+    assert!(msg.starts_with("a.csv:3:"), "{msg}");
+}
+
+#[test]
+fn sampled_drive_interpolates_and_holds() {
+    let d = SampledDrive::new("s", vec![0.0, 1.0, 3.0], vec![0.0, 1.0, 0.0]).unwrap();
+    assert_eq!(d.n(-1.0), 0.0);
+    assert_eq!(d.n(0.5), 0.5);
+    assert_eq!(d.n(2.0), 0.5);
+    assert_eq!(d.n(10.0), 0.0);
+    assert!(SampledDrive::new("s", vec![0.0, 0.0], vec![1.0, 1.0]).is_err());
+    assert!(SampledDrive::new("s", vec![0.0], vec![-1.0]).is_err());
+}
+
+#[test]
+fn activation_parameters_are_validated() {
+    let e = ActivationParams {
+        tau_a: 0.0,
+        tau_e: 0.1,
+    }
+    .build()
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("activation.tau_a"), "{e}");
+}
+
+/// Integrates eq. (4) under a drive and returns (min n^2, max n^2, min a, max a, min e, max e).
+fn run_activation(drive: &Drive, tau_a: f64, tau_e: f64, dt: f64) -> [f64; 6] {
+    let act = ActivationParams { tau_a, tau_e }.build().unwrap();
+    let sys = |t: f64, y: &State<2>| {
+        let (de, da) = act.derivative(y[0], y[1], drive.n(t));
+        State::<2>::new(de, da)
+    };
+    let n0 = drive.n(0.0);
+    let y0 = State::<2>::new(n0 * n0, n0 * n0);
+    let mut out = [
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    let grid = OutputGrid::new(0.0, 5.0, dt).unwrap();
+    Rk4::new(dt)
+        .unwrap()
+        .integrate(&sys, &grid, y0, |t, y| {
+            let n2 = drive.n(t).powi(2);
+            out[0] = out[0].min(n2);
+            out[1] = out[1].max(n2);
+            out[2] = out[2].min(y[1]);
+            out[3] = out[3].max(y[1]);
+            out[4] = out[4].min(y[0]);
+            out[5] = out[5].max(y[0]);
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+    out
+}
+
+proptest! {
+    #[test]
+    fn activation_stays_within_the_range_of_the_squared_drive(
+        samples in proptest::collection::vec(0.0..3.0f64, 2..20),
+        tau_a in 0.02..1.0f64,
+        tau_e in 0.01..0.5f64,
+    ) {
+        let t: Vec<f64> = (0..samples.len()).map(|i| i as f64 * 5.0 / (samples.len() - 1) as f64).collect();
+        let drive = Drive::Sampled(SampledDrive::new("p", t, samples).unwrap());
+        let [lo, hi, amin, amax, emin, emax] = run_activation(&drive, tau_a, tau_e, 1e-3);
+        let slack = 1e-12 * (1.0 + hi);
+        prop_assert!(amin >= lo - slack && amax <= hi + slack, "a in [{}, {}], n^2 in [{}, {}]", amin, amax, lo, hi);
+        prop_assert!(emin >= lo - slack && emax <= hi + slack);
+    }
+
+    #[test]
+    fn spike_drive_is_nonnegative_and_finite(times in proptest::collection::vec(0.0..100.0f64, 0..200), t in -1.0..120.0f64) {
+        let mut times = times;
+        times.sort_by(f64::total_cmp);
+        times.dedup();
+        let train = SpikeTrain::new("p", times).unwrap();
+        let d = SpikeDrive::new(&[&train], &DRIVE).unwrap();
+        let n = d.n(t);
+        prop_assert!(n.is_finite() && n >= 0.0);
+    }
+}

@@ -1,0 +1,52 @@
+use activation::ActivationError;
+use integrator::IntegratorError;
+use muscle_hill::MuscleError;
+
+/// The errors of the gastric-mill facade.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// A config file could not be parsed (syntax, unknown key, wrong type).
+    #[error("{file}: {message}")]
+    Parse {
+        /// The file.
+        file: String,
+        /// The parser's message, with line, column and key.
+        message: String,
+    },
+    /// A config value breaks a rule of the model.
+    #[error("{file}: {source}")]
+    Muscle {
+        /// The file.
+        file: String,
+        /// What the muscle crate said.
+        source: MuscleError,
+    },
+    /// A drive or activation value breaks a rule.
+    #[error("{file}: {source}")]
+    Activation {
+        /// The file.
+        file: String,
+        /// What the activation crate said.
+        source: ActivationError,
+    },
+    /// An integrator setting is invalid, or the integration failed.
+    #[error("{context}: {source}")]
+    Integrator {
+        /// Where: a file for settings, "simulation" for a run.
+        context: String,
+        /// What the integrator said.
+        source: IntegratorError,
+    },
+    /// A config value breaks a rule stated here.
+    #[error("{file}: key `{key}` = {value}: {rule}")]
+    Invalid {
+        /// The file.
+        file: String,
+        /// Dotted key.
+        key: String,
+        /// The value, as text.
+        value: String,
+        /// The rule it broke.
+        rule: String,
+    },
+}

@@ -1,0 +1,293 @@
+//! The Dormand-Prince 5(4) embedded pair with Hairer's 4th-order dense output.
+//!
+//! Coefficients: Dormand & Prince (1980), J. Comput. Appl. Math. 6:19; dense
+//! output and step-size heuristics after Hairer, Norsett & Wanner, *Solving
+//! Ordinary Differential Equations I*, section II.4-II.6 (code DOPRI5).
+
+use crate::{
+    IntegratorError, Method, OdeSystem, OutputGrid, State, Stats, check_finite, check_positive,
+    check_state, observe,
+};
+use std::ops::ControlFlow;
+
+const C2: f64 = 1.0 / 5.0;
+const C3: f64 = 3.0 / 10.0;
+const C4: f64 = 4.0 / 5.0;
+const C5: f64 = 8.0 / 9.0;
+const A21: f64 = 1.0 / 5.0;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+const A71: f64 = 35.0 / 384.0;
+const A73: f64 = 500.0 / 1113.0;
+const A74: f64 = 125.0 / 192.0;
+const A75: f64 = -2187.0 / 6784.0;
+const A76: f64 = 11.0 / 84.0;
+// Error estimate: 5th-order minus embedded 4th-order weights.
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+// Dense output (Hairer's contd5).
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+
+const SAFETY: f64 = 0.9;
+const FAC_MIN: f64 = 0.2;
+const FAC_MAX: f64 = 10.0;
+
+/// Adaptive Dormand-Prince 5(4) with error control per component,
+/// `|err_i| <= atol + rtol * max(|y_i|, |y_new_i|)` in the RMS norm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DormandPrince54 {
+    rtol: f64,
+    atol: f64,
+    h_min: f64,
+    h_max: f64,
+    max_steps: u64,
+}
+
+impl DormandPrince54 {
+    /// A solver with relative and absolute tolerances; `h_max` = infinity,
+    /// `h_min` = 1e-12 s, `max_steps` = 10^8 until changed.
+    pub fn new(rtol: f64, atol: f64) -> Result<Self, IntegratorError> {
+        check_positive("rtol", rtol)?;
+        check_positive("atol", atol)?;
+        Ok(Self {
+            rtol,
+            atol,
+            h_min: 1e-12,
+            h_max: f64::INFINITY,
+            max_steps: 100_000_000,
+        })
+    }
+
+    /// Limits the step size to `[h_min, h_max]` seconds.
+    pub fn with_step_limits(mut self, h_min: f64, h_max: f64) -> Result<Self, IntegratorError> {
+        check_positive("h_min", h_min)?;
+        if !(h_max > h_min) {
+            return Err(IntegratorError::InvalidSetting {
+                name: "h_max",
+                value: h_max,
+                rule: "must be greater than h_min",
+            });
+        }
+        self.h_min = h_min;
+        self.h_max = h_max;
+        Ok(self)
+    }
+
+    /// Caps the number of accepted plus rejected steps.
+    pub fn with_max_steps(mut self, max_steps: u64) -> Self {
+        self.max_steps = max_steps.max(1);
+        self
+    }
+
+    /// Relative tolerance.
+    pub fn rtol(&self) -> f64 {
+        self.rtol
+    }
+
+    /// Absolute tolerance.
+    pub fn atol(&self) -> f64 {
+        self.atol
+    }
+
+    fn err_norm<const N: usize>(&self, y: &State<N>, y_new: &State<N>, err: &State<N>) -> f64 {
+        let mut sum = 0.0;
+        for i in 0..N {
+            let sc = self.atol + self.rtol * y[i].abs().max(y_new[i].abs());
+            let r = err[i] / sc;
+            sum += r * r;
+        }
+        (sum / N.max(1) as f64).sqrt()
+    }
+
+    /// Hairer's initial step estimate (HNW I, II.4).
+    fn initial_step<const N: usize, S: OdeSystem<N>>(
+        &self,
+        sys: &S,
+        t0: f64,
+        y0: &State<N>,
+        f0: &State<N>,
+        span: f64,
+        stats: &mut Stats,
+    ) -> f64 {
+        let zero = State::<N>::zeros();
+        let d0 = self.err_norm(y0, y0, y0);
+        let d1 = self.err_norm(y0, y0, f0);
+        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+            1e-6
+        } else {
+            0.01 * d0 / d1
+        }
+        .min(span);
+        let y1 = y0 + f0 * h0;
+        let f1 = sys.rhs(t0 + h0, &y1);
+        stats.rhs_evals += 1;
+        let d2 = self.err_norm(y0, &zero, &(f1 - f0)) / h0;
+        let dmax = d1.max(d2);
+        let h1 = if dmax <= 1e-15 {
+            (h0 * 1e-3).max(1e-6)
+        } else {
+            (0.01 / dmax).powf(1.0 / 5.0)
+        };
+        (100.0 * h0).min(h1).min(self.h_max).max(self.h_min)
+    }
+}
+
+/// The data of one accepted step needed for dense output.
+struct Dense<const N: usize> {
+    t: f64,
+    h: f64,
+    r1: State<N>,
+    r2: State<N>,
+    r3: State<N>,
+    r4: State<N>,
+    r5: State<N>,
+}
+
+impl<const N: usize> Dense<N> {
+    fn eval(&self, t: f64) -> State<N> {
+        let s = ((t - self.t) / self.h).clamp(0.0, 1.0);
+        let s1 = 1.0 - s;
+        self.r1 + (self.r2 + (self.r3 + (self.r4 + self.r5 * s1) * s) * s1) * s
+    }
+}
+
+impl Method for DormandPrince54 {
+    fn integrate<const N: usize, S, O>(
+        &self,
+        sys: &S,
+        grid: &OutputGrid,
+        y0: State<N>,
+        mut observer: O,
+    ) -> Result<Stats, IntegratorError>
+    where
+        S: OdeSystem<N>,
+        O: FnMut(f64, &State<N>) -> ControlFlow<()>,
+    {
+        let mut stats = Stats::default();
+        let t_end = grid.t_end();
+        let mut t = grid.t0();
+        let mut y = y0;
+        check_finite("t0", t)?;
+        check_state(t, &y)?;
+        observe(&mut observer, t, &y)?;
+        if grid.len() == 1 {
+            return Ok(stats);
+        }
+        let mut k_out: u64 = 1;
+        let mut k1 = sys.rhs(t, &y);
+        stats.rhs_evals += 1;
+        let mut h = self.initial_step(sys, t, &y, &k1, t_end - t, &mut stats);
+        let mut last_rejected = false;
+        let tiny = 1e-12 * (t_end - grid.t0()).abs().max(1.0);
+
+        while t < t_end - tiny {
+            if stats.steps + stats.rejected >= self.max_steps {
+                return Err(IntegratorError::TooManySteps {
+                    t,
+                    steps: stats.steps,
+                });
+            }
+            if h < self.h_min {
+                return Err(IntegratorError::StepSizeTooSmall {
+                    t,
+                    h,
+                    h_min: self.h_min,
+                });
+            }
+            // Do not leave a sliver before t_end.
+            if t + 1.01 * h >= t_end {
+                h = t_end - t;
+            }
+            let k2 = sys.rhs(t + C2 * h, &(y + k1 * (h * A21)));
+            let k3 = sys.rhs(t + C3 * h, &(y + (k1 * A31 + k2 * A32) * h));
+            let k4 = sys.rhs(t + C4 * h, &(y + (k1 * A41 + k2 * A42 + k3 * A43) * h));
+            let k5 = sys.rhs(
+                t + C5 * h,
+                &(y + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h),
+            );
+            let k6 = sys.rhs(
+                t + h,
+                &(y + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h),
+            );
+            let y_new = y + (k1 * A71 + k3 * A73 + k4 * A74 + k5 * A75 + k6 * A76) * h;
+            let k7 = sys.rhs(t + h, &y_new);
+            stats.rhs_evals += 6;
+            let err = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
+            let en = self.err_norm(&y, &y_new, &err);
+            let en_ok = en.is_finite() && y_new.iter().all(|v| v.is_finite());
+
+            if en_ok && en <= 1.0 {
+                let t_new = if h == t_end - t { t_end } else { t + h };
+                // Dense output for the grid times inside (t, t_new].
+                if k_out < grid.len() && grid.time(k_out) <= t_new + tiny {
+                    let ydiff = y_new - y;
+                    let bspl = k1 * h - ydiff;
+                    let dense = Dense {
+                        t,
+                        h,
+                        r1: y,
+                        r2: ydiff,
+                        r3: bspl,
+                        r4: ydiff - k7 * h - bspl,
+                        r5: (k1 * D1 + k3 * D3 + k4 * D4 + k5 * D5 + k6 * D6 + k7 * D7) * h,
+                    };
+                    while k_out < grid.len() && grid.time(k_out) <= t_new + tiny {
+                        let to = grid.time(k_out);
+                        let yo = if to >= t_new { y_new } else { dense.eval(to) };
+                        observe(&mut observer, to, &yo)?;
+                        k_out += 1;
+                    }
+                }
+                stats.steps += 1;
+                t = t_new;
+                y = y_new;
+                k1 = k7;
+                let fac_max = if last_rejected { 1.0 } else { FAC_MAX };
+                let fac = if en == 0.0 {
+                    fac_max
+                } else {
+                    (SAFETY * en.powf(-0.2)).clamp(FAC_MIN, fac_max)
+                };
+                h = (h * fac).min(self.h_max);
+                last_rejected = false;
+            } else {
+                stats.rejected += 1;
+                let fac = if en_ok {
+                    (SAFETY * en.powf(-0.2)).clamp(FAC_MIN, 1.0)
+                } else {
+                    FAC_MIN
+                };
+                h *= fac;
+                last_rejected = true;
+            }
+        }
+        check_state(t, &y)?;
+        // Any grid point left (rounding at t_end) gets the final state.
+        while k_out < grid.len() {
+            observe(&mut observer, grid.time(k_out), &y)?;
+            k_out += 1;
+        }
+        Ok(stats)
+    }
+}

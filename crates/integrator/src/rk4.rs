@@ -1,0 +1,90 @@
+//! The classical fourth-order Runge-Kutta method at a fixed step (the seed, section 4).
+
+use crate::{
+    IntegratorError, Method, OdeSystem, OutputGrid, State, Stats, check_positive, check_state,
+    observe,
+};
+use std::ops::ControlFlow;
+
+/// Classical RK4 with a fixed step `dt` (s); the seed used 1 ms.
+///
+/// Steps lie on the grid `t0 + i dt`; an output time between two grid points
+/// is reached by a shortened step, after which the grid is resumed, so output
+/// times never shift the steps that follow.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rk4 {
+    dt: f64,
+}
+
+impl Rk4 {
+    /// RK4 with step `dt` seconds.
+    pub fn new(dt: f64) -> Result<Self, IntegratorError> {
+        check_positive("dt", dt)?;
+        Ok(Self { dt })
+    }
+
+    /// The step, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// One RK4 step of size `h` from `(t, y)`.
+    #[inline]
+    pub fn step<const N: usize, S: OdeSystem<N>>(
+        sys: &S,
+        t: f64,
+        y: &State<N>,
+        h: f64,
+    ) -> State<N> {
+        let k1 = sys.rhs(t, y);
+        let k2 = sys.rhs(t + 0.5 * h, &(y + k1 * (0.5 * h)));
+        let k3 = sys.rhs(t + 0.5 * h, &(y + k2 * (0.5 * h)));
+        let k4 = sys.rhs(t + h, &(y + k3 * h));
+        y + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0)
+    }
+}
+
+impl Method for Rk4 {
+    fn integrate<const N: usize, S, O>(
+        &self,
+        sys: &S,
+        grid: &OutputGrid,
+        y0: State<N>,
+        mut observer: O,
+    ) -> Result<Stats, IntegratorError>
+    where
+        S: OdeSystem<N>,
+        O: FnMut(f64, &State<N>) -> ControlFlow<()>,
+    {
+        let mut stats = Stats::default();
+        let t0 = grid.t0();
+        let dt = self.dt;
+        // Two times closer than this are the same time.
+        let eps = 1e-9 * dt;
+        let mut y = y0;
+        let mut t = t0;
+        let mut i: u64 = 0; // index of the last grid point passed
+        observe(&mut observer, t, &y)?;
+        for k in 1..grid.len() {
+            let t_out = grid.time(k);
+            while t < t_out - eps {
+                let mut t_next = t0 + (i + 1) as f64 * dt;
+                if t_next > t_out - eps {
+                    if t_next < t_out + eps {
+                        i += 1;
+                    }
+                    t_next = t_out;
+                } else {
+                    i += 1;
+                }
+                y = Rk4::step(sys, t, &y, t_next - t);
+                stats.steps += 1;
+                stats.rhs_evals += 4;
+                t = t_next;
+                check_state(t, &y)?;
+            }
+            observe(&mut observer, t_out, &y)?;
+        }
+        Ok(stats)
+    }
+}

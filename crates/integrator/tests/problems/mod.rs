@@ -1,0 +1,62 @@
+//! Test problems with closed-form solutions, shared by every method test.
+
+use integrator::{OdeSystem, State};
+
+/// A problem that knows its exact solution.
+pub trait Problem<const N: usize>: OdeSystem<N> {
+    fn exact(&self, t: f64) -> State<N>;
+}
+
+/// y' = -lambda y, y(0) = 1.
+pub struct Decay {
+    pub lambda: f64,
+}
+
+impl OdeSystem<1> for Decay {
+    fn rhs(&self, _t: f64, y: &State<1>) -> State<1> {
+        -y * self.lambda
+    }
+}
+
+impl Problem<1> for Decay {
+    fn exact(&self, t: f64) -> State<1> {
+        State::<1>::new((-self.lambda * t).exp())
+    }
+}
+
+/// x'' = -omega^2 x, x(0) = 1, x'(0) = 0.
+pub struct Oscillator {
+    pub omega: f64,
+}
+
+impl OdeSystem<2> for Oscillator {
+    fn rhs(&self, _t: f64, y: &State<2>) -> State<2> {
+        State::<2>::new(y[1], -self.omega * self.omega * y[0])
+    }
+}
+
+impl Problem<2> for Oscillator {
+    fn exact(&self, t: f64) -> State<2> {
+        let w = self.omega;
+        State::<2>::new((w * t).cos(), -w * (w * t).sin())
+    }
+}
+
+/// tau y' = cos t - y, y(0) = 1/(1 + tau^2): the forced first-order lag
+/// (the form of the activation dynamics, eq. 4), started on its periodic orbit.
+pub struct Forced {
+    pub tau: f64,
+}
+
+impl OdeSystem<1> for Forced {
+    fn rhs(&self, t: f64, y: &State<1>) -> State<1> {
+        State::<1>::new((t.cos() - y[0]) / self.tau)
+    }
+}
+
+impl Problem<1> for Forced {
+    fn exact(&self, t: f64) -> State<1> {
+        let k = self.tau;
+        State::<1>::new((t.cos() + k * t.sin()) / (1.0 + k * k))
+    }
+}

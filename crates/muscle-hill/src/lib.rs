@@ -1,0 +1,41 @@
+//! The Hill-type muscle of the seed (Doya, Boyle & Selverston 1993, section 3.1).
+//!
+//! A muscle is a contractile element (CE) in parallel with a parallel elastic
+//! element (PE), both in series with a series elastic element (SE):
+//!
+//! * [`force_velocity`]: eq. (1), CE force against shortening speed, and its
+//!   regularised inverse;
+//! * [`force_length`]: eq. (2), isometric CE force against CE length and activation;
+//! * [`ExpSpring`]: eq. (3), the exponential spring used for SE, PE and the
+//!   connective tissues;
+//! * [`HillMuscle`]: the CE-length state derivative exactly as section 3.1 describes it;
+//! * [`ConnectiveTissue`]: a muscle without CE, a passive exponential spring.
+//!
+//! Units: millimetres, millinewtons, seconds throughout.
+
+mod error;
+pub mod force_velocity;
+mod muscle;
+mod params;
+mod spring;
+
+pub use error::MuscleError;
+pub use force_velocity::ForceVelocity;
+pub use muscle::{ConnectiveTissue, HillMuscle, MuscleState};
+pub use params::{ForceVelocityParams, HillParams, Regularisation, SpringParams};
+pub use spring::ExpSpring;
+
+/// Eq. (2): normalised isometric force `f_0 / (f_max a)` at normalised CE length
+/// `x = l_c / l_c0`.
+///
+/// `x^2 (gamma - x) / (gamma - 1)` on `0 < x < gamma`, zero elsewhere. The seed
+/// writes the domain as `0 < l_c < gamma`; it is read as `0 < l_c / l_c0 < gamma`,
+/// so that the curve peaks at exactly 1 at `x = 1` when `gamma = 1.5`.
+#[inline]
+pub fn force_length(x: f64, gamma: f64) -> f64 {
+    if x > 0.0 && x < gamma {
+        x * x * (gamma - x) / (gamma - 1.0)
+    } else {
+        0.0
+    }
+}

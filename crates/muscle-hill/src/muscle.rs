@@ -1,0 +1,181 @@
+//! The muscle state derivative of section 3.1, and the passive connective tissue.
+
+use crate::{ExpSpring, ForceVelocity, MuscleError, force_length};
+
+/// A validated Hill muscle (build it from [`crate::HillParams`]).
+///
+/// The state is the CE length `l_c`; the total length `l_m` comes from the
+/// skeleton (or is held fixed in an isometric experiment), the activation `a`
+/// from the activation dynamics (eq. 4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HillMuscle {
+    pub(crate) f_max: f64,
+    pub(crate) l_c0: f64,
+    pub(crate) v0: f64,
+    pub(crate) gamma: f64,
+    pub(crate) fv: ForceVelocity,
+    pub(crate) se: ExpSpring,
+    pub(crate) pe: ExpSpring,
+    /// Floor on the denominator of `f_c / f_0`, mN.
+    pub(crate) f0_floor: f64,
+}
+
+/// Everything about a muscle at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MuscleState {
+    /// Output tension `f_m = f_s(l_m - l_c)`, mN.
+    pub tension: f64,
+    /// CE force `f_c = f_s - f_p`, mN.
+    pub ce_force: f64,
+    /// Isometric CE force `f_0(l_c, a)` of eq. (2), mN.
+    pub isometric_force: f64,
+    /// CE shortening speed `v_c = -dl_c/dt`, mm/s.
+    pub shortening_speed: f64,
+}
+
+impl HillMuscle {
+    /// Maximal isometric force, mN.
+    pub fn f_max(&self) -> f64 {
+        self.f_max
+    }
+
+    /// CE rest length, mm.
+    pub fn l_c0(&self) -> f64 {
+        self.l_c0
+    }
+
+    /// Maximal shortening speed, mm/s.
+    pub fn v0(&self) -> f64 {
+        self.v0
+    }
+
+    /// The force-velocity curve (eq. 1).
+    pub fn force_velocity(&self) -> &ForceVelocity {
+        &self.fv
+    }
+
+    /// The series elastic element (eq. 3).
+    pub fn series(&self) -> &ExpSpring {
+        &self.se
+    }
+
+    /// The parallel elastic element (eq. 3).
+    pub fn parallel(&self) -> &ExpSpring {
+        &self.pe
+    }
+
+    /// Total length at which CE and SE are both at rest, `l_c0 + l_s0`, mm.
+    pub fn rest_length(&self) -> f64 {
+        self.l_c0 + self.se.rest_length
+    }
+
+    /// Eq. (2): isometric CE force at CE length `l_c` and activation `a`, mN.
+    #[inline]
+    pub fn isometric_force(&self, l_c: f64, a: f64) -> f64 {
+        self.f_max * force_length(l_c / self.l_c0, self.gamma) * a.max(0.0)
+    }
+
+    /// Output tension `f_s(l_m - l_c)`, mN.
+    #[inline]
+    pub fn tension(&self, l_m: f64, l_c: f64) -> f64 {
+        self.se.force(l_m - l_c)
+    }
+
+    /// The state derivative of section 3.1: `l_s = l_m - l_c`, `f_m = f_s(l_s)`,
+    /// `f_c = f_m - f_p(l_c)`, `v_c` from the regularised inverse of eq. (1).
+    ///
+    /// Regularisation: the force ratio is `r = 1 + (f_c - f_0) / max(f_0, floor)`,
+    /// which is `f_c / f_0` whenever `f_0 >= floor` and keeps the isometric
+    /// point `f_c = f_0` (so a passive muscle relaxes to `f_c = 0`) with a bounded
+    /// slope when activation or force-length vanish.
+    #[inline]
+    pub fn evaluate(&self, l_m: f64, l_c: f64, a: f64) -> MuscleState {
+        let tension = self.se.force(l_m - l_c);
+        let ce_force = tension - self.pe.force(l_c);
+        let f0 = self.isometric_force(l_c, a);
+        let r = 1.0 + (ce_force - f0) / f0.max(self.f0_floor);
+        MuscleState {
+            tension,
+            ce_force,
+            isometric_force: f0,
+            shortening_speed: self.v0 * self.fv.speed(r),
+        }
+    }
+
+    /// `dl_c/dt = -v_c` (section 3.1), mm/s.
+    #[inline]
+    pub fn ce_length_rate(&self, l_m: f64, l_c: f64, a: f64) -> f64 {
+        -self.evaluate(l_m, l_c, a).shortening_speed
+    }
+
+    /// `d(dl_c/dt)/dl_c` at fixed `l_m` and `a`, 1/s: the CE's own eigenvalue,
+    /// whose size bounds the explicit step (RK4 is stable for `|lambda| dt < 2.78`).
+    pub fn ce_eigenvalue(&self, l_m: f64, l_c: f64, a: f64) -> f64 {
+        let h = 1e-7 * self.l_c0;
+        (self.ce_length_rate(l_m, l_c + h, a) - self.ce_length_rate(l_m, l_c - h, a)) / (2.0 * h)
+    }
+
+    /// The CE length at which the muscle is in equilibrium (`f_c = f_0`) at
+    /// total length `l_m` and constant activation `a`: bisection on
+    /// `g(l_c) = f_s(l_m - l_c) - f_p(l_c) - f_0(l_c, a)` over `[0, l_m - l_s0]`,
+    /// then Newton polishing inside the bracket.
+    ///
+    /// With `a = 0` (the passive equilibrium) `g` is strictly decreasing where
+    /// it is non-zero, so the root is unique; if SE and PE are both slack it is
+    /// `l_m - l_s0`, the length at which the SE just becomes taut.
+    pub fn equilibrium_ce_length(&self, l_m: f64, a: f64) -> Result<f64, MuscleError> {
+        let l_s0 = self.se.rest_length;
+        if !(l_m.is_finite() && l_m > l_s0) {
+            return Err(MuscleError::NoEquilibrium { l_m, l_s0 });
+        }
+        let g =
+            |l_c: f64| self.se.force(l_m - l_c) - self.pe.force(l_c) - self.isometric_force(l_c, a);
+        let (mut lo, mut hi) = (0.0, l_m - l_s0);
+        if g(hi) >= 0.0 {
+            return Ok(hi);
+        }
+        while hi - lo > 1e-10 * l_m {
+            let mid = 0.5 * (lo + hi);
+            if g(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        // Newton polishing, kept inside the bracket.
+        let mut x = 0.5 * (lo + hi);
+        for _ in 0..3 {
+            let h = 1e-8 * self.l_c0;
+            let slope = (g(x + h) - g(x - h)) / (2.0 * h);
+            if slope == 0.0 || !slope.is_finite() {
+                break;
+            }
+            let next = x - g(x) / slope;
+            if !(next > lo - 1e-9 * l_m && next < hi + 1e-9 * l_m) {
+                break;
+            }
+            x = next;
+        }
+        Ok(x)
+    }
+}
+
+/// A connective tissue: a muscle without contractile element, a passive
+/// exponential spring (eq. 3). Build it with [`crate::SpringParams::build_tissue`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConnectiveTissue {
+    pub(crate) spring: ExpSpring,
+}
+
+impl ConnectiveTissue {
+    /// Tension at length `l`, mN.
+    #[inline]
+    pub fn tension(&self, l: f64) -> f64 {
+        self.spring.force(l)
+    }
+
+    /// The spring.
+    pub fn spring(&self) -> &ExpSpring {
+        &self.spring
+    }
+}
