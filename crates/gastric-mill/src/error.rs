@@ -1,6 +1,7 @@
 use activation::ActivationError;
 use integrator::IntegratorError;
 use muscle_hill::MuscleError;
+use ossicle_kin::KinError;
 
 /// The errors of the gastric-mill facade.
 #[derive(Debug, thiserror::Error)]
@@ -36,6 +37,14 @@ pub enum ModelError {
         context: String,
         /// What the integrator said.
         source: IntegratorError,
+    },
+    /// A geometry value breaks a rule of the skeleton.
+    #[error("{file}: {source}")]
+    Geometry {
+        /// The file.
+        file: String,
+        /// What the kinematics crate said.
+        source: KinError,
     },
     /// A config value breaks a rule stated here.
     #[error("{file}: key `{key}` = {value}: {rule}")]

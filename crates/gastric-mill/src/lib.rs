@@ -11,6 +11,13 @@
 
 pub mod config;
 mod error;
+pub mod geometry;
 pub mod isometric;
 
 pub use error::ModelError;
+
+// The component crates, for users of the facade.
+pub use activation;
+pub use integrator;
+pub use muscle_hill;
+pub use ossicle_kin;

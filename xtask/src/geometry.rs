@@ -1,0 +1,74 @@
+//! `cargo xtask geometry [--geometry FILE] [--theta V,V,...] [--out FILE]`:
+//! draws the skeleton and prints what each path does to the cusps.
+
+use crate::output::{read_text, write_atomic};
+use anyhow::{Result, bail};
+use gastric_mill::geometry::{SHIPPED_GEOMETRY, load_geometry};
+use gastric_mill::ossicle_kin::{Config, analysis, draw, math::idx};
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Geometry TOML [default: the shipped configs/model/geometry.toml].
+    #[arg(long)]
+    geometry: Option<PathBuf>,
+    /// Configuration Theta (10 comma-separated values: y0, z0 in mm, then
+    /// theta1, theta2, theta3, theta4, phi4, psi4, theta5, phi5 in rad)
+    /// [default: the rest configuration].
+    #[arg(long, value_delimiter = ',', num_args = 10, allow_hyphen_values = true)]
+    theta: Option<Vec<f64>>,
+    /// Output SVG [default: out/geometry.svg].
+    #[arg(long, default_value = "out/geometry.svg")]
+    out: PathBuf,
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let (file, text) = match &args.geometry {
+        Some(p) => (p.display().to_string(), read_text(p)?),
+        None => (
+            "configs/model/geometry.toml (shipped)".to_owned(),
+            SHIPPED_GEOMETRY.to_owned(),
+        ),
+    };
+    let skel = load_geometry(&file, &text)?;
+    let q = match &args.theta {
+        None => *skel.rest(),
+        Some(v) if v.len() == 10 && v.iter().all(|x| x.is_finite()) => Config::from_column_slice(v),
+        Some(v) => bail!("--theta needs 10 finite values ({} given)", v.len()),
+    };
+    let title = if args.theta.is_some() {
+        let parts: Vec<String> = idx::NAMES
+            .iter()
+            .zip(q.iter())
+            .map(|(n, v)| format!("{n}={v}"))
+            .collect();
+        format!("gastric mill skeleton at {}", parts.join(" "))
+    } else {
+        "gastric mill skeleton at rest (Theta_rest)".to_owned()
+    };
+    write_atomic(&args.out, draw::svg(&skel, &q, &title).as_bytes())?;
+    println!("wrote {}", args.out.display());
+    println!();
+    println!("Cusp velocity when one path alone pulls with 1 mN at Theta_rest (mm/s per mN):");
+    println!(
+        "{:<6} {:<9} {:>10} {:>10} {:>10} {:>10} {:>10}  as intended",
+        "path", "role", "medial y", "medial z", "lateral x", "lateral y", "lateral z"
+    );
+    for r in analysis::role_checks(&skel) {
+        println!(
+            "{:<6} {:<9} {:>10.4} {:>10.4} {:>10.4} {:>10.4} {:>10.4}  {}",
+            r.name,
+            format!("{:?}", r.role).to_lowercase(),
+            r.medial.0,
+            r.medial.1,
+            r.lateral.0,
+            r.lateral.1,
+            r.lateral.2,
+            if r.agrees { "yes" } else { "NO" }
+        );
+    }
+    println!(
+        "(y backward, z up, x to the left: protraction = medial y < 0 and z < 0; closing = lateral x < 0)"
+    );
+    Ok(())
+}
