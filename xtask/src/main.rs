@@ -4,6 +4,8 @@
 mod geometry;
 mod isometric;
 mod output;
+mod scale;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 
@@ -16,17 +18,23 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// From a motor pattern (preset, burst TOML or spike CSV) to the chewing it produces.
+    Simulate(simulate::Args),
     /// Simulate an isometric experiment on one muscle and write the tension CSV.
     Isometric(isometric::Args),
     /// Draw the skeleton (SVG) and report what each muscle does to the cusps.
     Geometry(geometry::Args),
+    /// Scale the gm1 parameter set to every muscle by relative length and thickness.
+    ScaleMuscles(scale::Args),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Simulate(args) => simulate::run_cmd(&args),
         Command::Isometric(args) => isometric::run(&args),
         Command::Geometry(args) => geometry::run(&args),
+        Command::ScaleMuscles(args) => scale::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -1,4 +1,5 @@
-//! Loading the skeleton geometry (see `configs/model/geometry.toml`).
+//! Loading the skeleton geometry (see `configs/model/geometry.toml`), and the
+//! shipped model and patterns, embedded so that they work from any directory.
 
 use crate::{ModelError, config::parse_toml};
 use ossicle_kin::{GeometryConfig, Skeleton};
@@ -15,7 +16,72 @@ pub fn load_geometry(file: &str, text: &str) -> Result<Skeleton, ModelError> {
     })
 }
 
+/// The shipped model files, embedded: (name relative to configs/model/, text).
+pub const SHIPPED_MODEL_FILES: [(&str, &str); 5] = [
+    (
+        "default.toml",
+        include_str!("../../../configs/model/default.toml"),
+    ),
+    ("geometry.toml", SHIPPED_GEOMETRY),
+    (
+        "muscles.toml",
+        include_str!("../../../configs/model/muscles.toml"),
+    ),
+    ("gm1.toml", include_str!("../../../configs/model/gm1.toml")),
+    (
+        "scaling.toml",
+        include_str!("../../../configs/model/scaling.toml"),
+    ),
+];
+
+/// A shipped model file by name.
+pub fn shipped_file(name: &str) -> Result<crate::model::Source, ModelError> {
+    SHIPPED_MODEL_FILES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(n, t)| crate::model::Source {
+            name: format!("configs/model/{n} (shipped)"),
+            text: (*t).to_owned(),
+        })
+        .ok_or_else(|| {
+            crate::config::invalid(
+                "configs/model/default.toml (shipped)",
+                name,
+                name,
+                "no such shipped file",
+            )
+        })
+}
+
+/// The shipped model, validated.
+pub fn shipped_model() -> Result<crate::model::MillModel, ModelError> {
+    crate::model::MillModel::load(&shipped_file("default.toml")?, shipped_file)
+}
+
 /// The shipped geometry, validated.
 pub fn shipped_geometry() -> Result<Skeleton, ModelError> {
     load_geometry("configs/model/geometry.toml", SHIPPED_GEOMETRY)
+}
+
+/// The shipped rhythm presets: (name, text).
+pub const SHIPPED_PATTERNS: [(&str, &str); 2] = [
+    (
+        "spontaneous",
+        include_str!("../../../configs/patterns/spontaneous.toml"),
+    ),
+    (
+        "proctolin",
+        include_str!("../../../configs/patterns/proctolin.toml"),
+    ),
+];
+
+/// A shipped pattern by preset name.
+pub fn shipped_pattern(name: &str) -> Option<crate::model::Source> {
+    SHIPPED_PATTERNS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(n, t)| crate::model::Source {
+            name: format!("configs/patterns/{n}.toml (shipped)"),
+            text: (*t).to_owned(),
+        })
 }

@@ -1,18 +1,32 @@
 //! gastric-mill: the musculoskeletal model of the lobster gastric mill after
 //! Doya, Boyle & Selverston (1993), composed from the library crates
-//! [`muscle_hill`] (eqs. 1-3), [`activation`] (eq. 4) and [`integrator`]
-//! (section 4's RK4 and an adaptive method).
+//! [`muscle_hill`] (eqs. 1-3), [`activation`] (eq. 4), [`ossicle_kin`]
+//! (eqs. 5-7) and [`integrator`] (section 4's RK4 and an adaptive method).
 //!
-//! * [`isometric`]: the single-muscle isometric experiment of section 2 (gm1
-//!   held at a fixed length, its nerve stimulated, tension recorded).
-//! * [`config`]: reading TOML with errors that name the file, line and key.
+//! * [`model`]: the full model, its TOML config and the ODE system (eq. 8).
+//! * [`pattern`]: motor input: burst patterns and spike tables.
+//! * [`simulate`]: one run: streaming output, divergence detection, analysis.
+//! * [`chewing`]: per-cycle chewing metrics and the cycle classifier.
+//! * [`quasistatic`]: the direct equilibrium solve that measures the flow's lag.
+//! * [`figures`]: SVG figures (the seed's Figure 5 and more).
+//! * [`isometric`]: the single-muscle isometric experiment of section 2.
+//! * [`scaling`]: gm1's parameters applied to the other muscles.
+//! * [`config`], [`geometry`]: reading TOML with errors that name the file,
+//!   line and key; the shipped model, embedded.
 //!
 //! Units: mm, mN, s throughout.
 
+pub mod chewing;
 pub mod config;
 mod error;
+pub mod figures;
 pub mod geometry;
 pub mod isometric;
+pub mod model;
+pub mod pattern;
+pub mod quasistatic;
+pub mod scaling;
+pub mod simulate;
 
 pub use error::ModelError;
 

@@ -20,6 +20,9 @@ pub struct RoleCheck {
     pub agrees: bool,
 }
 
+/// Smallest cusp speed (mm/s per mN) that counts as moving in a direction.
+pub const MIN_SPEED: f64 = 1e-4;
+
 /// Velocity of (medial y, medial z, left x, left y, left z) for unit tension on path `i`.
 pub fn unit_pull(skel: &Skeleton, q: &Config, i: usize) -> [f64; 5] {
     let (_, jac) = skel.lengths_and_jacobian(q);
@@ -36,11 +39,12 @@ pub fn role_checks(skel: &Skeleton) -> [RoleCheck; N_PATHS] {
     std::array::from_fn(|i| {
         let v = unit_pull(skel, &q, i);
         let role = skel.paths()[i].role;
+        let e = MIN_SPEED;
         let agrees = match role {
-            Role::Protract => v[0] < 0.0 && v[1] < 0.0,
-            Role::Retract => v[0] > 0.0 && v[1] > 0.0,
-            Role::Close => v[2] < 0.0,
-            Role::Open => v[2] > 0.0,
+            Role::Protract => v[0] < -e && v[1] < -e,
+            Role::Retract => v[0] > e && v[1] > e,
+            Role::Close => v[2] < -e,
+            Role::Open => v[2] > e,
             Role::Suspend => true,
         };
         RoleCheck {

@@ -1,0 +1,264 @@
+//! Chewing analysis per gastric cycle and a classifier of the cycle after
+//! Heinzel (1988a, b): *cut and grind* (the lateral teeth close first, then
+//! grind along the medial tooth while it moves forward) and *squeeze* (the
+//! three cusps move together).
+//!
+//! Per cycle, from the cusp trajectories (mm, s):
+//! * forward excursion: range of the medial cusp's y (forward is -y);
+//! * lateral gap open / closed: largest and smallest distance between the two
+//!   lateral cusps;
+//! * closed: the gap is at least `closed_gap_change` mm smaller than at rest
+//!   (the same criterion for every cycle and every input, so that runs compare);
+//! * forward movement while closed: the medial cusp's forward travel (sum of
+//!   its forward steps) while the lateral teeth are closed;
+//! * closure phase: (time of the smallest gap - time of the most forward
+//!   medial position) / period, wrapped to [-0.5, 0.5): negative when the
+//!   lateral teeth close before the medial tooth is fully protracted.
+//!
+//! Classifier (thresholds in [`AnalysisParams`], all assumed):
+//! * `other` if the medial excursion or the gap range is below `min_motion` mm,
+//!   or the lateral teeth never close;
+//! * `cut-and-grind` if the forward movement while closed is at least
+//!   `grind_fraction` of the excursion (the teeth grind while the medial tooth
+//!   moves forward, Heinzel 1988a);
+//! * `squeeze` if the closure phase is within `squeeze_phase` of 0 (the three
+//!   cusps meet together, Heinzel 1988b);
+//! * `other` otherwise.
+
+use serde::{Deserialize, Serialize};
+
+/// Thresholds of the analysis (model config `[analysis]`), all assumed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnalysisParams {
+    /// Narrowing of the lateral gap from rest (mm) from which the teeth count as closed.
+    pub closed_gap_change: f64,
+    /// Smallest motion (mm) that counts as chewing.
+    pub min_motion: f64,
+    /// Share of the forward excursion made while closed for cut-and-grind.
+    pub grind_fraction: f64,
+    /// Largest |closure phase| (cycles) of a squeeze.
+    pub squeeze_phase: f64,
+}
+
+impl Default for AnalysisParams {
+    fn default() -> Self {
+        Self {
+            closed_gap_change: 1.0,
+            min_motion: 0.1,
+            grind_fraction: 0.5,
+            squeeze_phase: 0.15,
+        }
+    }
+}
+
+/// A cycle's class.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CycleClass {
+    /// Lateral teeth close, then grind while the medial tooth moves forward.
+    CutAndGrind,
+    /// The three cusps move together.
+    Squeeze,
+    /// Neither (or no chewing).
+    Other,
+}
+
+impl CycleClass {
+    /// Name as printed.
+    pub fn name(self) -> &'static str {
+        match self {
+            CycleClass::CutAndGrind => "cut-and-grind",
+            CycleClass::Squeeze => "squeeze",
+            CycleClass::Other => "other",
+        }
+    }
+}
+
+/// The metrics of one cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CycleMetrics {
+    /// Start, s.
+    pub start: f64,
+    /// End, s.
+    pub end: f64,
+    /// Range of the medial cusp's y, mm.
+    pub forward_excursion: f64,
+    /// Largest lateral gap, mm.
+    pub gap_open: f64,
+    /// Smallest lateral gap, mm.
+    pub gap_closed: f64,
+    /// Closure phase, cycles.
+    pub closure_phase: f64,
+    /// Forward travel of the medial cusp while the lateral teeth are closed, mm.
+    pub forward_while_closed: f64,
+    /// The class.
+    pub class: CycleClass,
+}
+
+/// One sample the analysis needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CuspSample {
+    /// Time, s.
+    pub t: f64,
+    /// Medial cusp y, mm.
+    pub medial_y: f64,
+    /// Lateral gap, mm.
+    pub gap: f64,
+}
+
+/// Analyses one cycle's samples (at least two); `rest_gap` is the lateral gap at rest.
+pub fn analyse(
+    samples: &[CuspSample],
+    start: f64,
+    end: f64,
+    rest_gap: f64,
+    p: &AnalysisParams,
+) -> Option<CycleMetrics> {
+    if samples.len() < 2 {
+        return None;
+    }
+    let (mut y_min, mut y_max, mut t_forward) = (f64::INFINITY, f64::NEG_INFINITY, start);
+    let (mut g_min, mut g_max, mut t_closed) = (f64::INFINITY, f64::NEG_INFINITY, start);
+    for s in samples {
+        if s.medial_y < y_min {
+            y_min = s.medial_y;
+            t_forward = s.t;
+        }
+        y_max = y_max.max(s.medial_y);
+        if s.gap < g_min {
+            g_min = s.gap;
+            t_closed = s.t;
+        }
+        g_max = g_max.max(s.gap);
+    }
+    let threshold = rest_gap - p.closed_gap_change;
+    let forward_while_closed: f64 = samples
+        .windows(2)
+        .filter(|w| w[0].gap <= threshold && w[1].gap <= threshold)
+        .map(|w| (w[0].medial_y - w[1].medial_y).max(0.0))
+        .sum();
+    let period = end - start;
+    let mut phase = (t_closed - t_forward) / period;
+    phase -= (phase + 0.5).floor();
+    let excursion = y_max - y_min;
+    let class = if excursion < p.min_motion || g_max - g_min < p.min_motion || g_min > threshold {
+        CycleClass::Other
+    } else if forward_while_closed >= p.grind_fraction * excursion {
+        CycleClass::CutAndGrind
+    } else if phase.abs() <= p.squeeze_phase {
+        CycleClass::Squeeze
+    } else {
+        CycleClass::Other
+    };
+    Some(CycleMetrics {
+        start,
+        end,
+        forward_excursion: excursion,
+        gap_open: g_max,
+        gap_closed: g_min,
+        closure_phase: phase,
+        forward_while_closed,
+        class,
+    })
+}
+
+/// Streams samples and cuts them into cycles at given start times; memory is
+/// one cycle's samples, whatever the run length.
+#[derive(Debug, Clone)]
+pub struct CycleAnalyser {
+    rest_gap: f64,
+    params: AnalysisParams,
+    starts: Vec<f64>,
+    next: usize,
+    current: Vec<CuspSample>,
+    cycles: Vec<CycleMetrics>,
+}
+
+impl CycleAnalyser {
+    /// Cycles start at `starts` (sorted); the last one ends at the next start
+    /// or is dropped if the run ends first. `rest_gap`: the lateral gap at rest, mm.
+    pub fn new(starts: Vec<f64>, rest_gap: f64, params: AnalysisParams) -> Self {
+        Self {
+            rest_gap,
+            params,
+            starts,
+            next: 0,
+            current: Vec::new(),
+            cycles: Vec::new(),
+        }
+    }
+
+    /// Adds the sample at time `s.t`.
+    pub fn push(&mut self, s: CuspSample) {
+        while self.next < self.starts.len() && s.t >= self.starts[self.next] - 1e-12 {
+            if self.next > 0 {
+                let (a, b) = (self.starts[self.next - 1], self.starts[self.next]);
+                // The boundary sample belongs to both cycles.
+                self.current.push(s);
+                if let Some(m) = analyse(&self.current, a, b, self.rest_gap, &self.params) {
+                    self.cycles.push(m);
+                }
+            }
+            self.current.clear();
+            self.next += 1;
+        }
+        if self.next > 0 {
+            self.current.push(s);
+        }
+    }
+
+    /// The complete cycles.
+    pub fn finish(self) -> Vec<CycleMetrics> {
+        self.cycles
+    }
+}
+
+/// Means over the steady cycles (all but the first, when there are two or more).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct ChewingSummary {
+    /// Cycles averaged.
+    pub cycles: usize,
+    /// Mean forward excursion, mm.
+    pub forward_excursion: f64,
+    /// Mean open gap, mm.
+    pub gap_open: f64,
+    /// Mean closed gap, mm.
+    pub gap_closed: f64,
+    /// Mean closure phase, cycles.
+    pub closure_phase: f64,
+    /// Mean forward movement while closed, mm.
+    pub forward_while_closed: f64,
+    /// Cycles classed cut-and-grind.
+    pub cut_and_grind: usize,
+    /// Cycles classed squeeze.
+    pub squeeze: usize,
+    /// Other cycles.
+    pub other: usize,
+}
+
+/// Summarises cycles.
+pub fn summarise(cycles: &[CycleMetrics]) -> ChewingSummary {
+    let steady = if cycles.len() >= 2 {
+        &cycles[1..]
+    } else {
+        cycles
+    };
+    let n = steady.len();
+    if n == 0 {
+        return ChewingSummary::default();
+    }
+    let mean = |f: fn(&CycleMetrics) -> f64| steady.iter().map(f).sum::<f64>() / n as f64;
+    let count = |c: CycleClass| steady.iter().filter(|m| m.class == c).count();
+    ChewingSummary {
+        cycles: n,
+        forward_excursion: mean(|m| m.forward_excursion),
+        gap_open: mean(|m| m.gap_open),
+        gap_closed: mean(|m| m.gap_closed),
+        closure_phase: mean(|m| m.closure_phase),
+        forward_while_closed: mean(|m| m.forward_while_closed),
+        cut_and_grind: count(CycleClass::CutAndGrind),
+        squeeze: count(CycleClass::Squeeze),
+        other: count(CycleClass::Other),
+    }
+}

@@ -1,0 +1,719 @@
+//! The gastric mill model: the seed's 17th-order system (Theta and seven CE
+//! lengths) plus the activation states, as one ODE system.
+//!
+//! State layout (31 components): `Theta` (10, eq. 5) | CE lengths `l_c` of the
+//! seven muscles (7) | electrical activities `e` (7) | activations `a` (7).
+//! The activation states are integrated in the same system: they do not
+//! depend on the mechanics, but one system keeps a single time grid, a single
+//! error control and exact, simultaneous output.
+
+use crate::ModelError;
+use crate::config::{invalid, parse_toml};
+use crate::scaling;
+use activation::{Activation, ActivationParams, Drive, DriveParams};
+use integrator::{AnyMethod, DormandPrince54, OdeSystem, Rk4, State};
+use muscle_hill::{ConnectiveTissue, HillMuscle, HillParams, SpringParams};
+use nalgebra::Vector3;
+use ossicle_kin::{
+    Config, ExternalLoad, GeometryConfig, Lengths, LoadConfig, PATH_NAMES, PathKind, Skeleton,
+};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Number of muscles.
+pub const N_MUSCLES: usize = 7;
+/// Number of connective tissues.
+pub const N_TISSUES: usize = 3;
+/// Dimension of the state.
+pub const N_STATE: usize = 31;
+/// Offsets of the blocks of the state.
+pub const LC: usize = 10;
+/// Offset of the electrical activities.
+pub const E: usize = 17;
+/// Offset of the activations.
+pub const A: usize = 24;
+/// Muscle names, in state order.
+pub const MUSCLES: [&str; N_MUSCLES] = ["gm1", "gm2", "gm3a", "gm3c", "gm4", "gm6b", "gm9a"];
+/// Tissue names.
+pub const TISSUES: [&str; N_TISSUES] = ["ct1", "ct2", "ct3"];
+/// The neuron types of the gastric circuit (seed, Figure 1b).
+pub const NEURONS: [&str; 7] = ["GM", "DG", "LG", "MG", "LPG", "AM", "Int1"];
+
+/// The model state.
+pub type MillState = State<N_STATE>;
+
+/// Parameters of one connective tissue; its rest length is the path length at
+/// `Theta_rest` (geometry).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TissueConfig {
+    /// Force scale, mN.
+    pub k1: f64,
+    /// Exponential stiffness, dimensionless.
+    pub k2: f64,
+}
+
+/// Which integrator to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum IntegratorKind {
+    /// Fixed-step RK4 (the seed).
+    Rk4,
+    /// Dormand-Prince 5(4).
+    Adaptive,
+}
+
+/// Solver settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverConfig {
+    /// `rk4` or `adaptive`.
+    pub integrator: IntegratorKind,
+    /// RK4 step, s.
+    pub dt: f64,
+    /// Adaptive: relative tolerance.
+    pub rtol: f64,
+    /// Adaptive: absolute tolerance (mm, rad and dimensionless states alike).
+    pub atol: f64,
+    /// Adaptive: largest step, s.
+    pub h_max: f64,
+    /// Interval between output rows, s.
+    pub output_step: f64,
+}
+
+/// Divergence limits.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// Lower corner of the box every cusp must stay in (world, mm).
+    pub cusp_box_min: [f64; 3],
+    /// Upper corner.
+    pub cusp_box_max: [f64; 3],
+}
+
+/// The model file (`configs/model/default.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// Geometry file, relative to the model file.
+    pub geometry: String,
+    /// Muscle parameter file, relative to the model file.
+    pub muscles: String,
+    /// Spike trains to drive.
+    pub drive: DriveParams,
+    /// Eq. (4), the same for every muscle.
+    pub activation: ActivationParams,
+    /// The connective tissues.
+    pub tissues: BTreeMap<String, TissueConfig>,
+    /// Neuron type -> the muscles it drives.
+    pub innervation: BTreeMap<String, Vec<String>>,
+    /// External load (default none).
+    #[serde(default)]
+    pub load: LoadConfig,
+    /// Solver settings.
+    pub solver: SolverConfig,
+    /// Divergence limits.
+    pub limits: Limits,
+    /// Chewing-analysis thresholds.
+    #[serde(default)]
+    pub analysis: crate::chewing::AnalysisParams,
+}
+
+/// A file name and its text, as handed to the loader.
+#[derive(Debug, Clone)]
+pub struct Source {
+    /// Name used in errors.
+    pub name: String,
+    /// Contents.
+    pub text: String,
+}
+
+/// The validated model.
+#[derive(Debug, Clone)]
+pub struct MillModel {
+    skeleton: Skeleton,
+    muscles: [HillMuscle; N_MUSCLES],
+    muscle_params: [HillParams; N_MUSCLES],
+    tissues: [ConnectiveTissue; N_TISSUES],
+    activation: Activation,
+    drive: DriveParams,
+    /// Index into [`NEURONS`] of each muscle's motor neuron, if any.
+    innervation: [Option<usize>; N_MUSCLES],
+    load: ExternalLoad,
+    solver: SolverConfig,
+    limits: Limits,
+    analysis: crate::chewing::AnalysisParams,
+    hash: u64,
+}
+
+/// Relative tolerance on `l_c0 + l_s0` against the path length at rest.
+pub const REST_LENGTH_TOLERANCE: f64 = 1e-9;
+
+impl MillModel {
+    /// Loads a model from its file; `resolve` reads the files it names
+    /// (relative to it). Every error names the file and the key.
+    pub fn load(
+        model: &Source,
+        resolve: impl Fn(&str) -> Result<Source, ModelError>,
+    ) -> Result<Self, ModelError> {
+        let cfg: ModelConfig = parse_toml(&model.name, &model.text)?;
+        let geo_src = resolve(&cfg.geometry)?;
+        let mus_src = resolve(&cfg.muscles)?;
+        let geo: GeometryConfig = parse_toml(&geo_src.name, &geo_src.text)?;
+        let skeleton = Skeleton::new(&geo).map_err(|source| ModelError::Geometry {
+            file: geo_src.name.clone(),
+            source,
+        })?;
+        let muscles_cfg: BTreeMap<String, HillParams> = parse_toml(&mus_src.name, &mus_src.text)?;
+        Self::build(
+            &cfg,
+            &model.name,
+            skeleton,
+            &mus_src.name,
+            &muscles_cfg,
+            fnv1a(&[&model.text, &geo_src.text, &mus_src.text]),
+        )
+    }
+
+    fn build(
+        cfg: &ModelConfig,
+        file: &str,
+        skeleton: Skeleton,
+        muscles_file: &str,
+        muscles_cfg: &BTreeMap<String, HillParams>,
+        hash: u64,
+    ) -> Result<Self, ModelError> {
+        for (i, p) in skeleton.paths().iter().enumerate() {
+            let expect = if i < N_MUSCLES {
+                PathKind::Muscle
+            } else {
+                PathKind::Tissue
+            };
+            debug_assert_eq!(p.kind, expect);
+        }
+        let rest = skeleton.lengths(skeleton.rest());
+        if let Some(unknown) = muscles_cfg.keys().find(|k| !MUSCLES.contains(&k.as_str())) {
+            return Err(invalid(
+                muscles_file,
+                unknown,
+                "(table)",
+                &format!("unknown muscle (expected {})", MUSCLES.join(", ")),
+            ));
+        }
+        let mut params = Vec::with_capacity(N_MUSCLES);
+        let mut muscles = Vec::with_capacity(N_MUSCLES);
+        for (i, name) in MUSCLES.iter().enumerate() {
+            let p = muscles_cfg.get(*name).ok_or_else(|| {
+                invalid(
+                    muscles_file,
+                    name,
+                    "(missing)",
+                    "every muscle needs a parameter set",
+                )
+            })?;
+            let total = p.l_c0 + p.series.rest_length;
+            if !((total - rest[i]).abs() <= REST_LENGTH_TOLERANCE * rest[i]) {
+                return Err(invalid(
+                    muscles_file,
+                    &format!("{name}.l_c0 + {name}.series.rest_length"),
+                    total,
+                    &format!(
+                        "must equal the path length at rest, {:?} mm (geometry): regenerate with `cargo xtask scale-muscles`",
+                        rest[i]
+                    ),
+                ));
+            }
+            muscles.push(p.build().map_err(|source| ModelError::Muscle {
+                file: format!("{muscles_file} [{name}]"),
+                source,
+            })?);
+            params.push(*p);
+        }
+        let count = || invalid(muscles_file, "muscles", "", "wrong count");
+        let muscles: [HillMuscle; N_MUSCLES] = muscles.try_into().map_err(|_| count())?;
+        let muscle_params: [HillParams; N_MUSCLES] = params.try_into().map_err(|_| count())?;
+
+        if let Some(unknown) = cfg.tissues.keys().find(|k| !TISSUES.contains(&k.as_str())) {
+            return Err(invalid(
+                file,
+                &format!("tissues.{unknown}"),
+                "(table)",
+                &format!("unknown tissue (expected {})", TISSUES.join(", ")),
+            ));
+        }
+        let mut tissues = Vec::with_capacity(N_TISSUES);
+        for (j, name) in TISSUES.iter().enumerate() {
+            let t = cfg.tissues.get(*name).ok_or_else(|| {
+                invalid(
+                    file,
+                    &format!("tissues.{name}"),
+                    "(missing)",
+                    "every tissue needs k1 and k2",
+                )
+            })?;
+            let spring = SpringParams {
+                rest_length: rest[N_MUSCLES + j],
+                k1: t.k1,
+                k2: t.k2,
+            };
+            tissues.push(
+                spring
+                    .build_tissue(&format!("tissues.{name}"))
+                    .map_err(|source| ModelError::Muscle {
+                        file: file.to_owned(),
+                        source,
+                    })?,
+            );
+        }
+        let tissues: [ConnectiveTissue; N_TISSUES] = tissues
+            .try_into()
+            .map_err(|_| invalid(file, "tissues", "", "wrong count"))?;
+
+        let mut innervation = [None; N_MUSCLES];
+        for (neuron, targets) in &cfg.innervation {
+            let ni = NEURONS.iter().position(|n| n == neuron).ok_or_else(|| {
+                invalid(
+                    file,
+                    &format!("innervation.{neuron}"),
+                    neuron,
+                    &format!("unknown neuron type (expected {})", NEURONS.join(", ")),
+                )
+            })?;
+            for m in targets {
+                let mi = MUSCLES.iter().position(|x| x == m).ok_or_else(|| {
+                    invalid(
+                        file,
+                        &format!("innervation.{neuron}"),
+                        m,
+                        &format!("unknown muscle (expected {})", MUSCLES.join(", ")),
+                    )
+                })?;
+                if let Some(prev) = innervation[mi] {
+                    return Err(invalid(
+                        file,
+                        &format!("innervation.{neuron}"),
+                        m,
+                        &format!("muscle already innervated by {}", NEURONS[prev]),
+                    ));
+                }
+                innervation[mi] = Some(ni);
+            }
+        }
+        let act_err = |source| ModelError::Activation {
+            file: file.to_owned(),
+            source,
+        };
+        let activation = cfg.activation.build().map_err(act_err)?;
+        cfg.drive.validate().map_err(act_err)?;
+        let load = ExternalLoad::new(cfg.load).map_err(|source| ModelError::Geometry {
+            file: file.to_owned(),
+            source,
+        })?;
+        let s = &cfg.solver;
+        for (key, v) in [
+            ("solver.dt", s.dt),
+            ("solver.rtol", s.rtol),
+            ("solver.atol", s.atol),
+            ("solver.h_max", s.h_max),
+            ("solver.output_step", s.output_step),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(file, key, v, "must be finite and > 0"));
+            }
+        }
+        let an = &cfg.analysis;
+        for (key, v) in [
+            ("analysis.closed_gap_change", an.closed_gap_change),
+            ("analysis.min_motion", an.min_motion),
+            ("analysis.grind_fraction", an.grind_fraction),
+            ("analysis.squeeze_phase", an.squeeze_phase),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(file, key, v, "must be finite and > 0"));
+            }
+        }
+        let l = &cfg.limits;
+        for k in 0..3 {
+            if !(l.cusp_box_min[k].is_finite()
+                && l.cusp_box_max[k].is_finite()
+                && l.cusp_box_min[k] < l.cusp_box_max[k])
+            {
+                return Err(invalid(
+                    file,
+                    "limits",
+                    format!("{:?} .. {:?}", l.cusp_box_min, l.cusp_box_max),
+                    "the box needs finite corners with min < max",
+                ));
+            }
+        }
+        Ok(Self {
+            skeleton,
+            muscles,
+            muscle_params,
+            tissues,
+            activation,
+            drive: cfg.drive,
+            innervation,
+            load,
+            solver: cfg.solver,
+            limits: cfg.limits,
+            analysis: cfg.analysis,
+            hash,
+        })
+    }
+
+    /// The skeleton.
+    pub fn skeleton(&self) -> &Skeleton {
+        &self.skeleton
+    }
+
+    /// The muscles, in [`MUSCLES`] order.
+    pub fn muscles(&self) -> &[HillMuscle; N_MUSCLES] {
+        &self.muscles
+    }
+
+    /// The muscle parameter sets, in [`MUSCLES`] order.
+    pub fn muscle_params(&self) -> &[HillParams; N_MUSCLES] {
+        &self.muscle_params
+    }
+
+    /// Spike-to-drive settings.
+    pub fn drive_params(&self) -> &DriveParams {
+        &self.drive
+    }
+
+    /// Solver settings.
+    pub fn solver(&self) -> &SolverConfig {
+        &self.solver
+    }
+
+    /// Replaces the solver settings (CLI overrides).
+    pub fn with_solver(mut self, solver: SolverConfig) -> Self {
+        self.solver = solver;
+        self
+    }
+
+    /// Divergence limits.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// Chewing-analysis thresholds.
+    pub fn analysis(&self) -> &crate::chewing::AnalysisParams {
+        &self.analysis
+    }
+
+    /// The external load.
+    pub fn external_load(&self) -> &ExternalLoad {
+        &self.load
+    }
+
+    /// Replaces the external load.
+    pub fn with_load(mut self, load: ExternalLoad) -> Self {
+        self.load = load;
+        self
+    }
+
+    /// The motor neuron type driving each muscle.
+    pub fn innervation(&self) -> &[Option<usize>; N_MUSCLES] {
+        &self.innervation
+    }
+
+    /// FNV-1a hash of the model, geometry and muscle texts.
+    pub fn hash(&self) -> u64 {
+        self.hash
+    }
+
+    /// The integrator chosen by the solver settings.
+    pub fn method(&self) -> Result<AnyMethod, ModelError> {
+        let s = &self.solver;
+        let err = |source| ModelError::Integrator {
+            context: "solver".into(),
+            source,
+        };
+        Ok(match s.integrator {
+            IntegratorKind::Rk4 => AnyMethod::Rk4(Rk4::new(s.dt).map_err(err)?),
+            IntegratorKind::Adaptive => AnyMethod::DormandPrince54(
+                DormandPrince54::new(s.rtol, s.atol)
+                    .map_err(err)?
+                    .with_step_limits(1e-9, s.h_max)
+                    .map_err(err)?,
+            ),
+        })
+    }
+
+    /// The rest state: `Theta_rest`, no activity, each CE at its passive
+    /// equilibrium at its rest length (bisection, then Newton).
+    pub fn rest_state(&self) -> Result<MillState, ModelError> {
+        let mut y = MillState::zeros();
+        let q = *self.skeleton.rest();
+        y.fixed_rows_mut::<10>(0).copy_from(&q);
+        let l = self.skeleton.lengths(&q);
+        for (i, m) in self.muscles.iter().enumerate() {
+            y[LC + i] =
+                m.equilibrium_ce_length(l[i], 0.0)
+                    .map_err(|source| ModelError::Muscle {
+                        file: format!("muscle {}", MUSCLES[i]),
+                        source,
+                    })?;
+        }
+        Ok(y)
+    }
+
+    /// Path tensions (mN) at configuration `q` with CE lengths and activations from `y`.
+    #[inline]
+    fn tensions(&self, lengths: &Lengths, y: &MillState) -> Lengths {
+        let mut f = Lengths::zeros();
+        for i in 0..N_MUSCLES {
+            f[i] = self.muscles[i].tension(lengths[i], y[LC + i]);
+        }
+        for j in 0..N_TISSUES {
+            f[N_MUSCLES + j] = self.tissues[j].tension(lengths[N_MUSCLES + j]);
+        }
+        f
+    }
+
+    /// The total generalised force `J^T F_m + K (Theta - Theta_rest) + T_e` at the
+    /// skeleton configuration `q`, with CE lengths taken from `y` (eqs. 6-8).
+    pub fn total_force(&self, q: &Config, y: &MillState) -> Config {
+        let (l, jac) = self.skeleton.lengths_and_jacobian(q);
+        let f = self.tensions(&l, y);
+        self.skeleton.generalized_force(&jac, &f)
+            + self.skeleton.suspension_force(q)
+            + self.load.generalized_force(&self.skeleton, q)
+    }
+
+    /// Elastic energy of the passive elements at `q` with CE lengths from `y`
+    /// (SE, PE, tissues, suspension, load), mN mm. With CE lengths frozen the
+    /// gradient flow (eq. 8) never increases it.
+    pub fn elastic_energy(&self, q: &Config, y: &MillState) -> f64 {
+        let l = self.skeleton.lengths(q);
+        let mut e = 0.0;
+        for (i, p) in self.skeleton.paths().iter().enumerate() {
+            let u = if i < N_MUSCLES {
+                let m = &self.muscles[i];
+                m.series().energy(l[i] - y[LC + i])
+            } else {
+                self.tissues[i - N_MUSCLES].spring().energy(l[i])
+            };
+            e += p.multiplicity * u;
+        }
+        let k = self.skeleton.suspension_stiffness();
+        let d = q - self.skeleton.rest();
+        e + 0.5 * d.component_mul(&k).dot(&d) + self.load.energy(&self.skeleton, q)
+    }
+
+    /// The ODE system for one motor input: `drives[k]` is the drive of
+    /// neuron type `NEURONS[k]`.
+    pub fn system<'a>(&'a self, drives: &'a [Drive; 7]) -> MillSystem<'a> {
+        let mut used = [usize::MAX; N_MUSCLES];
+        let mut n_used = 0;
+        for ni in self.innervation.iter().flatten() {
+            if !used[..n_used].contains(ni) {
+                used[n_used] = *ni;
+                n_used += 1;
+            }
+        }
+        MillSystem {
+            model: self,
+            drives,
+            used,
+            n_used,
+        }
+    }
+
+    /// Everything observable at one state.
+    pub fn observe(&self, t: f64, y: &MillState, drives: &[Drive; 7]) -> Observation {
+        let q: Config = y.fixed_rows::<10>(0).into_owned();
+        let l = self.skeleton.lengths(&q);
+        let f = self.tensions(&l, y);
+        let cusps = self.skeleton.cusps(&q);
+        Observation {
+            t,
+            theta: q,
+            medial: cusps.medial,
+            lateral: cusps.left,
+            lengths: l,
+            tensions: f,
+            ce: std::array::from_fn(|i| y[LC + i]),
+            activation: std::array::from_fn(|i| y[A + i]),
+            drive: std::array::from_fn(|i| self.innervation[i].map_or(0.0, |n| drives[n].n(t))),
+        }
+    }
+}
+
+/// What one output row shows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Observation {
+    /// Time, s.
+    pub t: f64,
+    /// Configuration (eq. 5).
+    pub theta: Config,
+    /// Medial cusp (world, mm).
+    pub medial: Vector3<f64>,
+    /// Left lateral cusp (world, mm).
+    pub lateral: Vector3<f64>,
+    /// Path lengths, mm.
+    pub lengths: Lengths,
+    /// Path tensions, mN.
+    pub tensions: Lengths,
+    /// CE lengths, mm.
+    pub ce: [f64; N_MUSCLES],
+    /// Activations.
+    pub activation: [f64; N_MUSCLES],
+    /// Drive n(t) of each muscle.
+    pub drive: [f64; N_MUSCLES],
+}
+
+impl Observation {
+    /// Gap between the two lateral cusps, mm (twice the left cusp's distance from the midline).
+    pub fn lateral_gap(&self) -> f64 {
+        2.0 * self.lateral.x
+    }
+
+    /// CSV header matching [`Observation::write_row`].
+    pub fn header() -> String {
+        let mut cols: Vec<String> = vec!["t".into()];
+        cols.extend(ossicle_kin::math::idx::NAMES.iter().map(|s| s.to_string()));
+        cols.extend(
+            [
+                "medial_y",
+                "medial_z",
+                "lateral_x",
+                "lateral_y",
+                "lateral_z",
+            ]
+            .map(String::from),
+        );
+        for m in MUSCLES {
+            for q in ["length", "ce_length", "force", "activation"] {
+                cols.push(format!("{m}_{q}"));
+            }
+        }
+        for t in TISSUES {
+            for q in ["length", "force"] {
+                cols.push(format!("{t}_{q}"));
+            }
+        }
+        cols.join(",")
+    }
+
+    /// Appends the CSV row (no newline).
+    pub fn write_row(&self, out: &mut String) {
+        use std::fmt::Write;
+        let _ = write!(out, "{:?}", self.t);
+        for v in self.theta.iter().chain(
+            [
+                self.medial.y,
+                self.medial.z,
+                self.lateral.x,
+                self.lateral.y,
+                self.lateral.z,
+            ]
+            .iter(),
+        ) {
+            let _ = write!(out, ",{v:?}");
+        }
+        for i in 0..N_MUSCLES {
+            let _ = write!(
+                out,
+                ",{:?},{:?},{:?},{:?}",
+                self.lengths[i], self.ce[i], self.tensions[i], self.activation[i]
+            );
+        }
+        for j in 0..N_TISSUES {
+            let k = N_MUSCLES + j;
+            let _ = write!(out, ",{:?},{:?}", self.lengths[k], self.tensions[k]);
+        }
+    }
+}
+
+/// The model with its motor input: the ODE system that is integrated.
+pub struct MillSystem<'a> {
+    model: &'a MillModel,
+    drives: &'a [Drive; 7],
+    used: [usize; N_MUSCLES],
+    n_used: usize,
+}
+
+impl OdeSystem<N_STATE> for MillSystem<'_> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &MillState) -> MillState {
+        let m = self.model;
+        let q: Config = y.fixed_rows::<10>(0).into_owned();
+        let (l, jac) = m.skeleton.lengths_and_jacobian(&q);
+        let mut n = [0.0; 7];
+        for &k in &self.used[..self.n_used] {
+            n[k] = self.drives[k].n(t);
+        }
+        let mut dy = MillState::zeros();
+        let mut f = Lengths::zeros();
+        for i in 0..N_MUSCLES {
+            let a = y[A + i];
+            let st = m.muscles[i].evaluate(l[i], y[LC + i], a);
+            f[i] = st.tension;
+            dy[LC + i] = -st.shortening_speed;
+            let drive = m.innervation[i].map_or(0.0, |k| n[k]);
+            let (de, da) = m.activation.derivative(y[E + i], a, drive);
+            dy[E + i] = de;
+            dy[A + i] = da;
+        }
+        for j in 0..N_TISSUES {
+            f[N_MUSCLES + j] = m.tissues[j].tension(l[N_MUSCLES + j]);
+        }
+        let total = m.skeleton.generalized_force(&jac, &f)
+            + m.skeleton.suspension_force(&q)
+            + m.load.generalized_force(&m.skeleton, &q);
+        dy.fixed_rows_mut::<10>(0)
+            .copy_from(&m.skeleton.flow(&total));
+        dy
+    }
+}
+
+/// FNV-1a over several texts (a content hash for run records; not cryptographic).
+pub fn fnv1a(parts: &[&str]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in parts {
+        for b in p.bytes().chain(std::iter::once(0xff)) {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h
+}
+
+/// Writes the per-muscle parameter file from a gm1 set and the scaling table
+/// (`thickness` per muscle), using the path lengths at rest of `skeleton`.
+pub fn scaled_muscles(
+    skeleton: &Skeleton,
+    gm1: &HillParams,
+    table: &BTreeMap<String, scaling::ScaleEntry>,
+    table_file: &str,
+) -> Result<BTreeMap<String, HillParams>, ModelError> {
+    let rest = skeleton.lengths(skeleton.rest());
+    if let Some(unknown) = table.keys().find(|k| !MUSCLES.contains(&k.as_str())) {
+        return Err(invalid(table_file, unknown, "(table)", "unknown muscle"));
+    }
+    let mut out = BTreeMap::new();
+    for (i, name) in MUSCLES.iter().enumerate() {
+        let e = table.get(*name).ok_or_else(|| {
+            invalid(
+                table_file,
+                name,
+                "(missing)",
+                "every muscle needs a thickness",
+            )
+        })?;
+        if !(e.thickness.is_finite() && e.thickness > 0.0) {
+            return Err(invalid(
+                table_file,
+                &format!("{name}.thickness"),
+                e.thickness,
+                "must be finite and > 0",
+            ));
+        }
+        debug_assert_eq!(PATH_NAMES[i], *name);
+        out.insert(name.to_string(), scaling::scale(gm1, rest[i], e.thickness));
+    }
+    Ok(out)
+}

@@ -1,0 +1,332 @@
+//! One simulation: a model, a motor input, a duration; observations streamed
+//! to a sink, divergence detected, cycles analysed, a decimated trace kept for
+//! figures. Memory does not grow with the run length beyond the decimated
+//! trace (at most [`TRACE_POINTS`] points) and one row per cycle.
+
+use crate::ModelError;
+use crate::chewing::{ChewingSummary, CuspSample, CycleAnalyser, CycleMetrics, summarise};
+use crate::model::{MillModel, MillState, N_MUSCLES, Observation};
+use crate::quasistatic;
+use activation::Drive;
+use integrator::{IntegratorError, Method, OutputGrid, Stats};
+use serde::Serialize;
+use std::ops::ControlFlow;
+
+/// Most points kept for figures.
+pub const TRACE_POINTS: usize = 4000;
+
+/// A decimated time series for figures.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trace {
+    /// Time, s.
+    pub t: Vec<f64>,
+    /// Medial cusp y, mm.
+    pub medial_y: Vec<f64>,
+    /// Medial cusp z, mm.
+    pub medial_z: Vec<f64>,
+    /// Left lateral cusp x, mm.
+    pub lateral_x: Vec<f64>,
+    /// Left lateral cusp y, mm.
+    pub lateral_y: Vec<f64>,
+    /// Activations, per muscle.
+    pub activation: [Vec<f64>; N_MUSCLES],
+}
+
+impl Trace {
+    fn push(&mut self, o: &Observation) {
+        self.t.push(o.t);
+        self.medial_y.push(o.medial.y);
+        self.medial_z.push(o.medial.z);
+        self.lateral_x.push(o.lateral.x);
+        self.lateral_y.push(o.lateral.y);
+        for (v, a) in self.activation.iter_mut().zip(o.activation) {
+            v.push(a);
+        }
+    }
+}
+
+/// How far the flow lagged the equilibrium (see [`crate::quasistatic`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct LagStats {
+    /// Checks made.
+    pub samples: usize,
+    /// Largest cusp lag, mm.
+    pub max_mm: f64,
+    /// Mean cusp lag, mm.
+    pub mean_mm: f64,
+}
+
+/// Options of one run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunOptions {
+    /// Simulated time, s.
+    pub duration: f64,
+    /// Check the quasi-static lag every this many seconds (`None`: never).
+    pub lag_every: Option<f64>,
+}
+
+/// Where and why a run stopped early.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Divergence {
+    /// Time, s.
+    pub t: f64,
+    /// What went wrong, naming the quantity.
+    pub what: String,
+}
+
+/// The result of a run (complete or not).
+#[derive(Debug, Clone)]
+pub struct RunOutcome {
+    /// Integrator statistics.
+    pub stats: Stats,
+    /// Per-cycle metrics.
+    pub cycles: Vec<CycleMetrics>,
+    /// Means over the steady cycles.
+    pub summary: ChewingSummary,
+    /// Decimated trace for figures.
+    pub trace: Trace,
+    /// Quasi-static lag.
+    pub lag: LagStats,
+    /// Largest cusp excursion from rest over the run, mm (the scale of the motion).
+    pub motion_mm: f64,
+    /// `Some` if the run stopped early.
+    pub divergence: Option<Divergence>,
+    /// Last time reached, s.
+    pub t_end: f64,
+}
+
+/// Runs `model` under `drives` (one per neuron type) from the rest state.
+/// `cycle_starts` cut the run into cycles for the analysis; `sink` receives
+/// every observation (return `Break` to stop, e.g. on a write error);
+/// `progress` receives the fraction done.
+pub fn run(
+    model: &MillModel,
+    drives: &[Drive; 7],
+    cycle_starts: Vec<f64>,
+    opts: &RunOptions,
+    mut sink: impl FnMut(&Observation) -> ControlFlow<()>,
+    mut progress: impl FnMut(f64),
+) -> Result<RunOutcome, ModelError> {
+    if !(opts.duration.is_finite() && opts.duration > 0.0) {
+        return Err(crate::config::invalid(
+            "run",
+            "duration",
+            opts.duration,
+            "must be finite and > 0 (s)",
+        ));
+    }
+    let step = model.solver().output_step;
+    let grid =
+        OutputGrid::new(0.0, opts.duration, step).map_err(|source| ModelError::Integrator {
+            context: "output grid".into(),
+            source,
+        })?;
+    let method = model.method()?;
+    let system = model.system(drives);
+    let y0 = model.rest_state()?;
+    let rest_cusps = model.skeleton().cusps(model.skeleton().rest());
+    let stride = (grid.len() as usize).div_ceil(TRACE_POINTS).max(1);
+    let lag_stride = opts.lag_every.map(|e| ((e / step).round() as u64).max(1));
+
+    let mut analyser = CycleAnalyser::new(cycle_starts, 2.0 * rest_cusps.left.x, *model.analysis());
+    let mut trace = Trace::default();
+    let mut lag = LagStats::default();
+    let mut lag_error: Option<ModelError> = None;
+    let mut divergence: Option<Divergence> = None;
+    let mut motion: f64 = 0.0;
+    let mut k: u64 = 0;
+    let mut t_end = 0.0;
+    let mut last_progress = 0.0;
+    let limits = *model.limits();
+
+    let result = method.integrate(&system, &grid, y0, |t, y: &MillState| {
+        let o = model.observe(t, y, drives);
+        if let Some(what) = check(&o, &limits) {
+            divergence = Some(Divergence { t, what });
+            return ControlFlow::Break(());
+        }
+        t_end = t;
+        motion = motion
+            .max((o.medial - rest_cusps.medial).norm())
+            .max((o.lateral - rest_cusps.left).norm());
+        analyser.push(CuspSample {
+            t,
+            medial_y: o.medial.y,
+            gap: o.lateral_gap(),
+        });
+        if k as usize % stride == 0 {
+            trace.push(&o);
+        }
+        if let Some(ls) = lag_stride {
+            if k % ls == 0 && lag_error.is_none() {
+                match quasistatic::lag(model, y) {
+                    Ok(l) => {
+                        lag.samples += 1;
+                        lag.max_mm = lag.max_mm.max(l);
+                        lag.mean_mm += l;
+                    }
+                    Err(e) => lag_error = Some(e),
+                }
+            }
+        }
+        k += 1;
+        if t - last_progress >= 0.01 * opts.duration {
+            last_progress = t;
+            progress(t / opts.duration);
+        }
+        sink(&o)
+    });
+    if let Some(e) = lag_error {
+        return Err(e);
+    }
+    let stats = match result {
+        Ok(stats) => stats,
+        Err(IntegratorError::Stopped { .. }) => Stats::default(),
+        Err(IntegratorError::NonFinite { t, index }) => {
+            divergence = Some(Divergence {
+                t,
+                what: format!("state component {index} became non-finite"),
+            });
+            Stats::default()
+        }
+        Err(source) => {
+            divergence = Some(Divergence {
+                t: t_end,
+                what: source.to_string(),
+            });
+            Stats::default()
+        }
+    };
+    if lag.samples > 0 {
+        lag.mean_mm /= lag.samples as f64;
+    }
+    progress(1.0);
+    let cycles = analyser.finish();
+    Ok(RunOutcome {
+        stats,
+        summary: summarise(&cycles),
+        cycles,
+        trace,
+        lag,
+        motion_mm: motion,
+        divergence,
+        t_end,
+    })
+}
+
+/// The divergence checks on one observation.
+fn check(o: &Observation, limits: &crate::model::Limits) -> Option<String> {
+    if let Some(i) = o.theta.iter().position(|v| !v.is_finite()) {
+        return Some(format!(
+            "Theta component {} ({}) is non-finite",
+            i,
+            ossicle_kin::math::idx::NAMES[i]
+        ));
+    }
+    for i in 0..ossicle_kin::N_PATHS {
+        if !(o.lengths[i] > 0.0) {
+            return Some(format!(
+                "path {} has length {} mm",
+                ossicle_kin::PATH_NAMES[i],
+                o.lengths[i]
+            ));
+        }
+        if !o.tensions[i].is_finite() {
+            return Some(format!(
+                "path {} has non-finite tension",
+                ossicle_kin::PATH_NAMES[i]
+            ));
+        }
+    }
+    for (i, lc) in o.ce.iter().enumerate() {
+        if !(*lc > 0.0) {
+            return Some(format!(
+                "CE length of {} is {} mm",
+                crate::model::MUSCLES[i],
+                lc
+            ));
+        }
+    }
+    for (name, p) in [("medial cusp", o.medial), ("left lateral cusp", o.lateral)] {
+        for k in 0..3 {
+            if !(p[k] >= limits.cusp_box_min[k] && p[k] <= limits.cusp_box_max[k]) {
+                return Some(format!(
+                    "{name} at ({:.3}, {:.3}, {:.3}) mm left the box {:?} .. {:?} (limits.cusp_box_*)",
+                    p.x, p.y, p.z, limits.cusp_box_min, limits.cusp_box_max
+                ));
+            }
+        }
+    }
+    None
+}
+
+/// The JSON record of one run.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunRecord {
+    /// Crate version.
+    pub version: &'static str,
+    /// Model (with geometry and muscles) hash, FNV-1a, hex.
+    pub model_hash: String,
+    /// Motor input hash, FNV-1a, hex.
+    pub input_hash: String,
+    /// Input name (pattern or spike file).
+    pub input: String,
+    /// `rk4` or `adaptive`.
+    pub integrator: String,
+    /// Simulated time asked for, s.
+    pub duration: f64,
+    /// Time reached, s.
+    pub t_end: f64,
+    /// False when the run stopped early.
+    pub complete: bool,
+    /// Why it stopped early.
+    pub divergence: Option<Divergence>,
+    /// Accepted steps.
+    pub steps: u64,
+    /// Rejected steps.
+    pub rejected: u64,
+    /// Right-hand-side evaluations.
+    pub rhs_evals: u64,
+    /// Wall time of the integration, s.
+    pub wall_time_s: f64,
+    /// Quasi-static lag.
+    pub quasi_static_lag: LagStats,
+    /// Largest cusp excursion from rest, mm.
+    pub motion_mm: f64,
+    /// Means over steady cycles.
+    pub summary: ChewingSummary,
+    /// Every cycle.
+    pub cycles: Vec<CycleMetrics>,
+}
+
+impl RunRecord {
+    /// The record of an outcome.
+    pub fn new(
+        model: &MillModel,
+        input: &str,
+        input_hash: u64,
+        duration: f64,
+        outcome: &RunOutcome,
+        wall_time_s: f64,
+    ) -> Self {
+        Self {
+            version: env!("CARGO_PKG_VERSION"),
+            model_hash: format!("{:016x}", model.hash()),
+            input_hash: format!("{input_hash:016x}"),
+            input: input.to_owned(),
+            integrator: format!("{:?}", model.solver().integrator).to_lowercase(),
+            duration,
+            t_end: outcome.t_end,
+            complete: outcome.divergence.is_none(),
+            divergence: outcome.divergence.clone(),
+            steps: outcome.stats.steps,
+            rejected: outcome.stats.rejected,
+            rhs_evals: outcome.stats.rhs_evals,
+            wall_time_s,
+            quasi_static_lag: outcome.lag,
+            motion_mm: outcome.motion_mm,
+            summary: outcome.summary,
+            cycles: outcome.cycles.clone(),
+        }
+    }
+}
