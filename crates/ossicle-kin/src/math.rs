@@ -126,32 +126,77 @@ pub fn c<T: RealField>(x: f64) -> T {
     T::from_subset(&x)
 }
 
-/// Rotation about x by `a`.
-#[inline]
-pub fn rot_x<T: RealField + Copy>(a: T) -> Matrix3<T> {
-    let (s, co) = a.sin_cos();
-    let (o, l) = (T::zero(), T::one());
-    Matrix3::new(l, o, o, o, co, -s, o, s, co)
-}
-
-/// Rotation about y by `a`.
-#[inline]
-pub fn rot_y<T: RealField + Copy>(a: T) -> Matrix3<T> {
-    let (s, co) = a.sin_cos();
-    let (o, l) = (T::zero(), T::one());
-    Matrix3::new(co, o, s, o, l, o, -s, o, co)
-}
-
-/// Rotation about z by `a`.
-#[inline]
-pub fn rot_z<T: RealField + Copy>(a: T) -> Matrix3<T> {
-    let (s, co) = a.sin_cos();
-    let (o, l) = (T::zero(), T::one());
-    Matrix3::new(co, -s, o, s, co, o, o, o, l)
-}
-
 /// The mirror image through the midline (x -> -x).
 #[inline]
 pub fn mirror<T: RealField + Copy>(p: &Vector3<T>) -> Vector3<T> {
     Vector3::new(-p.x, p.y, p.z)
+}
+
+/// `(sin x, cos x)` for `f64` without libm calls: Cody-Waite reduction to
+/// `[-pi/4, pi/4]` (fdlibm's split of pi/2, exact for the multiples used) and
+/// fdlibm's minimax kernels there (degree 13 for sin, 14 for cos; within a
+/// few ulp of the correctly rounded value, see the property test).
+/// Arguments beyond `|x| > 1e5` fall back to the standard library. Used on
+/// the hot path ([`crate::Skeleton::lengths_and_jacobian`]).
+// The constants are fdlibm's, digit for digit.
+#[allow(clippy::excessive_precision)]
+#[inline(always)]
+pub fn fast_sin_cos(x: f64) -> (f64, f64) {
+    if !(x.abs() < 1e5) {
+        return x.sin_cos();
+    }
+    // pi/2 = PIO2_1 + PIO2_1T; PIO2_1 has 33 significant bits, so k * PIO2_1 is exact.
+    const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;
+    const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
+    const S: [f64; 6] = [
+        -1.666_666_666_666_663_243_48e-1,
+        8.333_333_333_322_489_461_24e-3,
+        -1.984_126_982_985_794_931_34e-4,
+        2.755_731_370_707_006_767_89e-6,
+        -2.505_076_025_340_686_341_95e-8,
+        1.589_690_995_211_550_102_21e-10,
+    ];
+    const C: [f64; 6] = [
+        4.166_666_666_666_660_190_37e-2,
+        -1.388_888_888_887_410_957_49e-3,
+        2.480_158_728_947_672_941_78e-5,
+        -2.755_731_435_139_066_330_35e-7,
+        2.087_572_321_298_174_827_90e-9,
+        -1.135_964_755_778_819_482_65e-11,
+    ];
+    // Round to nearest by truncating a half-shifted value: plain SSE2, no libm call.
+    let t = x * std::f64::consts::FRAC_2_PI;
+    let k = (t + if t >= 0.0 { 0.5 } else { -0.5 }) as i64;
+    let kf = k as f64;
+    let r = (x - kf * PIO2_1) - kf * PIO2_1T;
+    let z = r * r;
+    let s = r + r * z * (S[0] + z * (S[1] + z * (S[2] + z * (S[3] + z * (S[4] + z * S[5])))));
+    let c = 1.0 - 0.5 * z
+        + z * z * (C[0] + z * (C[1] + z * (C[2] + z * (C[3] + z * (C[4] + z * C[5])))));
+    match k & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// `Rx(a) Ry(b) Rz(c)` from the sines and cosines of the three angles.
+#[inline]
+pub fn rot_xyz<T: RealField + Copy>(
+    (sx, cx): (T, T),
+    (sy, cy): (T, T),
+    (sz, cz): (T, T),
+) -> Matrix3<T> {
+    Matrix3::new(
+        cy * cz,
+        -cy * sz,
+        sy,
+        sx * sy * cz + cx * sz,
+        cx * cz - sx * sy * sz,
+        -sx * cy,
+        sx * sz - cx * sy * cz,
+        cx * sy * sz + sx * cz,
+        cx * cy,
+    )
 }

@@ -6,7 +6,7 @@ use crate::error::invalid;
 use crate::geometry::{
     GeometryConfig, Mobility, PathGeom, Suspension, check_path_names, finite3, positive,
 };
-use crate::math::{Body, Config, DOF, N_PATHS, PATH_NAMES, c, idx, mirror, rot_x, rot_y, rot_z};
+use crate::math::{Body, Config, DOF, N_PATHS, PATH_NAMES, c, fast_sin_cos, idx, mirror, rot_xyz};
 use nalgebra::{Matrix3, RealField, SMatrix, SVector, Vector3};
 use num_dual::{DualSVec64, jacobian};
 
@@ -26,7 +26,7 @@ pub struct Poses<T: RealField + Copy> {
 
 impl<T: RealField + Copy> Poses<T> {
     /// World position of a point given in `body`'s coordinates.
-    #[inline]
+    #[inline(always)]
     pub fn point(&self, body: Body, local: &Vector3<f64>) -> Vector3<T> {
         let i = body.index();
         self.origin[i] + self.rot[i] * local.map(c::<T>)
@@ -188,12 +188,26 @@ impl Skeleton {
     /// Poses of all bodies at configuration `q` (generic over the scalar so
     /// that dual numbers give exact derivatives).
     pub fn poses<T: RealField + Copy>(&self, q: &Config<T>) -> Poses<T> {
+        self.poses_from_trig(q, std::array::from_fn(|i| q[2 + i].sin_cos()))
+    }
+
+    /// [`Skeleton::poses`] for `f64` with the fast sine and cosine.
+    #[inline]
+    pub fn poses_fast(&self, q: &Config) -> Poses<f64> {
+        self.poses_from_trig(q, std::array::from_fn(|i| fast_sin_cos(q[2 + i])))
+    }
+
+    /// Poses from the translations in `q` and `(sin, cos)` of its eight angles.
+    #[inline(always)]
+    fn poses_from_trig<T: RealField + Copy>(&self, q: &Config<T>, sc: [(T, T); 8]) -> Poses<T> {
+        let a = |i: usize| sc[i - 2];
+        let one = (T::zero(), T::one());
         let o1 = Vector3::new(T::zero(), q[idx::Y0], q[idx::Z0]);
-        let r1 = rot_x(q[idx::THETA1]);
-        let r2 = rot_x(q[idx::THETA2]);
-        let r3 = rot_x(q[idx::THETA3]);
-        let r4 = rot_x(q[idx::THETA4]) * rot_y(q[idx::PHI4]) * rot_z(q[idx::PSI4]);
-        let r5 = rot_x(q[idx::THETA5]) * rot_y(q[idx::PHI5]);
+        let r1 = rot_xyz(a(idx::THETA1), one, one);
+        let r2 = rot_xyz(a(idx::THETA2), one, one);
+        let r3 = rot_xyz(a(idx::THETA3), one, one);
+        let r4 = rot_xyz(a(idx::THETA4), a(idx::PHI4), a(idx::PSI4));
+        let r5 = rot_xyz(a(idx::THETA5), a(idx::PHI5), one);
         let o3 = o1 + r2 * self.j23.map(c::<T>);
         let o4 = o3 + r3 * self.j34.map(c::<T>);
         let o5 = o4 + r4 * self.j45.map(c::<T>);
@@ -226,13 +240,12 @@ impl Skeleton {
     /// point (or to the next joint of the chain, for pieces further out).
     /// [`Skeleton::lengths_and_jacobian_ad`] is the dual-number reference.
     pub fn lengths_and_jacobian(&self, q: &Config) -> (Lengths, Jacobian) {
-        let poses = self.poses(q);
-        let axes = Self::axes(q);
+        let (poses, axes) = self.poses_and_axes(q);
         let mut lengths = Lengths::zeros();
         let mut jac = Jacobian::zeros();
         for (i, path) in self.paths.iter().enumerate() {
-            let (l, row) = distance_gradient(&poses, &axes, path.from, path.to);
-            lengths[i] = l;
+            let mut row = [0.0; DOF];
+            lengths[i] = distance_gradient(&poses, &axes, &path.from, &path.to, &mut row);
             for (k, v) in row.iter().enumerate() {
                 jac[(i, k)] = *v;
             }
@@ -250,25 +263,41 @@ impl Skeleton {
     /// Distance between the medial and the left lateral cusp, mm, and its
     /// gradient in `Theta`.
     pub fn cusp_gap(&self, q: &Config) -> (f64, [f64; DOF]) {
-        distance_gradient(
-            &self.poses(q),
-            &Self::axes(q),
-            (Body::P3, self.cusp_medial),
-            (Body::P4, self.cusp_lateral),
-        )
+        let (poses, axes) = self.poses_and_axes(q);
+        let mut row = [0.0; DOF];
+        let gap = distance_gradient(
+            &poses,
+            &axes,
+            &(Body::P3, self.cusp_medial),
+            &(Body::P4, self.cusp_lateral),
+            &mut row,
+        );
+        (gap, row)
     }
 
-    /// The world rotation axis of each coordinate (zero for the translations).
-    fn axes(q: &Config) -> [Vector3<f64>; DOF] {
-        let ex = Vector3::x();
-        let rx4 = rot_x(q[idx::THETA4]);
-        let mut axes = [ex; DOF];
+    /// The world rotation axis of each coordinate (zero for the translations):
+    /// e_x for every theta, `Rx(theta4) e_y` for phi4, `Rx(theta4) Ry(phi4) e_z`
+    /// (the third column of R4) for psi4, `Rx(theta5) e_y` for phi5.
+    fn axes(poses: &Poses<f64>, sc: &[(f64, f64); 8]) -> [Vector3<f64>; DOF] {
+        let (s4, c4) = sc[idx::THETA4 - 2];
+        let (s5, c5) = sc[idx::THETA5 - 2];
+        let mut axes = [Vector3::x(); DOF];
         axes[idx::Y0] = Vector3::zeros();
         axes[idx::Z0] = Vector3::zeros();
-        axes[idx::PHI4] = rx4 * Vector3::y();
-        axes[idx::PSI4] = rx4 * rot_y(q[idx::PHI4]) * Vector3::z();
-        axes[idx::PHI5] = rot_x(q[idx::THETA5]) * Vector3::y();
+        axes[idx::PHI4] = Vector3::new(0.0, c4, s4);
+        axes[idx::PSI4] = poses.rot[Body::P4.index()].column(2).into_owned();
+        axes[idx::PHI5] = Vector3::new(0.0, c5, s5);
         axes
+    }
+
+    /// Poses and rotation axes at `q`, with the fast sine and cosine.
+    #[inline(always)]
+    fn poses_and_axes(&self, q: &Config) -> (Poses<f64>, [Vector3<f64>; DOF]) {
+        let f = |i: usize| fast_sin_cos(q[i]);
+        let sc = [f(2), f(3), f(4), f(5), f(6), f(7), f(8), f(9)];
+        let poses = self.poses_from_trig(q, sc);
+        let axes = Self::axes(&poses, &sc);
+        (poses, axes)
     }
 
     /// Cusp positions at `q`.
@@ -348,27 +377,31 @@ impl Skeleton {
     }
 }
 
-/// Distance between two body points and its gradient in `Theta`.
-#[inline]
+/// Distance between two body points and its gradient in `Theta` (into `row`).
+#[inline(always)]
 fn distance_gradient(
     poses: &Poses<f64>,
     axes: &[Vector3<f64>; DOF],
-    a: (Body, Vector3<f64>),
-    b: (Body, Vector3<f64>),
-) -> (f64, [f64; DOF]) {
+    a: &(Body, Vector3<f64>),
+    b: &(Body, Vector3<f64>),
+    row: &mut [f64; DOF],
+) -> f64 {
     let pa = poses.point(a.0, &a.1);
     let pb = poses.point(b.0, &b.1);
     let d = pb - pa;
     let l = d.norm();
-    let u = d / l;
-    let mut row = [0.0; DOF];
-    add_end(&mut row, poses, axes, b.0, &pb, &u, 1.0);
-    add_end(&mut row, poses, axes, a.0, &pa, &u, -1.0);
-    (l, row)
+    let u = d * (1.0 / l);
+    add_end(row, poses, axes, b.0, &pb, &u, 1.0);
+    add_end(row, poses, axes, a.0, &pa, &u, -1.0);
+    l
 }
 
 /// Adds `sign * u . dp/dq` for a point `p` on `body` to a Jacobian row.
-#[inline]
+///
+/// `u . (axis x lever) = axis . (lever x u)`; for the x axis (every theta)
+/// that is one component of `lever x u`, and P4's three angles (P5's two)
+/// share one lever, so each cross product is formed once.
+#[inline(always)]
 fn add_end(
     row: &mut [f64; DOF],
     poses: &Poses<f64>,
@@ -383,27 +416,31 @@ fn add_end(
     }
     let o = &poses.origin;
     let (o1, o3, o4, o5) = (o[1], o[3], o[4], o[5]);
-    row[idx::Y0] += sign * u.y;
-    row[idx::Z0] += sign * u.z;
-    let mut turn = |k: usize, lever: Vector3<f64>| row[k] += sign * axes[k].dot(&lever.cross(u));
+    let su = u * sign;
+    // e_x . (lever x su)
+    let ex = |l: Vector3<f64>| l.y * su.z - l.z * su.y;
+    row[idx::Y0] += su.y;
+    row[idx::Z0] += su.z;
     match body {
         Body::Carapace => {}
-        Body::P1 => turn(idx::THETA1, p - o1),
-        Body::P2 => turn(idx::THETA2, p - o1),
+        Body::P1 => row[idx::THETA1] += ex(p - o1),
+        Body::P2 => row[idx::THETA2] += ex(p - o1),
         Body::P3 => {
-            turn(idx::THETA2, o3 - o1);
-            turn(idx::THETA3, p - o3);
+            row[idx::THETA2] += ex(o3 - o1);
+            row[idx::THETA3] += ex(p - o3);
         }
         Body::P4 | Body::P5 => {
-            turn(idx::THETA2, o3 - o1);
-            turn(idx::THETA3, o4 - o3);
+            row[idx::THETA2] += ex(o3 - o1);
+            row[idx::THETA3] += ex(o4 - o3);
             let lever4 = if body == Body::P4 { p - o4 } else { o5 - o4 };
-            for k in [idx::THETA4, idx::PHI4, idx::PSI4] {
-                turn(k, lever4);
-            }
+            let m4 = lever4.cross(&su);
+            row[idx::THETA4] += m4.x;
+            row[idx::PHI4] += axes[idx::PHI4].dot(&m4);
+            row[idx::PSI4] += axes[idx::PSI4].dot(&m4);
             if body == Body::P5 {
-                turn(idx::THETA5, p - o5);
-                turn(idx::PHI5, p - o5);
+                let m5 = (p - o5).cross(&su);
+                row[idx::THETA5] += m5.x;
+                row[idx::PHI5] += axes[idx::PHI5].dot(&m5);
             }
         }
     }

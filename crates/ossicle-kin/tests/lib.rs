@@ -142,6 +142,25 @@ proptest! {
     }
 
     #[test]
+    fn fast_sine_and_cosine_match_the_standard_library(x in -1e5..1e5f64, small in -4.0..4.0f64) {
+        for v in [x, small] {
+            let (s, c) = ossicle_kin::math::fast_sin_cos(v);
+            prop_assert!((s - v.sin()).abs() <= 4e-16 * (1.0 + v.abs() * 1e-11) + 2.0 * f64::EPSILON * v.sin().abs(), "sin {}: {} vs {}", v, s, v.sin());
+            prop_assert!((c - v.cos()).abs() <= 4e-16 * (1.0 + v.abs() * 1e-11) + 2.0 * f64::EPSILON * v.cos().abs(), "cos {}: {} vs {}", v, c, v.cos());
+        }
+    }
+
+    #[test]
+    fn fast_poses_equal_the_generic_poses(q in config_in_range()) {
+        let skel = shipped();
+        let (a, b) = (skel.poses(&q), skel.poses_fast(&q));
+        for i in 0..6 {
+            prop_assert!((a.origin[i] - b.origin[i]).amax() < 1e-14);
+            prop_assert!((a.rot[i] - b.rot[i]).amax() < 1e-15);
+        }
+    }
+
+    #[test]
     fn path_lengths_stay_positive(q in config_in_range()) {
         let skel = shipped();
         prop_assert!(skel.lengths(&q).iter().all(|l| *l > 0.1));
