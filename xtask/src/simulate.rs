@@ -36,6 +36,12 @@ pub struct Args {
     /// RK4 step, s [default: the model's].
     #[arg(long)]
     dt: Option<f64>,
+    /// Adaptive integrator: relative tolerance [default: the model's].
+    #[arg(long)]
+    rtol: Option<f64>,
+    /// Adaptive integrator: absolute tolerance [default: the model's].
+    #[arg(long)]
+    atol: Option<f64>,
     /// Interval between CSV rows, s [default: the model's].
     #[arg(long)]
     output_step: Option<f64>,
@@ -102,7 +108,18 @@ fn load_model(args: &Args) -> Result<MillModel> {
     if let Some(s) = args.output_step {
         solver.output_step = s;
     }
-    for (name, v) in [("--dt", solver.dt), ("--output-step", solver.output_step)] {
+    if let Some(v) = args.rtol {
+        solver.rtol = v;
+    }
+    if let Some(v) = args.atol {
+        solver.atol = v;
+    }
+    for (name, v) in [
+        ("--dt", solver.dt),
+        ("--output-step", solver.output_step),
+        ("--rtol", solver.rtol),
+        ("--atol", solver.atol),
+    ] {
         if !(v.is_finite() && v > 0.0) {
             bail!("{name} must be a positive number of seconds, not {v}");
         }

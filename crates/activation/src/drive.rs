@@ -5,42 +5,66 @@ use serde::{Deserialize, Serialize};
 
 /// How spike times become a normalised firing frequency.
 ///
-/// Each spike contributes a unit-area alpha kernel `K(s) = s / tau^2 exp(-s / tau)`
-/// (causal, continuous, peaking `tau` after the spike), so that a regular
-/// train at `f` Hz has mean rate `f`; the rate is averaged over the cells of
-/// the group and divided by the reference frequency:
-/// `n(t) = sum_k K(t - t_k) / (cells * f_ref)`.
+/// Each spike contributes a unit-area gamma kernel of order `k`,
+/// `K(s) = s^(k-1) exp(-s / tau) / (tau^k (k-1)!)` for `s >= 0` (causal;
+/// `k = 2` is the alpha kernel; order `k` is `k - 2` times continuously
+/// differentiable at the spike, which lets adaptive integrators take long
+/// steps across spikes), so that a regular train at `f` Hz has mean rate `f`.
+/// The rate is averaged over the cells of the group and divided by the
+/// reference frequency: `n(t) = sum_j K(t - t_j) / (cells * f_ref)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DriveParams {
     /// Reference frequency at which `n = 1`, Hz.
     pub f_ref_hz: f64,
-    /// Time constant `tau` of the rate kernel, s.
+    /// Time constant `tau` of the rate kernel, s (the kernel peaks at `(k-1) tau`).
     pub kernel_tau: f64,
+    /// Order `k` of the gamma kernel, 1 to [`MAX_KERNEL_ORDER`] (default 2, the alpha kernel).
+    #[serde(default = "alpha_order")]
+    pub kernel_order: usize,
 }
 
+fn alpha_order() -> usize {
+    2
+}
+
+/// Largest kernel order.
+pub const MAX_KERNEL_ORDER: usize = 8;
+
 impl DriveParams {
-    /// Checks both values are positive and finite.
+    /// Checks both values are positive and finite and the order in range.
     pub fn validate(&self) -> Result<(), ActivationError> {
         positive("drive.f_ref_hz", self.f_ref_hz)?;
-        positive("drive.kernel_tau", self.kernel_tau)
+        positive("drive.kernel_tau", self.kernel_tau)?;
+        if !(1..=MAX_KERNEL_ORDER).contains(&self.kernel_order) {
+            return Err(ActivationError::InvalidParameter {
+                name: "drive.kernel_order".into(),
+                value: self.kernel_order as f64,
+                rule: "must be an integer from 1 to 8",
+            });
+        }
+        Ok(())
     }
 }
 
 /// `n(t)` from the spikes of one or more cells (see [`DriveParams`]).
 ///
-/// Evaluation is O(log spikes) and allocation-free: the kernel sums are kept
-/// as running sums at each spike, so `n(t)` needs only the last spike before `t`.
+/// Evaluation is O(log spikes) and allocation-free: with `D_i = t_j - t_i`
+/// for the spikes up to the last one `t_j` before `t`, the moments
+/// `M_q = sum_i D_i^q exp(-D_i / tau)`, `q < k`, are kept at every spike, and
+/// `sum_i (t - t_i)^(k-1) exp(-(t - t_i)/tau) = exp(-d/tau) sum_q C(k-1, q) d^(k-1-q) M_q`
+/// with `d = t - t_j`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpikeDrive {
     /// All spikes of the group, sorted.
     times: Vec<f64>,
-    /// `S0_j = sum_{k<=j} exp(-(t_j - t_k)/tau)`.
-    s0: Vec<f64>,
-    /// `S1_j = sum_{k<=j} (t_j - t_k) exp(-(t_j - t_k)/tau)`.
-    s1: Vec<f64>,
+    /// `order` moments per spike, row-major.
+    moments: Vec<f64>,
+    order: usize,
+    /// Binomial coefficients `C(k-1, q)`.
+    binom: [f64; MAX_KERNEL_ORDER],
     inv_tau: f64,
-    /// `1 / (tau^2 cells f_ref)`.
+    /// `1 / (tau^k (k-1)! cells f_ref)`.
     scale: f64,
 }
 
@@ -48,36 +72,53 @@ impl SpikeDrive {
     /// The drive of a group of cells (all cells of one neuron type, say).
     pub fn new(cells: &[&SpikeTrain], params: &DriveParams) -> Result<Self, ActivationError> {
         params.validate()?;
+        let k = params.kernel_order;
         let mut times: Vec<f64> = cells
             .iter()
             .flat_map(|c| c.times().iter().copied())
             .collect();
         times.sort_by(f64::total_cmp);
         let inv_tau = 1.0 / params.kernel_tau;
-        let mut s0 = Vec::with_capacity(times.len());
-        let mut s1 = Vec::with_capacity(times.len());
-        let (mut a0, mut a1, mut prev) = (0.0f64, 0.0f64, f64::NEG_INFINITY);
+        let binomial = |n: usize, r: usize| -> f64 {
+            (0..r).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
+        };
+        let mut moments = Vec::with_capacity(times.len() * k);
+        let mut prev_m = [0.0f64; MAX_KERNEL_ORDER];
+        let mut prev_t = f64::NEG_INFINITY;
         for &t in &times {
-            let d = t - prev;
-            let decay = if d.is_finite() {
-                (-d * inv_tau).exp()
-            } else {
-                0.0
-            };
-            let shift = if d.is_finite() { d * a0 } else { 0.0 };
-            a1 = decay * (a1 + shift);
-            a0 = 1.0 + decay * a0;
-            s0.push(a0);
-            s1.push(a1);
-            prev = t;
+            let delta = t - prev_t;
+            let mut m = [0.0f64; MAX_KERNEL_ORDER];
+            if delta.is_finite() {
+                let decay = (-delta * inv_tau).exp();
+                for (q, mq) in m.iter_mut().enumerate().take(k) {
+                    // sum_r C(q, r) delta^(q-r) M_r(previous)
+                    let mut acc = 0.0;
+                    let mut dpow = 1.0;
+                    for r in (0..=q).rev() {
+                        acc += binomial(q, r) * dpow * prev_m[r];
+                        dpow *= delta;
+                    }
+                    *mq = decay * acc;
+                }
+            }
+            m[0] += 1.0;
+            moments.extend_from_slice(&m[..k]);
+            prev_m = m;
+            prev_t = t;
         }
+        let factorial: f64 = (1..k).map(|i| i as f64).product();
         let n_cells = cells.len().max(1) as f64;
+        let mut binom = [0.0; MAX_KERNEL_ORDER];
+        for (q, b) in binom.iter_mut().enumerate().take(k) {
+            *b = binomial(k - 1, q);
+        }
         Ok(Self {
             times,
-            s0,
-            s1,
+            moments,
+            order: k,
+            binom,
             inv_tau,
-            scale: inv_tau * inv_tau / (n_cells * params.f_ref_hz),
+            scale: inv_tau.powi(k as i32) / (factorial * n_cells * params.f_ref_hz),
         })
     }
 
@@ -90,7 +131,14 @@ impl SpikeDrive {
         }
         let j = j - 1;
         let d = t - self.times[j];
-        self.scale * (-d * self.inv_tau).exp() * (self.s1[j] + d * self.s0[j])
+        let k = self.order;
+        let m = &self.moments[j * k..j * k + k];
+        // sum_q C(k-1, q) d^(k-1-q) M_q, by Horner in d from q = 0 upward.
+        let mut acc = 0.0;
+        for (b, mq) in self.binom.iter().zip(m) {
+            acc = acc * d + b * mq;
+        }
+        self.scale * (-d * self.inv_tau).exp() * acc
     }
 
     /// The spikes of the group, sorted, s.

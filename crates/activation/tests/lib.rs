@@ -13,6 +13,7 @@ use std::ops::ControlFlow;
 const DRIVE: DriveParams = DriveParams {
     f_ref_hz: 20.0,
     kernel_tau: 0.05,
+    kernel_order: 2,
 };
 
 #[test]
@@ -28,10 +29,51 @@ fn one_spike_gives_the_alpha_kernel() {
 }
 
 #[test]
+fn one_spike_gives_the_gamma_kernel_of_any_order() {
+    let train = SpikeTrain::new("test", vec![0.5, 0.56]).unwrap();
+    for k in 1..=8usize {
+        let p = DriveParams {
+            kernel_order: k,
+            kernel_tau: 0.02,
+            ..DRIVE
+        };
+        let d = SpikeDrive::new(&[&train], &p).unwrap();
+        let fact: f64 = (1..k).map(|i| i as f64).product();
+        let kernel = |s: f64| {
+            if s < 0.0 {
+                0.0
+            } else {
+                s.powi(k as i32 - 1) * (-s / 0.02f64).exp() / (0.02f64.powi(k as i32) * fact)
+            }
+        };
+        for t in [0.52, 0.57, 0.6, 0.9] {
+            let exact = (kernel(t - 0.5) + kernel(t - 0.56)) / 20.0;
+            assert!(
+                (d.n(t) - exact).abs() < 1e-10 * (1.0 + exact),
+                "k = {k}, t = {t}: {} vs {exact}",
+                d.n(t)
+            );
+        }
+    }
+    let bad = DriveParams {
+        kernel_order: 0,
+        ..DRIVE
+    };
+    assert!(SpikeDrive::new(&[&train], &bad).is_err());
+}
+
+#[test]
 fn regular_train_has_mean_drive_frequency_over_reference() {
-    for f in [5.0, 10.0, 20.0, 40.0] {
+    for (f, k) in [(5.0, 2), (10.0, 2), (20.0, 5), (40.0, 5)] {
         let train = SpikeTrain::regular(0.0, 20.0, f).unwrap();
-        let d = SpikeDrive::new(&[&train], &DRIVE).unwrap();
+        let d = SpikeDrive::new(
+            &[&train],
+            &DriveParams {
+                kernel_order: k,
+                ..DRIVE
+            },
+        )
+        .unwrap();
         // Average over whole periods well inside the train.
         let (t0, periods, samples) = (10.0, 20, 4000);
         let span = periods as f64 / f;
