@@ -1,5 +1,6 @@
-//! Tests of the facade: the isometric experiment.
+//! Tests of the facade: the isometric experiment and the full mill model.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 mod isometric;
+mod mill;

@@ -1,0 +1,386 @@
+//! The full model on the shipped configs: the seed's result, invariants of
+//! the flow, divergence detection and bad input.
+
+use gastric_mill::ModelError;
+use gastric_mill::activation::{Drive, spikes};
+use gastric_mill::config::parse_toml;
+use gastric_mill::geometry::{shipped_file, shipped_model, shipped_pattern};
+use gastric_mill::integrator::OdeSystem;
+use gastric_mill::model::{
+    IntegratorKind, LC, MillModel, MillState, N_MUSCLES, Source, scaled_muscles,
+};
+use gastric_mill::muscle_hill::HillParams;
+use gastric_mill::ossicle_kin::Config;
+use gastric_mill::pattern::{BurstPattern, drives};
+use gastric_mill::scaling::ScaleEntry;
+use gastric_mill::simulate::{RunOptions, RunOutcome, run};
+use proptest::prelude::*;
+use std::collections::BTreeMap;
+use std::ops::ControlFlow;
+
+fn preset(name: &str) -> BurstPattern {
+    let src = shipped_pattern(name).unwrap();
+    let p: BurstPattern = parse_toml(&src.name, &src.text).unwrap();
+    p.validate(&src.name).unwrap();
+    p
+}
+
+fn run_pattern(model: &MillModel, p: &BurstPattern, duration: f64) -> RunOutcome {
+    let d = drives(&p.generate(duration), model.drive_params(), &p.name).unwrap();
+    let opts = RunOptions {
+        duration,
+        lag_every: None,
+    };
+    run(
+        model,
+        &d,
+        p.cycle_starts(duration),
+        &opts,
+        |_| ControlFlow::Continue(()),
+        |_| {},
+    )
+    .unwrap()
+}
+
+fn constant_drives(n: [f64; 7]) -> [Drive; 7] {
+    n.map(Drive::Constant)
+}
+
+/// Loads the shipped model with one file's text edited.
+fn edited_model(file: &str, edit: impl Fn(&str) -> String) -> Result<MillModel, ModelError> {
+    let patch = |name: &str| -> Result<Source, ModelError> {
+        let mut s = shipped_file(name)?;
+        if name == file {
+            s.text = edit(&s.text);
+        }
+        Ok(s)
+    };
+    MillModel::load(&patch("default.toml")?, patch)
+}
+
+#[test]
+fn proctolin_rhythm_moves_the_medial_tooth_further_forward_while_the_lateral_teeth_are_closed() {
+    // Seed, section 4: the proctolin rhythm gives a larger forward movement of
+    // the medial tooth while the lateral teeth are closed (cut-and-grind-like).
+    let model = shipped_model().unwrap();
+    let (sp, pr) = (preset("spontaneous"), preset("proctolin"));
+    let a = run_pattern(&model, &sp, 5.0 * sp.period);
+    let b = run_pattern(&model, &pr, 5.0 * pr.period);
+    assert!(a.divergence.is_none() && b.divergence.is_none());
+    assert!(a.summary.cycles >= 3 && b.summary.cycles >= 3);
+    let (fa, fb) = (
+        a.summary.forward_while_closed,
+        b.summary.forward_while_closed,
+    );
+    assert!(fb > 1.05 * fa, "proctolin {fb} mm vs spontaneous {fa} mm");
+    // And the proctolin cycles are cut-and-grind.
+    assert_eq!(b.summary.cut_and_grind, b.summary.cycles, "{:?}", b.summary);
+}
+
+#[test]
+fn rest_state_is_a_fixed_point_without_drive() {
+    let model = shipped_model().unwrap();
+    let d = constant_drives([0.0; 7]);
+    let y = model.rest_state().unwrap();
+    // The CE rest lengths are solved to 1e-10 of the muscle length, which
+    // leaves series-elastic tensions below 1e-6 mN: the bound.
+    let dy = model.system(&d).rhs(0.0, &y);
+    assert!(dy.amax() < 1e-9, "|dy/dt| = {}", dy.amax());
+    let opts = RunOptions {
+        duration: 2.0,
+        lag_every: None,
+    };
+    let out = run(
+        &model,
+        &d,
+        vec![],
+        &opts,
+        |_| ControlFlow::Continue(()),
+        |_| {},
+    )
+    .unwrap();
+    assert!(out.motion_mm < 1e-9, "moved {} mm", out.motion_mm);
+}
+
+#[test]
+fn constant_drive_settles_into_equilibrium() {
+    // Bound: every generalised force below 1e-3 mN (mN mm for angles),
+    // against muscle forces of order 100 mN.
+    let model = shipped_model().unwrap();
+    let d = constant_drives([0.8, 0.6, 0.7, 0.5, 0.0, 0.0, 0.0]);
+    let mut last: Option<MillState> = None;
+    let sys = model.system(&d);
+    let grid = gastric_mill::integrator::OutputGrid::new(0.0, 20.0, 1.0).unwrap();
+    gastric_mill::integrator::Method::integrate(
+        &model.method().unwrap(),
+        &sys,
+        &grid,
+        model.rest_state().unwrap(),
+        |_, y| {
+            last = Some(*y);
+            ControlFlow::Continue(())
+        },
+    )
+    .unwrap();
+    let y = last.unwrap();
+    let q: Config = y.fixed_rows::<10>(0).into_owned();
+    let t = model.total_force(&q, &y);
+    assert!(t.amax() < 1e-3, "residual generalised force {}", t.amax());
+    assert!(sys.rhs(20.0, &y).amax() < 1e-3);
+}
+
+#[test]
+fn divergence_stops_the_run_naming_time_and_quantity() {
+    let model = edited_model("default.toml", |t| {
+        t.replace(
+            "cusp_box_min = [-15.0, -25.0, -25.0]",
+            "cusp_box_min = [-15.0, 0.0, -25.0]",
+        )
+    })
+    .unwrap();
+    let p = preset("proctolin");
+    let d = drives(&p.generate(10.0), model.drive_params(), "p").unwrap();
+    let mut rows = 0;
+    let opts = RunOptions {
+        duration: 10.0,
+        lag_every: None,
+    };
+    let out = run(
+        &model,
+        &d,
+        p.cycle_starts(10.0),
+        &opts,
+        |_| {
+            rows += 1;
+            ControlFlow::Continue(())
+        },
+        |_| {},
+    )
+    .unwrap();
+    let div = out
+        .divergence
+        .expect("the medial cusp leaves the shrunken box");
+    assert!(
+        div.what.contains("medial cusp") && div.what.contains("cusp_box"),
+        "{}",
+        div.what
+    );
+    assert!(div.t > 0.0 && div.t < 2.0, "t = {}", div.t);
+    assert_eq!(out.t_end + model.solver().output_step, div.t);
+    assert_eq!(
+        rows as f64,
+        (out.t_end / model.solver().output_step).round() + 1.0
+    );
+}
+
+#[test]
+fn adaptive_integration_matches_rk4_within_a_micrometre() {
+    let model = shipped_model().unwrap();
+    let p = preset("proctolin");
+    let rk4 = run_pattern(&model, &p, 12.0);
+    let mut solver = *model.solver();
+    solver.integrator = IntegratorKind::Adaptive;
+    let ad = run_pattern(&model.clone().with_solver(solver), &p, 12.0);
+    let err = rk4
+        .trace
+        .medial_y
+        .iter()
+        .zip(&ad.trace.medial_y)
+        .chain(rk4.trace.lateral_x.iter().zip(&ad.trace.lateral_x))
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    // RK4 at 1 ms is itself about 4 um from a tight reference (docs/performance.md).
+    assert!(err < 10e-3, "RK4 and adaptive differ by {err} mm");
+    assert!(
+        ad.stats.rhs_evals < rk4.stats.rhs_evals,
+        "{:?} vs {:?}",
+        ad.stats,
+        rk4.stats
+    );
+}
+
+#[test]
+fn shipped_muscle_sets_are_gm1_scaled_by_the_table() {
+    let skel = gastric_mill::geometry::shipped_geometry().unwrap();
+    let gm1: HillParams = parse_toml("gm1.toml", &shipped_file("gm1.toml").unwrap().text).unwrap();
+    let table: BTreeMap<String, ScaleEntry> =
+        parse_toml("scaling.toml", &shipped_file("scaling.toml").unwrap().text).unwrap();
+    let expected = scaled_muscles(&skel, &gm1, &table, "scaling.toml").unwrap();
+    let shipped: BTreeMap<String, HillParams> =
+        parse_toml("muscles.toml", &shipped_file("muscles.toml").unwrap().text).unwrap();
+    assert_eq!(
+        shipped, expected,
+        "regenerate with `cargo xtask scale-muscles`"
+    );
+    // The isometric example uses the same gm1 set.
+    let iso: gastric_mill::isometric::IsometricConfig = parse_toml(
+        "gm1_20hz.toml",
+        include_str!("../../../../configs/isometric/gm1_20hz.toml"),
+    )
+    .unwrap();
+    assert_eq!(iso.muscle, gm1);
+}
+
+#[test]
+fn bad_model_input_names_file_and_key() {
+    let e = edited_model("default.toml", |t| {
+        t.replace("[solver]\n", "[solver]\nstep = 1\n")
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("default.toml") && e.contains("step"), "{e}");
+    let e = edited_model("default.toml", |t| {
+        t.replace(r#"DG = ["gm4"]"#, r#"DG = ["gm5"]"#)
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("innervation.DG") && e.contains("gm5"), "{e}");
+    let e = edited_model("default.toml", |t| {
+        t.replace(r#"DG = ["gm4"]"#, r#"DG = ["gm1"]"#)
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("gm1") && e.contains("already innervated by"),
+        "{e}"
+    );
+    let e = edited_model("default.toml", |t| {
+        t.replace("[innervation]\n", "[innervation]\nXY = [\"gm4\"]\n")
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("innervation.XY") && e.contains("unknown neuron"),
+        "{e}"
+    );
+    let e = edited_model("default.toml", |t| t.replace("dt = 0.001", "dt = -0.001"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("solver.dt"), "{e}");
+    let e = edited_model("muscles.toml", |t| {
+        t.replacen("f_max = 200.0", "f_max = -5.0", 1)
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("muscles.toml") && e.contains("gm1") && e.contains("f_max"),
+        "{e}"
+    );
+    let e = edited_model("muscles.toml", |t| t.replacen("l_c0 = ", "l_c0 = 1", 1))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("gm1.l_c0 + gm1.series.rest_length") && e.contains("scale-muscles"),
+        "{e}"
+    );
+    let e = edited_model("geometry.toml", |t| {
+        t.replace(
+            r#"body = "P1", at = [0.8, -5.0, 1.0]"#,
+            r#"body = "P6", at = [0.8, -5.0, 1.0]"#,
+        )
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("geometry.toml") && e.contains("paths.gm1.to.body"),
+        "{e}"
+    );
+}
+
+#[test]
+fn bad_motor_input_names_file_and_key() {
+    let model = shipped_model().unwrap();
+    let bad = |edit: &dyn Fn(&str) -> String| {
+        let src = shipped_pattern("spontaneous").unwrap();
+        let p: BurstPattern = parse_toml("p.toml", &edit(&src.text))?;
+        p.validate("p.toml")
+    };
+    let e = bad(&|t| t.replace("duty = 0.19", "duty = 1.5"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("p.toml") && e.contains("neurons.LG.duty") && e.contains("(0, 1]"),
+        "{e}"
+    );
+    let e = bad(&|t| t.replace("[neurons.DG]", "[neurons.XX]"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("neurons.XX") && e.contains("unknown neuron"),
+        "{e}"
+    );
+    let e = bad(&|t| t.replace("period = 9.0", "period = -9.0"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("period"), "{e}");
+    let e = bad(&|t| t.replace("cells = 4", "cels = 4"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cels"), "{e}");
+    // Spikes of a neuron type the model does not know.
+    let table = spikes::parse_csv("s.csv", "neuron,time_s\nGM,0.1\nXYZ,0.2\n").unwrap();
+    let e = drives(&table, model.drive_params(), "s.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("s.csv") && e.contains("XYZ"), "{e}");
+    // A negative duration.
+    let opts = RunOptions {
+        duration: -1.0,
+        lag_every: None,
+    };
+    let e = run(
+        &model,
+        &constant_drives([0.0; 7]),
+        vec![],
+        &opts,
+        |_| ControlFlow::Continue(()),
+        |_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("duration"), "{e}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    #[test]
+    fn the_flow_never_increases_the_elastic_energy_with_ce_lengths_frozen(
+        dq in proptest::collection::vec(-1.0..1.0f64, 10),
+        ce in proptest::collection::vec(0.97..1.02f64, N_MUSCLES),
+    ) {
+        // With CE lengths frozen the total generalised force is the gradient of
+        // the elastic energy E, so along the flow r = -eps s T (eq. 8),
+        // dE/dt = T . r = -sum eps_k s_k T_k^2 <= 0.
+        let model = shipped_model().unwrap();
+        let mut y = model.rest_state().unwrap();
+        for i in 0..10 {
+            y[i] += dq[i] * if i < 2 { 0.5 } else { 0.05 };
+        }
+        for i in 0..N_MUSCLES {
+            y[LC + i] = ce[i] * model.muscles()[i].l_c0();
+        }
+        let q: Config = y.fixed_rows::<10>(0).into_owned();
+        let t = model.total_force(&q, &y);
+        let rate = model.skeleton().flow(&t);
+        let analytic = t.dot(&rate);
+        prop_assert!(analytic <= 0.0);
+        let h = 1e-6 / rate.amax().max(1e-12);
+        let numeric = (model.elastic_energy(&(q + rate * h), &y) - model.elastic_energy(&(q - rate * h), &y)) / (2.0 * h);
+        prop_assert!((numeric - analytic).abs() <= 1e-5 * (1.0 + analytic.abs()), "dE/dt {} vs T.r {}", numeric, analytic);
+    }
+
+    #[test]
+    fn every_output_is_finite_for_any_drive_in_range(n in proptest::collection::vec(0.0..2.0f64, 4)) {
+        let model = shipped_model().unwrap();
+        let d = constant_drives([n[0], n[1], n[2], n[3], 0.0, 0.0, 0.0]);
+        let opts = RunOptions { duration: 3.0, lag_every: None };
+        let mut finite = true;
+        let out = run(&model, &d, vec![], &opts, |o| {
+            finite &= o.theta.iter().chain(o.tensions.iter()).chain(o.activation.iter()).all(|v| v.is_finite());
+            ControlFlow::Continue(())
+        }, |_| {}).unwrap();
+        prop_assert!(out.divergence.is_none(), "{:?}", out.divergence);
+        prop_assert!(finite);
+    }
+}

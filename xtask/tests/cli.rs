@@ -1,0 +1,178 @@
+//! The commands as a user runs them: exit codes, files written, messages.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+
+/// A fresh working directory.
+fn scratch() -> PathBuf {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let d = std::env::temp_dir().join(format!(
+        "gastric-mill-cli-{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn xtask(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[test]
+fn simulate_with_no_arguments_writes_both_presets_the_comparison_and_the_summary() {
+    let dir = scratch();
+    let out = xtask(&dir, &["simulate", "--duration", "20", "--no-lag-check"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(
+        stdout.contains("fwd closed")
+            && stdout.contains("spontaneous")
+            && stdout.contains("proctolin"),
+        "{stdout}"
+    );
+    assert!(dir.join("out/compare-spontaneous-proctolin.svg").is_file());
+    for run in ["spontaneous", "proctolin"] {
+        for f in [
+            "trajectory.csv",
+            "run.json",
+            "figure5.svg",
+            "cusp-paths.svg",
+            "spikes.csv",
+        ] {
+            assert!(dir.join("out").join(run).join(f).is_file(), "{run}/{f}");
+        }
+        let json = std::fs::read_to_string(dir.join("out").join(run).join("run.json")).unwrap();
+        assert!(
+            json.contains("\"complete\": true") && json.contains("\"rhs_evals\": 80000"),
+            "{json}"
+        );
+        let csv =
+            std::fs::read_to_string(dir.join("out").join(run).join("trajectory.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 1 + 2001);
+        assert!(csv.starts_with("t,y0,z0,theta1"));
+    }
+    // Nothing temporary left behind.
+    let leftovers: Vec<_> = std::fs::read_dir(dir.join("out"))
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[test]
+fn spike_input_runs_and_bad_spikes_name_the_row() {
+    let dir = scratch();
+    let mut csv = String::from("neuron,cell,time_s\n");
+    for k in 0..60 {
+        csv.push_str(&format!(
+            "GM,1,{}\nLG,1,{}\n",
+            0.5 + k as f64 * 0.05,
+            0.5 + k as f64 * 0.05
+        ));
+    }
+    std::fs::write(dir.join("good.csv"), &csv).unwrap();
+    let out = xtask(
+        &dir,
+        &["simulate", "--spikes", "good.csv", "--no-lag-check"],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(dir.join("out/good/figure5.svg").is_file());
+    std::fs::write(dir.join("bad.csv"), "neuron,time_s\nGM,0.5\nGM,0.4\n").unwrap();
+    let out = xtask(&dir, &["simulate", "--spikes", "bad.csv"]);
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    assert!(err.contains("bad.csv:3") && err.contains("sorted"), "{err}");
+    assert!(!dir.join("out/bad").exists());
+}
+
+#[test]
+fn bad_pattern_names_file_and_key_and_writes_nothing() {
+    let dir = scratch();
+    let pattern =
+        std::fs::read_to_string(format!("{ROOT}/configs/patterns/proctolin.toml")).unwrap();
+    std::fs::write(
+        dir.join("p.toml"),
+        pattern.replace("[jitter]", "[jitter]\nwobble = 3"),
+    )
+    .unwrap();
+    let out = xtask(&dir, &["simulate", "--pattern", "p.toml"]);
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    assert!(err.contains("p.toml") && err.contains("wobble"), "{err}");
+    assert!(!dir.join("out").join("proctolin").exists());
+}
+
+#[test]
+fn a_diverging_run_keeps_its_output_marked_incomplete() {
+    let dir = scratch();
+    for f in ["geometry.toml", "muscles.toml"] {
+        std::fs::copy(format!("{ROOT}/configs/model/{f}"), dir.join(f)).unwrap();
+    }
+    let model = std::fs::read_to_string(format!("{ROOT}/configs/model/default.toml")).unwrap();
+    std::fs::write(
+        dir.join("m.toml"),
+        model.replace(
+            "cusp_box_min = [-15.0, -25.0, -25.0]",
+            "cusp_box_min = [-15.0, 0.0, -25.0]",
+        ),
+    )
+    .unwrap();
+    let out = xtask(
+        &dir,
+        &[
+            "simulate",
+            "--model",
+            "m.toml",
+            "--pattern",
+            "proctolin",
+            "--no-lag-check",
+        ],
+    );
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("medial cusp") && err.contains("incomplete"),
+        "{err}"
+    );
+    let json = std::fs::read_to_string(dir.join("out/proctolin/run.json")).unwrap();
+    assert!(
+        json.contains("\"complete\": false") && json.contains("medial cusp"),
+        "{json}"
+    );
+    let csv = std::fs::read_to_string(dir.join("out/proctolin/trajectory.csv")).unwrap();
+    assert!(csv.lines().count() > 2 && csv.ends_with('\n'));
+}
+
+#[test]
+fn isometric_example_writes_the_tension_csv() {
+    let dir = scratch();
+    let out = xtask(
+        &dir,
+        &[
+            "isometric",
+            &format!("{ROOT}/configs/isometric/gm1_20hz.toml"),
+            "--out",
+            "iso.csv",
+        ],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let csv = std::fs::read_to_string(dir.join("iso.csv")).unwrap();
+    assert!(csv.starts_with("t,n,e,a,l_c,tension\n"));
+    assert_eq!(csv.lines().count(), 1002);
+}
