@@ -1,6 +1,8 @@
 //! `cargo xtask <command>`: the project's command-line tasks. This binary only
 //! parses arguments, reads files, calls the libraries and writes results.
 
+mod fit;
+mod fixtures;
 mod geometry;
 mod isometric;
 mod output;
@@ -24,6 +26,10 @@ enum Command {
     Isometric(isometric::Args),
     /// Draw the skeleton (SVG) and report what each muscle does to the cusps.
     Geometry(geometry::Args),
+    /// Fit the muscle model to isometric gm1 tension traces and scale it to every muscle.
+    FitGm1(fit::Args),
+    /// Generate the synthetic gm1 isometric data set (fixtures/gm1).
+    MakeFixtures(fixtures::Args),
     /// Scale the gm1 parameter set to every muscle by relative length and thickness.
     ScaleMuscles(scale::Args),
 }
@@ -35,6 +41,8 @@ fn main() -> std::process::ExitCode {
         Command::Isometric(args) => isometric::run(&args),
         Command::Geometry(args) => geometry::run(&args),
         Command::ScaleMuscles(args) => scale::run(&args),
+        Command::MakeFixtures(args) => fixtures::run(&args),
+        Command::FitGm1(args) => fit::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -176,3 +176,32 @@ fn isometric_example_writes_the_tension_csv() {
     assert!(csv.starts_with("t,n,e,a,l_c,tension\n"));
     assert_eq!(csv.lines().count(), 1002);
 }
+
+#[test]
+fn fit_gm1_on_a_malformed_manifest_names_file_and_key() {
+    let dir = scratch();
+    std::fs::create_dir_all(dir.join("data")).unwrap();
+    let manifest = std::fs::read_to_string(format!("{ROOT}/fixtures/gm1/manifest.toml")).unwrap();
+    std::fs::write(
+        dir.join("data/manifest.toml"),
+        manifest.replace("tension = \"mN\"", "tension = \"lbf\""),
+    )
+    .unwrap();
+    let out = xtask(
+        &dir,
+        &[
+            "fit-gm1",
+            "--data",
+            "data",
+            "--config",
+            &format!("{ROOT}/configs/fit/gm1.toml"),
+        ],
+    );
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("manifest.toml") && err.contains("units.tension") && err.contains("lbf"),
+        "{err}"
+    );
+    assert!(!dir.join("out/fit-gm1").exists());
+}

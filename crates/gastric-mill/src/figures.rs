@@ -488,3 +488,64 @@ pub fn compare(runs: &[(&str, &Trace)]) -> String {
     out.push_str("</svg>\n");
     out
 }
+
+/// Data against fit for every trace of an isometric fit, one small panel each
+/// (data grey, fit plus the trace's fitted baseline red).
+pub fn fit_traces(
+    traces: &[crate::fit::Trace],
+    fits: &[Vec<f64>],
+    baselines: &[[f64; 2]],
+) -> String {
+    let cols = 4usize;
+    let rows = traces.len().div_ceil(cols).max(1);
+    let (pw, ph) = ((W - LEFT - 40.0) / cols as f64 - 50.0, 120.0);
+    let h = 50.0 + rows as f64 * (ph + 50.0);
+    let mut out = String::new();
+    header(
+        &mut out,
+        h,
+        "isometric fit: data (grey) and model + baseline (red), tension (mN) against time (s)",
+    );
+    for (i, tr) in traces.iter().enumerate() {
+        let (c, r) = (i % cols, i / cols);
+        let p = Panel {
+            x: LEFT + c as f64 * (pw + 50.0),
+            y: 45.0 + r as f64 * (ph + 50.0),
+            w: pw,
+            h: ph,
+        };
+        let t: Vec<f64> = tr.times().collect();
+        let b = baselines.get(i).copied().unwrap_or([0.0, 0.0]);
+        let model: Vec<f64> = fits.get(i).map_or(vec![], |f| {
+            f.iter().zip(&t).map(|(m, t)| m + b[0] + b[1] * t).collect()
+        });
+        let xa = Axis {
+            lo: 0.0,
+            hi: t.last().copied().unwrap_or(1.0),
+        };
+        let ya = Axis::of(tr.tension.iter().chain(model.iter()).copied());
+        axes(&mut out, p, &xa, &ya, "", Some(""));
+        let frame = Frame {
+            p,
+            xa: &xa,
+            ya: &ya,
+        };
+        polyline(&mut out, &frame, &t, &tr.tension, "#999", false);
+        polyline(&mut out, &frame, &t, &model, "#d62728", false);
+        let name = std::path::Path::new(&tr.file)
+            .file_name()
+            .map_or(tr.file.clone(), |n| n.to_string_lossy().into_owned());
+        let _ = writeln!(
+            out,
+            r#"<text x="{}" y="{}">{}</text>"#,
+            p.x + 4.0,
+            p.y - 4.0,
+            escape(&format!(
+                "{name}: {} mm, {} Hz",
+                tr.muscle_length, tr.stimulus.frequency_hz
+            ))
+        );
+    }
+    out.push_str("</svg>\n");
+    out
+}

@@ -20,6 +20,7 @@ pub mod chewing;
 pub mod config;
 mod error;
 pub mod figures;
+pub mod fit;
 pub mod geometry;
 pub mod isometric;
 pub mod model;

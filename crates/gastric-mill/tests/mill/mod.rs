@@ -212,13 +212,18 @@ fn shipped_muscle_sets_are_gm1_scaled_by_the_table() {
         shipped, expected,
         "regenerate with `cargo xtask scale-muscles`"
     );
-    // The isometric example uses the same gm1 set.
+    // The isometric example uses the assumed set, the fixtures' ground truth.
     let iso: gastric_mill::isometric::IsometricConfig = parse_toml(
         "gm1_20hz.toml",
         include_str!("../../../../configs/isometric/gm1_20hz.toml"),
     )
     .unwrap();
-    assert_eq!(iso.muscle, gm1);
+    let truth: gastric_mill::fit::ParamSet = parse_toml(
+        "truth.toml",
+        include_str!("../../../../fixtures/gm1/truth.toml"),
+    )
+    .unwrap();
+    assert_eq!(iso.muscle, truth.muscle);
 }
 
 #[test]
@@ -257,11 +262,9 @@ fn bad_model_input_names_file_and_key() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("solver.dt"), "{e}");
-    let e = edited_model("muscles.toml", |t| {
-        t.replacen("f_max = 200.0", "f_max = -5.0", 1)
-    })
-    .unwrap_err()
-    .to_string();
+    let e = edited_model("muscles.toml", |t| t.replacen("f_max = ", "f_max = -", 1))
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains("muscles.toml") && e.contains("gm1") && e.contains("f_max"),
         "{e}"

@@ -1,0 +1,829 @@
+//! Fitting the muscle model to isometric tension recordings (seed, section 2):
+//! gm1 held at several lengths, its nerve stimulated at several frequencies,
+//! the tension recorded; all traces fitted jointly.
+//!
+//! * Data: a manifest TOML ([`Manifest`]) beside one CSV per trace
+//!   (`time,tension`), see docs/fit.md.
+//! * The problem ([`Gm1Fit`], an [`lsq::Problem`]): log-parameters of the
+//!   free muscle and activation parameters; residuals = data - model - a
+//!   linear baseline per trace (offset and slope, solved exactly for every
+//!   parameter vector: the drift of a transducer); traces evaluated in
+//!   parallel (rayon).
+//! * The solver: [`lsq::LevenbergMarquardt`], from several starts.
+//! * Synthetic fixtures: [`make_fixtures`].
+
+use crate::ModelError;
+use crate::config::invalid;
+use crate::isometric::{Isometric, IsometricConfig, Stimulus};
+use crate::pattern::SplitMix64;
+use activation::{ActivationParams, DriveParams};
+use muscle_hill::HillParams;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Units of a data set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Units {
+    /// `s` or `ms`.
+    pub time: String,
+    /// `mN`, `N` or `g` (gram-force).
+    pub tension: String,
+    /// `mm`.
+    pub length: String,
+}
+
+/// One recorded trace.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TraceEntry {
+    /// CSV file, relative to the manifest.
+    pub file: String,
+    /// Muscle length held, in `units.length`.
+    pub muscle_length: f64,
+    /// Stimulus frequency, Hz.
+    pub frequency_hz: f64,
+    /// Train onset, in `units.time`.
+    pub train_start: f64,
+    /// Train end, in `units.time`.
+    pub train_stop: f64,
+}
+
+/// The manifest of a data set (`manifest.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// True for generated data.
+    pub synthetic: bool,
+    /// Where the data come from.
+    pub description: String,
+    /// Units of the traces and conditions.
+    pub units: Units,
+    /// The traces.
+    #[serde(rename = "trace")]
+    pub traces: Vec<TraceEntry>,
+}
+
+/// Scale factors to mm, mN, s, or an error naming the key.
+fn unit_factors(file: &str, u: &Units) -> Result<(f64, f64, f64), ModelError> {
+    let time = match u.time.as_str() {
+        "s" => 1.0,
+        "ms" => 1e-3,
+        other => {
+            return Err(invalid(
+                file,
+                "units.time",
+                other,
+                "unknown unit (expected s or ms)",
+            ));
+        }
+    };
+    let tension = match u.tension.as_str() {
+        "mN" => 1.0,
+        "N" => 1e3,
+        "g" => 9.806_65,
+        other => {
+            return Err(invalid(
+                file,
+                "units.tension",
+                other,
+                "unknown unit (expected mN, N or g)",
+            ));
+        }
+    };
+    let length = match u.length.as_str() {
+        "mm" => 1.0,
+        other => {
+            return Err(invalid(
+                file,
+                "units.length",
+                other,
+                "unknown unit (expected mm)",
+            ));
+        }
+    };
+    Ok((time, tension, length))
+}
+
+/// A trace in model units (s, mN, mm).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trace {
+    /// File it came from.
+    pub file: String,
+    /// Muscle length, mm.
+    pub muscle_length: f64,
+    /// The train.
+    pub stimulus: Stimulus,
+    /// Sampling interval, s (samples start at 0).
+    pub step: f64,
+    /// Tension samples, mN.
+    pub tension: Vec<f64>,
+}
+
+impl Trace {
+    /// Sample times, s.
+    pub fn times(&self) -> impl Iterator<Item = f64> + '_ {
+        (0..self.tension.len()).map(|k| k as f64 * self.step)
+    }
+}
+
+/// Parses one trace CSV (`time,tension`, header required, `#` comments),
+/// converting to s and mN. Time must start at 0, be finite and uniformly
+/// sampled; tension finite. Errors name the file and the line.
+pub fn parse_trace(
+    file: &str,
+    text: &str,
+    time_scale: f64,
+    tension_scale: f64,
+) -> Result<(f64, Vec<f64>), ModelError> {
+    let bad = |line: usize, rule: String| invalid(&format!("{file}:{line}"), "row", "", &rule);
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+    let (hl, header) = lines
+        .next()
+        .ok_or_else(|| bad(1, "empty file: expected the header `time,tension`".into()))?;
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let (Some(ti), Some(fi)) = (
+        cols.iter().position(|c| *c == "time"),
+        cols.iter().position(|c| *c == "tension"),
+    ) else {
+        return Err(bad(
+            hl,
+            format!("missing column: the header `{header}` needs `time` and `tension`"),
+        ));
+    };
+    let mut t = Vec::new();
+    let mut f = Vec::new();
+    let mut line_of = Vec::new();
+    for (line, row) in lines {
+        let fields: Vec<&str> = row.split(',').map(str::trim).collect();
+        if fields.len() != cols.len() {
+            return Err(bad(
+                line,
+                format!("expected {} fields, found {}", cols.len(), fields.len()),
+            ));
+        }
+        let num = |k: usize, name: &str| -> Result<f64, ModelError> {
+            let v: f64 = fields[k]
+                .parse()
+                .map_err(|_| bad(line, format!("{name} `{}` is not a number", fields[k])))?;
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(bad(line, format!("{name} is {v}, not a finite number")))
+            }
+        };
+        let tv = num(ti, "time")? * time_scale;
+        let fv = num(fi, "tension")? * tension_scale;
+        if let Some(&prev) = t.last() {
+            if !(tv > prev) {
+                return Err(bad(
+                    line,
+                    format!("time {tv} s does not increase (previous {prev} s)"),
+                ));
+            }
+        } else if tv.abs() > 1e-12 {
+            return Err(bad(
+                line,
+                format!("the first sample must be at time 0, not {tv} s"),
+            ));
+        }
+        t.push(tv);
+        f.push(fv);
+        line_of.push(line);
+    }
+    if t.len() < 3 {
+        return Err(bad(hl, "need at least three samples".into()));
+    }
+    let step = t[1] - t[0];
+    for (k, &tv) in t.iter().enumerate() {
+        if (tv - k as f64 * step).abs() > 1e-6 * step.max(1e-9) * (1.0 + k as f64).sqrt() + 1e-9 {
+            return Err(bad(
+                line_of[k],
+                format!("time {tv} s breaks the uniform sampling of {step} s"),
+            ));
+        }
+    }
+    Ok((step, f))
+}
+
+/// Validates a manifest and reads its traces; `read(file)` returns a trace
+/// file's text (relative to the manifest).
+pub fn load_data(
+    manifest_file: &str,
+    manifest_text: &str,
+    read: impl Fn(&str) -> Result<(String, String), ModelError>,
+) -> Result<(Manifest, Vec<Trace>), ModelError> {
+    let m: Manifest = crate::config::parse_toml(manifest_file, manifest_text)?;
+    let (ts, fs, ls) = unit_factors(manifest_file, &m.units)?;
+    if m.traces.is_empty() {
+        return Err(invalid(
+            manifest_file,
+            "trace",
+            "[]",
+            "needs at least one [[trace]]",
+        ));
+    }
+    let mut traces = Vec::new();
+    for (i, e) in m.traces.iter().enumerate() {
+        let key = |k: &str| format!("trace[{i}].{k}");
+        for (k, v) in [
+            ("muscle_length", e.muscle_length),
+            ("frequency_hz", e.frequency_hz),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(manifest_file, &key(k), v, "must be finite and > 0"));
+            }
+        }
+        if !(e.train_start.is_finite()
+            && e.train_start >= 0.0
+            && e.train_stop.is_finite()
+            && e.train_stop > e.train_start)
+        {
+            return Err(invalid(
+                manifest_file,
+                &key("train_stop"),
+                e.train_stop,
+                "the train needs 0 <= train_start < train_stop",
+            ));
+        }
+        let (name, text) = read(&e.file)?;
+        let (step, tension) = parse_trace(&name, &text, ts, fs)?;
+        traces.push(Trace {
+            file: name,
+            muscle_length: e.muscle_length * ls,
+            stimulus: Stimulus {
+                frequency_hz: e.frequency_hz,
+                start: e.train_start * ts,
+                stop: e.train_stop * ts,
+            },
+            step,
+            tension,
+        });
+    }
+    Ok((m, traces))
+}
+
+/// A fitted (or fixed) parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Param {
+    /// `f_max`, mN.
+    #[serde(rename = "f_max")]
+    FMax,
+    /// `l_c0`, mm (the PE rest length is tied to it).
+    #[serde(rename = "l_c0")]
+    LC0,
+    /// `v0`, mm/s.
+    #[serde(rename = "v0")]
+    V0,
+    /// `series.rest_length`, mm.
+    #[serde(rename = "series.rest_length")]
+    LS0,
+    /// `series.k1`, mN.
+    #[serde(rename = "series.k1")]
+    SeriesK1,
+    /// `series.k2`.
+    #[serde(rename = "series.k2")]
+    SeriesK2,
+    /// `parallel.k1`, mN.
+    #[serde(rename = "parallel.k1")]
+    ParallelK1,
+    /// `parallel.k2`.
+    #[serde(rename = "parallel.k2")]
+    ParallelK2,
+    /// `tau_a`, s.
+    #[serde(rename = "activation.tau_a")]
+    TauA,
+    /// `tau_e`, s.
+    #[serde(rename = "activation.tau_e")]
+    TauE,
+    /// `f_ref_hz`, Hz: a convention, confounded with `f_max` (only `f_max / f_ref^2`
+    /// enters); kept in the identifiability analysis to show it.
+    #[serde(rename = "drive.f_ref_hz")]
+    FRef,
+}
+
+impl Param {
+    /// Every parameter.
+    pub const ALL: [Param; 11] = [
+        Param::FMax,
+        Param::LC0,
+        Param::V0,
+        Param::LS0,
+        Param::SeriesK1,
+        Param::SeriesK2,
+        Param::ParallelK1,
+        Param::ParallelK2,
+        Param::TauA,
+        Param::TauE,
+        Param::FRef,
+    ];
+
+    /// Name as in the parameter files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Param::FMax => "f_max",
+            Param::LC0 => "l_c0",
+            Param::V0 => "v0",
+            Param::LS0 => "series.rest_length",
+            Param::SeriesK1 => "series.k1",
+            Param::SeriesK2 => "series.k2",
+            Param::ParallelK1 => "parallel.k1",
+            Param::ParallelK2 => "parallel.k2",
+            Param::TauA => "activation.tau_a",
+            Param::TauE => "activation.tau_e",
+            Param::FRef => "drive.f_ref_hz",
+        }
+    }
+
+    /// Its value in a parameter set.
+    pub fn get(self, s: &ParamSet) -> f64 {
+        match self {
+            Param::FMax => s.muscle.f_max,
+            Param::LC0 => s.muscle.l_c0,
+            Param::V0 => s.muscle.v0,
+            Param::LS0 => s.muscle.series.rest_length,
+            Param::SeriesK1 => s.muscle.series.k1,
+            Param::SeriesK2 => s.muscle.series.k2,
+            Param::ParallelK1 => s.muscle.parallel.k1,
+            Param::ParallelK2 => s.muscle.parallel.k2,
+            Param::TauA => s.activation.tau_a,
+            Param::TauE => s.activation.tau_e,
+            Param::FRef => s.drive.f_ref_hz,
+        }
+    }
+
+    /// Physiological bounds `(lower, upper)` the fit keeps to (in model units):
+    /// wide, but they keep the forward model inside RK4's stability region.
+    pub fn bounds(self) -> (f64, f64) {
+        match self {
+            Param::FMax => (1.0, 1e5),
+            Param::LC0 => (0.5, 100.0),
+            Param::V0 => (0.1, 1000.0),
+            Param::LS0 => (0.05, 50.0),
+            Param::SeriesK1 | Param::ParallelK1 => (1e-3, 1e4),
+            Param::SeriesK2 | Param::ParallelK2 => (0.5, 60.0),
+            Param::TauA => (0.01, 10.0),
+            Param::TauE => (0.005, 10.0),
+            Param::FRef => (0.1, 1000.0),
+        }
+    }
+
+    /// Sets it (the PE rest length follows `l_c0`).
+    pub fn set(self, s: &mut ParamSet, v: f64) {
+        match self {
+            Param::FMax => s.muscle.f_max = v,
+            Param::LC0 => {
+                s.muscle.l_c0 = v;
+                s.muscle.parallel.rest_length = v;
+            }
+            Param::V0 => s.muscle.v0 = v,
+            Param::LS0 => s.muscle.series.rest_length = v,
+            Param::SeriesK1 => s.muscle.series.k1 = v,
+            Param::SeriesK2 => s.muscle.series.k2 = v,
+            Param::ParallelK1 => s.muscle.parallel.k1 = v,
+            Param::ParallelK2 => s.muscle.parallel.k2 = v,
+            Param::TauA => s.activation.tau_a = v,
+            Param::TauE => s.activation.tau_e = v,
+            Param::FRef => s.drive.f_ref_hz = v,
+        }
+    }
+}
+
+/// Everything the isometric forward model needs besides the protocol.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParamSet {
+    /// Eqs. (1)-(3).
+    pub muscle: HillParams,
+    /// Eq. (4).
+    pub activation: ActivationParams,
+    /// Spikes to drive (fixed: `f_ref` is a convention, confounded with `f_max`).
+    pub drive: DriveParams,
+}
+
+/// The joint fit of all traces, as an [`lsq::Problem`] in log-parameters.
+pub struct Gm1Fit<'a> {
+    traces: &'a [Trace],
+    base: ParamSet,
+    free: Vec<Param>,
+    dt: f64,
+}
+
+impl<'a> Gm1Fit<'a> {
+    /// `free` parameters are fitted; the others stay at their values in `base`.
+    pub fn new(traces: &'a [Trace], base: ParamSet, free: Vec<Param>, dt: f64) -> Self {
+        Self {
+            traces,
+            base,
+            free,
+            dt,
+        }
+    }
+
+    /// The free parameters.
+    pub fn free(&self) -> &[Param] {
+        &self.free
+    }
+
+    /// The parameter set at log-parameters `p`.
+    pub fn params_at(&self, p: &[f64]) -> ParamSet {
+        let mut s = self.base;
+        for (par, v) in self.free.iter().zip(p) {
+            par.set(&mut s, v.exp());
+        }
+        s
+    }
+
+    /// Log-parameters of a set.
+    pub fn log_params(&self, s: &ParamSet) -> Vec<f64> {
+        self.free.iter().map(|p| p.get(s).ln()).collect()
+    }
+
+    /// The model's tension for one trace at the sample times.
+    pub fn model_trace(&self, s: &ParamSet, tr: &Trace) -> Result<Vec<f64>, ModelError> {
+        let duration = (tr.tension.len() - 1) as f64 * tr.step;
+        let cfg = IsometricConfig {
+            muscle_length: tr.muscle_length,
+            duration,
+            output_step: tr.step,
+            dt: self.dt,
+            stimulus: tr.stimulus,
+            drive: s.drive,
+            activation: s.activation,
+            muscle: s.muscle,
+        };
+        let exp = Isometric::new(&tr.file, &cfg)?;
+        let mut out = Vec::with_capacity(tr.tension.len());
+        exp.run(|row| out.push(row.tension))?;
+        out.truncate(tr.tension.len());
+        Ok(out)
+    }
+
+    /// Residuals of one trace after removing the best linear baseline.
+    fn trace_residuals(
+        &self,
+        s: &ParamSet,
+        tr: &Trace,
+    ) -> Result<(Vec<f64>, [f64; 2]), ModelError> {
+        let m = self.model_trace(s, tr)?;
+        let d: Vec<f64> = tr.tension.iter().zip(&m).map(|(y, m)| y - m).collect();
+        let b = baseline(&d, tr.step);
+        let r = d
+            .iter()
+            .enumerate()
+            .map(|(k, v)| v - b[0] - b[1] * k as f64 * tr.step)
+            .collect();
+        Ok((r, b))
+    }
+
+    /// Per-trace baselines (offset mN, slope mN/s) at log-parameters `p`.
+    pub fn baselines(&self, p: &[f64]) -> Result<Vec<[f64; 2]>, ModelError> {
+        let s = self.params_at(p);
+        self.traces
+            .iter()
+            .map(|tr| Ok(self.trace_residuals(&s, tr)?.1))
+            .collect()
+    }
+
+    /// Residual RMS per trace, mN.
+    pub fn rms_per_trace(&self, p: &[f64]) -> Result<Vec<f64>, ModelError> {
+        let s = self.params_at(p);
+        self.traces
+            .iter()
+            .map(|tr| {
+                let (r, _) = self.trace_residuals(&s, tr)?;
+                Ok((r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64).sqrt())
+            })
+            .collect()
+    }
+}
+
+/// Least-squares offset and slope of `d` sampled every `step`.
+fn baseline(d: &[f64], step: f64) -> [f64; 2] {
+    let n = d.len() as f64;
+    let tm = (n - 1.0) * step / 2.0;
+    let mut sxx = 0.0;
+    let mut sxy = 0.0;
+    let mean = d.iter().sum::<f64>() / n;
+    for (k, v) in d.iter().enumerate() {
+        let x = k as f64 * step - tm;
+        sxx += x * x;
+        sxy += x * (v - mean);
+    }
+    let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    [mean - slope * tm, slope]
+}
+
+impl lsq::Problem for Gm1Fit<'_> {
+    fn n_params(&self) -> usize {
+        self.free.len()
+    }
+
+    fn n_residuals(&self) -> usize {
+        self.traces.iter().map(|t| t.tension.len()).sum()
+    }
+
+    fn bounds(&self, j: usize) -> (f64, f64) {
+        let (lo, hi) = self.free[j].bounds();
+        (lo.ln(), hi.ln())
+    }
+
+    fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), String> {
+        let s = self.params_at(p);
+        let parts: Vec<Result<Vec<f64>, ModelError>> = self
+            .traces
+            .par_iter()
+            .map(|tr| self.trace_residuals(&s, tr).map(|x| x.0))
+            .collect();
+        let mut k = 0;
+        for part in parts {
+            let part = part.map_err(|e| e.to_string())?;
+            r[k..k + part.len()].copy_from_slice(&part);
+            k += part.len();
+        }
+        Ok(())
+    }
+}
+
+/// Settings of the synthetic data set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FixtureSpec {
+    /// Muscle lengths, mm.
+    pub lengths: Vec<f64>,
+    /// Stimulus frequencies, Hz.
+    pub frequencies: Vec<f64>,
+    /// Train onset and end, s.
+    pub train: [f64; 2],
+    /// Trace duration, s.
+    pub duration: f64,
+    /// Sampling interval, s.
+    pub step: f64,
+    /// Standard deviation of the white measurement noise, mN.
+    pub noise_mn: f64,
+    /// Largest baseline offset (uniform in +-), mN.
+    pub drift_offset_mn: f64,
+    /// Largest baseline slope (uniform in +-), mN/s.
+    pub drift_slope_mn_per_s: f64,
+    /// Generator seed.
+    pub seed: u64,
+}
+
+/// Generates the synthetic data set: one trace per length and frequency from
+/// the ground truth `truth`, plus white noise and a linear baseline drift,
+/// with a fixed seed (bit-reproducible). Returns (entry, CSV text) pairs.
+pub fn make_fixtures(
+    truth: &ParamSet,
+    spec: &FixtureSpec,
+    dt: f64,
+) -> Result<Vec<(TraceEntry, String)>, ModelError> {
+    let mut rng = SplitMix64(spec.seed);
+    let mut out = Vec::new();
+    for &l in &spec.lengths {
+        for &f in &spec.frequencies {
+            let n = (spec.duration / spec.step).round() as usize + 1;
+            let tr = Trace {
+                file: format!("L{l}_F{f}.csv"),
+                muscle_length: l,
+                stimulus: Stimulus {
+                    frequency_hz: f,
+                    start: spec.train[0],
+                    stop: spec.train[1],
+                },
+                step: spec.step,
+                tension: vec![0.0; n],
+            };
+            let fit = Gm1Fit::new(std::slice::from_ref(&tr), *truth, vec![], dt);
+            let clean = fit.model_trace(truth, &tr)?;
+            let offset = spec.drift_offset_mn * (2.0 * rng.uniform() - 1.0);
+            let slope = spec.drift_slope_mn_per_s * (2.0 * rng.uniform() - 1.0);
+            let mut csv = format!(
+                "# SYNTHETIC gm1 isometric trace: muscle length {l} mm, {f} Hz train {} to {} s.\n# Generated by `cargo xtask make-fixtures` from fixtures/gm1/truth.toml (noise sd {} mN, drift offset {offset:.4} mN, slope {slope:.4} mN/s).\ntime,tension\n",
+                spec.train[0], spec.train[1], spec.noise_mn
+            );
+            for (k, c) in clean.iter().enumerate() {
+                let t = k as f64 * spec.step;
+                let y = c + offset + slope * t + spec.noise_mn * rng.normal();
+                csv.push_str(&format!("{t:.4},{y:.6}\n"));
+            }
+            out.push((
+                TraceEntry {
+                    file: tr.file.clone(),
+                    muscle_length: l,
+                    frequency_hz: f,
+                    train_start: spec.train[0],
+                    train_stop: spec.train[1],
+                },
+                csv,
+            ));
+        }
+    }
+    Ok(out)
+}
+
+/// The fit settings (`configs/fit/gm1.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FitConfig {
+    /// The starting point and the values of the fixed parameters (priors).
+    pub start: ParamSet,
+    /// Parameters fitted; the others are fixed at `start`.
+    pub free: Vec<Param>,
+    /// Number of starts: the first at `start`, the others scattered around it.
+    pub starts: usize,
+    /// Scatter of the other starts, in log units (uniform in +-).
+    pub spread: f64,
+    /// Seed of the scatter.
+    pub seed: u64,
+    /// RK4 step of the forward model, s.
+    pub dt: f64,
+    /// Most Levenberg-Marquardt iterations per start.
+    pub max_iterations: usize,
+}
+
+/// One fitted parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Estimate {
+    /// Which.
+    pub param: Param,
+    /// Value.
+    pub value: f64,
+    /// 95 % confidence interval (from the log-parameter standard error).
+    pub ci95: [f64; 2],
+    /// Relative standard error (the log-parameter standard error).
+    pub rel_std_error: f64,
+}
+
+/// Identifiability of every parameter (free and fixed, and `f_ref`) at the fit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Identifiability {
+    /// Parameter names, in column order.
+    pub params: Vec<&'static str>,
+    /// Singular values of the column-scaled Jacobian in log-parameters, largest first.
+    pub singular_values: Vec<f64>,
+    /// For each singular value, the parameter with the largest weight in its direction.
+    pub dominant: Vec<&'static str>,
+    /// Relative standard error each parameter would have if all were fitted.
+    pub rel_std_errors: Vec<f64>,
+    /// Largest |correlation| of each parameter with another, and with which.
+    pub worst_correlation: Vec<(f64, &'static str)>,
+}
+
+/// The outcome of a fit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitReport {
+    /// The fitted set (fixed parameters at their priors).
+    pub params: ParamSet,
+    /// The free parameters with intervals.
+    pub estimates: Vec<Estimate>,
+    /// Fixed parameters and their values.
+    pub fixed: Vec<(Param, f64)>,
+    /// Residual RMS per trace, mN.
+    pub rms_per_trace: Vec<(String, f64)>,
+    /// Residual standard deviation, mN.
+    pub sigma: f64,
+    /// Cost at each start's end.
+    pub start_costs: Vec<f64>,
+    /// Starts at which the model could not be evaluated (skipped).
+    pub skipped_starts: usize,
+    /// Iterations and residual evaluations of the best start.
+    pub iterations: usize,
+    /// Residual evaluations over all starts.
+    pub evaluations: usize,
+    /// All-parameter identifiability at the fit.
+    pub identifiability: Identifiability,
+}
+
+/// Fits `traces` with the settings `cfg`; `progress(start, iteration, cost)`.
+pub fn fit(
+    traces: &[Trace],
+    cfg: &FitConfig,
+    mut progress: impl FnMut(usize, usize, f64),
+) -> Result<FitReport, ModelError> {
+    let err = |e: lsq::LsqError| invalid("fit", "lsq", "", &e.to_string());
+    let problem = Gm1Fit::new(traces, cfg.start, cfg.free.clone(), cfg.dt);
+    let p0 = problem.log_params(&cfg.start);
+    let mut rng = SplitMix64(cfg.seed);
+    let solver = lsq::LevenbergMarquardt {
+        max_iterations: cfg.max_iterations,
+        ..Default::default()
+    };
+    let mut best: Option<lsq::Solution> = None;
+    let mut start_costs = Vec::new();
+    let mut evaluations = 0;
+    let mut skipped_starts = 0;
+    for s in 0..cfg.starts.max(1) {
+        let start: Vec<f64> = if s == 0 {
+            p0.clone()
+        } else {
+            p0.iter()
+                .map(|v| v + cfg.spread * (2.0 * rng.uniform() - 1.0))
+                .collect()
+        };
+        let sol = match solver.minimize(&problem, &start, |it| progress(s, it.iteration, it.cost)) {
+            Ok(sol) => sol,
+            // A start from which the model cannot even be evaluated is skipped.
+            Err(lsq::LsqError::NonFiniteStart { .. })
+            | Err(lsq::LsqError::Evaluation { iteration: 0, .. }) => {
+                skipped_starts += 1;
+                continue;
+            }
+            Err(e) => return Err(err(e)),
+        };
+        evaluations += sol.evaluations;
+        start_costs.push(sol.cost);
+        if best.as_ref().is_none_or(|b| sol.cost < b.cost) {
+            best = Some(sol);
+        }
+    }
+    let best =
+        best.ok_or_else(|| invalid("fit", "starts", cfg.starts, "no start could be evaluated"))?;
+    let extra = 2 * traces.len();
+    let diag = lsq::diagnose(&best, extra);
+    let params = problem.params_at(&best.params);
+    let estimates = problem
+        .free()
+        .iter()
+        .enumerate()
+        .map(|(j, &param)| {
+            let se = diag.std_errors[j];
+            let v = best.params[j];
+            Estimate {
+                param,
+                value: v.exp(),
+                ci95: [(v - 1.96 * se).exp(), (v + 1.96 * se).exp()],
+                rel_std_error: se,
+            }
+        })
+        .collect();
+    let fixed = Param::ALL
+        .iter()
+        .filter(|p| !cfg.free.contains(p))
+        .map(|&p| (p, p.get(&params)))
+        .collect();
+    let rms = problem.rms_per_trace(&best.params)?;
+    // Identifiability of all eleven parameters at the fitted point.
+    let all = Gm1Fit::new(traces, params, Param::ALL.to_vec(), cfg.dt);
+    let pa = all.log_params(&params);
+    let mut r = vec![0.0; lsq::Problem::n_residuals(&all)];
+    lsq::Problem::residuals(&all, &pa, &mut r)
+        .map_err(|m| invalid("fit", "identifiability", "", &m))?;
+    let mut jac = nalgebra::DMatrix::zeros(r.len(), pa.len());
+    lsq::Problem::jacobian(&all, &pa, &r, &mut jac)
+        .map_err(|m| invalid("fit", "identifiability", "", &m))?;
+    let cost = 0.5 * r.iter().map(|v| v * v).sum::<f64>();
+    let full = lsq::Solution {
+        params: pa,
+        residuals: r,
+        jacobian: jac,
+        cost,
+        iterations: 0,
+        evaluations: 0,
+        stop: lsq::Stop::Gradient,
+    };
+    let fd = lsq::diagnose(&full, extra);
+    let names: Vec<&'static str> = Param::ALL.iter().map(|p| p.name()).collect();
+    let dominant = (0..fd.singular_values.len())
+        .map(|k| {
+            let col = fd.directions.column(k);
+            let (i, _) = col.iter().enumerate().fold((0, 0.0), |acc, (i, v)| {
+                if v.abs() > acc.1 { (i, v.abs()) } else { acc }
+            });
+            names[i]
+        })
+        .collect();
+    let worst_correlation = (0..names.len())
+        .map(|i| {
+            let (j, c) = (0..names.len())
+                .filter(|j| *j != i)
+                .map(|j| (j, fd.correlation[(i, j)]))
+                .fold(
+                    (0, 0.0f64),
+                    |acc, x| if x.1.abs() > acc.1.abs() { x } else { acc },
+                );
+            (c, names[j])
+        })
+        .collect();
+    Ok(FitReport {
+        params,
+        estimates,
+        fixed,
+        rms_per_trace: traces.iter().map(|t| t.file.clone()).zip(rms).collect(),
+        sigma: diag.sigma2.sqrt(),
+        start_costs,
+        skipped_starts,
+        iterations: best.iterations,
+        evaluations,
+        identifiability: Identifiability {
+            params: names,
+            singular_values: fd.singular_values,
+            dominant,
+            rel_std_errors: fd.std_errors,
+            worst_correlation,
+        },
+    })
+}

@@ -1,0 +1,198 @@
+//! The gm1 fit: recovery of the truth, coverage of the intervals, the
+//! shipped set in step with the fixtures, reproducible fixtures, bad data.
+
+use gastric_mill::ModelError;
+use gastric_mill::config::parse_toml;
+use gastric_mill::fit::{
+    FitConfig, FixtureSpec, Param, ParamSet, Trace, fit, load_data, make_fixtures,
+};
+
+const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+
+fn truth() -> ParamSet {
+    parse_toml(
+        "truth.toml",
+        include_str!("../../../../fixtures/gm1/truth.toml"),
+    )
+    .unwrap()
+}
+
+fn spec() -> FixtureSpec {
+    parse_toml(
+        "spec.toml",
+        include_str!("../../../../fixtures/gm1/spec.toml"),
+    )
+    .unwrap()
+}
+
+fn config() -> FitConfig {
+    parse_toml("gm1.toml", include_str!("../../../../configs/fit/gm1.toml")).unwrap()
+}
+
+fn read_fixtures() -> Vec<Trace> {
+    let dir = format!("{ROOT}/fixtures/gm1");
+    let manifest = std::fs::read_to_string(format!("{dir}/manifest.toml")).unwrap();
+    load_data("manifest.toml", &manifest, |f| {
+        Ok((
+            f.to_owned(),
+            std::fs::read_to_string(format!("{dir}/{f}")).unwrap(),
+        ))
+    })
+    .unwrap()
+    .1
+}
+
+/// Traces from CSV texts (as make_fixtures returns them).
+fn traces_of(made: &[(gastric_mill::fit::TraceEntry, String)]) -> Vec<Trace> {
+    let manifest = gastric_mill::fit::Manifest {
+        synthetic: true,
+        description: "test".into(),
+        units: gastric_mill::fit::Units {
+            time: "s".into(),
+            tension: "mN".into(),
+            length: "mm".into(),
+        },
+        traces: made.iter().map(|m| m.0.clone()).collect(),
+    };
+    let text = toml::to_string(&manifest).unwrap();
+    load_data("m.toml", &text, |f| {
+        Ok((
+            f.to_owned(),
+            made.iter().find(|m| m.0.file == f).unwrap().1.clone(),
+        ))
+    })
+    .unwrap()
+    .1
+}
+
+#[test]
+fn noise_free_data_give_back_every_parameter_within_one_percent() {
+    let mut s = spec();
+    s.noise_mn = 0.0;
+    s.drift_offset_mn = 0.0;
+    s.drift_slope_mn_per_s = 0.0;
+    // The shipped protocol and fit settings (three starts from the guesses).
+    let traces = traces_of(&make_fixtures(&truth(), &s, 1e-3).unwrap());
+    let cfg = config();
+    let report = fit(&traces, &cfg, |_, _, _| {}).unwrap();
+    for e in &report.estimates {
+        let t = e.param.get(&truth());
+        assert!(
+            (e.value / t - 1.0).abs() < 0.01,
+            "{}: {} vs truth {t}",
+            e.param.name(),
+            e.value
+        );
+    }
+    assert_eq!(report.estimates.len(), 10);
+}
+
+#[test]
+fn shipped_fixtures_intervals_cover_the_truth_and_the_shipped_set_is_their_optimum() {
+    let traces = read_fixtures();
+    assert_eq!(traces.len(), 16);
+    let shipped_gm1: gastric_mill::muscle_hill::HillParams = parse_toml(
+        "gm1.toml",
+        include_str!("../../../../configs/model/gm1.toml"),
+    )
+    .unwrap();
+    let model = gastric_mill::geometry::shipped_model().unwrap();
+    let _ = &model;
+    let default: toml::Table =
+        toml::from_str(include_str!("../../../../configs/model/default.toml")).unwrap();
+    let act: gastric_mill::activation::ActivationParams =
+        default["activation"].clone().try_into().unwrap();
+    let mut cfg = config();
+    cfg.starts = 1;
+    cfg.start.muscle = shipped_gm1;
+    cfg.start.activation = act;
+    let report = fit(&traces, &cfg, |_, _, _| {}).unwrap();
+    let t = truth();
+    for e in &report.estimates {
+        let truth_v = e.param.get(&t);
+        assert!(
+            e.ci95[0] <= truth_v && truth_v <= e.ci95[1],
+            "{}: 95% interval {:?} misses the truth {truth_v}",
+            e.param.name(),
+            e.ci95
+        );
+        // Re-fitting from the shipped set stays there: it is the optimum.
+        let shipped_v = e.param.get(&cfg.start);
+        assert!(
+            ((e.value / shipped_v).ln()).abs() < 0.02 * e.rel_std_error,
+            "{}: refit {} vs shipped {shipped_v}",
+            e.param.name(),
+            e.value
+        );
+    }
+    // f_ref is confounded with f_max: the analysis finds it.
+    let id = &report.identifiability;
+    let k = id
+        .params
+        .iter()
+        .position(|p| *p == Param::FRef.name())
+        .unwrap();
+    assert!(id.worst_correlation[k].0.abs() > 0.999);
+    assert!(id.singular_values.last().unwrap() < &1e-3);
+}
+
+#[test]
+fn fixtures_regenerate_bit_for_bit() {
+    let made = make_fixtures(&truth(), &spec(), 1e-3).unwrap();
+    assert_eq!(made.len(), 16);
+    for (entry, csv) in made {
+        let shipped =
+            std::fs::read_to_string(format!("{ROOT}/fixtures/gm1/{}", entry.file)).unwrap();
+        assert!(
+            shipped == csv,
+            "{} differs from the regenerated trace: run `cargo xtask make-fixtures`",
+            entry.file
+        );
+    }
+}
+
+fn data_error(manifest_edit: &dyn Fn(&str) -> String, trace: &str) -> String {
+    let manifest = manifest_edit(
+        "synthetic = true\ndescription = \"t\"\nunits = { time = \"s\", tension = \"mN\", length = \"mm\" }\n[[trace]]\nfile = \"a.csv\"\nmuscle_length = 12.0\nfrequency_hz = 10.0\ntrain_start = 0.1\ntrain_stop = 0.2\n",
+    );
+    let r: Result<_, ModelError> = load_data("m.toml", &manifest, |f| {
+        if f == "a.csv" {
+            Ok(("a.csv".into(), trace.to_owned()))
+        } else {
+            Err(gastric_mill::ModelError::Invalid {
+                file: "m.toml".into(),
+                key: "trace.file".into(),
+                value: f.into(),
+                rule: "missing".into(),
+            })
+        }
+    });
+    r.expect_err("expected an error").to_string()
+}
+
+#[test]
+fn malformed_traces_and_manifests_are_named() {
+    let ok = "time,tension\n0,1\n0.01,2\n0.02,3\n";
+    let same = |s: &str| s.to_owned();
+    assert!(data_error(&|s| s.replace("mN", "kN"), ok).contains("units.tension"));
+    assert!(data_error(&|s| s.replace("time = \"s\"", "time = \"h\""), ok).contains("units.time"));
+    let e = data_error(&same, "time,force\n0,1\n");
+    assert!(e.contains("a.csv:1") && e.contains("missing column"), "{e}");
+    let e = data_error(&same, "time,tension\n0,1\n0.01,2\n0.005,3\n");
+    assert!(
+        e.contains("a.csv:4") && e.contains("does not increase"),
+        "{e}"
+    );
+    let e = data_error(&same, "time,tension\n0,1\n0.01,NaN\n0.02,3\n");
+    assert!(e.contains("a.csv:3") && e.contains("finite"), "{e}");
+    let e = data_error(&same, "time,tension\n0,1\n0.01,2\n0.03,3\n0.04,3\n");
+    assert!(e.contains("a.csv:4") && e.contains("uniform"), "{e}");
+    let e = data_error(&same, "time,tension\n0,1\n0.01,x\n0.02,3\n");
+    assert!(e.contains("a.csv:3") && e.contains("not a number"), "{e}");
+    let e = data_error(&|s| s.replace("a.csv", "b.csv"), ok);
+    assert!(e.contains("b.csv"), "{e}");
+    let e = data_error(&|s| s.replace("train_stop = 0.2", "train_stop = 0.05"), ok);
+    assert!(e.contains("trace[0].train_stop"), "{e}");
+    let e = data_error(&|s| s.replace("muscle_length", "muscle_lenght"), ok);
+    assert!(e.contains("muscle_lenght"), "{e}");
+}

@@ -1,0 +1,211 @@
+//! `cargo xtask fit-gm1 [--data DIR] [--config F] [--out DIR]`: fit the muscle
+//! model to isometric gm1 tension traces, then scale it to every muscle.
+
+use crate::output::{AtomicDir, read_text};
+use anyhow::Result;
+use gastric_mill::config::parse_toml;
+use gastric_mill::fit::{FitConfig, FitReport, Gm1Fit, load_data};
+use gastric_mill::geometry::{load_geometry, shipped_file};
+use gastric_mill::model::scaled_muscles;
+use gastric_mill::scaling::{ScaleEntry, render_muscles_toml};
+use gastric_mill::{ModelError, figures};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Folder with manifest.toml and the trace CSVs.
+    #[arg(long, default_value = "fixtures/gm1")]
+    data: PathBuf,
+    /// Fit settings.
+    #[arg(long, default_value = "configs/fit/gm1.toml")]
+    config: PathBuf,
+    /// Output folder.
+    #[arg(long, default_value = "out/fit-gm1")]
+    out: PathBuf,
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let started = Instant::now();
+    let manifest_path = args.data.join("manifest.toml");
+    let manifest_name = manifest_path.display().to_string();
+    let (manifest, traces) = load_data(&manifest_name, &read_text(&manifest_path)?, |f| {
+        let p = args.data.join(f);
+        let name = p.display().to_string();
+        match std::fs::read_to_string(&p) {
+            Ok(t) => Ok((name, t)),
+            Err(e) => Err(ModelError::Invalid {
+                file: manifest_name.clone(),
+                key: "trace.file".into(),
+                value: f.into(),
+                rule: format!("cannot read {name}: {e}"),
+            }),
+        }
+    })?;
+    let cfg_name = args.config.display().to_string();
+    let cfg: FitConfig = parse_toml(&cfg_name, &read_text(&args.config)?)?;
+    let show = std::io::stderr().is_terminal();
+    let report = gastric_mill::fit::fit(&traces, &cfg, |s, it, cost| {
+        if show {
+            eprint!(
+                "\rfit-gm1: start {}/{} iteration {it:>3} cost {cost:.6e}   ",
+                s + 1,
+                cfg.starts
+            );
+        }
+    })?;
+    if show {
+        eprintln!();
+    }
+    let problem = Gm1Fit::new(&traces, report.params, vec![], cfg.dt);
+    let curves: Vec<Vec<f64>> = traces
+        .iter()
+        .map(|t| problem.model_trace(&report.params, t))
+        .collect::<Result<_, _>>()?;
+    let baselines = Gm1Fit::new(&traces, report.params, vec![], cfg.dt).baselines(&[])?;
+
+    // The scaled parameter sets for every muscle, from the shipped geometry and table.
+    let geo = shipped_file("geometry.toml")?;
+    let skel = load_geometry(&geo.name, &geo.text)?;
+    let table_src = shipped_file("scaling.toml")?;
+    let table: BTreeMap<String, ScaleEntry> = parse_toml(&table_src.name, &table_src.text)?;
+    let muscles = scaled_muscles(&skel, &report.params.muscle, &table, &table_src.name)?;
+
+    let dir = AtomicDir::new(&args.out)?;
+    let text = render_report(
+        &report,
+        &manifest.description,
+        manifest.synthetic,
+        started.elapsed().as_secs_f64(),
+    );
+    dir.write("report.txt", text.as_bytes())?;
+    dir.write(
+        "fit.json",
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
+    dir.write(
+        "fit.svg",
+        figures::fit_traces(&traces, &curves, &baselines).as_bytes(),
+    )?;
+    let gm1 = format!(
+        "# gm1 parameter set FITTED by `cargo xtask fit-gm1` to {} ({}).\n# Fixed (priors): {}. Units: mm, mN, s.\n{}",
+        args.data.display(),
+        if manifest.synthetic {
+            "SYNTHETIC data"
+        } else {
+            "recorded data"
+        },
+        report
+            .fixed
+            .iter()
+            .map(|(p, v)| format!("{} = {v}", p.name()))
+            .collect::<Vec<_>>()
+            .join(", "),
+        toml::to_string(&report.params.muscle)?
+    );
+    dir.write("gm1.toml", gm1.as_bytes())?;
+    let act = format!(
+        "# Activation time constants FITTED with gm1 (eq. 4), s.\n{}",
+        toml::to_string(&report.params.activation)?
+    );
+    dir.write("activation.toml", act.as_bytes())?;
+    dir.write(
+        "muscles.toml",
+        render_muscles_toml(&muscles, &format!("{}/gm1.toml (fit)", args.out.display()))?
+            .as_bytes(),
+    )?;
+    let out = dir.commit()?;
+    print!("{text}");
+    println!(
+        "wrote {}/{{report.txt, fit.json, fit.svg, gm1.toml, activation.toml, muscles.toml}}",
+        out.display()
+    );
+    Ok(())
+}
+
+fn render_report(r: &FitReport, description: &str, synthetic: bool, wall: f64) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "gm1 isometric fit ({}): {description}",
+        if synthetic { "SYNTHETIC data" } else { "data" }
+    );
+    let _ = writeln!(
+        s,
+        "\n{:<20} {:>12} {:>26} {:>9}",
+        "parameter", "value", "95% interval", "rel. se"
+    );
+    for e in &r.estimates {
+        let _ = writeln!(
+            s,
+            "{:<20} {:>12.5} {:>12.5} .. {:<12.5} {:>8.2}%",
+            e.param.name(),
+            e.value,
+            e.ci95[0],
+            e.ci95[1],
+            100.0 * e.rel_std_error
+        );
+    }
+    for (p, v) in &r.fixed {
+        let _ = writeln!(
+            s,
+            "{:<20} {:>12.5} {:>26} {:>9}",
+            p.name(),
+            v,
+            "(fixed prior)",
+            ""
+        );
+    }
+    let _ = writeln!(s, "\nresidual sd {:.4} mN; per trace RMS (mN):", r.sigma);
+    for (f, v) in &r.rms_per_trace {
+        let name = std::path::Path::new(f)
+            .file_name()
+            .map_or(f.clone(), |n| n.to_string_lossy().into_owned());
+        let _ = writeln!(s, "  {name:<18} {v:.4}");
+    }
+    let id = &r.identifiability;
+    let _ = writeln!(
+        s,
+        "\nidentifiability (all eleven parameters free, log scale, columns normalised):"
+    );
+    let _ = writeln!(
+        s,
+        "  singular values: {}",
+        id.singular_values
+            .iter()
+            .zip(&id.dominant)
+            .map(|(v, d)| format!("{v:.3e} ({d})"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let _ = writeln!(
+        s,
+        "  {:<20} {:>10} {:>28}",
+        "parameter", "rel. se", "worst correlation"
+    );
+    for (i, p) in id.params.iter().enumerate() {
+        let (c, with) = id.worst_correlation[i];
+        let _ = writeln!(
+            s,
+            "  {p:<20} {:>9.2}% {c:>+9.4} with {with}",
+            100.0 * id.rel_std_errors[i]
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nstarts: {} evaluated, {} skipped (the model could not be run there); final costs {}; best: {} iterations; {} residual evaluations; {wall:.2} s",
+        r.start_costs.len(),
+        r.skipped_starts,
+        r.start_costs
+            .iter()
+            .map(|c| format!("{c:.4e}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        r.iterations,
+        r.evaluations
+    );
+    s
+}
