@@ -8,6 +8,7 @@ mod isometric;
 mod output;
 mod scale;
 mod simulate;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 
@@ -22,6 +23,10 @@ struct Cli {
 enum Command {
     /// From a motor pattern (preset, burst TOML or spike CSV) to the chewing it produces.
     Simulate(simulate::Args),
+    /// Run a parameter sweep (grid or Latin hypercube), or `sweep merge` shard results.
+    Sweep(sweep::Args),
+    /// Local sensitivities of the chewing metrics to a sweep's parameters.
+    Sensitivity(sweep::SensitivityArgs),
     /// Simulate an isometric experiment on one muscle and write the tension CSV.
     Isometric(isometric::Args),
     /// Draw the skeleton (SVG) and report what each muscle does to the cusps.
@@ -39,6 +44,8 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Simulate(args) => simulate::run_cmd(&args),
         Command::Isometric(args) => isometric::run(&args),
+        Command::Sweep(args) => sweep::run(&args),
+        Command::Sensitivity(args) => sweep::run_sensitivity(&args),
         Command::Geometry(args) => geometry::run(&args),
         Command::ScaleMuscles(args) => scale::run(&args),
         Command::MakeFixtures(args) => fixtures::run(&args),

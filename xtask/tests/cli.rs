@@ -205,3 +205,137 @@ fn fit_gm1_on_a_malformed_manifest_names_file_and_key() {
     );
     assert!(!dir.join("out/fit-gm1").exists());
 }
+
+fn write_sweep(dir: &Path, samples: usize) -> PathBuf {
+    let p = dir.join("s.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "name = \"s\"\npattern = \"proctolin\"\nduration = 6.0\ndesign = \"lhs\"\nsamples = {samples}\nseed = 3\n\
+             [[parameter]]\npath = \"muscles.gm1.f_max\"\nrange = [150.0, 250.0]\n\
+             [[parameter]]\npath = \"model.activation.tau_a\"\nrange = [0.1, 0.4]\n"
+        ),
+    )
+    .unwrap();
+    p
+}
+
+fn rows(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(str::to_owned)
+        .collect()
+}
+
+#[test]
+fn a_killed_sweep_resumes_to_the_rows_of_an_uninterrupted_one() {
+    let dir = scratch();
+    let sweep = write_sweep(&dir, 48);
+    let out = xtask(
+        &dir,
+        &[
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            "full",
+            "--threads",
+            "2",
+        ],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let full = rows(&dir.join("full/s.csv"));
+    assert_eq!(full.len(), 49);
+    // Start again, kill it part-way with SIGKILL, resume.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args([
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            "part",
+            "--threads",
+            "1",
+        ])
+        .current_dir(&dir)
+        .spawn()
+        .unwrap();
+    let file = dir.join("part/s.csv");
+    let t0 = std::time::Instant::now();
+    loop {
+        let n = std::fs::read_to_string(&file)
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
+        if n >= 4 || t0.elapsed().as_secs() > 60 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let before = rows(&file).len();
+    assert!(
+        before < 49,
+        "the sweep finished before it could be killed ({before} lines)"
+    );
+    // Without --resume nothing is overwritten.
+    let again = xtask(&dir, &["sweep", sweep.to_str().unwrap(), "--out", "part"]);
+    assert!(!again.status.success() && text(&again.stderr).contains("--resume"));
+    let out = xtask(
+        &dir,
+        &[
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            "part",
+            "--resume",
+        ],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let resumed = rows(&file);
+    assert_eq!(
+        resumed, full,
+        "resumed rows differ from an uninterrupted run's"
+    );
+}
+
+#[test]
+fn shards_merge_to_the_single_machine_result_whatever_the_threads() {
+    let dir = scratch();
+    let sweep = write_sweep(&dir, 9);
+    let out = xtask(
+        &dir,
+        &[
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            "one",
+            "--threads",
+            "1",
+        ],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let mut shards = Vec::new();
+    for i in 0..3 {
+        let out = xtask(
+            &dir,
+            &[
+                "sweep",
+                sweep.to_str().unwrap(),
+                "--out",
+                "sh",
+                "--shard",
+                &format!("{i}/3"),
+                "--threads",
+                "2",
+            ],
+        );
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        shards.push(format!("sh/s.shard-{i}-of-3.csv"));
+    }
+    let mut args = vec!["sweep", "merge"];
+    args.extend(shards.iter().map(String::as_str));
+    args.extend(["--out", "merged.csv"]);
+    let out = xtask(&dir, &args);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(rows(&dir.join("merged.csv")), rows(&dir.join("one/s.csv")));
+}

@@ -549,3 +549,43 @@ pub fn fit_traces(
     out.push_str("</svg>\n");
     out
 }
+
+/// A horizontal bar chart of labelled values (e.g. ranked sensitivities).
+pub fn bars(title: &str, items: &[(String, f64)]) -> String {
+    let left = 260.0;
+    let pw = W - left - 60.0;
+    let bh = 18.0;
+    let h = 70.0 + bh * items.len() as f64 + 30.0;
+    let mut out = String::new();
+    header(&mut out, h, title);
+    let max = items.iter().map(|i| i.1.abs()).fold(1e-12, f64::max);
+    let zero = left + pw / 2.0;
+    let _ = writeln!(
+        out,
+        r##"<line x1="{zero}" y1="40" x2="{zero}" y2="{}" stroke="#444"/>"##,
+        45.0 + bh * items.len() as f64
+    );
+    for (k, (label, v)) in items.iter().enumerate() {
+        let y = 45.0 + bh * k as f64;
+        let w = (v.abs() / max) * (pw / 2.0 - 10.0);
+        let x = if *v >= 0.0 { zero } else { zero - w };
+        let color = if *v >= 0.0 { COLORS[0] } else { COLORS[1] };
+        let _ = writeln!(
+            out,
+            r#"<rect x="{x:.1}" y="{:.1}" width="{w:.1}" height="{:.1}" fill="{color}"/><text x="{}" y="{:.1}" text-anchor="end">{}</text><text x="{:.1}" y="{:.1}">{v:.3}</text>"#,
+            y + 2.0,
+            bh - 4.0,
+            left - 6.0,
+            y + 13.0,
+            escape(label),
+            if *v >= 0.0 {
+                zero + w + 4.0
+            } else {
+                zero + 4.0
+            },
+            y + 13.0
+        );
+    }
+    out.push_str("</svg>\n");
+    out
+}

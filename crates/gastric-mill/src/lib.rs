@@ -28,6 +28,7 @@ pub mod pattern;
 pub mod quasistatic;
 pub mod scaling;
 pub mod simulate;
+pub mod sweep;
 
 pub use error::ModelError;
 

@@ -5,3 +5,4 @@
 mod fit;
 mod isometric;
 mod mill;
+mod sweep;

@@ -1,0 +1,96 @@
+//! Sweep designs and config addressing.
+
+use gastric_mill::config::parse_toml;
+use gastric_mill::sweep::{SweepSpec, get_value, set_value};
+use proptest::prelude::*;
+
+fn spec(text: &str) -> SweepSpec {
+    parse_toml("s.toml", text).unwrap()
+}
+
+const GRID: &str = "name = \"g\"\npattern = \"proctolin\"\nduration = 5.0\ndesign = \"grid\"\n[[parameter]]\npath = \"muscles.gm1.v0\"\nvalues = [1.0, 2.0]\n[[parameter]]\npath = \"pattern.period\"\nrange = [8.0, 10.0]\nsteps = 3\n";
+
+#[test]
+fn grid_runs_every_combination_last_parameter_fastest() {
+    let s = spec(GRID);
+    s.validate("s.toml").unwrap();
+    assert_eq!(
+        s.runs(),
+        vec![
+            vec![1.0, 8.0],
+            vec![1.0, 9.0],
+            vec![1.0, 10.0],
+            vec![2.0, 8.0],
+            vec![2.0, 9.0],
+            vec![2.0, 10.0]
+        ]
+    );
+    assert_eq!(
+        s.header().split(',').take(3).collect::<Vec<_>>(),
+        ["run", "muscles.gm1.v0", "pattern.period"]
+    );
+}
+
+#[test]
+fn config_paths_set_and_get_numbers_and_name_bad_keys() {
+    let text = "a = 1.0\n[b]\nc = 2\nd = \"x\"\n";
+    let edited = set_value("f.toml", text, "b.c", 7.5).unwrap();
+    assert_eq!(get_value("f.toml", &edited, "b.c").unwrap(), 7.5);
+    assert_eq!(get_value("f.toml", &edited, "a").unwrap(), 1.0);
+    let e = set_value("f.toml", text, "b.zz", 1.0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("f.toml") && e.contains("b.zz") && e.contains("no such key"),
+        "{e}"
+    );
+    let e = set_value("f.toml", text, "b.d", 1.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not a number"), "{e}");
+    let e = set_value("f.toml", text, "q.c", 1.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no table `q`"), "{e}");
+}
+
+#[test]
+fn bad_sweeps_are_named() {
+    let e = spec(&GRID.replace("muscles.gm1.v0", "lungs.v0"))
+        .validate("s.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("parameter[0].path"), "{e}");
+    let e = spec(&GRID.replace("duration = 5.0", "duration = -5.0"))
+        .validate("s.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("duration"), "{e}");
+    let e = spec(&GRID.replace("design = \"grid\"", "design = \"lhs\""))
+        .validate("s.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("range") || e.contains("samples"), "{e}");
+    assert!(
+        parse_toml::<SweepSpec>("s.toml", &GRID.replace("steps = 3", "stepz = 3"))
+            .unwrap_err()
+            .to_string()
+            .contains("stepz")
+    );
+}
+
+proptest! {
+    #[test]
+    fn latin_hypercube_puts_one_point_in_every_stratum(n in 1usize..60, seed in 0u64..1000) {
+        let s = spec(&format!("name = \"l\"\npattern = \"proctolin\"\nduration = 5.0\ndesign = \"lhs\"\nsamples = {n}\nseed = {seed}\n[[parameter]]\npath = \"pattern.period\"\nrange = [2.0, 4.0]\n[[parameter]]\npath = \"muscles.gm1.v0\"\nrange = [0.0, 1.0]\n"));
+        s.validate("s.toml").unwrap();
+        let runs = s.runs();
+        prop_assert_eq!(runs.len(), n);
+        prop_assert_eq!(&runs, &s.runs());
+        for (k, (lo, hi)) in [(2.0, 4.0), (0.0, 1.0)].into_iter().enumerate() {
+            let mut strata: Vec<usize> = runs.iter().map(|r| (((r[k] - lo) / (hi - lo)) * n as f64).floor() as usize).collect();
+            strata.sort();
+            prop_assert_eq!(strata, (0..n).collect::<Vec<_>>());
+        }
+    }
+}
