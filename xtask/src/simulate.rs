@@ -2,11 +2,13 @@
 
 use crate::output::{AtomicDir, read_text};
 use anyhow::{Context, Result, bail};
+use gastric_mill::closed_loop::run_loop;
 use gastric_mill::config::parse_toml;
 use gastric_mill::geometry::{shipped_model, shipped_pattern};
 use gastric_mill::model::{IntegratorKind, MillModel, Observation, Source, fnv1a};
 use gastric_mill::pattern::{BurstPattern, detect_cycles, drives};
 use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run};
+use gastric_mill::stg_network::{Network, NetworkConfig};
 use gastric_mill::{activation::SpikeTable, activation::spikes, figures};
 use std::io::{IsTerminal, Write};
 use std::ops::ControlFlow;
@@ -51,6 +53,19 @@ pub struct Args {
     /// Skip the quasi-static lag check (faster).
     #[arg(long)]
     no_lag_check: bool,
+    /// Drive the mill by a network model (TOML, e.g. configs/network/gastric.toml)
+    /// instead of a pattern; runs the loop open and closed unless one is chosen.
+    #[arg(long, conflicts_with_all = ["pattern", "spikes"])]
+    network: Option<PathBuf>,
+    /// With --network: the isolated ganglion only (no sensory feedback).
+    #[arg(long, requires = "network", conflicts_with = "closed_loop")]
+    open_loop: bool,
+    /// With --network: the intact animal only (sensory feedback on).
+    #[arg(long, requires = "network")]
+    closed_loop: bool,
+    /// With --network: a neuromodulator preset of the network file (e.g. proctolin).
+    #[arg(long, requires = "network")]
+    modulator: Option<String>,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -64,9 +79,16 @@ struct Input {
     name: String,
     source_name: String,
     hash: u64,
-    table: SpikeTable,
-    cycles: Vec<f64>,
+    drive: DriveSource,
     duration: f64,
+}
+
+/// Where the motor pattern comes from.
+enum DriveSource {
+    /// Spike trains (a pattern or a recording) with their cycle starts.
+    Spikes { table: SpikeTable, cycles: Vec<f64> },
+    /// A network model integrated with the mill.
+    Network { net: Box<Network>, closed: bool },
 }
 
 fn load_model(args: &Args) -> Result<MillModel> {
@@ -142,8 +164,10 @@ fn load_pattern(spec: &str, duration: Option<f64>) -> Result<Input> {
         name: pattern.name.clone(),
         source_name: src.name.clone(),
         hash: fnv1a(&[&src.text, &duration.to_string()]),
-        table: pattern.generate(duration),
-        cycles: pattern.cycle_starts(duration),
+        drive: DriveSource::Spikes {
+            table: pattern.generate(duration),
+            cycles: pattern.cycle_starts(duration),
+        },
         duration,
     })
 }
@@ -160,8 +184,10 @@ fn load_spikes(path: &Path, duration: Option<f64>) -> Result<Input> {
         name: stem,
         source_name: name,
         hash: fnv1a(&[&text]),
-        cycles: detect_cycles(&table, 1.0),
-        table,
+        drive: DriveSource::Spikes {
+            cycles: detect_cycles(&table, 1.0),
+            table,
+        },
         duration,
     })
 }
@@ -169,6 +195,45 @@ fn load_spikes(path: &Path, duration: Option<f64>) -> Result<Input> {
 pub fn run_cmd(args: &Args) -> Result<()> {
     let model = load_model(args)?;
     let mut inputs = Vec::new();
+    if let Some(path) = &args.network {
+        let name = path.display().to_string();
+        let text = read_text(path)?;
+        let cfg: NetworkConfig = parse_toml(&name, &text)?;
+        let net = Network::new(&cfg, args.modulator.as_deref()).with_context(|| name.clone())?;
+        let duration = args.duration.unwrap_or(60.0);
+        let suffix = args
+            .modulator
+            .as_deref()
+            .map_or(String::new(), |m| format!("-{m}"));
+        for closed in [false, true] {
+            if (closed && args.open_loop) || (!closed && args.closed_loop) {
+                continue;
+            }
+            inputs.push(Input {
+                name: format!("network{suffix}-{}", if closed { "closed" } else { "open" }),
+                source_name: format!(
+                    "{name}{}",
+                    if closed {
+                        " (closed loop)"
+                    } else {
+                        " (open loop)"
+                    }
+                ),
+                hash: fnv1a(&[
+                    &text,
+                    &duration.to_string(),
+                    &suffix,
+                    if closed { "closed" } else { "open" },
+                ]),
+                drive: DriveSource::Network {
+                    net: Box::new(net.clone()),
+                    closed,
+                },
+                duration,
+            });
+        }
+        return finish(&model, &inputs, args);
+    }
     match (&args.pattern, &args.spikes) {
         (Some(p), _) => inputs.push(load_pattern(p, args.duration)?),
         (None, Some(s)) => inputs.push(load_spikes(s, args.duration)?),
@@ -182,9 +247,15 @@ pub fn run_cmd(args: &Args) -> Result<()> {
     if let Some(c) = &args.compare {
         inputs.push(load_pattern(c, args.duration)?);
     }
+    finish(&model, &inputs, args)
+}
+
+/// Runs every input, writes the comparison of the first two and the summary.
+fn finish(model: &MillModel, inputs: &[Input], args: &Args) -> Result<()> {
+    let model = model.clone();
     let mut results = Vec::new();
     let mut failed = None;
-    for input in &inputs {
+    for input in inputs {
         match simulate_one(&model, input, args) {
             Ok(outcome) => {
                 if let Some(d) = &outcome.divergence {
@@ -215,7 +286,6 @@ pub fn run_cmd(args: &Args) -> Result<()> {
 }
 
 fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutcome> {
-    let drives = drives(&input.table, model.drive_params(), &input.source_name)?;
     let dir = AtomicDir::new(&args.out.join(&input.name))?;
     let csv_path = dir.path().join("trajectory.csv");
     let file = std::fs::File::create(&csv_path)
@@ -231,40 +301,47 @@ fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutc
         duration: input.duration,
         lag_every: if args.no_lag_check { None } else { Some(0.1) },
     };
-    let outcome = run(
-        model,
-        &drives,
-        input.cycles.clone(),
-        &opts,
-        |o| {
-            row.clear();
-            o.write_row(&mut row);
-            row.push('\n');
-            match csv.write_all(row.as_bytes()) {
-                Ok(()) => ControlFlow::Continue(()),
-                Err(e) => {
-                    io_error = Some(e);
-                    ControlFlow::Break(())
-                }
+    let sink = |o: &Observation| {
+        row.clear();
+        o.write_row(&mut row);
+        row.push('\n');
+        match csv.write_all(row.as_bytes()) {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                io_error = Some(e);
+                ControlFlow::Break(())
             }
-        },
-        |f| {
-            if show {
-                let width = 40;
-                let done = (f * width as f64).round() as usize;
-                eprint!(
-                    "\r{:<12} [{}{}] {:>5.1}%",
-                    input.name,
-                    "#".repeat(done),
-                    " ".repeat(width - done.min(width)),
-                    100.0 * f
-                );
-                if f >= 1.0 {
-                    eprintln!();
-                }
+        }
+    };
+    let progress = |f: f64| {
+        if show {
+            let width = 40;
+            let done = (f * width as f64).round() as usize;
+            eprint!(
+                "\r{:<12} [{}{}] {:>5.1}%",
+                input.name,
+                "#".repeat(done),
+                " ".repeat(width - done.min(width)),
+                100.0 * f
+            );
+            if f >= 1.0 {
+                eprintln!();
             }
-        },
-    )?;
+        }
+    };
+    let (outcome, figure, spikes_csv) = match &input.drive {
+        DriveSource::Spikes { table, cycles } => {
+            let drives = drives(table, model.drive_params(), &input.source_name)?;
+            let outcome = run(model, &drives, cycles.clone(), &opts, sink, progress)?;
+            let fig = figures::figure5(&input.name, table, &outcome.trace);
+            (outcome, fig, Some(spikes::to_csv(table)))
+        }
+        DriveSource::Network { net, closed } => {
+            let (outcome, net_trace) = run_loop(model, net, *closed, &opts, sink, progress)?;
+            let fig = figures::network_figure(&input.name, &net_trace, &outcome.trace);
+            (outcome, fig, None)
+        }
+    };
     let wall = started.elapsed().as_secs_f64();
     if let Some(e) = io_error {
         return Err(e).with_context(|| format!("cannot write {}", csv_path.display()));
@@ -283,11 +360,10 @@ fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutc
         "run.json",
         serde_json::to_string_pretty(&record)?.as_bytes(),
     )?;
-    dir.write("spikes.csv", spikes::to_csv(&input.table).as_bytes())?;
-    dir.write(
-        "figure5.svg",
-        figures::figure5(&input.name, &input.table, &outcome.trace).as_bytes(),
-    )?;
+    if let Some(text) = spikes_csv {
+        dir.write("spikes.csv", text.as_bytes())?;
+    }
+    dir.write("figure5.svg", figure.as_bytes())?;
     dir.write(
         "cusp-paths.svg",
         figures::cusp_paths(&[(&input.name, &outcome.trace)]).as_bytes(),

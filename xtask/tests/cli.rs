@@ -339,3 +339,42 @@ fn shards_merge_to_the_single_machine_result_whatever_the_threads() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert_eq!(rows(&dir.join("merged.csv")), rows(&dir.join("one/s.csv")));
 }
+
+#[test]
+fn network_runs_open_and_closed_and_bad_networks_name_the_key() {
+    let dir = scratch();
+    let net = format!("{ROOT}/configs/network/gastric.toml");
+    let out = xtask(
+        &dir,
+        &[
+            "simulate",
+            "--network",
+            &net,
+            "--duration",
+            "20",
+            "--no-lag-check",
+        ],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        dir.join("out/compare-network-open-network-closed.svg")
+            .is_file()
+    );
+    for run in ["network-open", "network-closed"] {
+        assert!(dir.join("out").join(run).join("figure5.svg").is_file());
+        assert!(dir.join("out").join(run).join("trajectory.csv").is_file());
+    }
+    let text_net = std::fs::read_to_string(&net).unwrap();
+    std::fs::write(
+        dir.join("bad.toml"),
+        text_net.replacen("to = \"LG\"", "to = \"XY\"", 1),
+    )
+    .unwrap();
+    let out = xtask(&dir, &["simulate", "--network", "bad.toml"]);
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("bad.toml") && err.contains("synapse[0].to"),
+        "{err}"
+    );
+}

@@ -65,3 +65,32 @@ fn simulate_10s_rk4_1ms(b: divan::Bencher) {
         last
     });
 }
+
+/// The mill and the gastric network integrated together (64 states), loop
+/// closed, RK4 at 1 ms: 10 simulated s, one core.
+#[divan::bench(sample_count = 10)]
+fn closed_loop_10s_rk4_1ms(b: divan::Bencher) {
+    use gastric_mill::closed_loop::run_loop;
+    use gastric_mill::stg_network::{Network, NetworkConfig};
+    let model = shipped_model().unwrap();
+    let cfg: NetworkConfig =
+        toml::from_str(include_str!("../../../configs/network/gastric.toml")).unwrap();
+    let net = Network::new(&cfg, None).unwrap();
+    let opts = RunOptions {
+        duration: 10.0,
+        lag_every: None,
+    };
+    b.bench(|| {
+        run_loop(
+            &model,
+            &net,
+            true,
+            &opts,
+            |_| ControlFlow::Continue(()),
+            |_| {},
+        )
+        .unwrap()
+        .0
+        .t_end
+    });
+}

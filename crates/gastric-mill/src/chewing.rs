@@ -189,6 +189,19 @@ impl CycleAnalyser {
         }
     }
 
+    /// Starts a new cycle at `t` (cycles found while running): the samples
+    /// since the previous start form a cycle.
+    pub fn begin_cycle(&mut self, t: f64) {
+        if let Some(&prev) = self.starts.last() {
+            if let Some(m) = analyse(&self.current, prev, t, self.rest_gap, &self.params) {
+                self.cycles.push(m);
+            }
+        }
+        self.starts.push(t);
+        self.current.clear();
+        self.next = self.starts.len();
+    }
+
     /// Adds the sample at time `s.t`.
     pub fn push(&mut self, s: CuspSample) {
         while self.next < self.starts.len() && s.t >= self.starts[self.next] - 1e-12 {

@@ -589,3 +589,169 @@ pub fn bars(title: &str, items: &[(String, f64)]) -> String {
     out.push_str("</svg>\n");
     out
 }
+
+/// The mill driven by the network: the network's rates (one band per type,
+/// darker = faster, the power-stroke types first), the membrane potentials,
+/// the cusp displacements and the activations, on one time axis.
+pub fn network_figure(name: &str, net: &crate::closed_loop::NetTrace, trace: &Trace) -> String {
+    let t_end = trace
+        .t
+        .last()
+        .copied()
+        .unwrap_or(1.0)
+        .max(net.t.last().copied().unwrap_or(1.0));
+    let xa = Axis {
+        lo: 0.0,
+        hi: t_end.max(1e-9),
+    };
+    let pw = W - LEFT - RIGHT;
+    let order = ["LG", "MG", "GM", "Int1", "DG", "AM", "LPG"];
+    let raster = Panel {
+        x: LEFT,
+        y: 40.0,
+        w: pw,
+        h: 16.0 * order.len() as f64,
+    };
+    let vp = Panel {
+        x: LEFT,
+        y: raster.y + raster.h + 20.0,
+        w: pw,
+        h: 140.0,
+    };
+    let cusp = Panel {
+        x: LEFT,
+        y: vp.y + vp.h + 20.0,
+        w: pw,
+        h: 160.0,
+    };
+    let act = Panel {
+        x: LEFT,
+        y: cusp.y + cusp.h + 20.0,
+        w: pw,
+        h: 140.0,
+    };
+    let h = act.y + act.h + 50.0;
+    let mut out = String::new();
+    header(
+        &mut out,
+        h,
+        &format!("{name}: network rates (bands), membrane potentials, cusp motion and activation"),
+    );
+    let _ = writeln!(
+        out,
+        r##"<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="#444"/>"##,
+        raster.x, raster.y, raster.w, raster.h
+    );
+    let rmax = net
+        .rates
+        .iter()
+        .flat_map(|v| v.iter().copied())
+        .fold(1e-9, f64::max);
+    for (row, tname) in order.iter().enumerate() {
+        let y0 = raster.y + 16.0 * row as f64;
+        let _ = writeln!(
+            out,
+            r#"<text x="{}" y="{}" text-anchor="end">{tname}</text>"#,
+            raster.x - 4.0,
+            y0 + 12.0
+        );
+        let Some(k) = stg_network::TYPES.iter().position(|(t, _)| t == tname) else {
+            continue;
+        };
+        let mut d = String::new();
+        for (i, (&t, &r)) in net.t.iter().zip(&net.rates[k]).enumerate() {
+            if r / rmax < 0.05 || i + 1 >= net.t.len() {
+                continue;
+            }
+            let x0 = map(t, &xa, raster.x, raster.x + raster.w);
+            let x1 = map(net.t[i + 1], &xa, raster.x, raster.x + raster.w);
+            let _ = write!(
+                d,
+                r#"<rect x="{x0:.1}" y="{:.1}" width="{:.2}" height="12" fill-opacity="{:.2}"/>"#,
+                y0 + 2.0,
+                (x1 - x0).max(0.3),
+                (r / rmax).min(1.0)
+            );
+        }
+        out.push_str(&d);
+        out.push('\n');
+    }
+    let va = Axis::of(net.v.iter().flat_map(|v| v.iter().copied()));
+    axes(&mut out, vp, &xa, &va, "V (model units)", None);
+    let cells = stg_network::CELLS;
+    let frame = Frame {
+        p: vp,
+        xa: &xa,
+        ya: &va,
+    };
+    let shown = ["LG", "Int1", "DG", "GM1", "LPG1"];
+    for (k, c) in shown.iter().enumerate() {
+        if let Some(i) = cells.iter().position(|x| x == c) {
+            polyline(&mut out, &frame, &net.t, &net.v[i], COLORS[k], false);
+        }
+    }
+    legend(
+        &mut out,
+        vp,
+        &shown
+            .iter()
+            .enumerate()
+            .map(|(k, c)| (c.to_string(), COLORS[k], false))
+            .collect::<Vec<_>>(),
+    );
+    let rel = |v: &[f64]| -> Vec<f64> {
+        v.iter()
+            .map(|x| x - v.first().copied().unwrap_or(0.0))
+            .collect()
+    };
+    let series = [
+        ("medial y (back +)", rel(&trace.medial_y), COLORS[0]),
+        ("medial z (up +)", rel(&trace.medial_z), COLORS[1]),
+        ("lateral x (out +)", rel(&trace.lateral_x), COLORS[2]),
+    ];
+    let ya = Axis::of(series.iter().flat_map(|s| s.1.iter().copied()));
+    axes(&mut out, cusp, &xa, &ya, "cusp displacement (mm)", None);
+    let frame = Frame {
+        p: cusp,
+        xa: &xa,
+        ya: &ya,
+    };
+    for (_, ys, c) in &series {
+        polyline(&mut out, &frame, &trace.t, ys, c, false);
+    }
+    legend(
+        &mut out,
+        cusp,
+        &series
+            .iter()
+            .map(|s| (s.0.to_owned(), s.2, false))
+            .collect::<Vec<_>>(),
+    );
+    let aa = Axis::of(
+        trace
+            .activation
+            .iter()
+            .flat_map(|v| v.iter().copied())
+            .chain([0.0]),
+    );
+    axes(&mut out, act, &xa, &aa, "activation a", Some("time (s)"));
+    let frame = Frame {
+        p: act,
+        xa: &xa,
+        ya: &aa,
+    };
+    for (i, v) in trace.activation.iter().enumerate() {
+        polyline(&mut out, &frame, &trace.t, v, COLORS[i], false);
+    }
+    legend(
+        &mut out,
+        act,
+        &MUSCLES
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (m.to_string(), COLORS[i], false))
+            .collect::<Vec<_>>(),
+    );
+    out.push_str("</svg>\n");
+    out
+}

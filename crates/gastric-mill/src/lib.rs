@@ -17,6 +17,7 @@
 //! Units: mm, mN, s throughout.
 
 pub mod chewing;
+pub mod closed_loop;
 pub mod config;
 mod error;
 pub mod figures;
@@ -37,3 +38,4 @@ pub use activation;
 pub use integrator;
 pub use muscle_hill;
 pub use ossicle_kin;
+pub use stg_network;

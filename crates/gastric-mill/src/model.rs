@@ -522,8 +522,8 @@ impl MillModel {
         }
     }
 
-    /// Everything observable at one state.
-    pub fn observe(&self, t: f64, y: &MillState, drives: &[Drive; 7]) -> Observation {
+    /// Everything observable at one state, with neuron-type drives `n`.
+    pub fn observe(&self, t: f64, y: &MillState, n: &[f64; 7]) -> Observation {
         let q: Config = y.fixed_rows::<10>(0).into_owned();
         let l = self.skeleton.lengths(&q);
         let f = self.tensions(&l, y);
@@ -537,7 +537,7 @@ impl MillModel {
             tensions: f,
             ce: std::array::from_fn(|i| y[LC + i]),
             activation: std::array::from_fn(|i| y[A + i]),
-            drive: std::array::from_fn(|i| self.innervation[i].map_or(0.0, |n| drives[n].n(t))),
+            drive: std::array::from_fn(|i| self.innervation[i].map_or(0.0, |k| n[k])),
         }
     }
 }
@@ -636,37 +636,53 @@ pub struct MillSystem<'a> {
     n_used: usize,
 }
 
-impl OdeSystem<N_STATE> for MillSystem<'_> {
+impl MillSystem<'_> {
+    /// The drive of every neuron type at `t` (zero for types no muscle uses).
     #[inline]
-    fn rhs(&self, t: f64, y: &MillState) -> MillState {
-        let m = self.model;
-        let q: Config = y.fixed_rows::<10>(0).into_owned();
-        let (l, jac) = m.skeleton.lengths_and_jacobian(&q);
+    pub fn drive_at(&self, t: f64) -> [f64; 7] {
         let mut n = [0.0; 7];
         for &k in &self.used[..self.n_used] {
             n[k] = self.drives[k].n(t);
         }
+        n
+    }
+}
+
+impl OdeSystem<N_STATE> for MillSystem<'_> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &MillState) -> MillState {
+        self.model.derivative(y, &self.drive_at(t)).0
+    }
+}
+
+impl MillModel {
+    /// The state derivative (eqs. 1-8) for neuron-type drives `n` (in
+    /// [`NEURONS`] order), and the path lengths it was computed at.
+    #[inline]
+    pub fn derivative(&self, y: &MillState, n: &[f64; 7]) -> (MillState, Lengths) {
+        let q: Config = y.fixed_rows::<10>(0).into_owned();
+        let (l, jac) = self.skeleton.lengths_and_jacobian(&q);
         let mut dy = MillState::zeros();
         let mut f = Lengths::zeros();
         for i in 0..N_MUSCLES {
             let a = y[A + i];
-            let st = m.muscles[i].evaluate(l[i], y[LC + i], a);
+            let st = self.muscles[i].evaluate(l[i], y[LC + i], a);
             f[i] = st.tension;
             dy[LC + i] = -st.shortening_speed;
-            let drive = m.innervation[i].map_or(0.0, |k| n[k]);
-            let (de, da) = m.activation.derivative(y[E + i], a, drive);
+            let drive = self.innervation[i].map_or(0.0, |k| n[k]);
+            let (de, da) = self.activation.derivative(y[E + i], a, drive);
             dy[E + i] = de;
             dy[A + i] = da;
         }
         for j in 0..N_TISSUES {
-            f[N_MUSCLES + j] = m.tissues[j].tension(l[N_MUSCLES + j]);
+            f[N_MUSCLES + j] = self.tissues[j].tension(l[N_MUSCLES + j]);
         }
-        let total = m.skeleton.generalized_force(&jac, &f)
-            + m.skeleton.suspension_force(&q)
-            + m.load.generalized_force(&m.skeleton, &q);
+        let total = self.skeleton.generalized_force(&jac, &f)
+            + self.skeleton.suspension_force(&q)
+            + self.load.generalized_force(&self.skeleton, &q);
         dy.fixed_rows_mut::<10>(0)
-            .copy_from(&m.skeleton.flow(&total));
-        dy
+            .copy_from(&self.skeleton.flow(&total));
+        (dy, l)
     }
 }
 

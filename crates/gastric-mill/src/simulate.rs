@@ -8,7 +8,7 @@ use crate::chewing::{ChewingSummary, CuspSample, CycleAnalyser, CycleMetrics, su
 use crate::model::{MillModel, MillState, N_MUSCLES, Observation};
 use crate::quasistatic;
 use activation::Drive;
-use integrator::{IntegratorError, Method, OutputGrid, Stats};
+use integrator::{IntegratorError, Method, OdeSystem, OutputGrid, State, Stats};
 use serde::Serialize;
 use std::ops::ControlFlow;
 
@@ -104,6 +104,48 @@ pub fn run(
     drives: &[Drive; 7],
     cycle_starts: Vec<f64>,
     opts: &RunOptions,
+    sink: impl FnMut(&Observation) -> ControlFlow<()>,
+    progress: impl FnMut(f64),
+) -> Result<RunOutcome, ModelError> {
+    let system = model.system(drives);
+    let y0 = model.rest_state()?;
+    run_system(
+        model,
+        &system,
+        y0,
+        |t, y| (*y, system.drive_at(t)),
+        Cycles::Starts(cycle_starts),
+        opts,
+        sink,
+        progress,
+    )
+}
+
+/// Where the cycles of the analysis begin.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cycles {
+    /// At these times (from the pattern or the spike input).
+    Starts(Vec<f64>),
+    /// Where the drive of this neuron type (index into [`crate::model::NEURONS`])
+    /// rises through this value (a network's own rhythm).
+    Onsets {
+        /// Neuron type index.
+        neuron: usize,
+        /// Drive level.
+        level: f64,
+    },
+}
+
+/// The run loop for any system whose state contains the mill's: `split(t, y)`
+/// gives the mill state and the neuron-type drives at `t`.
+#[allow(clippy::too_many_arguments)]
+pub fn run_system<const N: usize, S: OdeSystem<N>>(
+    model: &MillModel,
+    system: &S,
+    y0: State<N>,
+    split: impl Fn(f64, &State<N>) -> (MillState, [f64; 7]),
+    cycles: Cycles,
+    opts: &RunOptions,
     mut sink: impl FnMut(&Observation) -> ControlFlow<()>,
     mut progress: impl FnMut(f64),
 ) -> Result<RunOutcome, ModelError> {
@@ -122,13 +164,16 @@ pub fn run(
             source,
         })?;
     let method = model.method()?;
-    let system = model.system(drives);
-    let y0 = model.rest_state()?;
     let rest_cusps = model.skeleton().cusps(model.skeleton().rest());
     let stride = (grid.len() as usize).div_ceil(TRACE_POINTS).max(1);
     let lag_stride = opts.lag_every.map(|e| ((e / step).round() as u64).max(1));
 
-    let mut analyser = CycleAnalyser::new(cycle_starts, 2.0 * rest_cusps.left.x, *model.analysis());
+    let (starts, onset) = match cycles {
+        Cycles::Starts(s) => (s, None),
+        Cycles::Onsets { neuron, level } => (Vec::new(), Some((neuron, level))),
+    };
+    let mut analyser = CycleAnalyser::new(starts, 2.0 * rest_cusps.left.x, *model.analysis());
+    let mut prev_drive = f64::INFINITY;
     let mut trace = Trace::default();
     let mut lag = LagStats::default();
     let mut lag_error: Option<ModelError> = None;
@@ -139,8 +184,9 @@ pub fn run(
     let mut last_progress = 0.0;
     let limits = *model.limits();
 
-    let result = method.integrate(&system, &grid, y0, |t, y: &MillState| {
-        let o = model.observe(t, y, drives);
+    let result = method.integrate(system, &grid, y0, |t, yy: &State<N>| {
+        let (y, n) = split(t, yy);
+        let o = model.observe(t, &y, &n);
         if let Some(what) = check(&o, &limits) {
             divergence = Some(Divergence { t, what });
             return ControlFlow::Break(());
@@ -149,6 +195,12 @@ pub fn run(
         motion = motion
             .max((o.medial - rest_cusps.medial).norm())
             .max((o.lateral - rest_cusps.left).norm());
+        if let Some((neuron, level)) = onset {
+            if prev_drive < level && n[neuron] >= level {
+                analyser.begin_cycle(t);
+            }
+            prev_drive = n[neuron];
+        }
         analyser.push(CuspSample {
             t,
             medial_y: o.medial.y,
@@ -159,7 +211,7 @@ pub fn run(
         }
         if let Some(ls) = lag_stride {
             if k % ls == 0 && lag_error.is_none() {
-                match quasistatic::lag(model, y) {
+                match quasistatic::lag(model, &y) {
                     Ok(l) => {
                         lag.samples += 1;
                         lag.max_mm = lag.max_mm.max(l);
