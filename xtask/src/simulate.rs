@@ -387,7 +387,7 @@ fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutc
 fn print_summary(results: &[(&Input, RunOutcome)]) {
     println!();
     println!(
-        "{:<12} {:>6} {:>10} {:>9} {:>9} {:>9} {:>11} {:>8} {:>10}",
+        "{:<24} {:>6} {:>10} {:>9} {:>9} {:>9} {:>11} {:>8} {:>10}",
         "input",
         "cycles",
         "excursion",
@@ -399,7 +399,7 @@ fn print_summary(results: &[(&Input, RunOutcome)]) {
         "class"
     );
     println!(
-        "{:<12} {:>6} {:>10} {:>9} {:>9} {:>9} {:>11} {:>8} {:>10}",
+        "{:<24} {:>6} {:>10} {:>9} {:>9} {:>9} {:>11} {:>8} {:>10}",
         "", "", "mm", "mm", "mm", "cycles", "mm", "mm", "(steady)"
     );
     for (input, o) in results {
@@ -412,7 +412,7 @@ fn print_summary(results: &[(&Input, RunOutcome)]) {
             "other"
         };
         println!(
-            "{:<12} {:>6} {:>10.3} {:>9.3} {:>9.3} {:>9.3} {:>11.3} {:>8.4} {:>10}",
+            "{:<24} {:>6} {:>10.3} {:>9.3} {:>9.3} {:>9.3} {:>11.3} {:>8.4} {:>10}",
             input.name,
             s.cycles,
             s.forward_excursion,

@@ -122,3 +122,14 @@ fn bad_network_configs_name_the_key() {
         .to_string();
     assert!(e.contains("modulators.octopamine"), "{e}");
 }
+
+#[test]
+fn rhs_is_finite_for_extreme_potentials() {
+    let net = shipped(None);
+    let mut y = net.initial_state();
+    for (i, v) in [-1e3, 1e3, -50.0, 50.0, 0.0, 1e-300].iter().enumerate() {
+        y[i] = *v;
+    }
+    let dy = net.rhs(&y, &[0.0; N_CELLS]);
+    assert!(dy.iter().all(|v| v.is_finite()), "{dy:?}");
+}
