@@ -204,6 +204,77 @@ fn legend(out: &mut String, p: Panel, items: &[(String, &str, bool)]) {
     }
 }
 
+/// The two lower panels of [`figure5`] and [`network_figure`]: the cusp
+/// displacements from rest and the seven activations against time.
+fn cusp_and_activation_panels(out: &mut String, xa: &Axis, cusp: Panel, act: Panel, trace: &Trace) {
+    // Cusp coordinates relative to their values at t = 0 (rest).
+    let rel = |v: &[f64]| -> Vec<f64> {
+        v.iter()
+            .map(|x| x - v.first().copied().unwrap_or(0.0))
+            .collect()
+    };
+    let series = [
+        ("medial y (back +)", rel(&trace.medial_y), COLORS[0]),
+        ("medial z (up +)", rel(&trace.medial_z), COLORS[1]),
+        ("lateral x (out +)", rel(&trace.lateral_x), COLORS[2]),
+    ];
+    let ya = Axis::of(series.iter().flat_map(|s| s.1.iter().copied()));
+    axes(out, cusp, xa, &ya, "cusp displacement (mm)", None);
+    for (_, ys, c) in &series {
+        polyline(
+            out,
+            &Frame {
+                p: cusp,
+                xa,
+                ya: &ya,
+            },
+            &trace.t,
+            ys,
+            c,
+            false,
+        );
+    }
+    legend(
+        out,
+        cusp,
+        &series
+            .iter()
+            .map(|s| (s.0.to_owned(), s.2, false))
+            .collect::<Vec<_>>(),
+    );
+    let aa = Axis::of(
+        trace
+            .activation
+            .iter()
+            .flat_map(|v| v.iter().copied())
+            .chain([0.0]),
+    );
+    axes(out, act, xa, &aa, "activation a", Some("time (s)"));
+    for (i, v) in trace.activation.iter().enumerate() {
+        polyline(
+            out,
+            &Frame {
+                p: act,
+                xa,
+                ya: &aa,
+            },
+            &trace.t,
+            v,
+            COLORS[i],
+            false,
+        );
+    }
+    legend(
+        out,
+        act,
+        &MUSCLES
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (m.to_string(), COLORS[i], false))
+            .collect::<Vec<_>>(),
+    );
+}
+
 /// The seed's Figure 5 for one run: raster of the motor neurons, cusp
 /// coordinates and muscle activations, on one time axis.
 pub fn figure5(name: &str, table: &SpikeTable, trace: &Trace) -> String {
@@ -274,72 +345,7 @@ pub fn figure5(name: &str, table: &SpikeTable, trace: &Trace) -> String {
             let _ = writeln!(out, r#"<path d="{d}" stroke="black" stroke-width="0.6"/>"#);
         }
     }
-    // Cusp coordinates relative to their values at t = 0 (rest).
-    let rel = |v: &[f64]| -> Vec<f64> {
-        v.iter()
-            .map(|x| x - v.first().copied().unwrap_or(0.0))
-            .collect()
-    };
-    let series = [
-        ("medial y (back +)", rel(&trace.medial_y), COLORS[0]),
-        ("medial z (up +)", rel(&trace.medial_z), COLORS[1]),
-        ("lateral x (out +)", rel(&trace.lateral_x), COLORS[2]),
-    ];
-    let ya = Axis::of(series.iter().flat_map(|s| s.1.iter().copied()));
-    axes(&mut out, cusp, &xa, &ya, "cusp displacement (mm)", None);
-    for (_, ys, c) in &series {
-        polyline(
-            &mut out,
-            &Frame {
-                p: cusp,
-                xa: &xa,
-                ya: &ya,
-            },
-            &trace.t,
-            ys,
-            c,
-            false,
-        );
-    }
-    legend(
-        &mut out,
-        cusp,
-        &series
-            .iter()
-            .map(|s| (s.0.to_owned(), s.2, false))
-            .collect::<Vec<_>>(),
-    );
-    let aa = Axis::of(
-        trace
-            .activation
-            .iter()
-            .flat_map(|v| v.iter().copied())
-            .chain([0.0]),
-    );
-    axes(&mut out, act, &xa, &aa, "activation a", Some("time (s)"));
-    for (i, v) in trace.activation.iter().enumerate() {
-        polyline(
-            &mut out,
-            &Frame {
-                p: act,
-                xa: &xa,
-                ya: &aa,
-            },
-            &trace.t,
-            v,
-            COLORS[i],
-            false,
-        );
-    }
-    legend(
-        &mut out,
-        act,
-        &MUSCLES
-            .iter()
-            .enumerate()
-            .map(|(i, m)| (m.to_string(), COLORS[i], false))
-            .collect::<Vec<_>>(),
-    );
+    cusp_and_activation_panels(&mut out, &xa, cusp, act, trace);
     out.push_str("</svg>\n");
     out
 }
@@ -699,59 +705,7 @@ pub fn network_figure(name: &str, net: &crate::closed_loop::NetTrace, trace: &Tr
             .map(|(k, c)| (c.to_string(), COLORS[k], false))
             .collect::<Vec<_>>(),
     );
-    let rel = |v: &[f64]| -> Vec<f64> {
-        v.iter()
-            .map(|x| x - v.first().copied().unwrap_or(0.0))
-            .collect()
-    };
-    let series = [
-        ("medial y (back +)", rel(&trace.medial_y), COLORS[0]),
-        ("medial z (up +)", rel(&trace.medial_z), COLORS[1]),
-        ("lateral x (out +)", rel(&trace.lateral_x), COLORS[2]),
-    ];
-    let ya = Axis::of(series.iter().flat_map(|s| s.1.iter().copied()));
-    axes(&mut out, cusp, &xa, &ya, "cusp displacement (mm)", None);
-    let frame = Frame {
-        p: cusp,
-        xa: &xa,
-        ya: &ya,
-    };
-    for (_, ys, c) in &series {
-        polyline(&mut out, &frame, &trace.t, ys, c, false);
-    }
-    legend(
-        &mut out,
-        cusp,
-        &series
-            .iter()
-            .map(|s| (s.0.to_owned(), s.2, false))
-            .collect::<Vec<_>>(),
-    );
-    let aa = Axis::of(
-        trace
-            .activation
-            .iter()
-            .flat_map(|v| v.iter().copied())
-            .chain([0.0]),
-    );
-    axes(&mut out, act, &xa, &aa, "activation a", Some("time (s)"));
-    let frame = Frame {
-        p: act,
-        xa: &xa,
-        ya: &aa,
-    };
-    for (i, v) in trace.activation.iter().enumerate() {
-        polyline(&mut out, &frame, &trace.t, v, COLORS[i], false);
-    }
-    legend(
-        &mut out,
-        act,
-        &MUSCLES
-            .iter()
-            .enumerate()
-            .map(|(i, m)| (m.to_string(), COLORS[i], false))
-            .collect::<Vec<_>>(),
-    );
+    cusp_and_activation_panels(&mut out, &xa, cusp, act, trace);
     out.push_str("</svg>\n");
     out
 }
