@@ -82,6 +82,18 @@ fn open_loop_rhythm_has_a_gastric_period_and_the_circuit_phase_order() {
 }
 
 #[test]
+fn every_modulator_preset_keeps_a_gastric_rhythm_in_the_circuit_order() {
+    for m in ["proctolin", "pilocarpine", "cck"] {
+        let (period, phases) = rhythm(&shipped(Some(m)));
+        assert!((5.0..=10.0).contains(&period), "{m}: period {period} s");
+        let phase = |n: &str| phases.iter().find(|p| p.0 == n).unwrap().1;
+        for n in ["Int1", "LPG"] {
+            assert!((0.3..0.8).contains(&phase(n)), "{m}: {n} at phase {}", phase(n));
+        }
+    }
+}
+
+#[test]
 fn proctolin_lengthens_the_closer_bursts() {
     let duty = |net: &Network| {
         let b = bursts(net, 80.0, 20.0);
