@@ -54,10 +54,14 @@ impl DriveParams {
 /// `M_q = sum_i D_i^q exp(-D_i / tau)`, `q < k`, are kept at every spike, and
 /// `sum_i (t - t_i)^(k-1) exp(-(t - t_i)/tau) = exp(-d/tau) sum_q C(k-1, q) d^(k-1-q) M_q`
 /// with `d = t - t_j`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug)]
 pub struct SpikeDrive {
     /// All spikes of the group, sorted.
     times: Vec<f64>,
+    /// The number of spikes at or before the time of the previous call: a
+    /// cursor that makes the next look-up O(1) when time moves little, as it
+    /// does between the stages of a step (relaxed atomics keep it `Sync`).
+    cursor: std::sync::atomic::AtomicUsize,
     /// `order` moments per spike, row-major.
     moments: Vec<f64>,
     order: usize,
@@ -114,6 +118,7 @@ impl SpikeDrive {
         }
         Ok(Self {
             times,
+            cursor: std::sync::atomic::AtomicUsize::new(0),
             moments,
             order: k,
             binom,
@@ -122,10 +127,33 @@ impl SpikeDrive {
         })
     }
 
+    /// The number of spikes at or before `t`: a short walk from the cursor,
+    /// a binary search if that is far.
+    #[inline]
+    fn count_up_to(&self, t: f64) -> usize {
+        use std::sync::atomic::Ordering::Relaxed;
+        let times = &self.times;
+        let mut j = self.cursor.load(Relaxed).min(times.len());
+        let mut steps = 0;
+        while j < times.len() && times[j] <= t && steps < 8 {
+            j += 1;
+            steps += 1;
+        }
+        while j > 0 && times[j - 1] > t && steps < 8 {
+            j -= 1;
+            steps += 1;
+        }
+        if steps == 8 {
+            j = times.partition_point(|&tk| tk <= t);
+        }
+        self.cursor.store(j, Relaxed);
+        j
+    }
+
     /// `n(t)`.
     #[inline]
     pub fn n(&self, t: f64) -> f64 {
-        let j = self.times.partition_point(|&tk| tk <= t);
+        let j = self.count_up_to(t);
         if j == 0 {
             return 0.0;
         }
@@ -144,6 +172,31 @@ impl SpikeDrive {
     /// The spikes of the group, sorted, s.
     pub fn times(&self) -> &[f64] {
         &self.times
+    }
+}
+
+impl Clone for SpikeDrive {
+    fn clone(&self) -> Self {
+        Self {
+            times: self.times.clone(),
+            cursor: std::sync::atomic::AtomicUsize::new(0),
+            moments: self.moments.clone(),
+            order: self.order,
+            binom: self.binom,
+            inv_tau: self.inv_tau,
+            scale: self.scale,
+        }
+    }
+}
+
+impl PartialEq for SpikeDrive {
+    /// Equal drives give equal `n(t)`; the cursor is not part of the value.
+    fn eq(&self, other: &Self) -> bool {
+        self.times == other.times
+            && self.moments == other.moments
+            && self.order == other.order
+            && self.inv_tau == other.inv_tau
+            && self.scale == other.scale
     }
 }
 

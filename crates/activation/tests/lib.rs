@@ -238,6 +238,19 @@ proptest! {
     }
 
     #[test]
+    fn the_cursor_gives_the_same_drive_in_any_order_of_times(times in proptest::collection::vec(0.0..20.0f64, 1..300), ts in proptest::collection::vec(-1.0..22.0f64, 1..50)) {
+        let mut times = times;
+        times.sort_by(f64::total_cmp);
+        times.dedup();
+        let train = SpikeTrain::new("p", times).unwrap();
+        let d = SpikeDrive::new(&[&train], &DRIVE).unwrap();
+        let fresh = |t: f64| SpikeDrive::new(&[&train], &DRIVE).unwrap().n(t);
+        for &t in &ts {
+            prop_assert_eq!(d.n(t), fresh(t));
+        }
+    }
+
+    #[test]
     fn spike_drive_is_nonnegative_and_finite(times in proptest::collection::vec(0.0..100.0f64, 0..200), t in -1.0..120.0f64) {
         let mut times = times;
         times.sort_by(f64::total_cmp);

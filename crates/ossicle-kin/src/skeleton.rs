@@ -33,6 +33,24 @@ impl<T: RealField + Copy> Poses<T> {
     }
 }
 
+impl Poses<f64> {
+    /// [`Poses::point`] for `f64`, using the structure of each body's pose:
+    /// carapace points are fixed, the medial pieces turn about x only.
+    #[inline(always)]
+    pub fn point_fast(&self, body: Body, v: &Vector3<f64>) -> Vector3<f64> {
+        let i = body.index();
+        match body {
+            Body::Carapace => *v,
+            Body::P1 | Body::P2 | Body::P3 => {
+                let (o, r) = (&self.origin[i], &self.rot[i]);
+                let (c, s) = (r[(1, 1)], r[(2, 1)]);
+                Vector3::new(o.x + v.x, o.y + c * v.y - s * v.z, o.z + s * v.y + c * v.z)
+            }
+            Body::P4 | Body::P5 => self.origin[i] + self.rot[i] * v,
+        }
+    }
+}
+
 /// The three cusps, world coordinates, mm.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cusps<T: RealField + Copy = f64> {
@@ -386,8 +404,8 @@ fn distance_gradient(
     b: &(Body, Vector3<f64>),
     row: &mut [f64; DOF],
 ) -> f64 {
-    let pa = poses.point(a.0, &a.1);
-    let pb = poses.point(b.0, &b.1);
+    let pa = poses.point_fast(a.0, &a.1);
+    let pb = poses.point_fast(b.0, &b.1);
     let d = pb - pa;
     let l = d.norm();
     let u = d * (1.0 / l);

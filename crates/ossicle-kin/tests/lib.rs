@@ -151,12 +151,16 @@ proptest! {
     }
 
     #[test]
-    fn fast_poses_equal_the_generic_poses(q in config_in_range()) {
+    fn fast_poses_equal_the_generic_poses(q in config_in_range(), v in proptest::collection::vec(-10.0..10.0f64, 3)) {
         let skel = shipped();
         let (a, b) = (skel.poses(&q), skel.poses_fast(&q));
         for i in 0..6 {
             prop_assert!((a.origin[i] - b.origin[i]).amax() < 1e-14);
             prop_assert!((a.rot[i] - b.rot[i]).amax() < 1e-15);
+        }
+        let p = Vector3::new(v[0], v[1], v[2]);
+        for body in Body::ALL {
+            prop_assert!((b.point_fast(body, &p) - a.point(body, &p)).amax() < 1e-13);
         }
     }
 

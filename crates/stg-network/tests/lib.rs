@@ -88,7 +88,11 @@ fn every_modulator_preset_keeps_a_gastric_rhythm_in_the_circuit_order() {
         assert!((5.0..=10.0).contains(&period), "{m}: period {period} s");
         let phase = |n: &str| phases.iter().find(|p| p.0 == n).unwrap().1;
         for n in ["Int1", "LPG"] {
-            assert!((0.3..0.8).contains(&phase(n)), "{m}: {n} at phase {}", phase(n));
+            assert!(
+                (0.3..0.8).contains(&phase(n)),
+                "{m}: {n} at phase {}",
+                phase(n)
+            );
         }
     }
 }
