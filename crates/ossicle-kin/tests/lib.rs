@@ -45,15 +45,22 @@ fn shipped_geometry_realises_every_intended_role() {
 }
 
 #[test]
-fn rest_is_an_equilibrium_with_every_path_at_its_rest_length() {
-    // Rest lengths are the lengths at Theta_rest (the muscle configs take them
-    // from here), so all path tensions vanish there and the suspension force is zero.
+fn the_suspension_holds_the_rest_configuration() {
+    // Zero at rest, and restoring for any displacement: K (q - rest) . (q - rest) > 0.
+    // (That every path is at its rest length there is the model's job: the
+    // muscle and tissue rest lengths are taken from this geometry, tested in
+    // gastric-mill's rest_state_is_a_fixed_point_without_drive.)
     let skel = shipped();
     let q = *skel.rest();
     assert_eq!(skel.suspension_force(&q), Config::zeros());
-    let (_, jac) = skel.lengths_and_jacobian(&q);
-    let t = skel.generalized_force(&jac, &ossicle_kin::Lengths::zeros());
-    assert_eq!(t, Config::zeros());
+    for k in 0..10 {
+        let mut d = Config::zeros();
+        d[k] = if k % 2 == 0 { 0.1 } else { -0.07 };
+        let f = skel.suspension_force(&(q + d));
+        assert!(f.dot(&d) > 0.0, "coordinate {} not restored", idx::NAMES[k]);
+        // And the flow moves back toward rest.
+        assert!(skel.flow(&f).dot(&d) < 0.0);
+    }
 }
 
 #[test]
