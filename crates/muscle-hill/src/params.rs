@@ -27,6 +27,7 @@ impl SpringParams {
             rest_length: self.rest_length,
             k1: self.k1,
             k2: self.k2,
+            gain: self.k2 / self.rest_length,
         })
     }
 

@@ -10,6 +10,8 @@ pub struct ExpSpring {
     pub(crate) rest_length: f64,
     pub(crate) k1: f64,
     pub(crate) k2: f64,
+    /// `k2 / l0`, kept so that the hot path multiplies instead of dividing.
+    pub(crate) gain: f64,
 }
 
 impl ExpSpring {
@@ -32,7 +34,7 @@ impl ExpSpring {
     #[inline]
     pub fn force(&self, l: f64) -> f64 {
         if l >= self.rest_length {
-            self.k1 * (self.k2 * (l - self.rest_length) / self.rest_length).exp_m1()
+            self.k1 * (self.gain * (l - self.rest_length)).exp_m1()
         } else {
             0.0
         }
