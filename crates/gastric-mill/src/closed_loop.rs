@@ -28,6 +28,8 @@ pub struct LoopSystem<'a> {
     rest: Lengths,
     /// Index into the network's types of each of [`NEURONS`].
     type_of: [usize; 7],
+    /// The [`NEURONS`] that drive a muscle (only their rates are needed).
+    driving: Vec<usize>,
     f_ref: f64,
 }
 
@@ -53,6 +55,9 @@ impl<'a> LoopSystem<'a> {
                 .position(|(t, _)| *t == NEURONS[k])
                 .unwrap_or(0)
         });
+        let mut driving: Vec<usize> = model.innervation().iter().flatten().copied().collect();
+        driving.sort_unstable();
+        driving.dedup();
         Ok(Self {
             model,
             net,
@@ -60,6 +65,7 @@ impl<'a> LoopSystem<'a> {
             receptors,
             rest: model.skeleton().lengths(model.skeleton().rest()),
             type_of,
+            driving,
             f_ref: model.drive_params().f_ref_hz,
         })
     }
@@ -79,8 +85,10 @@ impl<'a> LoopSystem<'a> {
     pub fn split(&self, y: &State<N_LOOP>) -> (MillState, [f64; 7], NetState) {
         let ym: MillState = y.fixed_rows::<N_STATE>(0).into_owned();
         let yn: NetState = y.fixed_rows::<N_NET>(N_STATE).into_owned();
-        let rates = self.net.type_rates(&yn);
-        let n = std::array::from_fn(|k| rates[self.type_of[k]] / self.f_ref);
+        let mut n = [0.0; 7];
+        for &k in &self.driving {
+            n[k] = self.net.type_rate(&yn, self.type_of[k]) / self.f_ref;
+        }
         (ym, n, yn)
     }
 }

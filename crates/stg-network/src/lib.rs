@@ -398,12 +398,15 @@ impl Network {
         dy
     }
 
+    /// Mean firing rate of the cells of type `k` (index into [`TYPES`]), Hz.
+    #[inline]
+    pub fn type_rate(&self, y: &NetState, k: usize) -> f64 {
+        let idx = TYPES[k].1;
+        idx.iter().map(|&i| self.rate(y[i])).sum::<f64>() / idx.len() as f64
+    }
+
     /// Mean firing rate of each cell type (in [`TYPES`] order), Hz.
     pub fn type_rates(&self, y: &NetState) -> [f64; 7] {
-        let mut out = [0.0; 7];
-        for (k, (_, idx)) in TYPES.iter().enumerate() {
-            out[k] = idx.iter().map(|&i| self.rate(y[i])).sum::<f64>() / idx.len() as f64;
-        }
-        out
+        std::array::from_fn(|k| self.type_rate(y, k))
     }
 }
