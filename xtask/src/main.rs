@@ -13,7 +13,12 @@ mod sweep;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "cargo xtask", about = "gastric-mill tasks", version)]
+#[command(
+    name = "cargo xtask",
+    bin_name = "cargo xtask",
+    about = "gastric-mill tasks: simulate the lobster gastric mill, fit, sweep",
+    version
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
