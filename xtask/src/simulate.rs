@@ -200,6 +200,9 @@ pub fn run_cmd(args: &Args) -> Result<()> {
         let text = read_text(path)?;
         let cfg: NetworkConfig = parse_toml(&name, &text)?;
         let net = Network::new(&cfg, args.modulator.as_deref()).with_context(|| name.clone())?;
+        // Receptors name muscles of the model: check them before any run.
+        gastric_mill::closed_loop::LoopSystem::new(&model, &net, true)
+            .with_context(|| name.clone())?;
         let duration = args.duration.unwrap_or(60.0);
         let suffix = args
             .modulator
