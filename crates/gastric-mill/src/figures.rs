@@ -204,6 +204,21 @@ fn legend(out: &mut String, p: Panel, items: &[(String, &str, bool)]) {
     }
 }
 
+/// Full-width panels stacked from the top of the page, 20 px apart.
+fn stacked<const K: usize>(heights: [f64; K]) -> [Panel; K] {
+    let mut y = 40.0;
+    heights.map(|h| {
+        let p = Panel {
+            x: LEFT,
+            y,
+            w: W - LEFT - RIGHT,
+            h,
+        };
+        y += h + 20.0;
+        p
+    })
+}
+
 /// The two lower panels of [`figure5`] and [`network_figure`]: the cusp
 /// displacements from rest and the seven activations against time.
 fn cusp_and_activation_panels(out: &mut String, xa: &Axis, cusp: Panel, act: Panel, trace: &Trace) {
@@ -288,25 +303,7 @@ pub fn figure5(name: &str, table: &SpikeTable, trace: &Trace) -> String {
         .copied()
         .filter(|n| table.cells(n).is_some())
         .collect();
-    let pw = W - LEFT - RIGHT;
-    let raster = Panel {
-        x: LEFT,
-        y: 40.0,
-        w: pw,
-        h: 16.0 * neurons.len().max(1) as f64,
-    };
-    let cusp = Panel {
-        x: LEFT,
-        y: raster.y + raster.h + 20.0,
-        w: pw,
-        h: 200.0,
-    };
-    let act = Panel {
-        x: LEFT,
-        y: cusp.y + cusp.h + 20.0,
-        w: pw,
-        h: 160.0,
-    };
+    let [raster, cusp, act] = stacked([16.0 * neurons.len().max(1) as f64, 200.0, 160.0]);
     let h = act.y + act.h + 50.0;
     let mut out = String::new();
     header(
@@ -610,32 +607,8 @@ pub fn network_figure(name: &str, net: &crate::closed_loop::NetTrace, trace: &Tr
         lo: 0.0,
         hi: t_end.max(1e-9),
     };
-    let pw = W - LEFT - RIGHT;
     let order = ["LG", "MG", "GM", "Int1", "DG", "AM", "LPG"];
-    let raster = Panel {
-        x: LEFT,
-        y: 40.0,
-        w: pw,
-        h: 16.0 * order.len() as f64,
-    };
-    let vp = Panel {
-        x: LEFT,
-        y: raster.y + raster.h + 20.0,
-        w: pw,
-        h: 140.0,
-    };
-    let cusp = Panel {
-        x: LEFT,
-        y: vp.y + vp.h + 20.0,
-        w: pw,
-        h: 160.0,
-    };
-    let act = Panel {
-        x: LEFT,
-        y: cusp.y + cusp.h + 20.0,
-        w: pw,
-        h: 140.0,
-    };
+    let [raster, vp, cusp, act] = stacked([16.0 * order.len() as f64, 140.0, 160.0, 140.0]);
     let h = act.y + act.h + 50.0;
     let mut out = String::new();
     header(
