@@ -136,6 +136,177 @@ pub enum Cycles {
     },
 }
 
+/// Everything a run does at its output times, apart from integrating:
+/// divergence checks, the chewing analysis, the decimated trace, the
+/// quasi-static check, progress and the caller's sink. Shared by every way
+/// of integrating a run ([`run_system`], multirate loops).
+pub struct Recorder<'m> {
+    model: &'m MillModel,
+    duration: f64,
+    rest_cusps: ossicle_kin::Cusps,
+    stride: usize,
+    lag_stride: Option<u64>,
+    onset: Option<(usize, f64)>,
+    analyser: CycleAnalyser,
+    prev_drive: f64,
+    trace: Trace,
+    lag: LagStats,
+    lag_error: Option<ModelError>,
+    divergence: Option<Divergence>,
+    motion: f64,
+    k: u64,
+    t_end: f64,
+    last_progress: f64,
+}
+
+impl<'m> Recorder<'m> {
+    /// A recorder for a run of `opts.duration` seconds with outputs every
+    /// `model.solver().output_step`.
+    pub fn new(
+        model: &'m MillModel,
+        cycles: Cycles,
+        opts: &RunOptions,
+    ) -> Result<Self, ModelError> {
+        if !(opts.duration.is_finite() && opts.duration > 0.0) {
+            return Err(crate::config::invalid(
+                "run",
+                "duration",
+                opts.duration,
+                "must be finite and > 0 (s)",
+            ));
+        }
+        let step = model.solver().output_step;
+        let outputs = OutputGrid::new(0.0, opts.duration, step)
+            .map_err(|source| ModelError::Integrator {
+                context: "output grid".into(),
+                source,
+            })?
+            .len() as usize;
+        let rest_cusps = model.skeleton().cusps(model.skeleton().rest());
+        let (starts, onset) = match cycles {
+            Cycles::Starts(s) => (s, None),
+            Cycles::Onsets { neuron, level } => (Vec::new(), Some((neuron, level))),
+        };
+        Ok(Self {
+            model,
+            duration: opts.duration,
+            rest_cusps,
+            stride: outputs.div_ceil(TRACE_POINTS).max(1),
+            lag_stride: opts.lag_every.map(|e| ((e / step).round() as u64).max(1)),
+            onset,
+            analyser: CycleAnalyser::new(starts, 2.0 * rest_cusps.left.x, *model.analysis()),
+            prev_drive: f64::INFINITY,
+            trace: Trace::default(),
+            lag: LagStats::default(),
+            lag_error: None,
+            divergence: None,
+            motion: 0.0,
+            k: 0,
+            t_end: 0.0,
+            last_progress: 0.0,
+        })
+    }
+
+    /// Records the mill state `y` at output time `t` under drives `n`;
+    /// `Break` when the run must stop (divergence, or the sink says so).
+    pub fn observe(
+        &mut self,
+        t: f64,
+        y: &MillState,
+        n: &[f64; 7],
+        sink: &mut impl FnMut(&Observation) -> ControlFlow<()>,
+        progress: &mut impl FnMut(f64),
+    ) -> ControlFlow<()> {
+        let model = self.model;
+        let o = model.observe(t, y, n);
+        if let Some(what) = check(&o, model.limits()) {
+            self.divergence = Some(Divergence { t, what });
+            return ControlFlow::Break(());
+        }
+        self.t_end = t;
+        self.motion = self
+            .motion
+            .max((o.medial - self.rest_cusps.medial).norm())
+            .max((o.lateral - self.rest_cusps.left).norm());
+        if let Some((neuron, level)) = self.onset {
+            if self.prev_drive < level && n[neuron] >= level {
+                self.analyser.begin_cycle(t);
+            }
+            self.prev_drive = n[neuron];
+        }
+        self.analyser.push(CuspSample {
+            t,
+            medial_y: o.medial.y,
+            gap: o.lateral_gap(),
+        });
+        if self.k as usize % self.stride == 0 {
+            self.trace.push(&o);
+        }
+        if let Some(ls) = self.lag_stride {
+            if self.k % ls == 0 && self.lag_error.is_none() {
+                match quasistatic::lag(model, y) {
+                    Ok(l) => {
+                        self.lag.samples += 1;
+                        self.lag.max_mm = self.lag.max_mm.max(l);
+                        self.lag.mean_mm += l;
+                    }
+                    Err(e) => self.lag_error = Some(e),
+                }
+            }
+        }
+        self.k += 1;
+        if t - self.last_progress >= 0.01 * self.duration {
+            self.last_progress = t;
+            progress(t / self.duration);
+        }
+        sink(&o)
+    }
+
+    /// The outcome, given how the integration ended.
+    pub fn finish(
+        mut self,
+        result: Result<Stats, IntegratorError>,
+        progress: &mut impl FnMut(f64),
+    ) -> Result<RunOutcome, ModelError> {
+        if let Some(e) = self.lag_error {
+            return Err(e);
+        }
+        let stats = match result {
+            Ok(stats) => stats,
+            Err(IntegratorError::Stopped { .. }) => Stats::default(),
+            Err(IntegratorError::NonFinite { t, index }) => {
+                self.divergence = Some(Divergence {
+                    t,
+                    what: format!("state component {index} became non-finite"),
+                });
+                Stats::default()
+            }
+            Err(source) => {
+                self.divergence = Some(Divergence {
+                    t: self.t_end,
+                    what: source.to_string(),
+                });
+                Stats::default()
+            }
+        };
+        if self.lag.samples > 0 {
+            self.lag.mean_mm /= self.lag.samples as f64;
+        }
+        progress(1.0);
+        let cycles = self.analyser.finish();
+        Ok(RunOutcome {
+            stats,
+            summary: summarise(&cycles),
+            cycles,
+            trace: self.trace,
+            lag: self.lag,
+            motion_mm: self.motion,
+            divergence: self.divergence,
+            t_end: self.t_end,
+        })
+    }
+}
+
 /// The run loop for any system whose state contains the mill's: `split(t, y)`
 /// gives the mill state and the neuron-type drives at `t`.
 #[allow(clippy::too_many_arguments)]
@@ -149,121 +320,20 @@ pub fn run_system<const N: usize, S: OdeSystem<N>>(
     mut sink: impl FnMut(&Observation) -> ControlFlow<()>,
     mut progress: impl FnMut(f64),
 ) -> Result<RunOutcome, ModelError> {
-    if !(opts.duration.is_finite() && opts.duration > 0.0) {
-        return Err(crate::config::invalid(
-            "run",
-            "duration",
-            opts.duration,
-            "must be finite and > 0 (s)",
-        ));
-    }
-    let step = model.solver().output_step;
+    let mut rec = Recorder::new(model, cycles, opts)?;
     let grid =
-        OutputGrid::new(0.0, opts.duration, step).map_err(|source| ModelError::Integrator {
-            context: "output grid".into(),
-            source,
+        OutputGrid::new(0.0, opts.duration, model.solver().output_step).map_err(|source| {
+            ModelError::Integrator {
+                context: "output grid".into(),
+                source,
+            }
         })?;
     let method = model.method()?;
-    let rest_cusps = model.skeleton().cusps(model.skeleton().rest());
-    let stride = (grid.len() as usize).div_ceil(TRACE_POINTS).max(1);
-    let lag_stride = opts.lag_every.map(|e| ((e / step).round() as u64).max(1));
-
-    let (starts, onset) = match cycles {
-        Cycles::Starts(s) => (s, None),
-        Cycles::Onsets { neuron, level } => (Vec::new(), Some((neuron, level))),
-    };
-    let mut analyser = CycleAnalyser::new(starts, 2.0 * rest_cusps.left.x, *model.analysis());
-    let mut prev_drive = f64::INFINITY;
-    let mut trace = Trace::default();
-    let mut lag = LagStats::default();
-    let mut lag_error: Option<ModelError> = None;
-    let mut divergence: Option<Divergence> = None;
-    let mut motion: f64 = 0.0;
-    let mut k: u64 = 0;
-    let mut t_end = 0.0;
-    let mut last_progress = 0.0;
-    let limits = *model.limits();
-
     let result = method.integrate(system, &grid, y0, |t, yy: &State<N>| {
         let (y, n) = split(t, yy);
-        let o = model.observe(t, &y, &n);
-        if let Some(what) = check(&o, &limits) {
-            divergence = Some(Divergence { t, what });
-            return ControlFlow::Break(());
-        }
-        t_end = t;
-        motion = motion
-            .max((o.medial - rest_cusps.medial).norm())
-            .max((o.lateral - rest_cusps.left).norm());
-        if let Some((neuron, level)) = onset {
-            if prev_drive < level && n[neuron] >= level {
-                analyser.begin_cycle(t);
-            }
-            prev_drive = n[neuron];
-        }
-        analyser.push(CuspSample {
-            t,
-            medial_y: o.medial.y,
-            gap: o.lateral_gap(),
-        });
-        if k as usize % stride == 0 {
-            trace.push(&o);
-        }
-        if let Some(ls) = lag_stride {
-            if k % ls == 0 && lag_error.is_none() {
-                match quasistatic::lag(model, &y) {
-                    Ok(l) => {
-                        lag.samples += 1;
-                        lag.max_mm = lag.max_mm.max(l);
-                        lag.mean_mm += l;
-                    }
-                    Err(e) => lag_error = Some(e),
-                }
-            }
-        }
-        k += 1;
-        if t - last_progress >= 0.01 * opts.duration {
-            last_progress = t;
-            progress(t / opts.duration);
-        }
-        sink(&o)
+        rec.observe(t, &y, &n, &mut sink, &mut progress)
     });
-    if let Some(e) = lag_error {
-        return Err(e);
-    }
-    let stats = match result {
-        Ok(stats) => stats,
-        Err(IntegratorError::Stopped { .. }) => Stats::default(),
-        Err(IntegratorError::NonFinite { t, index }) => {
-            divergence = Some(Divergence {
-                t,
-                what: format!("state component {index} became non-finite"),
-            });
-            Stats::default()
-        }
-        Err(source) => {
-            divergence = Some(Divergence {
-                t: t_end,
-                what: source.to_string(),
-            });
-            Stats::default()
-        }
-    };
-    if lag.samples > 0 {
-        lag.mean_mm /= lag.samples as f64;
-    }
-    progress(1.0);
-    let cycles = analyser.finish();
-    Ok(RunOutcome {
-        stats,
-        summary: summarise(&cycles),
-        cycles,
-        trace,
-        lag,
-        motion_mm: motion,
-        divergence,
-        t_end,
-    })
+    rec.finish(result, &mut progress)
 }
 
 /// The divergence checks on one observation.
