@@ -2,7 +2,7 @@
 
 use crate::output::{AtomicDir, read_text};
 use anyhow::{Context, Result, bail};
-use gastric_mill::closed_loop::run_loop;
+use gastric_mill::closed_loop::{run_loop, run_loop_multirate};
 use gastric_mill::config::parse_toml;
 use gastric_mill::geometry::{shipped_model, shipped_pattern};
 use gastric_mill::model::{IntegratorKind, MillModel, Observation, Source, fnv1a};
@@ -66,6 +66,11 @@ pub struct Args {
     /// With --network: a neuromodulator preset of the network file (e.g. proctolin).
     #[arg(long, requires = "network")]
     modulator: Option<String>,
+    /// With --network: integrate network and mill as one system by the mill's
+    /// method, instead of multirate (the network by one RK4 step per output
+    /// interval); slower, the reference (docs/network.md).
+    #[arg(long, requires = "network")]
+    monolithic: bool,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -88,7 +93,11 @@ enum DriveSource {
     /// Spike trains (a pattern or a recording) with their cycle starts.
     Spikes { table: SpikeTable, cycles: Vec<f64> },
     /// A network model integrated with the mill.
-    Network { net: Box<Network>, closed: bool },
+    Network {
+        net: Box<Network>,
+        closed: bool,
+        monolithic: bool,
+    },
 }
 
 fn load_model(args: &Args) -> Result<MillModel> {
@@ -231,6 +240,7 @@ pub fn run_cmd(args: &Args) -> Result<()> {
                 drive: DriveSource::Network {
                     net: Box::new(net.clone()),
                     closed,
+                    monolithic: args.monolithic,
                 },
                 duration,
             });
@@ -339,8 +349,16 @@ fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutc
             let fig = figures::figure5(&input.name, table, &outcome.trace);
             (outcome, fig, Some(spikes::to_csv(table)))
         }
-        DriveSource::Network { net, closed } => {
-            let (outcome, net_trace) = run_loop(model, net, *closed, &opts, sink, progress)?;
+        DriveSource::Network {
+            net,
+            closed,
+            monolithic,
+        } => {
+            let (outcome, net_trace) = if *monolithic {
+                run_loop(model, net, *closed, &opts, sink, progress)?
+            } else {
+                run_loop_multirate(model, net, *closed, &opts, sink, progress)?
+            };
             let fig = figures::network_figure(&input.name, &net_trace, &outcome.trace);
             (outcome, fig, None)
         }

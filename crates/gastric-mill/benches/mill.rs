@@ -94,3 +94,32 @@ fn closed_loop_10s_rk4_1ms(b: divan::Bencher) {
         .t_end
     });
 }
+
+/// As `closed_loop_10s_rk4_1ms`, multirate: the network by one RK4 step per
+/// 10 ms output interval, the mill by RK4 at 1 ms inside it.
+#[divan::bench(sample_count = 10)]
+fn closed_loop_multirate_10s(b: divan::Bencher) {
+    use gastric_mill::closed_loop::run_loop_multirate;
+    use gastric_mill::stg_network::{Network, NetworkConfig};
+    let model = shipped_model().unwrap();
+    let cfg: NetworkConfig =
+        toml::from_str(include_str!("../../../configs/network/gastric.toml")).unwrap();
+    let net = Network::new(&cfg, None).unwrap();
+    let opts = RunOptions {
+        duration: 10.0,
+        lag_every: None,
+    };
+    b.bench(|| {
+        run_loop_multirate(
+            &model,
+            &net,
+            true,
+            &opts,
+            |_| ControlFlow::Continue(()),
+            |_| {},
+        )
+        .unwrap()
+        .0
+        .t_end
+    });
+}

@@ -178,3 +178,133 @@ pub fn run_loop(
     )?;
     Ok((outcome, trace))
 }
+
+/// The coupled model integrated multirate: the network, whose fastest time
+/// constant is 50 ms, by one RK4 step per output interval `H` (the model's
+/// `output_step`), the mill by its own method inside each interval with the
+/// network's drives interpolated linearly across it and the receptor input
+/// held at the interval's start. A first-order coupling in the feedback
+/// (zero-order hold over H), exact in open loop up to the network's own
+/// step; docs/network.md gives the difference to [`run_loop`].
+pub fn run_loop_multirate(
+    model: &MillModel,
+    net: &Network,
+    closed: bool,
+    opts: &RunOptions,
+    mut sink: impl FnMut(&crate::model::Observation) -> ControlFlow<()>,
+    mut progress: impl FnMut(f64),
+) -> Result<(RunOutcome, NetTrace), ModelError> {
+    use activation::{Drive, SampledDrive};
+    use integrator::{IntegratorError, Method, OutputGrid, Rk4, Stats};
+    let sys = LoopSystem::new(model, net, closed)?;
+    let lg = NEURONS.iter().position(|n| *n == "LG").unwrap_or(0);
+    let cycles = crate::simulate::Cycles::Onsets {
+        neuron: lg,
+        level: 5.0 / model.drive_params().f_ref_hz,
+    };
+    let mut rec = crate::simulate::Recorder::new(model, cycles, opts)?;
+    let h = model.solver().output_step;
+    let grid = OutputGrid::new(0.0, opts.duration, h).map_err(|source| ModelError::Integrator {
+        context: "output grid".into(),
+        source,
+    })?;
+    let method = model.method()?;
+    let y0 = sys.initial_state()?;
+    let mut ym: MillState = y0.fixed_rows::<N_STATE>(0).into_owned();
+    let mut yn: NetState = y0.fixed_rows::<N_NET>(N_STATE).into_owned();
+    let drive_of = |yn: &NetState| {
+        let mut n = [0.0; 7];
+        for &k in &sys.driving {
+            n[k] = net.type_rate(yn, sys.type_of[k]) / sys.f_ref;
+        }
+        n
+    };
+    let stride = (grid.len() as usize)
+        .div_ceil(crate::simulate::TRACE_POINTS)
+        .max(1);
+    let mut trace = NetTrace::default();
+    let record_net = |k: usize, t: f64, yn: &NetState, trace: &mut NetTrace| {
+        if k % stride == 0 {
+            trace.t.push(t);
+            for (v, x) in trace.rates.iter_mut().zip(net.type_rates(yn)) {
+                v.push(x);
+            }
+            for (i, v) in trace.v.iter_mut().enumerate() {
+                v.push(yn[i]);
+            }
+        }
+    };
+    let mut stats = Stats::default();
+    let mut n0 = drive_of(&yn);
+    record_net(0, 0.0, &yn, &mut trace);
+    let mut result: Result<Stats, IntegratorError> = Ok(Stats::default());
+    if rec
+        .observe(0.0, &ym, &n0, &mut sink, &mut progress)
+        .is_continue()
+    {
+        for k in 1..grid.len() {
+            let (t0, t1) = (grid.time(k - 1), grid.time(k));
+            // Network: one RK4 step with the receptor input held at t0.
+            let mut input = [0.0; N_CELLS];
+            if closed {
+                let l = model
+                    .skeleton()
+                    .lengths(&ym.fixed_rows::<10>(0).into_owned());
+                for (i, cells, gain) in &sys.receptors {
+                    let strain = ((l[*i] - sys.rest[*i]) / sys.rest[*i]).max(0.0);
+                    for &c in cells {
+                        input[c] += gain * strain;
+                    }
+                }
+            }
+            let f = |_t: f64, y: &NetState| net.rhs(y, &input);
+            yn = Rk4::step(&f, t0, &yn, t1 - t0);
+            let n1 = drive_of(&yn);
+            // Mill: its own method across [t0, t1], drives linear in between.
+            let drives: [Drive; 7] = std::array::from_fn(|j| {
+                SampledDrive::new(
+                    "network",
+                    vec![t0, t1],
+                    vec![n0[j].max(0.0), n1[j].max(0.0)],
+                )
+                .map_or(Drive::Constant(n1[j]), Drive::Sampled)
+            });
+            let mill = model.system(&drives);
+            let sub =
+                OutputGrid::new(t0, t1, t1 - t0).map_err(|source| ModelError::Integrator {
+                    context: "interval".into(),
+                    source,
+                })?;
+            let mut end = ym;
+            match method.integrate(&mill, &sub, ym, |_, y| {
+                end = *y;
+                ControlFlow::Continue(())
+            }) {
+                Ok(s) => {
+                    stats.steps += s.steps;
+                    stats.rejected += s.rejected;
+                    stats.rhs_evals += s.rhs_evals + 4;
+                }
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
+            }
+            ym = end;
+            n0 = n1;
+            record_net(k as usize, t1, &yn, &mut trace);
+            if rec
+                .observe(t1, &ym, &n1, &mut sink, &mut progress)
+                .is_break()
+            {
+                result = Err(IntegratorError::Stopped { t: t1 });
+                break;
+            }
+        }
+    }
+    if result.is_ok() {
+        result = Ok(stats);
+    }
+    let outcome = rec.finish(result, &mut progress)?;
+    Ok((outcome, trace))
+}

@@ -57,3 +57,62 @@ fn the_network_drives_a_gastric_rhythm_and_closing_the_loop_changes_the_chewing(
         "closing the loop changed the metrics by only {change}"
     );
 }
+
+#[test]
+fn the_multirate_loop_follows_the_monolithic_one() {
+    use gastric_mill::closed_loop::run_loop_multirate;
+    let model = shipped_model().unwrap();
+    let net = network();
+    let opts = RunOptions {
+        duration: 40.0,
+        lag_every: None,
+    };
+    for closed in [false, true] {
+        let (a, _) = run_loop(
+            &model,
+            &net,
+            closed,
+            &opts,
+            |_| ControlFlow::Continue(()),
+            |_| {},
+        )
+        .unwrap();
+        let (b, tb) = run_loop_multirate(
+            &model,
+            &net,
+            closed,
+            &opts,
+            |_| ControlFlow::Continue(()),
+            |_| {},
+        )
+        .unwrap();
+        assert!(b.divergence.is_none() && !tb.t.is_empty());
+        let worst = a
+            .trace
+            .medial_y
+            .iter()
+            .zip(&b.trace.medial_y)
+            .chain(a.trace.lateral_x.iter().zip(&b.trace.lateral_x))
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "closed {closed}: largest cusp difference {worst} mm; {:?} vs {:?}",
+            a.summary, b.summary
+        );
+        assert_eq!(a.cycles.len(), b.cycles.len());
+        let rel = |x: f64, y: f64| (x - y).abs() / x.abs().max(1e-9);
+        assert!(
+            rel(
+                a.summary.forward_while_closed,
+                b.summary.forward_while_closed
+            ) < 0.02
+        );
+        assert!(rel(a.summary.forward_excursion, b.summary.forward_excursion) < 0.02);
+        // Open loop the only difference is the network's 10 ms step; closed,
+        // the receptor input is held over each 10 ms interval, which can shift
+        // a burst transition by up to one interval (about 0.2 mm of cusp at
+        // that instant) while the cycle metrics agree.
+        let bound = if closed { 0.3 } else { 0.02 };
+        assert!(worst < bound, "multirate differs by {worst} mm");
+    }
+}
