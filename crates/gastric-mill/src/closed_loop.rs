@@ -9,7 +9,7 @@
 
 use crate::ModelError;
 use crate::model::{MUSCLES, MillModel, MillState, N_STATE, NEURONS};
-use crate::simulate::{Cycles, RunOptions, RunOutcome, run_system};
+use crate::simulate::{Cycles, Recorder, RunOptions, RunOutcome};
 use integrator::{OdeSystem, State};
 use ossicle_kin::Lengths;
 use std::ops::ControlFlow;
@@ -80,23 +80,28 @@ impl<'a> LoopSystem<'a> {
         Ok(y)
     }
 
-    /// The mill state and the drives of the neuron types.
+    /// The mill state, the drives of the neuron types and the network state.
     #[inline]
     pub fn split(&self, y: &State<N_LOOP>) -> (MillState, [f64; 7], NetState) {
         let ym: MillState = y.fixed_rows::<N_STATE>(0).into_owned();
         let yn: NetState = y.fixed_rows::<N_NET>(N_STATE).into_owned();
+        (ym, self.drives_of(&yn), yn)
+    }
+
+    /// The drive of each of [`NEURONS`] from the network state: rate / f_ref
+    /// for the types that innervate a muscle, zero for the others.
+    #[inline]
+    pub fn drives_of(&self, yn: &NetState) -> [f64; 7] {
         let mut n = [0.0; 7];
         for &k in &self.driving {
-            n[k] = self.net.type_rate(&yn, self.type_of[k]) / self.f_ref;
+            n[k] = self.net.type_rate(yn, self.type_of[k]) / self.f_ref;
         }
-        (ym, n, yn)
+        n
     }
-}
 
-impl OdeSystem<N_LOOP> for LoopSystem<'_> {
-    fn rhs(&self, _t: f64, y: &State<N_LOOP>) -> State<N_LOOP> {
-        let (ym, n, yn) = self.split(y);
-        let (dm, l) = self.model.derivative(&ym, &n);
+    /// The sensory input to each cell at path lengths `l` (zero in open loop).
+    #[inline]
+    pub fn receptor_input(&self, l: &Lengths) -> [f64; N_CELLS] {
         let mut input = [0.0; N_CELLS];
         if self.closed {
             for (i, cells, gain) in &self.receptors {
@@ -106,7 +111,25 @@ impl OdeSystem<N_LOOP> for LoopSystem<'_> {
                 }
             }
         }
-        let dn = self.net.rhs(&yn, &input);
+        input
+    }
+
+    /// The cycles of the analysis: LG's burst onsets (its drive rising
+    /// through 5 Hz / f_ref).
+    fn cycles(&self) -> Cycles {
+        let lg = NEURONS.iter().position(|n| *n == "LG").unwrap_or(0);
+        Cycles::Onsets {
+            neuron: lg,
+            level: 5.0 / self.f_ref,
+        }
+    }
+}
+
+impl OdeSystem<N_LOOP> for LoopSystem<'_> {
+    fn rhs(&self, _t: f64, y: &State<N_LOOP>) -> State<N_LOOP> {
+        let (ym, n, yn) = self.split(y);
+        let (dm, l) = self.model.derivative(&ym, &n);
+        let dn = self.net.rhs(&yn, &self.receptor_input(&l));
         let mut dy = State::<N_LOOP>::zeros();
         dy.fixed_rows_mut::<N_STATE>(0).copy_from(&dm);
         dy.fixed_rows_mut::<N_NET>(N_STATE).copy_from(&dn);
@@ -125,58 +148,64 @@ pub struct NetTrace {
     pub v: [Vec<f64>; N_CELLS],
 }
 
-/// Runs the coupled model; the cycles of the analysis start at LG's burst
-/// onsets (its drive rising through 5 Hz / f_ref).
+impl NetTrace {
+    fn push(&mut self, net: &Network, t: f64, yn: &NetState) {
+        self.t.push(t);
+        for (v, x) in self.rates.iter_mut().zip(net.type_rates(yn)) {
+            v.push(x);
+        }
+        for (i, v) in self.v.iter_mut().enumerate() {
+            v.push(yn[i]);
+        }
+    }
+}
+
+/// Keep every `stride`-th output in the network trace, as the mill's trace does.
+fn trace_stride(model: &MillModel, opts: &RunOptions) -> Result<usize, ModelError> {
+    let grid = integrator::OutputGrid::new(0.0, opts.duration, model.solver().output_step)
+        .map_err(|source| ModelError::Integrator {
+            context: "output grid".into(),
+            source,
+        })?;
+    Ok((grid.len() as usize)
+        .div_ceil(crate::simulate::TRACE_POINTS)
+        .max(1))
+}
+
+/// Runs the coupled model as one system by the model's method; the cycles
+/// of the analysis start at LG's burst onsets.
 pub fn run_loop(
     model: &MillModel,
     net: &Network,
     closed: bool,
     opts: &RunOptions,
     mut sink: impl FnMut(&crate::model::Observation) -> ControlFlow<()>,
-    progress: impl FnMut(f64),
+    mut progress: impl FnMut(f64),
 ) -> Result<(RunOutcome, NetTrace), ModelError> {
+    use integrator::{Method, OutputGrid};
     let sys = LoopSystem::new(model, net, closed)?;
-    let y0 = sys.initial_state()?;
-    let mut trace = NetTrace::default();
-    let stride = ((opts.duration / model.solver().output_step) as usize)
-        .div_ceil(crate::simulate::TRACE_POINTS)
-        .max(1);
-    let mut k = 0usize;
-    let net_view = std::cell::RefCell::new(Vec::<(f64, NetState)>::new());
-    let lg = NEURONS.iter().position(|n| *n == "LG").unwrap_or(0);
-    let outcome = run_system(
-        model,
-        &sys,
-        y0,
-        |t, y| {
-            let (ym, n, yn) = sys.split(y);
-            net_view.borrow_mut().push((t, yn));
-            (ym, n)
-        },
-        Cycles::Onsets {
-            neuron: lg,
-            level: 5.0 / model.drive_params().f_ref_hz,
-        },
-        opts,
-        |o| {
-            for (t, yn) in net_view.borrow_mut().drain(..) {
-                if k % stride == 0 {
-                    trace.t.push(t);
-                    let r = net.type_rates(&yn);
-                    for (v, x) in trace.rates.iter_mut().zip(r) {
-                        v.push(x);
-                    }
-                    for (i, v) in trace.v.iter_mut().enumerate() {
-                        v.push(yn[i]);
-                    }
-                }
-                k += 1;
+    let mut rec = Recorder::new(model, sys.cycles(), opts)?;
+    let stride = trace_stride(model, opts)?;
+    let grid =
+        OutputGrid::new(0.0, opts.duration, model.solver().output_step).map_err(|source| {
+            ModelError::Integrator {
+                context: "output grid".into(),
+                source,
             }
-            sink(o)
-        },
-        progress,
-    )?;
-    Ok((outcome, trace))
+        })?;
+    let mut trace = NetTrace::default();
+    let mut k = 0usize;
+    let result = model
+        .method()?
+        .integrate(&sys, &grid, sys.initial_state()?, |t, y| {
+            let (ym, n, yn) = sys.split(y);
+            if k % stride == 0 {
+                trace.push(net, t, &yn);
+            }
+            k += 1;
+            rec.observe(t, &ym, &n, &mut sink, &mut progress)
+        });
+    Ok((rec.finish(result, &mut progress)?, trace))
 }
 
 /// The coupled model integrated multirate: the network, whose fastest time
@@ -197,12 +226,7 @@ pub fn run_loop_multirate(
     use activation::{Drive, SampledDrive};
     use integrator::{IntegratorError, Method, OutputGrid, Rk4, Stats};
     let sys = LoopSystem::new(model, net, closed)?;
-    let lg = NEURONS.iter().position(|n| *n == "LG").unwrap_or(0);
-    let cycles = crate::simulate::Cycles::Onsets {
-        neuron: lg,
-        level: 5.0 / model.drive_params().f_ref_hz,
-    };
-    let mut rec = crate::simulate::Recorder::new(model, cycles, opts)?;
+    let mut rec = Recorder::new(model, sys.cycles(), opts)?;
     let h = model.solver().output_step;
     let grid = OutputGrid::new(0.0, opts.duration, h).map_err(|source| ModelError::Integrator {
         context: "output grid".into(),
@@ -212,31 +236,11 @@ pub fn run_loop_multirate(
     let y0 = sys.initial_state()?;
     let mut ym: MillState = y0.fixed_rows::<N_STATE>(0).into_owned();
     let mut yn: NetState = y0.fixed_rows::<N_NET>(N_STATE).into_owned();
-    let drive_of = |yn: &NetState| {
-        let mut n = [0.0; 7];
-        for &k in &sys.driving {
-            n[k] = net.type_rate(yn, sys.type_of[k]) / sys.f_ref;
-        }
-        n
-    };
-    let stride = (grid.len() as usize)
-        .div_ceil(crate::simulate::TRACE_POINTS)
-        .max(1);
+    let stride = trace_stride(model, opts)?;
     let mut trace = NetTrace::default();
-    let record_net = |k: usize, t: f64, yn: &NetState, trace: &mut NetTrace| {
-        if k % stride == 0 {
-            trace.t.push(t);
-            for (v, x) in trace.rates.iter_mut().zip(net.type_rates(yn)) {
-                v.push(x);
-            }
-            for (i, v) in trace.v.iter_mut().enumerate() {
-                v.push(yn[i]);
-            }
-        }
-    };
     let mut stats = Stats::default();
-    let mut n0 = drive_of(&yn);
-    record_net(0, 0.0, &yn, &mut trace);
+    let mut n0 = sys.drives_of(&yn);
+    trace.push(net, 0.0, &yn);
     let mut result: Result<Stats, IntegratorError> = Ok(Stats::default());
     if rec
         .observe(0.0, &ym, &n0, &mut sink, &mut progress)
@@ -245,21 +249,18 @@ pub fn run_loop_multirate(
         for k in 1..grid.len() {
             let (t0, t1) = (grid.time(k - 1), grid.time(k));
             // Network: one RK4 step with the receptor input held at t0.
-            let mut input = [0.0; N_CELLS];
-            if closed {
-                let l = model
-                    .skeleton()
-                    .lengths(&ym.fixed_rows::<10>(0).into_owned());
-                for (i, cells, gain) in &sys.receptors {
-                    let strain = ((l[*i] - sys.rest[*i]) / sys.rest[*i]).max(0.0);
-                    for &c in cells {
-                        input[c] += gain * strain;
-                    }
-                }
-            }
+            let input = if closed {
+                sys.receptor_input(
+                    &model
+                        .skeleton()
+                        .lengths(&ym.fixed_rows::<10>(0).into_owned()),
+                )
+            } else {
+                [0.0; N_CELLS]
+            };
             let f = |_t: f64, y: &NetState| net.rhs(y, &input);
             yn = Rk4::step(&f, t0, &yn, t1 - t0);
-            let n1 = drive_of(&yn);
+            let n1 = sys.drives_of(&yn);
             // Mill: its own method across [t0, t1], drives linear in between.
             let drives: [Drive; 7] = std::array::from_fn(|j| {
                 SampledDrive::new(
@@ -292,7 +293,9 @@ pub fn run_loop_multirate(
             }
             ym = end;
             n0 = n1;
-            record_net(k as usize, t1, &yn, &mut trace);
+            if k as usize % stride == 0 {
+                trace.push(net, t1, &yn);
+            }
             if rec
                 .observe(t1, &ym, &n1, &mut sink, &mut progress)
                 .is_break()
