@@ -66,60 +66,39 @@ fn simulate_10s_rk4_1ms(b: divan::Bencher) {
     });
 }
 
-/// The mill and the gastric network integrated together (64 states), loop
-/// closed, RK4 at 1 ms: 10 simulated s, one core.
-#[divan::bench(sample_count = 10)]
-fn closed_loop_10s_rk4_1ms(b: divan::Bencher) {
-    use gastric_mill::closed_loop::run_loop;
-    use gastric_mill::stg_network::{Network, NetworkConfig};
+/// The mill and the gastric network integrated together, loop closed, for
+/// 10 simulated s on one core: monolithic or multirate.
+fn bench_loop(b: divan::Bencher, multirate: bool) {
+    use gastric_mill::closed_loop::{run_loop, run_loop_multirate};
     let model = shipped_model().unwrap();
-    let cfg: NetworkConfig =
-        toml::from_str(include_str!("../../../configs/network/gastric.toml")).unwrap();
-    let net = Network::new(&cfg, None).unwrap();
+    let net = gastric_mill::geometry::shipped_network(None).unwrap();
     let opts = RunOptions {
         duration: 10.0,
         lag_every: None,
     };
+    let sink = |_: &gastric_mill::model::Observation| ControlFlow::Continue(());
     b.bench(|| {
-        run_loop(
-            &model,
-            &net,
-            true,
-            &opts,
-            |_| ControlFlow::Continue(()),
-            |_| {},
-        )
-        .unwrap()
-        .0
-        .t_end
+        let run = if multirate {
+            run_loop_multirate
+        } else {
+            run_loop
+        };
+        run(&model, &net, true, &opts, sink, |_| {})
+            .unwrap()
+            .0
+            .t_end
     });
 }
 
-/// As `closed_loop_10s_rk4_1ms`, multirate: the network by one RK4 step per
-/// 10 ms output interval, the mill by RK4 at 1 ms inside it.
+/// One 64-state system, RK4 at 1 ms.
+#[divan::bench(sample_count = 10)]
+fn closed_loop_10s_rk4_1ms(b: divan::Bencher) {
+    bench_loop(b, false);
+}
+
+/// Multirate: the network by one RK4 step per 10 ms output interval, the
+/// mill by RK4 at 1 ms inside it.
 #[divan::bench(sample_count = 10)]
 fn closed_loop_multirate_10s(b: divan::Bencher) {
-    use gastric_mill::closed_loop::run_loop_multirate;
-    use gastric_mill::stg_network::{Network, NetworkConfig};
-    let model = shipped_model().unwrap();
-    let cfg: NetworkConfig =
-        toml::from_str(include_str!("../../../configs/network/gastric.toml")).unwrap();
-    let net = Network::new(&cfg, None).unwrap();
-    let opts = RunOptions {
-        duration: 10.0,
-        lag_every: None,
-    };
-    b.bench(|| {
-        run_loop_multirate(
-            &model,
-            &net,
-            true,
-            &opts,
-            |_| ControlFlow::Continue(()),
-            |_| {},
-        )
-        .unwrap()
-        .0
-        .t_end
-    });
+    bench_loop(b, true);
 }

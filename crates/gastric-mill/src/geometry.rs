@@ -85,3 +85,18 @@ pub fn shipped_pattern(name: &str) -> Option<crate::model::Source> {
             text: (*t).to_owned(),
         })
 }
+
+/// The shipped network of the gastric circuit (`configs/network/gastric.toml`), embedded.
+pub const SHIPPED_NETWORK: &str = include_str!("../../../configs/network/gastric.toml");
+
+/// The shipped network, validated, with a modulator preset (`None`: unmodulated).
+pub fn shipped_network(modulator: Option<&str>) -> Result<stg_network::Network, ModelError> {
+    let file = "configs/network/gastric.toml (shipped)";
+    let cfg: stg_network::NetworkConfig = parse_toml(file, SHIPPED_NETWORK)?;
+    stg_network::Network::new(&cfg, modulator).map_err(|e| ModelError::Invalid {
+        file: file.into(),
+        key: "network".into(),
+        value: String::new(),
+        rule: e.to_string(),
+    })
+}

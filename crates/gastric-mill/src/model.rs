@@ -33,9 +33,11 @@ pub const E: usize = 17;
 /// Offset of the activations.
 pub const A: usize = 24;
 /// Muscle names, in state order.
-pub const MUSCLES: [&str; N_MUSCLES] = ["gm1", "gm2", "gm3a", "gm3c", "gm4", "gm6b", "gm9a"];
+pub const MUSCLES: [&str; N_MUSCLES] = [P[0], P[1], P[2], P[3], P[4], P[5], P[6]];
 /// Tissue names.
-pub const TISSUES: [&str; N_TISSUES] = ["ct1", "ct2", "ct3"];
+pub const TISSUES: [&str; N_TISSUES] = [P[7], P[8], P[9]];
+/// The skeleton's paths: muscles first, then tissues (one list, in ossicle-kin).
+const P: [&str; ossicle_kin::N_PATHS] = PATH_NAMES;
 /// The neuron types of the gastric circuit (seed, Figure 1b).
 pub const NEURONS: [&str; 7] = ["GM", "DG", "LG", "MG", "LPG", "AM", "Int1"];
 
@@ -728,7 +730,6 @@ pub fn scaled_muscles(
                 "must be finite and > 0",
             ));
         }
-        debug_assert_eq!(PATH_NAMES[i], *name);
         out.insert(name.to_string(), scaling::scale(gm1, rest[i], e.thickness));
     }
     Ok(out)

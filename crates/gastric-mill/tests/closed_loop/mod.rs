@@ -1,43 +1,32 @@
 //! The mill driven by the network, loop open and closed.
 
-use gastric_mill::closed_loop::run_loop;
-use gastric_mill::geometry::shipped_model;
-use gastric_mill::simulate::RunOptions;
-use gastric_mill::stg_network::{Network, NetworkConfig};
+use gastric_mill::closed_loop::{NetTrace, run_loop, run_loop_multirate};
+use gastric_mill::geometry::{shipped_model, shipped_network};
+use gastric_mill::simulate::{RunOptions, RunOutcome};
 use std::ops::ControlFlow;
 
-const NET: &str = include_str!("../../../../configs/network/gastric.toml");
-
-fn network() -> Network {
-    Network::new(&toml::from_str::<NetworkConfig>(NET).unwrap(), None).unwrap()
+/// The shipped model and network for `duration` s, loop open or closed,
+/// monolithic or multirate.
+fn run(duration: f64, closed: bool, multirate: bool) -> (RunOutcome, NetTrace) {
+    let model = shipped_model().unwrap();
+    let net = shipped_network(None).unwrap();
+    let opts = RunOptions {
+        duration,
+        lag_every: None,
+    };
+    let sink = |_: &gastric_mill::model::Observation| ControlFlow::Continue(());
+    let f = if multirate {
+        run_loop_multirate
+    } else {
+        run_loop
+    };
+    f(&model, &net, closed, &opts, sink, |_| {}).unwrap()
 }
 
 #[test]
 fn the_network_drives_a_gastric_rhythm_and_closing_the_loop_changes_the_chewing() {
-    let model = shipped_model().unwrap();
-    let net = network();
-    let opts = RunOptions {
-        duration: 60.0,
-        lag_every: None,
-    };
-    let (open, trace) = run_loop(
-        &model,
-        &net,
-        false,
-        &opts,
-        |_| ControlFlow::Continue(()),
-        |_| {},
-    )
-    .unwrap();
-    let (closed, _) = run_loop(
-        &model,
-        &net,
-        true,
-        &opts,
-        |_| ControlFlow::Continue(()),
-        |_| {},
-    )
-    .unwrap();
+    let (open, trace) = run(60.0, false, false);
+    let (closed, _) = run(60.0, true, false);
     assert!(open.divergence.is_none() && closed.divergence.is_none());
     assert!(!trace.t.is_empty());
     // The cycles are the network's own: LG burst onsets, 5-10 s apart.
@@ -60,32 +49,9 @@ fn the_network_drives_a_gastric_rhythm_and_closing_the_loop_changes_the_chewing(
 
 #[test]
 fn the_multirate_loop_follows_the_monolithic_one() {
-    use gastric_mill::closed_loop::run_loop_multirate;
-    let model = shipped_model().unwrap();
-    let net = network();
-    let opts = RunOptions {
-        duration: 40.0,
-        lag_every: None,
-    };
     for closed in [false, true] {
-        let (a, _) = run_loop(
-            &model,
-            &net,
-            closed,
-            &opts,
-            |_| ControlFlow::Continue(()),
-            |_| {},
-        )
-        .unwrap();
-        let (b, tb) = run_loop_multirate(
-            &model,
-            &net,
-            closed,
-            &opts,
-            |_| ControlFlow::Continue(()),
-            |_| {},
-        )
-        .unwrap();
+        let (a, _) = run(40.0, closed, false);
+        let (b, tb) = run(40.0, closed, true);
         assert!(b.divergence.is_none() && !tb.t.is_empty());
         let worst = a
             .trace
