@@ -38,10 +38,10 @@ pub struct Args {
     /// RK4 step, s [default: the model's].
     #[arg(long)]
     dt: Option<f64>,
-    /// Adaptive integrator: relative tolerance [default: the model's].
+    /// Adaptive integrators: relative tolerance [default: the model's].
     #[arg(long)]
     rtol: Option<f64>,
-    /// Adaptive integrator: absolute tolerance [default: the model's].
+    /// Adaptive integrators: absolute tolerance [default: the model's].
     #[arg(long)]
     atol: Option<f64>,
     /// Interval between CSV rows, s [default: the model's].
@@ -75,8 +75,12 @@ pub struct Args {
 
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum IntegratorArg {
+    /// Classical RK4 at a fixed step (the seed's).
     Rk4,
+    /// Dormand-Prince 5(4), explicit, adaptive.
     Adaptive,
+    /// ROS34PW2, linearly implicit (stiff), adaptive.
+    Rosenbrock,
 }
 
 /// A motor input, resolved.
@@ -131,6 +135,7 @@ fn load_model(args: &Args) -> Result<MillModel> {
         solver.integrator = match i {
             IntegratorArg::Rk4 => IntegratorKind::Rk4,
             IntegratorArg::Adaptive => IntegratorKind::Adaptive,
+            IntegratorArg::Rosenbrock => IntegratorKind::Rosenbrock,
         };
     }
     if let Some(dt) = args.dt {

@@ -6,7 +6,7 @@ use gastric_mill::activation::Drive;
 use gastric_mill::config::parse_toml;
 use gastric_mill::geometry::{shipped_model, shipped_pattern};
 use gastric_mill::integrator::OdeSystem;
-use gastric_mill::model::{MillModel, N_STATE};
+use gastric_mill::model::{A, E, MillModel};
 use gastric_mill::pattern::{BurstPattern, drives};
 use gastric_mill::simulate::{RunOptions, run};
 use std::ops::ControlFlow;
@@ -33,8 +33,9 @@ fn rhs(b: divan::Bencher) {
     // A typical mid-stroke state.
     y[0] = -2.0;
     y[3] = -0.15;
-    for i in 24..N_STATE {
-        y[i] = 0.6;
+    for i in 0..7 {
+        y[A + i] = 0.6;
+        y[E + i] = 0.6;
     }
     b.bench(|| sys.rhs(divan::black_box(1.234), divan::black_box(&y)));
 }

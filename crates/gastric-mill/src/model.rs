@@ -2,20 +2,28 @@
 //! lengths) plus the activation states, as one ODE system.
 //!
 //! State layout (31 components): `Theta` (10, eq. 5) | CE lengths `l_c` of the
-//! seven muscles (7) | electrical activities `e` (7) | activations `a` (7).
+//! seven muscles (7) | activations `a` (7) | electrical activities `e` (7).
 //! The activation states are integrated in the same system: they do not
 //! depend on the mechanics, but one system keeps a single time grid, a single
-//! error control and exact, simultaneous output.
+//! error control and exact, simultaneous output. The order puts the
+//! components a linearly implicit integrator must treat implicitly first
+//! (`Theta`, `l_c` and `a`, which the stiff CE rates depend on; see [`N_STIFF`]).
 
 use crate::ModelError;
 use crate::config::{invalid, parse_toml};
 use crate::scaling;
 use activation::{Activation, ActivationParams, Drive, DriveParams};
-use integrator::{AnyMethod, DormandPrince54, OdeSystem, Rk4, State};
-use muscle_hill::{ConnectiveTissue, HillMuscle, HillParams, SpringParams};
+use integrator::{
+    AnyMethod, DormandPrince54, Linearization, OdeSystem, Rk4, Rosenbrock, RosenbrockScheme, State,
+    Structure,
+};
+use muscle_hill::{
+    ConnectiveTissue, HillMuscle, HillParams, MusclePartials, MuscleState, SpringParams,
+};
 use nalgebra::Vector3;
 use ossicle_kin::{
-    Config, ExternalLoad, GeometryConfig, Lengths, LoadConfig, PATH_NAMES, PathKind, Skeleton,
+    Config, ExternalLoad, GeometryConfig, Jacobian, Lengths, LoadConfig, PATH_NAMES, PathKind,
+    Skeleton,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -28,10 +36,10 @@ pub const N_TISSUES: usize = 3;
 pub const N_STATE: usize = 31;
 /// Offsets of the blocks of the state.
 pub const LC: usize = 10;
-/// Offset of the electrical activities.
-pub const E: usize = 17;
 /// Offset of the activations.
-pub const A: usize = 24;
+pub const A: usize = 17;
+/// Offset of the electrical activities.
+pub const E: usize = 24;
 /// Muscle names, in state order.
 pub const MUSCLES: [&str; N_MUSCLES] = [P[0], P[1], P[2], P[3], P[4], P[5], P[6]];
 /// Tissue names.
@@ -61,17 +69,20 @@ pub struct TissueConfig {
 pub enum IntegratorKind {
     /// Fixed-step RK4 (the seed).
     Rk4,
-    /// Dormand-Prince 5(4).
+    /// Dormand-Prince 5(4), explicit and adaptive (`rtol`, `atol`, `h_max`).
     Adaptive,
+    /// Rosenbrock-W ROS34PW2, linearly implicit and adaptive (`rtol`, `atol`,
+    /// `h_max`): steps set by accuracy, not by the stiff CE dynamics.
+    Rosenbrock,
 }
 
 /// Solver settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SolverConfig {
-    /// `rk4` or `adaptive`.
+    /// `rk4`, `adaptive` or `rosenbrock`.
     pub integrator: IntegratorKind,
-    /// RK4 step, s.
+    /// RK4 or ROS2 step, s.
     pub dt: f64,
     /// Adaptive: relative tolerance.
     pub rtol: f64,
@@ -81,6 +92,30 @@ pub struct SolverConfig {
     pub h_max: f64,
     /// Interval between output rows, s.
     pub output_step: f64,
+}
+
+impl SolverConfig {
+    /// Checks every setting is finite and positive; errors name `file` and
+    /// `table.key`.
+    pub fn validate(&self, file: &str, table: &str) -> Result<(), ModelError> {
+        for (key, v) in [
+            ("dt", self.dt),
+            ("rtol", self.rtol),
+            ("atol", self.atol),
+            ("h_max", self.h_max),
+            ("output_step", self.output_step),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(
+                    file,
+                    &format!("{table}.{key}"),
+                    v,
+                    "must be finite and > 0",
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Divergence limits.
@@ -311,18 +346,7 @@ impl MillModel {
             file: file.to_owned(),
             source,
         })?;
-        let s = &cfg.solver;
-        for (key, v) in [
-            ("solver.dt", s.dt),
-            ("solver.rtol", s.rtol),
-            ("solver.atol", s.atol),
-            ("solver.h_max", s.h_max),
-            ("solver.output_step", s.output_step),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(file, key, v, "must be finite and > 0"));
-            }
-        }
+        cfg.solver.validate(file, "solver")?;
         let an = &cfg.analysis;
         for (key, v) in [
             ("analysis.closed_gap_change", an.closed_gap_change),
@@ -435,6 +459,12 @@ impl MillModel {
         };
         Ok(match s.integrator {
             IntegratorKind::Rk4 => AnyMethod::Rk4(Rk4::new(s.dt).map_err(err)?),
+            IntegratorKind::Rosenbrock => AnyMethod::Rosenbrock(
+                Rosenbrock::adaptive(RosenbrockScheme::Ros34pw2, s.rtol, s.atol)
+                    .map_err(err)?
+                    .with_step_limits(1e-9, s.h_max)
+                    .map_err(err)?,
+            ),
             IntegratorKind::Adaptive => AnyMethod::DormandPrince54(
                 DormandPrince54::new(s.rtol, s.atol)
                     .map_err(err)?
@@ -655,6 +685,36 @@ impl OdeSystem<N_STATE> for MillSystem<'_> {
     fn rhs(&self, t: f64, y: &MillState) -> MillState {
         self.model.derivative(y, &self.drive_at(t)).0
     }
+
+    fn linearize(
+        &self,
+        _t: f64,
+        y: &MillState,
+        _f: &MillState,
+        jac: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>,
+    ) -> Linearization {
+        self.model.linearization(y, jac);
+        MILL_LINEARIZATION
+    }
+
+    fn rhs_and_linearize(
+        &self,
+        t: f64,
+        y: &MillState,
+        jac: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>,
+    ) -> (MillState, Linearization) {
+        let f = self
+            .model
+            .derivative_and_linearization(y, &self.drive_at(t), jac);
+        (f, MILL_LINEARIZATION)
+    }
+
+    fn controlled(&self) -> usize {
+        // The electrical activities reach the mechanics only through the
+        // activations (tau_a = 0.2 s), which are controlled; their own local
+        // errors at every spike's kink would otherwise set the step.
+        E
+    }
 }
 
 impl MillModel {
@@ -664,27 +724,150 @@ impl MillModel {
     pub fn derivative(&self, y: &MillState, n: &[f64; 7]) -> (MillState, Lengths) {
         let q: Config = y.fixed_rows::<10>(0).into_owned();
         let (l, jac) = self.skeleton.lengths_and_jacobian(&q);
+        let muscles: [MuscleState; N_MUSCLES] =
+            std::array::from_fn(|i| self.muscles[i].evaluate(l[i], y[LC + i], y[A + i]));
+        (self.assemble(y, n, &q, &l, &jac, &muscles), l)
+    }
+
+    /// [`MillModel::derivative`] and [`MillModel::linearization`] at one state,
+    /// sharing the kinematics and the muscle evaluations.
+    pub fn derivative_and_linearization(
+        &self,
+        y: &MillState,
+        n: &[f64; 7],
+        j: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>,
+    ) -> MillState {
+        let q: Config = y.fixed_rows::<10>(0).into_owned();
+        let (l, jac) = self.skeleton.lengths_and_jacobian(&q);
+        let mut states = [MuscleState::default(); N_MUSCLES];
+        let mut partials = [MusclePartials::default(); N_MUSCLES];
+        for i in 0..N_MUSCLES {
+            (states[i], partials[i]) =
+                self.muscles[i].evaluate_with_partials(l[i], y[LC + i], y[A + i]);
+        }
+        self.fill_linearization(&q, &l, &jac, &partials, j);
+        self.assemble(y, n, &q, &l, &jac, &states)
+    }
+
+    /// Eqs. (1)-(8) from the kinematics and the muscle states at `y`.
+    #[inline]
+    fn assemble(
+        &self,
+        y: &MillState,
+        n: &[f64; 7],
+        q: &Config,
+        l: &Lengths,
+        jac: &Jacobian,
+        muscles: &[MuscleState; N_MUSCLES],
+    ) -> MillState {
         let mut dy = MillState::zeros();
         let mut f = Lengths::zeros();
-        for i in 0..N_MUSCLES {
-            let a = y[A + i];
-            let st = self.muscles[i].evaluate(l[i], y[LC + i], a);
+        for (i, st) in muscles.iter().enumerate() {
             f[i] = st.tension;
             dy[LC + i] = -st.shortening_speed;
             let drive = self.innervation[i].map_or(0.0, |k| n[k]);
-            let (de, da) = self.activation.derivative(y[E + i], a, drive);
+            let (de, da) = self.activation.derivative(y[E + i], y[A + i], drive);
             dy[E + i] = de;
             dy[A + i] = da;
         }
         for j in 0..N_TISSUES {
             f[N_MUSCLES + j] = self.tissues[j].tension(l[N_MUSCLES + j]);
         }
-        let total = self.skeleton.generalized_force(&jac, &f)
-            + self.skeleton.suspension_force(&q)
-            + self.load.generalized_force(&self.skeleton, &q);
+        let total = self.skeleton.generalized_force(jac, &f)
+            + self.skeleton.suspension_force(q)
+            + self.load.generalized_force(&self.skeleton, q);
         dy.fixed_rows_mut::<10>(0)
             .copy_from(&self.skeleton.flow(&total));
-        (dy, l)
+        dy
+    }
+}
+
+/// The shape of [`MillModel::linearization`]: `Theta` dense; each CE length
+/// coupled to `Theta` and to its own activation only; each activation to
+/// itself only.
+const MILL_LINEARIZATION: Linearization = Linearization {
+    stiff: N_STIFF,
+    structure: Structure::Arrow {
+        dense: LC,
+        diagonal: N_MUSCLES,
+    },
+    rhs_evals: 0,
+};
+
+/// Number of leading state components the linearly implicit integrator treats
+/// implicitly: `Theta`, the CE lengths and the activations. The activations
+/// are not stiff themselves, but the stiff CE rates depend strongly on them,
+/// and a strong coupling from an explicit component into a stiff one costs a
+/// W-method its order (tests/rosenbrock.rs in the integrator crate). The
+/// electrical activities (driven by `n(t)` alone, 50 ms) stay explicit.
+pub const N_STIFF: usize = E;
+
+impl MillModel {
+    /// The Jacobian of [`MillModel::derivative`] in `Theta`, the CE lengths and
+    /// the activations, for linearly implicit integrators (see [`N_STIFF`]). Exact in the muscle
+    /// and tissue terms; leaves out the curvature of the muscle paths
+    /// (`sum_i F_i d2 l_i / dTheta2`, about `F / l` against SE stiffnesses of
+    /// about `k2 F / l_s0`) and of the food load. A W-method keeps its order with
+    /// any approximation; this one only has to capture the stiff modes.
+    ///
+    /// Writes the leading `N_STIFF x N_STIFF` block of `j`; the rest is untouched.
+    pub fn linearization(&self, y: &MillState, j: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>) {
+        let q: Config = y.fixed_rows::<10>(0).into_owned();
+        let (l, jac) = self.skeleton.lengths_and_jacobian(&q);
+        let partials: [MusclePartials; N_MUSCLES] = std::array::from_fn(|i| {
+            self.muscles[i]
+                .evaluate_with_partials(l[i], y[LC + i], y[A + i])
+                .1
+        });
+        self.fill_linearization(&q, &l, &jac, &partials, j);
+    }
+
+    fn fill_linearization(
+        &self,
+        q: &Config,
+        l: &Lengths,
+        jac: &Jacobian,
+        partials: &[MusclePartials; N_MUSCLES],
+        j: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>,
+    ) {
+        use ossicle_kin::math::DOF;
+        const N: usize = N_STATE;
+        let w = j.as_mut_slice(); // column-major: w[row + N col]
+        for col in w.chunks_exact_mut(N).take(N_STIFF) {
+            col[..N_STIFF].fill(0.0);
+        }
+        // Path stiffness dF/dl, weighted by multiplicity.
+        let mut k = Lengths::zeros();
+        let paths = self.skeleton.paths();
+        let mobility = self.skeleton.flow(&Config::repeat(1.0));
+        let inv_tau_a = 1.0 / self.activation.tau_a();
+        for (i, d) in partials.iter().enumerate() {
+            k[i] = paths[i].multiplicity * d.tension_dl;
+            for c in 0..DOF {
+                w[LC + i + N * c] = -d.speed_dl * jac[(i, c)];
+                // dTheta/dt = flow(J^T w F), dF_i/dl_c = -dF_i/dl.
+                w[c + N * (LC + i)] = -mobility[c] * jac[(i, c)] * k[i];
+            }
+            w[LC + i + N * (LC + i)] = -d.speed_dlc;
+            w[LC + i + N * (A + i)] = -d.speed_da;
+            w[A + i + N * (A + i)] = -inv_tau_a;
+        }
+        for t in 0..N_TISSUES {
+            let i = N_MUSCLES + t;
+            k[i] = paths[i].multiplicity * self.tissues[t].spring().force_and_stiffness(l[i]).1;
+        }
+        let susp = self.skeleton.suspension_stiffness();
+        let kj = Jacobian::from_fn(|i, c| k[i] * jac[(i, c)]);
+        let mut h = jac.tr_mul(&kj);
+        if !matches!(self.load.config(), LoadConfig::None) {
+            h += self.load.stiffness(&self.skeleton, q);
+        }
+        for c in 0..DOF {
+            for r in 0..DOF {
+                let diag = if r == c { susp[r] } else { 0.0 };
+                w[r + N * c] = mobility[r] * (h[(r, c)] + diag);
+            }
+        }
     }
 }
 

@@ -11,7 +11,7 @@
 
 use crate::ModelError;
 use crate::config::{invalid, parse_toml};
-use crate::model::{MillModel, Source};
+use crate::model::{MillModel, SolverConfig, Source};
 use crate::pattern::{BurstPattern, SplitMix64, drives};
 use crate::simulate::{RunOptions, run};
 use serde::{Deserialize, Serialize};
@@ -65,6 +65,10 @@ pub struct SweepSpec {
     /// The swept parameters.
     #[serde(rename = "parameter")]
     pub parameters: Vec<SweptParam>,
+    /// Solver settings for every run, replacing the model's `[solver]`
+    /// (same keys); absent: the model's.
+    #[serde(default)]
+    pub solver: Option<SolverConfig>,
 }
 
 /// The base configuration texts a sweep edits.
@@ -166,6 +170,9 @@ impl SweepSpec {
                     }
                 }
             }
+        }
+        if let Some(solver) = &self.solver {
+            solver.validate(file, "solver")?;
         }
         if self.design == Design::Lhs && self.samples.is_none_or(|s| s == 0) {
             return Err(invalid(
@@ -319,10 +326,13 @@ fn simulate_point(
         texts[k].text = set_value(&texts[k].name, &texts[k].text, rest, *v)?;
     }
     let [model_src, geo, mus, pat] = texts;
-    let model = MillModel::load(&model_src, |name| match name {
+    let mut model = MillModel::load(&model_src, |name| match name {
         n if n == "geometry.toml" || n.ends_with("geometry.toml") => Ok(geo.clone()),
         _ => Ok(mus.clone()),
     })?;
+    if let Some(solver) = spec.solver {
+        model = model.with_solver(solver);
+    }
     let pattern: BurstPattern = parse_toml(&pat.name, &pat.text)?;
     pattern.validate(&pat.name)?;
     let d = drives(

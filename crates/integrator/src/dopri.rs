@@ -5,8 +5,8 @@
 //! Ordinary Differential Equations I*, section II.4-II.6 (code DOPRI5).
 
 use crate::{
-    IntegratorError, Method, OdeSystem, OutputGrid, State, Stats, check_finite, check_positive,
-    check_state, observe,
+    ErrorControl, IntegratorError, Method, OdeSystem, OutputGrid, State, Stats, Stepper,
+    adaptive_steps,
 };
 use std::ops::ControlFlow;
 
@@ -49,75 +49,48 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
-const SAFETY: f64 = 0.9;
-const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 10.0;
 
 /// Adaptive Dormand-Prince 5(4) with error control per component,
 /// `|err_i| <= atol + rtol * max(|y_i|, |y_new_i|)` in the RMS norm.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DormandPrince54 {
-    rtol: f64,
-    atol: f64,
-    h_min: f64,
-    h_max: f64,
-    max_steps: u64,
+    ctl: ErrorControl,
 }
 
 impl DormandPrince54 {
     /// A solver with relative and absolute tolerances; `h_max` = infinity,
     /// `h_min` = 1e-12 s, `max_steps` = 10^8 until changed.
     pub fn new(rtol: f64, atol: f64) -> Result<Self, IntegratorError> {
-        check_positive("rtol", rtol)?;
-        check_positive("atol", atol)?;
         Ok(Self {
-            rtol,
-            atol,
-            h_min: 1e-12,
-            h_max: f64::INFINITY,
-            max_steps: 100_000_000,
+            ctl: ErrorControl::new(rtol, atol)?,
         })
     }
 
     /// Limits the step size to `[h_min, h_max]` seconds.
     pub fn with_step_limits(mut self, h_min: f64, h_max: f64) -> Result<Self, IntegratorError> {
-        check_positive("h_min", h_min)?;
-        if !(h_max > h_min) {
-            return Err(IntegratorError::InvalidSetting {
-                name: "h_max",
-                value: h_max,
-                rule: "must be greater than h_min",
-            });
-        }
-        self.h_min = h_min;
-        self.h_max = h_max;
+        self.ctl = self.ctl.with_step_limits(h_min, h_max)?;
         Ok(self)
     }
 
     /// Caps the number of accepted plus rejected steps.
     pub fn with_max_steps(mut self, max_steps: u64) -> Self {
-        self.max_steps = max_steps.max(1);
+        self.ctl.max_steps = max_steps.max(1);
         self
     }
 
     /// Relative tolerance.
     pub fn rtol(&self) -> f64 {
-        self.rtol
+        self.ctl.rtol
     }
 
     /// Absolute tolerance.
     pub fn atol(&self) -> f64 {
-        self.atol
+        self.ctl.atol
     }
 
     fn err_norm<const N: usize>(&self, y: &State<N>, y_new: &State<N>, err: &State<N>) -> f64 {
-        let mut sum = 0.0;
-        for i in 0..N {
-            let sc = self.atol + self.rtol * y[i].abs().max(y_new[i].abs());
-            let r = err[i] / sc;
-            sum += r * r;
-        }
-        (sum / N.max(1) as f64).sqrt()
+        self.ctl.norm(N, y, y_new, err)
     }
 
     /// Hairer's initial step estimate (HNW I, II.4).
@@ -149,7 +122,7 @@ impl DormandPrince54 {
         } else {
             (0.01 / dmax).powf(1.0 / 5.0)
         };
-        (100.0 * h0).min(h1).min(self.h_max).max(self.h_min)
+        (100.0 * h0).min(h1).min(self.ctl.h_max).max(self.ctl.h_min)
     }
 }
 
@@ -172,6 +145,89 @@ impl<const N: usize> Dense<N> {
     }
 }
 
+/// A Dormand-Prince step in progress: the system, the FSAL slope at the start
+/// and the stages of the last attempt.
+struct DopriStepper<'a, const N: usize, S> {
+    method: &'a DormandPrince54,
+    sys: &'a S,
+    /// `f` at the start of the step.
+    k1: State<N>,
+    /// Stages 3 to 7 of the last attempt.
+    k: [State<N>; 5],
+    dense: Option<Dense<N>>,
+}
+
+impl<const N: usize, S: OdeSystem<N>> Stepper<N> for DopriStepper<'_, N, S> {
+    const ORDER: f64 = 5.0;
+    const FAC_MAX: f64 = FAC_MAX;
+
+    fn initial_step(&mut self, t0: f64, y0: &State<N>, span: f64, stats: &mut Stats) -> f64 {
+        self.k1 = self.sys.rhs(t0, y0);
+        stats.rhs_evals += 1;
+        self.method
+            .initial_step(self.sys, t0, y0, &self.k1, span, stats)
+    }
+
+    fn attempt(
+        &mut self,
+        t: f64,
+        y: &State<N>,
+        h: f64,
+        stats: &mut Stats,
+    ) -> Result<(State<N>, State<N>), IntegratorError> {
+        let (sys, k1) = (self.sys, self.k1);
+        let k2 = sys.rhs(t + C2 * h, &(y + k1 * (h * A21)));
+        let k3 = sys.rhs(t + C3 * h, &(y + (k1 * A31 + k2 * A32) * h));
+        let k4 = sys.rhs(t + C4 * h, &(y + (k1 * A41 + k2 * A42 + k3 * A43) * h));
+        let k5 = sys.rhs(
+            t + C5 * h,
+            &(y + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h),
+        );
+        let k6 = sys.rhs(
+            t + h,
+            &(y + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h),
+        );
+        let y_new = y + (k1 * A71 + k3 * A73 + k4 * A74 + k5 * A75 + k6 * A76) * h;
+        let k7 = sys.rhs(t + h, &y_new);
+        stats.rhs_evals += 6;
+        let err = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
+        self.k = [k3, k4, k5, k6, k7];
+        Ok((y_new, err))
+    }
+
+    fn accept(
+        &mut self,
+        (t, h): (f64, f64),
+        y: &State<N>,
+        y_new: &State<N>,
+        dense: bool,
+        _stats: &mut Stats,
+    ) {
+        let (k1, [k3, k4, k5, k6, k7]) = (self.k1, self.k);
+        self.dense = dense.then(|| {
+            let ydiff = y_new - y;
+            let bspl = k1 * h - ydiff;
+            Dense {
+                t,
+                h,
+                r1: *y,
+                r2: ydiff,
+                r3: bspl,
+                r4: ydiff - k7 * h - bspl,
+                r5: (k1 * D1 + k3 * D3 + k4 * D4 + k5 * D5 + k6 * D6 + k7 * D7) * h,
+            }
+        });
+        self.k1 = k7;
+    }
+
+    fn interpolate(&self, t: f64) -> State<N> {
+        // Only called after an accept that prepared the interpolant.
+        self.dense
+            .as_ref()
+            .map_or(State::repeat(f64::NAN), |d| d.eval(t))
+    }
+}
+
 impl Method for DormandPrince54 {
     fn integrate<const N: usize, S, O>(
         &self,
@@ -184,110 +240,20 @@ impl Method for DormandPrince54 {
         S: OdeSystem<N>,
         O: FnMut(f64, &State<N>) -> ControlFlow<()>,
     {
-        let mut stats = Stats::default();
-        let t_end = grid.t_end();
-        let mut t = grid.t0();
-        let mut y = y0;
-        check_finite("t0", t)?;
-        check_state(t, &y)?;
-        observe(&mut observer, t, &y)?;
-        if grid.len() == 1 {
-            return Ok(stats);
-        }
-        let mut k_out: u64 = 1;
-        let mut k1 = sys.rhs(t, &y);
-        stats.rhs_evals += 1;
-        let mut h = self.initial_step(sys, t, &y, &k1, t_end - t, &mut stats);
-        let mut last_rejected = false;
-        let tiny = 1e-12 * (t_end - grid.t0()).abs().max(1.0);
-
-        while t < t_end - tiny {
-            if stats.steps + stats.rejected >= self.max_steps {
-                return Err(IntegratorError::TooManySteps {
-                    t,
-                    steps: stats.steps,
-                });
-            }
-            if h < self.h_min {
-                return Err(IntegratorError::StepSizeTooSmall {
-                    t,
-                    h,
-                    h_min: self.h_min,
-                });
-            }
-            // Do not leave a sliver before t_end.
-            if t + 1.01 * h >= t_end {
-                h = t_end - t;
-            }
-            let k2 = sys.rhs(t + C2 * h, &(y + k1 * (h * A21)));
-            let k3 = sys.rhs(t + C3 * h, &(y + (k1 * A31 + k2 * A32) * h));
-            let k4 = sys.rhs(t + C4 * h, &(y + (k1 * A41 + k2 * A42 + k3 * A43) * h));
-            let k5 = sys.rhs(
-                t + C5 * h,
-                &(y + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h),
-            );
-            let k6 = sys.rhs(
-                t + h,
-                &(y + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h),
-            );
-            let y_new = y + (k1 * A71 + k3 * A73 + k4 * A74 + k5 * A75 + k6 * A76) * h;
-            let k7 = sys.rhs(t + h, &y_new);
-            stats.rhs_evals += 6;
-            let err = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
-            let en = self.err_norm(&y, &y_new, &err);
-            let en_ok = en.is_finite() && y_new.iter().all(|v| v.is_finite());
-
-            if en_ok && en <= 1.0 {
-                let t_new = if h == t_end - t { t_end } else { t + h };
-                // Dense output for the grid times inside (t, t_new].
-                if k_out < grid.len() && grid.time(k_out) <= t_new + tiny {
-                    let ydiff = y_new - y;
-                    let bspl = k1 * h - ydiff;
-                    let dense = Dense {
-                        t,
-                        h,
-                        r1: y,
-                        r2: ydiff,
-                        r3: bspl,
-                        r4: ydiff - k7 * h - bspl,
-                        r5: (k1 * D1 + k3 * D3 + k4 * D4 + k5 * D5 + k6 * D6 + k7 * D7) * h,
-                    };
-                    while k_out < grid.len() && grid.time(k_out) <= t_new + tiny {
-                        let to = grid.time(k_out);
-                        let yo = if to >= t_new { y_new } else { dense.eval(to) };
-                        observe(&mut observer, to, &yo)?;
-                        k_out += 1;
-                    }
-                }
-                stats.steps += 1;
-                t = t_new;
-                y = y_new;
-                k1 = k7;
-                let fac_max = if last_rejected { 1.0 } else { FAC_MAX };
-                let fac = if en == 0.0 {
-                    fac_max
-                } else {
-                    (SAFETY * en.powf(-0.2)).clamp(FAC_MIN, fac_max)
-                };
-                h = (h * fac).min(self.h_max);
-                last_rejected = false;
-            } else {
-                stats.rejected += 1;
-                let fac = if en_ok {
-                    (SAFETY * en.powf(-0.2)).clamp(FAC_MIN, 1.0)
-                } else {
-                    FAC_MIN
-                };
-                h *= fac;
-                last_rejected = true;
-            }
-        }
-        check_state(t, &y)?;
-        // Any grid point left (rounding at t_end) gets the final state.
-        while k_out < grid.len() {
-            observe(&mut observer, grid.time(k_out), &y)?;
-            k_out += 1;
-        }
-        Ok(stats)
+        let mut stepper = DopriStepper {
+            method: self,
+            sys,
+            k1: State::zeros(),
+            k: [State::zeros(); 5],
+            dense: None,
+        };
+        adaptive_steps(
+            &self.ctl,
+            sys.controlled(),
+            &mut stepper,
+            grid,
+            y0,
+            &mut observer,
+        )
     }
 }

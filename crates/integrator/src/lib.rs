@@ -3,7 +3,9 @@
 //! *What* is solved is an [`OdeSystem`]: a dimension `N` and a right-hand side
 //! `dy/dt = f(t, y)` on a fixed-size stack vector. *How* it is solved is a
 //! [`Method`]: [`Rk4`] (the seed's classical Runge-Kutta at a fixed step, section 4)
-//! or [`DormandPrince54`] (adaptive, embedded 5(4) pair with 4th-order dense output).
+//! or [`DormandPrince54`] (adaptive, embedded 5(4) pair with 4th-order dense output),
+//! both explicit, and [`Rosenbrock`] (linearly implicit W-methods, for stiff systems: steps far
+//! beyond the explicit stability limit, with a Jacobian the system supplies).
 //! The two meet in [`Method::integrate`], which reports the solution at the
 //! times of an [`OutputGrid`] through an observer callback and returns [`Stats`].
 //!
@@ -12,11 +14,13 @@
 
 mod dopri;
 mod rk4;
+mod rosenbrock;
 
 pub use dopri::DormandPrince54;
 pub use rk4::Rk4;
+pub use rosenbrock::{Rosenbrock, RosenbrockScheme, WFactor};
 
-use nalgebra::SVector;
+use nalgebra::{SMatrix, SVector};
 use std::ops::ControlFlow;
 
 /// A state vector of dimension `N`, on the stack.
@@ -26,6 +30,55 @@ pub type State<const N: usize> = SVector<f64, N>;
 pub trait OdeSystem<const N: usize> {
     /// The right-hand side `f(t, y)`.
     fn rhs(&self, t: f64, y: &State<N>) -> State<N>;
+
+    /// Writes an approximation of the Jacobian `df/dy` at `(t, y)` into the
+    /// leading `stiff x stiff` block of `jac` and returns `stiff` (with the cost),
+    /// for linearly implicit methods ([`Rosenbrock`]); `f` is `f(t, y)`. Only that block
+    /// is read: the remaining components are integrated explicitly. The
+    /// approximation decides stability, not the order of a W-method, so a system
+    /// may leave out weak couplings or keep its non-stiff components explicit.
+    ///
+    /// Default: forward differences in every component (`N` extra evaluations).
+    fn linearize(
+        &self,
+        t: f64,
+        y: &State<N>,
+        f: &State<N>,
+        jac: &mut SMatrix<f64, N, N>,
+    ) -> Linearization {
+        for k in 0..N {
+            let h = f64::EPSILON.sqrt() * (1.0 + y[k].abs());
+            let mut yk = *y;
+            yk[k] += h;
+            jac.set_column(k, &((self.rhs(t, &yk) - f) / h));
+        }
+        Linearization {
+            stiff: N,
+            structure: Structure::Dense,
+            rhs_evals: N as u64,
+        }
+    }
+
+    /// `f(t, y)` and [`OdeSystem::linearize`] at the same point, for systems
+    /// that share work between the two (default: one after the other).
+    fn rhs_and_linearize(
+        &self,
+        t: f64,
+        y: &State<N>,
+        jac: &mut SMatrix<f64, N, N>,
+    ) -> (State<N>, Linearization) {
+        let f = self.rhs(t, y);
+        let lin = self.linearize(t, y, &f, jac);
+        (f, lin)
+    }
+
+    /// How many leading components the error control of adaptive methods
+    /// watches (default: all). A system may leave out intermediate states
+    /// whose errors reach the others only through states that are controlled
+    /// (a filter state behind a slower, controlled filter, say).
+    fn controlled(&self) -> usize {
+        N
+    }
 }
 
 impl<const N: usize, F> OdeSystem<N> for F
@@ -35,6 +88,20 @@ where
     fn rhs(&self, t: f64, y: &State<N>) -> State<N> {
         self(t, y)
     }
+}
+
+/// What [`OdeSystem::linearize`] wrote.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Linearization {
+    /// The leading components treated implicitly (the size of the Jacobian
+    /// block written); the rest are integrated explicitly, as if their rows
+    /// and columns of `df/dy` were zero.
+    pub stiff: usize,
+    /// The sparsity the system promises for that block, which the
+    /// factorisation exploits.
+    pub structure: Structure,
+    /// Right-hand-side evaluations spent on it (for [`Stats`]).
+    pub rhs_evals: u64,
 }
 
 /// The errors of this crate.
@@ -76,11 +143,38 @@ pub enum IntegratorError {
         /// Steps taken.
         steps: u64,
     },
+    /// The iteration matrix `I - gamma h J` of a linearly implicit method is singular.
+    #[error("the iteration matrix became singular at t = {t} s (step {h:e} s)")]
+    SingularMatrix {
+        /// Time of the step, s.
+        t: f64,
+        /// Step size, s.
+        h: f64,
+    },
     /// The observer asked to stop.
     #[error("stopped by the observer at t = {t} s")]
     Stopped {
         /// Output time at which the observer stopped the run, s.
         t: f64,
+    },
+}
+
+/// The sparsity of the implicit block of a [`Linearization`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Structure {
+    /// No promise: dense LU with partial pivoting.
+    Dense,
+    /// Three parts: `[0, dense)` any; `[dense, dense + diagonal)` coupled to
+    /// the other parts at will but not to each other (their sub-block of `J`
+    /// is diagonal); `[dense + diagonal, stiff)` rows with their diagonal
+    /// entry only (components that depend on no other implicit one).
+    /// Factorised through the Schur complement on the dense part: the cost
+    /// of a `dense`-sized LU, however long the rest.
+    Arrow {
+        /// Size of the dense part.
+        dense: usize,
+        /// Size of the diagonal part.
+        diagonal: usize,
     },
 }
 
@@ -93,6 +187,8 @@ pub struct Stats {
     pub rejected: u64,
     /// Evaluations of the right-hand side.
     pub rhs_evals: u64,
+    /// Jacobian approximations formed and factorised (linearly implicit methods only).
+    pub linearizations: u64,
 }
 
 /// The times at which the solution is reported: `t0, t0 + step, ...`, and `t_end`.
@@ -197,6 +293,8 @@ pub enum AnyMethod {
     Rk4(Rk4),
     /// Adaptive Dormand-Prince 5(4).
     DormandPrince54(DormandPrince54),
+    /// Linearly implicit Rosenbrock-W method, fixed step or adaptive.
+    Rosenbrock(Rosenbrock),
 }
 
 impl Method for AnyMethod {
@@ -214,6 +312,7 @@ impl Method for AnyMethod {
         match self {
             AnyMethod::Rk4(m) => m.integrate(sys, grid, y0, observer),
             AnyMethod::DormandPrince54(m) => m.integrate(sys, grid, y0, observer),
+            AnyMethod::Rosenbrock(m) => m.integrate(sys, grid, y0, observer),
         }
     }
 }
@@ -239,6 +338,263 @@ pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<(), Integ
             value,
             rule: "must be finite and > 0",
         })
+    }
+}
+
+/// Walks the output grid with fixed steps of `dt` on the grid `t0 + i dt`: an
+/// output time between two grid points is reached by a shortened step, after
+/// which the grid is resumed, so output times never shift the steps that follow.
+/// `step(t, y, h, stats)` advances one step (and adds any work beyond the
+/// `evals` right-hand sides every step costs).
+pub(crate) fn fixed_steps<const N: usize, O>(
+    dt: f64,
+    evals: u64,
+    grid: &OutputGrid,
+    y0: State<N>,
+    observer: &mut O,
+    mut step: impl FnMut(f64, &State<N>, f64, &mut Stats) -> Result<State<N>, IntegratorError>,
+) -> Result<Stats, IntegratorError>
+where
+    O: FnMut(f64, &State<N>) -> ControlFlow<()>,
+{
+    let mut stats = Stats::default();
+    let t0 = grid.t0();
+    // Two times closer than this are the same time.
+    let eps = 1e-9 * dt;
+    let mut y = y0;
+    let mut t = t0;
+    let mut i: u64 = 0; // index of the last grid point passed
+    observe(observer, t, &y)?;
+    for k in 1..grid.len() {
+        let t_out = grid.time(k);
+        while t < t_out - eps {
+            let mut t_next = t0 + (i + 1) as f64 * dt;
+            if t_next > t_out - eps {
+                if t_next < t_out + eps {
+                    i += 1;
+                }
+                t_next = t_out;
+            } else {
+                i += 1;
+            }
+            y = step(t, &y, t_next - t, &mut stats)?;
+            stats.steps += 1;
+            stats.rhs_evals += evals;
+            t = t_next;
+            check_state(t, &y)?;
+        }
+        observe(observer, t_out, &y)?;
+    }
+    Ok(stats)
+}
+
+/// Step-size controller: safety factor and smallest shrink factor.
+const SAFETY: f64 = 0.9;
+const FAC_MIN: f64 = 0.2;
+
+/// What an adaptive method supplies to [`adaptive_steps`]: its attempt at a
+/// step, what it keeps when a step is accepted, and its interpolant.
+pub(crate) trait Stepper<const N: usize> {
+    /// Order of the local error estimate (`err ~ h^ORDER`).
+    const ORDER: f64;
+    /// Largest growth of the step from one step to the next.
+    const FAC_MAX: f64;
+    /// First step from `(t0, y0)` over a span of `span` s.
+    fn initial_step(&mut self, t0: f64, y0: &State<N>, span: f64, stats: &mut Stats) -> f64;
+    /// Attempts a step of size `h` from `(t, y)`: the new state and its local
+    /// error estimate (not finite if the attempt failed).
+    fn attempt(
+        &mut self,
+        t: f64,
+        y: &State<N>,
+        h: f64,
+        stats: &mut Stats,
+    ) -> Result<(State<N>, State<N>), IntegratorError>;
+    /// The last attempt, from `(t, y)` to `(t + h, y_new)`, is accepted;
+    /// `dense`: outputs fall inside it, so prepare [`Stepper::interpolate`].
+    fn accept(
+        &mut self,
+        step: (f64, f64),
+        y: &State<N>,
+        y_new: &State<N>,
+        dense: bool,
+        stats: &mut Stats,
+    );
+    /// The solution at `t` inside the accepted step.
+    fn interpolate(&self, t: f64) -> State<N>;
+}
+
+/// The loop of the adaptive methods: error control (on the leading
+/// `controlled` components), step-size control and output at the grid
+/// times, around a [`Stepper`].
+pub(crate) fn adaptive_steps<const N: usize, St: Stepper<N>, O>(
+    ctl: &ErrorControl,
+    controlled: usize,
+    stepper: &mut St,
+    grid: &OutputGrid,
+    y0: State<N>,
+    observer: &mut O,
+) -> Result<Stats, IntegratorError>
+where
+    O: FnMut(f64, &State<N>) -> ControlFlow<()>,
+{
+    let mut stats = Stats::default();
+    let t_end = grid.t_end();
+    let mut t = grid.t0();
+    let mut y = y0;
+    check_finite("t0", t)?;
+    check_state(t, &y)?;
+    observe(observer, t, &y)?;
+    if grid.len() == 1 {
+        return Ok(stats);
+    }
+    let mut k_out: u64 = 1;
+    let tiny = 1e-12 * (t_end - grid.t0()).abs().max(1.0);
+    let mut h = stepper
+        .initial_step(t, &y, t_end - t, &mut stats)
+        .clamp(ctl.h_min, ctl.h_max);
+    let mut last_rejected = false;
+    while t < t_end - tiny {
+        ctl.check(t, h, &stats)?;
+        // Do not leave a sliver before t_end.
+        if t + 1.01 * h >= t_end {
+            h = t_end - t;
+        }
+        let (y_new, err) = stepper.attempt(t, &y, h, &mut stats)?;
+        let en = ctl.norm(controlled, &y, &y_new, &err);
+        let ok = en.is_finite() && y_new.iter().all(|v| v.is_finite());
+        if ok && en <= 1.0 {
+            let t_new = if h == t_end - t { t_end } else { t + h };
+            let inside = k_out < grid.len() && grid.time(k_out) < t_new;
+            stepper.accept((t, h), &y, &y_new, inside, &mut stats);
+            while k_out < grid.len() && grid.time(k_out) <= t_new + tiny {
+                let to = grid.time(k_out);
+                let yo = if to >= t_new {
+                    y_new
+                } else {
+                    stepper.interpolate(to)
+                };
+                observe(observer, to, &yo)?;
+                k_out += 1;
+            }
+            stats.steps += 1;
+            t = t_new;
+            y = y_new;
+            let fac_max = if last_rejected { 1.0 } else { St::FAC_MAX };
+            h = (h * ErrorControl::grow(en, St::ORDER, fac_max)).min(ctl.h_max);
+            last_rejected = false;
+        } else {
+            stats.rejected += 1;
+            h *= ErrorControl::shrink(ok.then_some(en), St::ORDER);
+            last_rejected = true;
+        }
+    }
+    check_state(t, &y)?;
+    // Any grid point left (rounding at t_end) gets the final state.
+    while k_out < grid.len() {
+        observe(observer, grid.time(k_out), &y)?;
+        k_out += 1;
+    }
+    Ok(stats)
+}
+
+/// The error control of the adaptive methods: tolerances, step limits and
+/// the step budget.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ErrorControl {
+    pub(crate) rtol: f64,
+    pub(crate) atol: f64,
+    pub(crate) h_min: f64,
+    pub(crate) h_max: f64,
+    pub(crate) max_steps: u64,
+}
+
+impl ErrorControl {
+    /// Tolerances; steps within `[1e-12, inf)` s, at most 10^8 of them.
+    pub(crate) fn new(rtol: f64, atol: f64) -> Result<Self, IntegratorError> {
+        check_positive("rtol", rtol)?;
+        check_positive("atol", atol)?;
+        Ok(Self {
+            rtol,
+            atol,
+            h_min: 1e-12,
+            h_max: f64::INFINITY,
+            max_steps: 100_000_000,
+        })
+    }
+
+    /// Limits the step size to `[h_min, h_max]` s.
+    pub(crate) fn with_step_limits(
+        mut self,
+        h_min: f64,
+        h_max: f64,
+    ) -> Result<Self, IntegratorError> {
+        check_positive("h_min", h_min)?;
+        if !(h_max > h_min) {
+            return Err(IntegratorError::InvalidSetting {
+                name: "h_max",
+                value: h_max,
+                rule: "must be greater than h_min",
+            });
+        }
+        self.h_min = h_min;
+        self.h_max = h_max;
+        Ok(self)
+    }
+
+    /// The RMS norm of `err` scaled per component by
+    /// `atol + rtol max(|y_i|, |y_new_i|)`, over the leading `controlled` components.
+    pub(crate) fn norm<const N: usize>(
+        &self,
+        controlled: usize,
+        y: &State<N>,
+        y_new: &State<N>,
+        err: &State<N>,
+    ) -> f64 {
+        let n = controlled.min(N);
+        let mut sum = 0.0;
+        for i in 0..n {
+            let sc = self.atol + self.rtol * y[i].abs().max(y_new[i].abs());
+            let r = err[i] / sc;
+            sum += r * r;
+        }
+        (sum / n.max(1) as f64).sqrt()
+    }
+
+    /// The factor for the next step after a rejected attempt with error norm
+    /// `en` (`None`: not finite), for a local error of order `order`.
+    pub(crate) fn shrink(en: Option<f64>, order: f64) -> f64 {
+        en.map_or(FAC_MIN, |en| {
+            (SAFETY * en.powf(-1.0 / order)).clamp(FAC_MIN, 1.0)
+        })
+    }
+
+    /// The factor for the next step after an accepted one with error norm
+    /// `en`, at most `fac_max` (1 right after a rejection: no growth then).
+    pub(crate) fn grow(en: f64, order: f64, fac_max: f64) -> f64 {
+        if en == 0.0 {
+            fac_max
+        } else {
+            (SAFETY * en.powf(-1.0 / order)).clamp(FAC_MIN, fac_max)
+        }
+    }
+
+    /// Before an attempt at `t` with step `h`: the budget and the minimum step.
+    pub(crate) fn check(&self, t: f64, h: f64, stats: &Stats) -> Result<(), IntegratorError> {
+        if stats.steps + stats.rejected >= self.max_steps {
+            return Err(IntegratorError::TooManySteps {
+                t,
+                steps: stats.steps,
+            });
+        }
+        if h < self.h_min {
+            return Err(IntegratorError::StepSizeTooSmall {
+                t,
+                h,
+                h_min: self.h_min,
+            });
+        }
+        Ok(())
     }
 }
 

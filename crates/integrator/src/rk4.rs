@@ -1,8 +1,7 @@
 //! The classical fourth-order Runge-Kutta method at a fixed step (the seed, section 4).
 
 use crate::{
-    IntegratorError, Method, OdeSystem, OutputGrid, State, Stats, check_positive, check_state,
-    observe,
+    IntegratorError, Method, OdeSystem, OutputGrid, State, Stats, check_positive, fixed_steps,
 };
 use std::ops::ControlFlow;
 
@@ -10,7 +9,7 @@ use std::ops::ControlFlow;
 ///
 /// Steps lie on the grid `t0 + i dt`; an output time between two grid points
 /// is reached by a shortened step, after which the grid is resumed, so output
-/// times never shift the steps that follow.
+/// times never shift the steps that follow (shared with [`crate::Rosenbrock`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rk4 {
     dt: f64,
@@ -56,35 +55,8 @@ impl Method for Rk4 {
         S: OdeSystem<N>,
         O: FnMut(f64, &State<N>) -> ControlFlow<()>,
     {
-        let mut stats = Stats::default();
-        let t0 = grid.t0();
-        let dt = self.dt;
-        // Two times closer than this are the same time.
-        let eps = 1e-9 * dt;
-        let mut y = y0;
-        let mut t = t0;
-        let mut i: u64 = 0; // index of the last grid point passed
-        observe(&mut observer, t, &y)?;
-        for k in 1..grid.len() {
-            let t_out = grid.time(k);
-            while t < t_out - eps {
-                let mut t_next = t0 + (i + 1) as f64 * dt;
-                if t_next > t_out - eps {
-                    if t_next < t_out + eps {
-                        i += 1;
-                    }
-                    t_next = t_out;
-                } else {
-                    i += 1;
-                }
-                y = Rk4::step(sys, t, &y, t_next - t);
-                stats.steps += 1;
-                stats.rhs_evals += 4;
-                t = t_next;
-                check_state(t, &y)?;
-            }
-            observe(&mut observer, t_out, &y)?;
-        }
-        Ok(stats)
+        fixed_steps(self.dt, 4, grid, y0, &mut observer, |t, y, h, _| {
+            Ok(Rk4::step(sys, t, y, h))
+        })
     }
 }

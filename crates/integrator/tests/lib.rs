@@ -5,20 +5,9 @@
 mod problems;
 
 use integrator::{DormandPrince54, IntegratorError, Method, OutputGrid, Rk4, State};
-use problems::{Decay, Forced, Oscillator, Problem};
+use problems::{Decay, Forced, Oscillator, Problem, max_error};
 use proptest::prelude::*;
 use std::ops::ControlFlow;
-
-/// Largest error over the grid against the closed form.
-fn max_error<const N: usize, P: Problem<N>, M: Method>(p: &P, m: &M, grid: &OutputGrid) -> f64 {
-    let mut worst: f64 = 0.0;
-    m.integrate(p, grid, p.exact(grid.t0()), |t, y| {
-        worst = worst.max((y - p.exact(t)).amax());
-        ControlFlow::Continue(())
-    })
-    .expect("integration succeeds");
-    worst
-}
 
 fn rk4_order<const N: usize, P: Problem<N>>(p: &P) -> f64 {
     let grid = OutputGrid::new(0.0, 2.0, 0.5).unwrap();

@@ -21,7 +21,7 @@ mod spring;
 
 pub use error::MuscleError;
 pub use force_velocity::ForceVelocity;
-pub use muscle::{ConnectiveTissue, HillMuscle, MuscleState};
+pub use muscle::{ConnectiveTissue, HillMuscle, MusclePartials, MuscleState};
 pub use params::{ForceVelocityParams, HillParams, Regularisation, SpringParams};
 pub use spring::ExpSpring;
 
@@ -35,6 +35,16 @@ pub use spring::ExpSpring;
 pub fn force_length(x: f64, gamma: f64) -> f64 {
     if x > 0.0 && x < gamma {
         x * x * (gamma - x) / (gamma - 1.0)
+    } else {
+        0.0
+    }
+}
+
+/// `d force_length / dx`, the slope of eq. (2) in the normalised CE length.
+#[inline]
+pub fn force_length_slope(x: f64, gamma: f64) -> f64 {
+    if x > 0.0 && x < gamma {
+        x * (2.0 * gamma - 3.0 * x) / (gamma - 1.0)
     } else {
         0.0
     }

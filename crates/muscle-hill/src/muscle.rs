@@ -1,6 +1,6 @@
 //! The muscle state derivative of section 3.1, and the passive connective tissue.
 
-use crate::{ExpSpring, ForceVelocity, MuscleError, force_length};
+use crate::{ExpSpring, ForceVelocity, MuscleError, force_length, force_length_slope};
 
 /// A validated Hill muscle (build it from [`crate::HillParams`]).
 ///
@@ -21,7 +21,7 @@ pub struct HillMuscle {
 }
 
 /// Everything about a muscle at one instant.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MuscleState {
     /// Output tension `f_m = f_s(l_m - l_c)`, mN.
     pub tension: f64,
@@ -31,6 +31,20 @@ pub struct MuscleState {
     pub isometric_force: f64,
     /// CE shortening speed `v_c = -dl_c/dt`, mm/s.
     pub shortening_speed: f64,
+}
+
+/// Partial derivatives of a muscle's outputs in its inputs, for the Jacobian
+/// that linearly implicit integrators need.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MusclePartials {
+    /// `d tension / d l_m` (the SE stiffness; `d tension / d l_c` is its negative), mN/mm.
+    pub tension_dl: f64,
+    /// `d v_c / d l_m`, 1/s.
+    pub speed_dl: f64,
+    /// `d v_c / d l_c`, 1/s.
+    pub speed_dlc: f64,
+    /// `d v_c / d a`, mm/s.
+    pub speed_da: f64,
 }
 
 impl HillMuscle {
@@ -100,6 +114,51 @@ impl HillMuscle {
             isometric_force: f0,
             shortening_speed: self.v0 * self.fv.speed(r),
         }
+    }
+
+    /// [`HillMuscle::evaluate`] and its exact partial derivatives in `l_m`, `l_c` and `a`.
+    #[inline]
+    pub fn evaluate_with_partials(
+        &self,
+        l_m: f64,
+        l_c: f64,
+        a: f64,
+    ) -> (MuscleState, MusclePartials) {
+        let (tension, k_se) = self.se.force_and_stiffness(l_m - l_c);
+        let (f_pe, k_pe) = self.pe.force_and_stiffness(l_c);
+        let ce_force = tension - f_pe;
+        let x = l_c / self.l_c0;
+        let a_pos = a.max(0.0);
+        let fl = force_length(x, self.gamma);
+        let f0 = self.f_max * fl * a_pos;
+        let df0 = self.f_max * force_length_slope(x, self.gamma) * a_pos / self.l_c0;
+        // df0/da: zero where the activation is clipped, the right-hand
+        // derivative at a = 0 (activations rise from 0).
+        let df0_da = if a >= 0.0 { self.f_max * fl } else { 0.0 };
+        let (d, dd, dd_da) = if f0 > self.f0_floor {
+            (f0, df0, df0_da)
+        } else {
+            (self.f0_floor, 0.0, 0.0)
+        };
+        let r = 1.0 + (ce_force - f0) / f0.max(self.f0_floor);
+        let v_r = self.v0 * self.fv.speed_slope(r);
+        let dr_dl = k_se / d;
+        let dr_dlc = ((-k_se - k_pe - df0) - (r - 1.0) * dd) / d;
+        let dr_da = (-df0_da - (r - 1.0) * dd_da) / d;
+        (
+            MuscleState {
+                tension,
+                ce_force,
+                isometric_force: f0,
+                shortening_speed: self.v0 * self.fv.speed(r),
+            },
+            MusclePartials {
+                tension_dl: k_se,
+                speed_dl: v_r * dr_dl,
+                speed_dlc: v_r * dr_dlc,
+                speed_da: v_r * dr_da,
+            },
+        )
     }
 
     /// `dl_c/dt = -v_c` (section 3.1), mm/s.

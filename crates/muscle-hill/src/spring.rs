@@ -51,6 +51,18 @@ impl ExpSpring {
         }
     }
 
+    /// Tension and `df/dl` at length `l` from one exponential: the stiffness of
+    /// eq. (3) is `(k2 / l0) (f + k1)` above the rest length.
+    #[inline]
+    pub fn force_and_stiffness(&self, l: f64) -> (f64, f64) {
+        if l >= self.rest_length {
+            let f = self.k1 * (self.gain * (l - self.rest_length)).exp_m1();
+            (f, self.gain * (f + self.k1))
+        } else {
+            (0.0, 0.0)
+        }
+    }
+
     /// Length at which the tension is `f` (mN); the rest length for `f <= 0`.
     pub fn length_at(&self, f: f64) -> f64 {
         if f <= 0.0 {

@@ -190,4 +190,39 @@ proptest! {
         let v2 = m.evaluate(lm + dl, lc, a).shortening_speed;
         prop_assert!(v2 < v1);
     }
+
+    #[test]
+    fn partials_match_finite_differences(p in muscle_params(), lc_frac in 0.3..1.6f64, strain in 0.0..0.5f64, a in 0.01..2.0f64) {
+        // Exact derivatives for the linearly implicit integrators, against central
+        // differences wherever the model is smooth (a kink shows as one-sided
+        // differences that disagree; such points are skipped).
+        let m = p.build().unwrap();
+        let lc = lc_frac * m.l_c0();
+        let lm = lc + m.series().rest_length() * (1.0 + strain);
+        let (st, d) = m.evaluate_with_partials(lm, lc, a);
+        let h = 1e-6 * m.l_c0(); // also a fine step in a (dimensionless, O(1))
+        let speed = |lm: f64, lc: f64| m.evaluate(lm, lc, a).shortening_speed;
+        let tension = |lm: f64| m.evaluate(lm, lc, a).tension;
+        let speed_a = |x: f64| m.evaluate(lm, lc, a + x).shortening_speed;
+        for (exact, f) in [
+            (d.speed_dl, &(|x: f64| speed(lm + x, lc)) as &dyn Fn(f64) -> f64),
+            (d.speed_dlc, &|x: f64| speed(lm, lc + x)),
+            (d.tension_dl, &|x: f64| tension(lm + x)),
+            (d.speed_da, &speed_a),
+        ] {
+            let fwd = (f(h) - f(0.0)) / h;
+            let bwd = (f(0.0) - f(-h)) / h;
+            let scale = 1.0 + fwd.abs().max(bwd.abs());
+            prop_assume!((fwd - bwd).abs() < 1e-3 * scale);
+            let central = |h: f64| (f(h) - f(-h)) / (2.0 * h);
+            // Smooth: fwd and bwd agree to O(h); a kink within h shows as their
+            // difference, within which the one-sided exact value may lie. The
+            // truncation error of the central difference is estimated by
+            // halving h (stiff exponential springs curve sharply).
+            let (c1, c2) = (central(h), central(h / 2.0));
+            let allowed = 1e-6 * scale + 2.0 * (c1 - c2).abs() + (fwd - bwd).abs();
+            prop_assert!((exact - c2).abs() < allowed, "exact {exact} central {c2}");
+        }
+        prop_assert_eq!(st, m.evaluate(lm, lc, a));
+    }
 }

@@ -85,6 +85,27 @@ impl ExternalLoad {
         }
     }
 
+    /// `d T_e / d Theta` without the curvature of the gap (Gauss-Newton), for
+    /// linearly implicit integrators: `2 k grad(gap) grad(gap)^T` while food is
+    /// squeezed, zero otherwise.
+    pub fn stiffness(&self, skel: &Skeleton, q: &Config) -> nalgebra::SMatrix<f64, DOF, DOF> {
+        match self.0 {
+            LoadConfig::Food {
+                diameter,
+                stiffness,
+            } => {
+                let (gap, grad) = skel.cusp_gap(q);
+                if diameter - gap <= 0.0 {
+                    nalgebra::SMatrix::zeros()
+                } else {
+                    let g = Config::from_column_slice(&grad);
+                    g * g.transpose() * (2.0 * stiffness)
+                }
+            }
+            _ => nalgebra::SMatrix::zeros(),
+        }
+    }
+
     /// The load's potential energy, mN mm (zero for a constant force).
     pub fn energy(&self, skel: &Skeleton, q: &Config) -> f64 {
         match self.0 {

@@ -387,3 +387,142 @@ proptest! {
         prop_assert!(finite);
     }
 }
+
+/// States along a proctolin run (RK4), every `every` s: realistic points at
+/// which to test the linearisation.
+fn states_along_run(duration: f64, every: f64) -> Vec<(f64, MillState)> {
+    use gastric_mill::integrator::{Method, OutputGrid, Rk4};
+    let model = shipped_model().unwrap();
+    let p = preset("proctolin");
+    let d = drives(&p.generate(duration), model.drive_params(), &p.name).unwrap();
+    let grid = OutputGrid::new(0.0, duration, every).unwrap();
+    let mut out = vec![];
+    Rk4::new(1e-3)
+        .unwrap()
+        .integrate(
+            &model.system(&d),
+            &grid,
+            model.rest_state().unwrap(),
+            |t, y| {
+                out.push((t, *y));
+                ControlFlow::Continue(())
+            },
+        )
+        .unwrap();
+    out
+}
+
+#[test]
+fn linearization_is_the_jacobian_up_to_the_path_curvature() {
+    // The analytic block (Theta, CE lengths, activations) plus the term it
+    // leaves out, the path curvature at frozen tensions sum_i w_i F_i
+    // d2 l_i / dTheta2 (computed here by differences of J(Theta)^T F), equals
+    // the central-difference Jacobian of the derivative.
+    use gastric_mill::model::{E, N_STATE, N_STIFF};
+    use gastric_mill::ossicle_kin::Lengths;
+    use nalgebra::SMatrix;
+    let model = shipped_model().unwrap();
+    let n = [0.0; 7]; // the block does not depend on the drives
+    let skel = model.skeleton();
+    // From 1.5 s: at rest every path sits exactly at its slack length, the
+    // springs' kink, where a central difference averages the two sides.
+    for (t, y) in states_along_run(12.0, 1.5).into_iter().skip(1) {
+        let mut j = SMatrix::<f64, N_STATE, N_STATE>::zeros();
+        model.linearization(&y, &mut j);
+        let q: Config = y.fixed_rows::<10>(0).into_owned();
+        let tensions: Lengths = model.observe(t, &y, &n).tensions;
+        let frozen = |q: &Config| {
+            let (_, jac) = skel.lengths_and_jacobian(q);
+            skel.flow(&skel.generalized_force(&jac, &tensions))
+        };
+        let mut worst: f64 = 0.0;
+        let mut skipped = 0;
+        for c in 0..N_STIFF {
+            let h = 1e-5 * (1.0 + y[c].abs());
+            let at = |dx: f64| {
+                let mut yc = y;
+                yc[c] += dx;
+                model.derivative(&yc, &n).0
+            };
+            let f0 = at(0.0);
+            let central = |h: f64| (at(h) - at(-h)) / (2.0 * h);
+            // Richardson: O(h^4), so the springs' curvature does not blur it.
+            let fd = (central(h / 2.0) * 4.0 - central(h)) / 3.0;
+            // fwd - bwd is h f'' where smooth, a jump (independent of h) at a
+            // kink: delta(h) - 2 delta(h/2) vanishes only where smooth.
+            let delta = |h: f64| (at(h) - f0 * 2.0 + at(-h)) / h;
+            let kink = delta(h) - delta(h / 2.0) * 2.0;
+            let mut expect = fd;
+            if c < 10 {
+                let (mut qp, mut qm) = (q, q);
+                qp[c] += h;
+                qm[c] -= h;
+                let curvature = (frozen(&qp) - frozen(&qm)) / (2.0 * h);
+                for r in 0..10 {
+                    expect[r] -= curvature[r];
+                }
+            }
+            let scale = fd.rows(0, N_STIFF).amax().max(1.0);
+            for r in 0..N_STIFF {
+                // A kink within the stencil (a muscle exactly slack, an
+                // activation within h of 0, a piece boundary of the
+                // regularised eq. 1) is no test of the derivative.
+                if kink[r].abs() > 1e-3 * scale {
+                    skipped += 1;
+                    continue;
+                }
+                let e = (j[(r, c)] - expect[r]).abs() / scale;
+                worst = worst.max(e);
+            }
+            // The electrical activities are explicit: no entry is read there,
+            // but the derivative really does not feed back from the block.
+            assert!(
+                fd.rows(E, 7).amax() < 1e-6,
+                "t = {t}: e depends on column {c}"
+            );
+        }
+        assert!(worst < 1e-3, "t = {t}: relative error {worst:e}");
+        assert!(
+            skipped < N_STIFF * N_STIFF / 20,
+            "t = {t}: {skipped} entries at kinks"
+        );
+    }
+}
+
+#[test]
+fn rosenbrock_matches_a_fine_reference_with_a_fraction_of_the_work() {
+    let model = shipped_model().unwrap();
+    let p = preset("proctolin");
+    let with = |integrator, dt: f64, tol: f64| {
+        let mut s = *model.solver();
+        s.integrator = integrator;
+        s.dt = dt;
+        s.rtol = tol;
+        s.atol = tol;
+        run_pattern(&model.clone().with_solver(s), &p, 20.0)
+    };
+    let reference = with(IntegratorKind::Rk4, 2.5e-4, 1e-6);
+    let rk4 = with(IntegratorKind::Rk4, 1e-3, 1e-6);
+    let ros = with(IntegratorKind::Rosenbrock, 1e-3, 1e-5);
+    let err = |o: &RunOutcome| {
+        let r = &reference.trace;
+        let t = &o.trace;
+        r.medial_y
+            .iter()
+            .zip(&t.medial_y)
+            .chain(r.lateral_x.iter().zip(&t.lateral_x))
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    // docs/performance.md: about 1 um against RK4's 4 um at the seed's 1 ms.
+    assert!(err(&ros) < 3e-3, "Rosenbrock error {} mm", err(&ros));
+    assert!(err(&ros) < err(&rk4), "{} vs RK4 {}", err(&ros), err(&rk4));
+    assert!(
+        3 * ros.stats.rhs_evals < rk4.stats.rhs_evals,
+        "{:?} vs {:?}",
+        ros.stats,
+        rk4.stats
+    );
+    let (a, b) = (&ros.summary, &reference.summary);
+    assert!((a.forward_while_closed / b.forward_while_closed - 1.0).abs() < 1e-3);
+}

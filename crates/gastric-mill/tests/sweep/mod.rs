@@ -1,7 +1,8 @@
 //! Sweep designs and config addressing.
 
 use gastric_mill::config::parse_toml;
-use gastric_mill::sweep::{SweepSpec, get_value, set_value};
+use gastric_mill::geometry::{shipped_file, shipped_pattern};
+use gastric_mill::sweep::{BaseConfigs, METRICS, SweepSpec, get_value, run_point, set_value};
 use proptest::prelude::*;
 
 fn spec(text: &str) -> SweepSpec {
@@ -77,6 +78,50 @@ fn bad_sweeps_are_named() {
             .to_string()
             .contains("stepz")
     );
+}
+
+const SOLVER: &str = "[solver]\nintegrator = \"rosenbrock\"\ndt = 0.001\nrtol = 1e-4\natol = 1e-4\nh_max = 0.05\noutput_step = 0.01\n";
+
+#[test]
+fn a_sweeps_solver_table_replaces_the_models_and_keeps_the_metrics() {
+    let base = BaseConfigs {
+        model: shipped_file("default.toml").unwrap(),
+        geometry: shipped_file("geometry.toml").unwrap(),
+        muscles: shipped_file("muscles.toml").unwrap(),
+        pattern: shipped_pattern("proctolin").unwrap(),
+    };
+    let text = GRID.replace("duration = 5.0", "duration = 30.0");
+    let rk4 = spec(&text);
+    let ros = spec(&format!("{text}{SOLVER}"));
+    ros.validate("s.toml").unwrap();
+    let col = |row: &str, name: &str| -> f64 {
+        let k = 3 + METRICS.iter().position(|m| *m == name).unwrap();
+        row.split(',').nth(k).unwrap().parse().unwrap()
+    };
+    let (a, b) = (
+        run_point(&rk4, &base, 0, &[10.0, 10.0]),
+        run_point(&ros, &base, 0, &[10.0, 10.0]),
+    );
+    // RK4 at 1 ms: 4 evaluations a step, 30 000 steps.
+    assert_eq!(col(&a, "rhs_evals"), 120_000.0, "{a}");
+    assert!(col(&b, "rhs_evals") < 30_000.0, "{b}");
+    for m in [
+        "forward_excursion",
+        "gap_open",
+        "gap_closed",
+        "forward_while_closed",
+    ] {
+        let (x, y) = (col(&a, m), col(&b, m));
+        assert!((x / y - 1.0).abs() < 5e-3, "{m}: rk4 {x} rosenbrock {y}");
+    }
+    let e = spec(&format!(
+        "{text}{}",
+        SOLVER.replace("rtol = 1e-4", "rtol = -1.0")
+    ))
+    .validate("s.toml")
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("s.toml") && e.contains("solver.rtol"), "{e}");
 }
 
 proptest! {

@@ -1,6 +1,18 @@
 //! Test problems with closed-form solutions, shared by every method test.
 
-use integrator::{OdeSystem, State};
+use integrator::{Method, OdeSystem, OutputGrid, State};
+use std::ops::ControlFlow;
+
+/// Largest error over the grid against the closed form.
+pub fn max_error<const N: usize, P: Problem<N>, M: Method>(p: &P, m: &M, grid: &OutputGrid) -> f64 {
+    let mut worst: f64 = 0.0;
+    m.integrate(p, grid, p.exact(grid.t0()), |t, y| {
+        worst = worst.max((y - p.exact(t)).amax());
+        ControlFlow::Continue(())
+    })
+    .expect("integration succeeds");
+    worst
+}
 
 /// A problem that knows its exact solution.
 pub trait Problem<const N: usize>: OdeSystem<N> {
