@@ -6,7 +6,7 @@ use gastric_mill::activation::Drive;
 use gastric_mill::config::parse_toml;
 use gastric_mill::geometry::{shipped_model, shipped_pattern};
 use gastric_mill::integrator::OdeSystem;
-use gastric_mill::model::{A, E, MillModel};
+use gastric_mill::model::{A, E, IntegratorKind, MillModel, MillState, N_STATE};
 use gastric_mill::pattern::{BurstPattern, drives};
 use gastric_mill::simulate::{RunOptions, run};
 use std::ops::ControlFlow;
@@ -23,36 +23,41 @@ fn setup(duration: f64) -> (MillModel, [Drive; 7], Vec<f64>) {
     (model, d, p.cycle_starts(duration))
 }
 
-/// One evaluation of the 31-state right-hand side (kinematics, Jacobian,
-/// seven muscles, three tissues, drives, activation, flow).
-#[divan::bench]
-fn rhs(b: divan::Bencher) {
-    let (model, d, _) = setup(20.0);
-    let sys = model.system(&d);
+/// A typical mid-stroke state.
+fn mid_stroke(model: &MillModel) -> MillState {
     let mut y = model.rest_state().unwrap();
-    // A typical mid-stroke state.
     y[0] = -2.0;
     y[3] = -0.15;
     for i in 0..7 {
         y[A + i] = 0.6;
         y[E + i] = 0.6;
     }
+    y
+}
+
+/// One evaluation of the 31-state right-hand side (kinematics, Jacobian,
+/// seven muscles, three tissues, drives, activation, flow).
+#[divan::bench]
+fn rhs(b: divan::Bencher) {
+    let (model, d, _) = setup(20.0);
+    let sys = model.system(&d);
+    let y = mid_stroke(&model);
     b.bench(|| sys.rhs(divan::black_box(1.234), divan::black_box(&y)));
 }
 
-/// 10 simulated seconds of the proctolin rhythm, RK4 at 1 ms, output every
-/// 10 ms to a sink that only reads the row (no lag check, no file).
-#[divan::bench(sample_count = 20)]
-fn simulate_10s_rk4_1ms(b: divan::Bencher) {
-    let (model, d, cycles) = setup(10.0);
+/// `duration` simulated seconds of the proctolin rhythm with `model`'s
+/// solver, output every 10 ms to a sink that only reads the row (no lag
+/// check, no file).
+fn bench_run(b: divan::Bencher, model: &MillModel, duration: f64) {
+    let (_, d, cycles) = setup(duration);
     let opts = RunOptions {
-        duration: 10.0,
+        duration,
         lag_every: None,
     };
     b.bench(|| {
         let mut last = 0.0;
         run(
-            &model,
+            model,
             &d,
             cycles.clone(),
             &opts,
@@ -65,6 +70,54 @@ fn simulate_10s_rk4_1ms(b: divan::Bencher) {
         .unwrap();
         last
     });
+}
+
+/// The shipped model with the adaptive Rosenbrock solver at rtol = atol = `tol`.
+fn rosenbrock(tol: f64) -> MillModel {
+    let model = shipped_model().unwrap();
+    let mut s = *model.solver();
+    s.integrator = IntegratorKind::Rosenbrock;
+    s.rtol = tol;
+    s.atol = tol;
+    model.with_solver(s)
+}
+
+/// RK4 at the seed's 1 ms, 10 simulated s.
+#[divan::bench(sample_count = 20)]
+fn simulate_10s_rk4_1ms(b: divan::Bencher) {
+    bench_run(b, &shipped_model().unwrap(), 10.0);
+}
+
+/// Adaptive ROS34PW2 at 1e-4 (the sweeps' setting), 10 simulated s.
+#[divan::bench(sample_count = 20)]
+fn simulate_10s_rosenbrock_1e4(b: divan::Bencher) {
+    bench_run(b, &rosenbrock(1e-4), 10.0);
+}
+
+/// Adaptive ROS34PW2 at 1e-4, 60 simulated s: one run of a sweep.
+#[divan::bench(sample_count = 20)]
+fn simulate_60s_rosenbrock_1e4(b: divan::Bencher) {
+    bench_run(b, &rosenbrock(1e-4), 60.0);
+}
+
+/// Adaptive ROS34PW2 at 1e-6 (more accurate than RK4 at 1 ms), 10 simulated s.
+#[divan::bench(sample_count = 20)]
+fn simulate_10s_rosenbrock_1e6(b: divan::Bencher) {
+    bench_run(b, &rosenbrock(1e-6), 10.0);
+}
+
+/// `f` and the analytic Jacobian block together (what a Rosenbrock step
+/// computes once), at the same mid-stroke state as `rhs`.
+#[divan::bench]
+fn rhs_and_linearize(b: divan::Bencher) {
+    let (model, d, _) = setup(20.0);
+    let sys = model.system(&d);
+    let y = mid_stroke(&model);
+    b.with_inputs(nalgebra::SMatrix::<f64, N_STATE, N_STATE>::zeros)
+        .bench_local_refs(|j| {
+            sys.rhs_and_linearize(divan::black_box(1.234), divan::black_box(&y), j)
+                .0
+        });
 }
 
 /// The mill and the gastric network integrated together, loop closed, for

@@ -557,9 +557,8 @@ impl MillModel {
     /// Everything observable at one state, with neuron-type drives `n`.
     pub fn observe(&self, t: f64, y: &MillState, n: &[f64; 7]) -> Observation {
         let q: Config = y.fixed_rows::<10>(0).into_owned();
-        let l = self.skeleton.lengths(&q);
+        let (l, cusps) = self.skeleton.lengths_and_cusps(&q);
         let f = self.tensions(&l, y);
-        let cusps = self.skeleton.cusps(&q);
         Observation {
             t,
             theta: q,

@@ -208,18 +208,18 @@ impl Tableau {
             } else {
                 let mut yi = *y;
                 for (uj, aij) in done.iter().zip(&self.a[i]) {
-                    yi += uj * *aij;
+                    yi.axpy(*aij, uj, 1.0);
                 }
                 stats.rhs_evals += 1;
                 sys.rhs(t + self.t[i] * h, &yi)
             };
             let mut rhs = fi * gh;
             for (uj, cij) in done.iter().zip(&self.c[i]) {
-                rhs += uj * *cij;
+                rhs.axpy(*cij, uj, 1.0);
             }
             u[i] = w.solve(&rhs);
-            y_new += u[i] * self.m[i];
-            err += u[i] * (self.m[i] - self.m_hat[i]);
+            y_new.axpy(self.m[i], &u[i], 1.0);
+            err.axpy(self.m[i] - self.m_hat[i], &u[i], 1.0);
         }
         Ok((y_new, err))
     }
@@ -465,6 +465,8 @@ pub struct WFactor<const N: usize> {
     /// `1 / W_ii` on the diagonal part and the tail; `1 / U_ii` of the
     /// dense part's LU.
     inv_diag: State<N>,
+    /// For each tail column, the span of rows in `[0, d1)` where `W` is nonzero.
+    tail_rows: [(usize, usize); N],
 }
 
 impl<const N: usize> Default for WFactor<N> {
@@ -484,6 +486,7 @@ impl<const N: usize> WFactor<N> {
             d0: 0,
             d1: 0,
             inv_diag: State::zeros(),
+            tail_rows: [(0, 0); N],
         }
     }
 
@@ -507,23 +510,38 @@ impl<const N: usize> WFactor<N> {
         self.k = k;
         self.d0 = d0;
         self.d1 = d1;
-        let a = self.lu.as_mut_slice(); // column-major: a[i + N j]
-        let jac = self.jac.as_slice();
-        for j in 0..k {
-            let col = &mut a[N * j..N * j + k];
-            for (v, x) in col.iter_mut().zip(&jac[N * j..N * j + k]) {
-                *v = -c * x;
-            }
-            col[j] += 1.0;
-        }
+        let jac = self.jac.as_slice(); // column-major: jac[i + N j]
         debug_assert!(
-            (d0..k).all(|i| (d0..k).all(|j| i == j || a[i + N * j] == 0.0 || (i < d1 && j >= d1))),
+            (d0..k)
+                .all(|i| (d0..k).all(|j| i == j || jac[i + N * j] == 0.0 || (i < d1 && j >= d1))),
             "the Jacobian does not have the promised arrow structure"
         );
         debug_assert!(
-            (d1..k).all(|i| (0..k).all(|j| i == j || a[i + N * j] == 0.0)),
+            (d1..k).all(|i| (0..k).all(|j| i == j || jac[i + N * j] == 0.0)),
             "a tail row of the Jacobian is not diagonal"
         );
+        // W = I - c J on the entries the structure allows: a dense column
+        // has rows [0, d1), a diagonal-part column rows [0, d0) and its
+        // diagonal, a tail column rows [0, d1) and its diagonal. A tail
+        // column's nonzero rows are narrowed to their span for the solves.
+        let a = self.lu.as_mut_slice();
+        for j in 0..k {
+            let rows = if j < d0 || j >= d1 { d1 } else { d0 };
+            let col = &mut a[N * j..N * j + rows];
+            for (v, x) in col.iter_mut().zip(&jac[N * j..N * j + rows]) {
+                *v = -c * x;
+            }
+            if j >= d0 {
+                a[j + N * j] = -c * jac[j + N * j];
+            }
+            a[j + N * j] += 1.0;
+            if j >= d1 {
+                let col = &a[N * j..N * j + d1];
+                let lo = col.iter().position(|&v| v != 0.0).unwrap_or(d1);
+                let hi = col.iter().rposition(|&v| v != 0.0).map_or(lo, |i| i + 1);
+                self.tail_rows[j] = (lo, hi);
+            }
+        }
         for i in d0..k {
             let w = a[i + N * i];
             if !(w.is_finite() && w != 0.0) {
@@ -564,8 +582,9 @@ impl<const N: usize> WFactor<N> {
         for j in d1..k {
             xs[j] *= self.inv_diag[j];
             let xj = xs[j];
+            let (lo, hi) = self.tail_rows[j];
             if xj != 0.0 {
-                axpy(&mut xs[..d1], &a[N * j..N * j + d1], -xj);
+                axpy(&mut xs[lo..hi], &a[N * j + lo..N * j + hi], -xj);
             }
         }
         // Diagonal part: b0 - W01 D^-1 b1 for the Schur system.

@@ -329,6 +329,23 @@ impl Skeleton {
         }
     }
 
+    /// The path lengths and the cusps at `q` from one set of fast poses (the
+    /// hot path's trigonometry): what a simulation reports at every output.
+    pub fn lengths_and_cusps(&self, q: &Config) -> (Lengths, Cusps<f64>) {
+        let poses = self.poses_fast(q);
+        let l = Lengths::from_fn(|i, _| {
+            let p = &self.paths[i];
+            (poses.point_fast(p.to.0, &p.to.1) - poses.point_fast(p.from.0, &p.from.1)).norm()
+        });
+        let left = poses.point_fast(Body::P4, &self.cusp_lateral);
+        let cusps = Cusps {
+            medial: poses.point_fast(Body::P3, &self.cusp_medial),
+            left,
+            right: mirror(&left),
+        };
+        (l, cusps)
+    }
+
     /// `d(medial y, medial z, left x, left y, left z) / dTheta` at `q`.
     pub fn cusp_jacobian(&self, q: &Config) -> SMatrix<f64, 5, DOF> {
         jacobian(

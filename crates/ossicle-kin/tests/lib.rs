@@ -172,6 +172,17 @@ proptest! {
     }
 
     #[test]
+    fn fast_lengths_and_cusps_equal_the_generic_ones(q in config_in_range()) {
+        let skel = shipped();
+        let (l, c) = skel.lengths_and_cusps(&q);
+        prop_assert!((l - skel.lengths(&q)).amax() < 1e-13);
+        let g = skel.cusps(&q);
+        for (a, b) in [(c.medial, g.medial), (c.left, g.left), (c.right, g.right)] {
+            prop_assert!((a - b).amax() < 1e-13);
+        }
+    }
+
+    #[test]
     fn path_lengths_stay_positive(q in config_in_range()) {
         let skel = shipped();
         prop_assert!(skel.lengths(&q).iter().all(|l| *l > 0.1));
