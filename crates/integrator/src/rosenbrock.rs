@@ -596,13 +596,13 @@ impl<const N: usize> WFactor<N> {
         }
         lu_solve_in_place::<N>(a, &self.perm, &self.inv_diag, d0, xs);
         // Back to the diagonal part: x1 = D^-1 (b1 - W10 x0).
-        let (x0, x1) = xs.split_at_mut(d0);
-        for (l, v) in (d0..d1).zip(x1.iter_mut()) {
-            let mut acc = *v;
-            for (j, xj) in x0.iter().enumerate() {
-                acc -= a[l + N * j] * xj;
-            }
-            *v = acc * self.inv_diag[l];
+        let (x0, rest) = xs.split_at_mut(d0);
+        let x1 = &mut rest[..d1 - d0];
+        for (j, xj) in x0.iter().enumerate() {
+            axpy(x1, &a[N * j + d0..N * j + d1], -xj);
+        }
+        for (v, inv) in x1.iter_mut().zip(&self.inv_diag.as_slice()[d0..d1]) {
+            *v *= inv;
         }
         x
     }
