@@ -318,6 +318,7 @@ fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutc
     let opts = RunOptions {
         duration: input.duration,
         lag_every: if args.no_lag_check { None } else { Some(0.1) },
+        trace: true,
     };
     let sink = |o: &Observation| {
         row.clear();

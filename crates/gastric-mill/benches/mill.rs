@@ -47,12 +47,14 @@ fn rhs(b: divan::Bencher) {
 
 /// `duration` simulated seconds of the proctolin rhythm with `model`'s
 /// solver, output every 10 ms to a sink that only reads the row (no lag
-/// check, no file).
-fn bench_run(b: divan::Bencher, model: &MillModel, duration: f64) {
+/// check, no file); `trace`: keep the figure trace, as `simulate` does (a
+/// sweep does not).
+fn bench_run(b: divan::Bencher, model: &MillModel, duration: f64, trace: bool) {
     let (_, d, cycles) = setup(duration);
     let opts = RunOptions {
         duration,
         lag_every: None,
+        trace,
     };
     b.bench(|| {
         let mut last = 0.0;
@@ -85,25 +87,26 @@ fn rosenbrock(tol: f64) -> MillModel {
 /// RK4 at the seed's 1 ms, 10 simulated s.
 #[divan::bench(sample_count = 20)]
 fn simulate_10s_rk4_1ms(b: divan::Bencher) {
-    bench_run(b, &shipped_model().unwrap(), 10.0);
+    bench_run(b, &shipped_model().unwrap(), 10.0, true);
 }
 
 /// Adaptive ROS34PW2 at 1e-4 (the sweeps' setting), 10 simulated s.
 #[divan::bench(sample_count = 20)]
 fn simulate_10s_rosenbrock_1e4(b: divan::Bencher) {
-    bench_run(b, &rosenbrock(1e-4), 10.0);
+    bench_run(b, &rosenbrock(1e-4), 10.0, true);
 }
 
-/// Adaptive ROS34PW2 at 1e-4, 60 simulated s: one run of a sweep.
+/// Adaptive ROS34PW2 at 1e-4, 60 simulated s, no figure trace: one run of
+/// the scale sweep (without the config edits and spike generation).
 #[divan::bench(sample_count = 20)]
 fn simulate_60s_rosenbrock_1e4(b: divan::Bencher) {
-    bench_run(b, &rosenbrock(1e-4), 60.0);
+    bench_run(b, &rosenbrock(1e-4), 60.0, false);
 }
 
 /// Adaptive ROS34PW2 at 1e-6 (more accurate than RK4 at 1 ms), 10 simulated s.
 #[divan::bench(sample_count = 20)]
 fn simulate_10s_rosenbrock_1e6(b: divan::Bencher) {
-    bench_run(b, &rosenbrock(1e-6), 10.0);
+    bench_run(b, &rosenbrock(1e-6), 10.0, true);
 }
 
 /// `f` and the analytic Jacobian block together (what a Rosenbrock step
@@ -129,6 +132,7 @@ fn bench_loop(b: divan::Bencher, multirate: bool) {
     let opts = RunOptions {
         duration: 10.0,
         lag_every: None,
+        trace: true,
     };
     let sink = |_: &gastric_mill::model::Observation| ControlFlow::Continue(());
     b.bench(|| {

@@ -28,6 +28,7 @@ fn main() {
         let opts = RunOptions {
             duration: dur,
             lag_every: None,
+            trace: true,
         };
         let go = |kind, dt: f64, tol: f64| {
             let mut s = *model.solver();

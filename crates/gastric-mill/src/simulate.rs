@@ -63,6 +63,9 @@ pub struct RunOptions {
     pub duration: f64,
     /// Check the quasi-static lag every this many seconds (`None`: never).
     pub lag_every: Option<f64>,
+    /// Keep the decimated [`Trace`] for figures (a sweep does not need it,
+    /// and writing it costs a run about 8 %, mostly in cache traffic).
+    pub trace: bool,
 }
 
 /// Where and why a run stopped early.
@@ -144,7 +147,8 @@ pub struct Recorder<'m> {
     model: &'m MillModel,
     duration: f64,
     rest_cusps: ossicle_kin::Cusps,
-    stride: usize,
+    /// Every how many outputs the trace takes a point (`None`: no trace).
+    stride: Option<usize>,
     lag_stride: Option<u64>,
     onset: Option<(usize, f64)>,
     analyser: CycleAnalyser,
@@ -191,7 +195,7 @@ impl<'m> Recorder<'m> {
             model,
             duration: opts.duration,
             rest_cusps,
-            stride: outputs.div_ceil(TRACE_POINTS).max(1),
+            stride: opts.trace.then(|| outputs.div_ceil(TRACE_POINTS).max(1)),
             lag_stride: opts.lag_every.map(|e| ((e / step).round() as u64).max(1)),
             onset,
             analyser: CycleAnalyser::new(starts, 2.0 * rest_cusps.left.x, *model.analysis()),
@@ -239,7 +243,9 @@ impl<'m> Recorder<'m> {
             medial_y: o.medial.y,
             gap: o.lateral_gap(),
         });
-        if self.k as usize % self.stride == 0 {
+        if let Some(stride) = self.stride
+            && self.k as usize % stride == 0
+        {
             self.trace.push(&o);
         }
         if let Some(ls) = self.lag_stride {

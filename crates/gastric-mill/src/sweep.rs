@@ -343,6 +343,7 @@ fn simulate_point(
     let opts = RunOptions {
         duration: spec.duration,
         lag_every: None,
+        trace: false,
     };
     let out = run(
         &model,

@@ -13,6 +13,7 @@ fn run(duration: f64, closed: bool, multirate: bool) -> (RunOutcome, NetTrace) {
     let opts = RunOptions {
         duration,
         lag_every: None,
+        trace: true,
     };
     let sink = |_: &gastric_mill::model::Observation| ControlFlow::Continue(());
     let f = if multirate {

@@ -30,6 +30,7 @@ fn run_pattern(model: &MillModel, p: &BurstPattern, duration: f64) -> RunOutcome
     let opts = RunOptions {
         duration,
         lag_every: None,
+        trace: true,
     };
     run(
         model,
@@ -89,6 +90,7 @@ fn rest_state_is_a_fixed_point_without_drive() {
     let opts = RunOptions {
         duration: 2.0,
         lag_every: None,
+        trace: true,
     };
     let out = run(
         &model,
@@ -144,6 +146,7 @@ fn divergence_stops_the_run_naming_time_and_quantity() {
     let opts = RunOptions {
         duration: 10.0,
         lag_every: None,
+        trace: true,
     };
     let out = run(
         &model,
@@ -330,6 +333,7 @@ fn bad_motor_input_names_file_and_key() {
     let opts = RunOptions {
         duration: -1.0,
         lag_every: None,
+        trace: true,
     };
     let e = run(
         &model,
@@ -377,7 +381,7 @@ proptest! {
     fn every_output_is_finite_for_any_drive_in_range(n in proptest::collection::vec(0.0..2.0f64, 4)) {
         let model = shipped_model().unwrap();
         let d = constant_drives([n[0], n[1], n[2], n[3], 0.0, 0.0, 0.0]);
-        let opts = RunOptions { duration: 3.0, lag_every: None };
+        let opts = RunOptions { duration: 3.0, lag_every: None, trace: true };
         let mut finite = true;
         let out = run(&model, &d, vec![], &opts, |o| {
             finite &= o.theta.iter().chain(o.tensions.iter()).chain(o.activation.iter()).all(|v| v.is_finite());
@@ -525,4 +529,25 @@ fn rosenbrock_matches_a_fine_reference_with_a_fraction_of_the_work() {
     );
     let (a, b) = (&ros.summary, &reference.summary);
     assert!((a.forward_while_closed / b.forward_while_closed - 1.0).abs() < 1e-3);
+}
+
+#[test]
+fn a_run_without_the_figure_trace_has_the_same_metrics() {
+    let model = shipped_model().unwrap();
+    let p = preset("proctolin");
+    let d = drives(&p.generate(12.0), model.drive_params(), &p.name).unwrap();
+    let go = |trace| {
+        let opts = RunOptions {
+            duration: 12.0,
+            lag_every: None,
+            trace,
+        };
+        let sink = |_: &gastric_mill::model::Observation| ControlFlow::Continue(());
+        run(&model, &d, p.cycle_starts(12.0), &opts, sink, |_| {}).unwrap()
+    };
+    let (with, without) = (go(true), go(false));
+    assert!(with.trace.t.len() > 100);
+    assert!(without.trace.t.is_empty());
+    assert_eq!(with.summary, without.summary);
+    assert_eq!(with.stats, without.stats);
 }
