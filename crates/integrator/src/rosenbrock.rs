@@ -202,24 +202,26 @@ impl Tableau {
         let mut y_new = *y;
         let mut err = State::<N>::zeros();
         for i in 0..self.s {
-            let (done, _) = u.split_at(i);
-            let fi = if i == 0 {
-                *at.f
+            let (done, rest) = u.split_at_mut(i);
+            let ui = &mut rest[0];
+            if i == 0 {
+                *ui = *at.f;
             } else {
                 let mut yi = *y;
                 for (uj, aij) in done.iter().zip(&self.a[i]) {
                     yi.axpy(*aij, uj, 1.0);
                 }
                 stats.rhs_evals += 1;
-                sys.rhs(t + self.t[i] * h, &yi)
-            };
-            let mut rhs = fi * gh;
-            for (uj, cij) in done.iter().zip(&self.c[i]) {
-                rhs.axpy(*cij, uj, 1.0);
+                *ui = sys.rhs(t + self.t[i] * h, &yi);
             }
-            u[i] = w.solve(&rhs);
-            y_new.axpy(self.m[i], &u[i], 1.0);
-            err.axpy(self.m[i] - self.m_hat[i], &u[i], 1.0);
+            // u_i = W^-1 (gamma h f_i + sum_j c_ij u_j), in place.
+            *ui *= gh;
+            for (uj, cij) in done.iter().zip(&self.c[i]) {
+                ui.axpy(*cij, uj, 1.0);
+            }
+            w.solve_in_place(ui);
+            y_new.axpy(self.m[i], ui, 1.0);
+            err.axpy(self.m[i] - self.m_hat[i], ui, 1.0);
         }
         Ok((y_new, err))
     }
@@ -574,10 +576,16 @@ impl<const N: usize> WFactor<N> {
 
     /// Solves `W x = b` with the factors of [`WFactor::factor`].
     pub fn solve(&self, b: &State<N>) -> State<N> {
+        let mut x = *b;
+        self.solve_in_place(&mut x);
+        x
+    }
+
+    /// [`WFactor::solve`], overwriting `b` with `x`.
+    pub fn solve_in_place(&self, b: &mut State<N>) {
         let (k, d0, d1) = (self.k, self.d0, self.d1);
         let a = self.lu.as_slice();
-        let mut x = *b;
-        let xs = x.as_mut_slice();
+        let xs = b.as_mut_slice();
         // Tail: its rows are diagonal; then move it to the right-hand side.
         for j in d1..k {
             xs[j] *= self.inv_diag[j];
@@ -604,7 +612,6 @@ impl<const N: usize> WFactor<N> {
         for (v, inv) in x1.iter_mut().zip(&self.inv_diag.as_slice()[d0..d1]) {
             *v *= inv;
         }
-        x
     }
 }
 
