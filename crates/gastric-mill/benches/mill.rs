@@ -90,17 +90,17 @@ fn simulate_10s_rk4_1ms(b: divan::Bencher) {
     bench_run(b, &shipped_model().unwrap(), 10.0, true);
 }
 
-/// Adaptive ROS34PW2 at 1e-4 (the sweeps' setting), 10 simulated s.
+/// Adaptive ROS34PW2 at 1e-4, 10 simulated s.
 #[divan::bench(sample_count = 20)]
 fn simulate_10s_rosenbrock_1e4(b: divan::Bencher) {
     bench_run(b, &rosenbrock(1e-4), 10.0, true);
 }
 
-/// Adaptive ROS34PW2 at 1e-4, 60 simulated s, no figure trace: one run of
+/// Adaptive ROS34PW2 at 2e-4, 60 simulated s, no figure trace: one run of
 /// the scale sweep (without the config edits and spike generation).
 #[divan::bench(sample_count = 20)]
-fn simulate_60s_rosenbrock_1e4(b: divan::Bencher) {
-    bench_run(b, &rosenbrock(1e-4), 60.0, false);
+fn simulate_60s_rosenbrock_2e4(b: divan::Bencher) {
+    bench_run(b, &rosenbrock(2e-4), 60.0, false);
 }
 
 /// Adaptive ROS34PW2 at 1e-6 (more accurate than RK4 at 1 ms), 10 simulated s.
