@@ -158,8 +158,12 @@ struct DopriStepper<'a, const N: usize, S> {
 }
 
 impl<const N: usize, S: OdeSystem<N>> Stepper<N> for DopriStepper<'_, N, S> {
-    const ORDER: f64 = 5.0;
     const FAC_MAX: f64 = FAC_MAX;
+
+    fn error_order(&self) -> f64 {
+        // The difference to the embedded 4th-order solution: O(h^5).
+        5.0
+    }
 
     fn initial_step(&mut self, t0: f64, y0: &State<N>, span: f64, stats: &mut Stats) -> f64 {
         self.k1 = self.sys.rhs(t0, y0);

@@ -395,8 +395,8 @@ const FAC_MIN: f64 = 0.2;
 /// What an adaptive method supplies to [`adaptive_steps`]: its attempt at a
 /// step, what it keeps when a step is accepted, and its interpolant.
 pub(crate) trait Stepper<const N: usize> {
-    /// Order of the local error estimate (`err ~ h^ORDER`).
-    const ORDER: f64;
+    /// Order of the local error estimate (`err ~ h^order`).
+    fn error_order(&self) -> f64;
     /// Largest growth of the step from one step to the next.
     const FAC_MAX: f64;
     /// First step from `(t0, y0)` over a span of `span` s.
@@ -481,11 +481,11 @@ where
             t = t_new;
             y = y_new;
             let fac_max = if last_rejected { 1.0 } else { St::FAC_MAX };
-            h = (h * ErrorControl::grow(en, St::ORDER, fac_max)).min(ctl.h_max);
+            h = (h * ErrorControl::grow(en, stepper.error_order(), fac_max)).min(ctl.h_max);
             last_rejected = false;
         } else {
             stats.rejected += 1;
-            h *= ErrorControl::shrink(ok.then_some(en), St::ORDER);
+            h *= ErrorControl::shrink(ok.then_some(en), stepper.error_order());
             last_rejected = true;
         }
     }

@@ -33,7 +33,10 @@ const MAX_STAGES: usize = 4;
 pub enum RosenbrockScheme {
     /// ROS2 (Verwer, Spee, Blom & Hundsdorfer 1999, SIAM J. Sci. Comput. 20,
     /// 1456): two stages, order 2 for any `J`, L-stable with the exact one;
-    /// embedded first order (linearly implicit Euler).
+    /// embedded first order (linearly implicit Euler). Its error estimate is
+    /// unreliable on stiff problems with a fast-moving forcing (Prothero-
+    /// Robinson: 0.5 against a tolerance of 1e-3): use ROS34PW2 for error
+    /// control there.
     Ros2,
     /// ROS34PW2 (Rang & Angermann 2005, BIT 45, 761): four stages, order 3 as a
     /// W-method, stiffly accurate and L-stable; embedded second order.
@@ -356,9 +359,13 @@ struct RosenbrockStepper<'a, const N: usize, S> {
 }
 
 impl<const N: usize, S: OdeSystem<N>> Stepper<N> for RosenbrockStepper<'_, N, S> {
-    // ROS34PW2's embedded solution is second order: local error O(h^3).
-    const ORDER: f64 = 3.0;
     const FAC_MAX: f64 = FAC_MAX;
+
+    fn error_order(&self) -> f64 {
+        // The embedded solution is one order below the scheme's: the
+        // difference is O(h^order) (3 for ROS34PW2, 2 for ROS2).
+        f64::from(self.tab.order)
+    }
 
     fn initial_step(&mut self, t0: f64, y0: &State<N>, span: f64, stats: &mut Stats) -> f64 {
         (self.f0, self.lin) = linearize(self.sys, t0, y0, &mut self.w, stats);

@@ -241,6 +241,32 @@ fn adaptive_meets_its_tolerance_with_few_steps_on_a_stiff_problem() {
 }
 
 #[test]
+fn adaptive_ros2_meets_its_tolerance_on_autonomous_problems() {
+    // Smooth, and stiff but autonomous (the mill's kind). Not on the
+    // non-autonomous Prothero-Robinson problem: there ROS2's embedded Euler
+    // solution shares its stage-order error and under-reports it (documented
+    // on RosenbrockScheme::Ros2).
+    // The tolerance bounds the local error per step; over the hundreds of
+    // steps a second-order method takes here the global error is some tens
+    // of tol, and it falls in proportion to tol.
+    let grid = OutputGrid::new(0.0, 5.0, 0.05).unwrap();
+    let errors: Vec<f64> = [1e-3, 1e-5]
+        .iter()
+        .map(|&tol| {
+            let m = Rosenbrock::adaptive(RosenbrockScheme::Ros2, tol, tol).unwrap();
+            let e = max_error(&Oscillator { omega: 2.0 }, &m, &grid).max(max_error(
+                &Partitioned { stiff: 2 },
+                &m,
+                &grid,
+            ));
+            assert!(e < 50.0 * tol, "tol {tol}: error {e}");
+            e
+        })
+        .collect();
+    assert!(errors[1] < errors[0] / 30.0, "{errors:?}");
+}
+
+#[test]
 fn adaptive_output_between_steps_is_third_order_accurate() {
     let p = Oscillator { omega: 1.0 };
     let grid = OutputGrid::new(0.0, 6.0, 0.001).unwrap();
