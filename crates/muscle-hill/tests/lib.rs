@@ -219,9 +219,13 @@ proptest! {
             // difference, within which the one-sided exact value may lie. The
             // truncation error of the central difference is estimated by
             // halving h (stiff exponential springs curve sharply).
+            // Rounding: f is known to about eps |f|, so a difference over
+            // h/2 to about 4 eps |f| / h (large where the speed is far out
+            // in the linear tails, |v| ~ 1e8 mm/s).
             let (c1, c2) = (central(h), central(h / 2.0));
-            let allowed = 1e-6 * scale + 2.0 * (c1 - c2).abs() + (fwd - bwd).abs();
-            prop_assert!((exact - c2).abs() < allowed, "exact {exact} central {c2}");
+            let rounding = 8.0 * f64::EPSILON * f(0.0).abs() / h;
+            let allowed = 1e-6 * scale + 2.0 * (c1 - c2).abs() + (fwd - bwd).abs() + rounding;
+            prop_assert!((exact - c2).abs() < allowed, "exact {exact} central {c2}, allowed {allowed}");
         }
         prop_assert_eq!(st, m.evaluate(lm, lc, a));
     }
