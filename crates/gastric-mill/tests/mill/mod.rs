@@ -551,3 +551,40 @@ fn a_run_without_the_figure_trace_has_the_same_metrics() {
     assert_eq!(with.summary, without.summary);
     assert_eq!(with.stats, without.stats);
 }
+
+#[test]
+fn rosenbrock_handles_food_between_the_teeth_like_rk4() {
+    // The food load adds its own stiffness to the linearisation (Gauss-Newton
+    // term of the squeeze); a run that squeezes it agrees with RK4.
+    use gastric_mill::ossicle_kin::{ExternalLoad, LoadConfig};
+    let food = ExternalLoad::new(LoadConfig::Food {
+        diameter: 4.5,
+        stiffness: 50.0,
+    })
+    .unwrap();
+    let model = shipped_model().unwrap().with_load(food);
+    let p = preset("proctolin");
+    let with = |integrator, dt: f64| {
+        let mut s = *model.solver();
+        s.integrator = integrator;
+        s.dt = dt;
+        s.rtol = 1e-6;
+        s.atol = 1e-6;
+        run_pattern(&model.clone().with_solver(s), &p, 12.0)
+    };
+    let (rk4, ros) = (
+        with(IntegratorKind::Rk4, 2.5e-4),
+        with(IntegratorKind::Rosenbrock, 1e-3),
+    );
+    // The food is squeezed: the closed gap stays above the unloaded 3.1 mm.
+    assert!(rk4.summary.gap_closed > 3.3, "{:?}", rk4.summary);
+    let err = rk4
+        .trace
+        .lateral_x
+        .iter()
+        .zip(&ros.trace.lateral_x)
+        .chain(rk4.trace.medial_y.iter().zip(&ros.trace.medial_y))
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(err < 5e-3, "Rosenbrock vs RK4 with food: {err} mm");
+}
