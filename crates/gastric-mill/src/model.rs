@@ -853,7 +853,7 @@ impl MillModel {
         }
         for t in 0..N_TISSUES {
             let i = N_MUSCLES + t;
-            k[i] = paths[i].multiplicity * self.tissues[t].spring().force_and_stiffness(l[i]).1;
+            k[i] = paths[i].multiplicity * self.tissues[t].spring().stiffness(l[i]);
         }
         let susp = self.skeleton.suspension_stiffness();
         let kj = Jacobian::from_fn(|i, c| k[i] * jac[(i, c)]);

@@ -33,6 +33,17 @@ pub struct MuscleState {
     pub shortening_speed: f64,
 }
 
+/// [`HillMuscle::evaluate`]'s state with the values behind it.
+struct Parts {
+    state: MuscleState,
+    /// PE force `f_p(l_c)`, mN.
+    f_pe: f64,
+    /// Normalised force-length factor of eq. (2).
+    fl: f64,
+    /// Force ratio of the regularised eq. (1).
+    r: f64,
+}
+
 /// Partial derivatives of a muscle's outputs in its inputs, for the Jacobian
 /// that linearly implicit integrators need.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -104,15 +115,28 @@ impl HillMuscle {
     /// slope when activation or force-length vanish.
     #[inline]
     pub fn evaluate(&self, l_m: f64, l_c: f64, a: f64) -> MuscleState {
+        self.parts(l_m, l_c, a).state
+    }
+
+    /// [`HillMuscle::evaluate`] with the intermediate values its partials need.
+    #[inline(always)]
+    fn parts(&self, l_m: f64, l_c: f64, a: f64) -> Parts {
         let tension = self.se.force(l_m - l_c);
-        let ce_force = tension - self.pe.force(l_c);
-        let f0 = self.isometric_force(l_c, a);
+        let f_pe = self.pe.force(l_c);
+        let ce_force = tension - f_pe;
+        let fl = force_length(l_c / self.l_c0, self.gamma);
+        let f0 = self.f_max * fl * a.max(0.0);
         let r = 1.0 + (ce_force - f0) / f0.max(self.f0_floor);
-        MuscleState {
-            tension,
-            ce_force,
-            isometric_force: f0,
-            shortening_speed: self.v0 * self.fv.speed(r),
+        Parts {
+            state: MuscleState {
+                tension,
+                ce_force,
+                isometric_force: f0,
+                shortening_speed: self.v0 * self.fv.speed(r),
+            },
+            f_pe,
+            fl,
+            r,
         }
     }
 
@@ -124,14 +148,12 @@ impl HillMuscle {
         l_c: f64,
         a: f64,
     ) -> (MuscleState, MusclePartials) {
-        let (tension, k_se) = self.se.force_and_stiffness(l_m - l_c);
-        let (f_pe, k_pe) = self.pe.force_and_stiffness(l_c);
-        let ce_force = tension - f_pe;
-        let x = l_c / self.l_c0;
+        let Parts { state, f_pe, fl, r } = self.parts(l_m, l_c, a);
+        let k_se = self.se.stiffness_at_force(l_m - l_c, state.tension);
+        let k_pe = self.pe.stiffness_at_force(l_c, f_pe);
+        let f0 = state.isometric_force;
         let a_pos = a.max(0.0);
-        let fl = force_length(x, self.gamma);
-        let f0 = self.f_max * fl * a_pos;
-        let df0 = self.f_max * force_length_slope(x, self.gamma) * a_pos / self.l_c0;
+        let df0 = self.f_max * force_length_slope(l_c / self.l_c0, self.gamma) * a_pos / self.l_c0;
         // df0/da: zero where the activation is clipped, the right-hand
         // derivative at a = 0 (activations rise from 0).
         let df0_da = if a >= 0.0 { self.f_max * fl } else { 0.0 };
@@ -140,18 +162,12 @@ impl HillMuscle {
         } else {
             (self.f0_floor, 0.0, 0.0)
         };
-        let r = 1.0 + (ce_force - f0) / f0.max(self.f0_floor);
         let v_r = self.v0 * self.fv.speed_slope(r);
         let dr_dl = k_se / d;
         let dr_dlc = ((-k_se - k_pe - df0) - (r - 1.0) * dd) / d;
         let dr_da = (-df0_da - (r - 1.0) * dd_da) / d;
         (
-            MuscleState {
-                tension,
-                ce_force,
-                isometric_force: f0,
-                shortening_speed: self.v0 * self.fv.speed(r),
-            },
+            state,
             MusclePartials {
                 tension_dl: k_se,
                 speed_dl: v_r * dr_dl,

@@ -43,23 +43,17 @@ impl ExpSpring {
     /// `df/dl` at length `l`, mN/mm.
     #[inline]
     pub fn stiffness(&self, l: f64) -> f64 {
-        if l >= self.rest_length {
-            self.k1 * self.k2 / self.rest_length
-                * (self.k2 * (l - self.rest_length) / self.rest_length).exp()
-        } else {
-            0.0
-        }
+        self.stiffness_at_force(l, self.force(l))
     }
 
-    /// Tension and `df/dl` at length `l` from one exponential: the stiffness of
-    /// eq. (3) is `(k2 / l0) (f + k1)` above the rest length.
+    /// `df/dl` at length `l` where the force `f = force(l)` is known: eq. (3)
+    /// gives `(k2 / l0) (f + k1)` above the rest length, with no exponential.
     #[inline]
-    pub fn force_and_stiffness(&self, l: f64) -> (f64, f64) {
+    pub(crate) fn stiffness_at_force(&self, l: f64, f: f64) -> f64 {
         if l >= self.rest_length {
-            let f = self.k1 * (self.gain * (l - self.rest_length)).exp_m1();
-            (f, self.gain * (f + self.k1))
+            self.gain * (f + self.k1)
         } else {
-            (0.0, 0.0)
+            0.0
         }
     }
 
