@@ -9,7 +9,7 @@
 
 use crate::ModelError;
 use crate::model::{MUSCLES, MillModel, MillState, N_STATE, NEURONS};
-use crate::simulate::{Cycles, Recorder, RunOptions, RunOutcome};
+use crate::simulate::{Cycles, Recorder, RunOptions, RunOutcome, output_grid};
 use integrator::{OdeSystem, State};
 use ossicle_kin::Lengths;
 use std::ops::ControlFlow;
@@ -160,18 +160,6 @@ impl NetTrace {
     }
 }
 
-/// Keep every `stride`-th output in the network trace, as the mill's trace does.
-fn trace_stride(model: &MillModel, opts: &RunOptions) -> Result<usize, ModelError> {
-    let grid = integrator::OutputGrid::new(0.0, opts.duration, model.solver().output_step)
-        .map_err(|source| ModelError::Integrator {
-            context: "output grid".into(),
-            source,
-        })?;
-    Ok((grid.len() as usize)
-        .div_ceil(crate::simulate::TRACE_POINTS)
-        .max(1))
-}
-
 /// Runs the coupled model as one system by the model's method; the cycles
 /// of the analysis start at LG's burst onsets.
 pub fn run_loop(
@@ -182,24 +170,17 @@ pub fn run_loop(
     mut sink: impl FnMut(&crate::model::Observation) -> ControlFlow<()>,
     mut progress: impl FnMut(f64),
 ) -> Result<(RunOutcome, NetTrace), ModelError> {
-    use integrator::{Method, OutputGrid};
+    use integrator::Method;
     let sys = LoopSystem::new(model, net, closed)?;
     let mut rec = Recorder::new(model, sys.cycles(), opts)?;
-    let stride = trace_stride(model, opts)?;
-    let grid =
-        OutputGrid::new(0.0, opts.duration, model.solver().output_step).map_err(|source| {
-            ModelError::Integrator {
-                context: "output grid".into(),
-                source,
-            }
-        })?;
+    let grid = output_grid(model, opts)?;
     let mut trace = NetTrace::default();
     let mut k = 0usize;
     let result = model
         .method()?
         .integrate(&sys, &grid, sys.initial_state()?, |t, y| {
             let (ym, n, yn) = sys.split(y);
-            if k % stride == 0 {
+            if rec.traces(k) {
                 trace.push(net, t, &yn);
             }
             k += 1;
@@ -227,20 +208,17 @@ pub fn run_loop_multirate(
     use integrator::{IntegratorError, Method, OutputGrid, Rk4, Stats};
     let sys = LoopSystem::new(model, net, closed)?;
     let mut rec = Recorder::new(model, sys.cycles(), opts)?;
-    let h = model.solver().output_step;
-    let grid = OutputGrid::new(0.0, opts.duration, h).map_err(|source| ModelError::Integrator {
-        context: "output grid".into(),
-        source,
-    })?;
+    let grid = output_grid(model, opts)?;
     let method = model.method()?;
     let y0 = sys.initial_state()?;
     let mut ym: MillState = y0.fixed_rows::<N_STATE>(0).into_owned();
     let mut yn: NetState = y0.fixed_rows::<N_NET>(N_STATE).into_owned();
-    let stride = trace_stride(model, opts)?;
     let mut trace = NetTrace::default();
     let mut stats = Stats::default();
     let mut n0 = sys.drives_of(&yn);
-    trace.push(net, 0.0, &yn);
+    if rec.traces(0) {
+        trace.push(net, 0.0, &yn);
+    }
     let mut result: Result<Stats, IntegratorError> = Ok(Stats::default());
     if rec
         .observe(0.0, &ym, &n0, &mut sink, &mut progress)
@@ -282,9 +260,8 @@ pub fn run_loop_multirate(
                 ControlFlow::Continue(())
             }) {
                 Ok(s) => {
-                    stats.steps += s.steps;
-                    stats.rejected += s.rejected;
-                    stats.rhs_evals += s.rhs_evals + 4;
+                    stats += s;
+                    stats.rhs_evals += 4; // the network's RK4 step
                 }
                 Err(e) => {
                     result = Err(e);
@@ -293,7 +270,7 @@ pub fn run_loop_multirate(
             }
             ym = end;
             n0 = n1;
-            if k as usize % stride == 0 {
+            if rec.traces(k as usize) {
                 trace.push(net, t1, &yn);
             }
             if rec

@@ -180,12 +180,7 @@ impl<'m> Recorder<'m> {
             ));
         }
         let step = model.solver().output_step;
-        let outputs = OutputGrid::new(0.0, opts.duration, step)
-            .map_err(|source| ModelError::Integrator {
-                context: "output grid".into(),
-                source,
-            })?
-            .len() as usize;
+        let outputs = output_grid(model, opts)?.len() as usize;
         let rest_cusps = model.skeleton().cusps(model.skeleton().rest());
         let (starts, onset) = match cycles {
             Cycles::Starts(s) => (s, None),
@@ -209,6 +204,12 @@ impl<'m> Recorder<'m> {
             t_end: 0.0,
             last_progress: 0.0,
         })
+    }
+
+    /// Whether the `k`-th output (0 at `t = 0`) goes into the decimated trace,
+    /// for traces kept alongside (the network's in a closed loop).
+    pub fn traces(&self, k: usize) -> bool {
+        self.stride.is_some_and(|stride| k % stride == 0)
     }
 
     /// Records the mill state `y` at output time `t` under drives `n`;
@@ -243,9 +244,7 @@ impl<'m> Recorder<'m> {
             medial_y: o.medial.y,
             gap: o.lateral_gap(),
         });
-        if let Some(stride) = self.stride
-            && self.k as usize % stride == 0
-        {
+        if self.traces(self.k as usize) {
             self.trace.push(&o);
         }
         if let Some(ls) = self.lag_stride {
@@ -327,19 +326,24 @@ pub fn run_system<const N: usize, S: OdeSystem<N>>(
     mut progress: impl FnMut(f64),
 ) -> Result<RunOutcome, ModelError> {
     let mut rec = Recorder::new(model, cycles, opts)?;
-    let grid =
-        OutputGrid::new(0.0, opts.duration, model.solver().output_step).map_err(|source| {
-            ModelError::Integrator {
-                context: "output grid".into(),
-                source,
-            }
-        })?;
+    let grid = output_grid(model, opts)?;
     let method = model.method()?;
     let result = method.integrate(system, &grid, y0, |t, yy: &State<N>| {
         let (y, n) = split(t, yy);
         rec.observe(t, &y, &n, &mut sink, &mut progress)
     });
     rec.finish(result, &mut progress)
+}
+
+/// The output times of a run: every `output_step` of the model's solver
+/// from 0 to the run's duration.
+pub(crate) fn output_grid(model: &MillModel, opts: &RunOptions) -> Result<OutputGrid, ModelError> {
+    OutputGrid::new(0.0, opts.duration, model.solver().output_step).map_err(|source| {
+        ModelError::Integrator {
+            context: "output grid".into(),
+            source,
+        }
+    })
 }
 
 /// The divergence checks on one observation.

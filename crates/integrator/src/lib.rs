@@ -191,6 +191,16 @@ pub struct Stats {
     pub linearizations: u64,
 }
 
+impl std::ops::AddAssign for Stats {
+    /// Adds the work of another integration (of a run done in pieces).
+    fn add_assign(&mut self, o: Stats) {
+        self.steps += o.steps;
+        self.rejected += o.rejected;
+        self.rhs_evals += o.rhs_evals;
+        self.linearizations += o.linearizations;
+    }
+}
+
 /// The times at which the solution is reported: `t0, t0 + step, ...`, and `t_end`.
 ///
 /// `t_end` is always reported, also when it is not a multiple of `step` away from `t0`.
