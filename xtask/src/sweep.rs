@@ -5,7 +5,7 @@
 use crate::output::{read_text, write_atomic};
 use anyhow::{Context, Result, bail};
 use gastric_mill::config::parse_toml;
-use gastric_mill::geometry::{shipped_file, shipped_pattern};
+use gastric_mill::geometry::shipped_pattern;
 use gastric_mill::model::Source;
 use gastric_mill::sweep::{BaseConfigs, SENSITIVITY_METRICS, SweepSpec, run_point, sensitivity};
 use rayon::prelude::*;
@@ -60,13 +60,7 @@ fn load(sweep: &Path) -> Result<(SweepSpec, BaseConfigs)> {
             }
         }
     };
-    let base = BaseConfigs {
-        model: shipped_file("default.toml")?,
-        geometry: shipped_file("geometry.toml")?,
-        muscles: shipped_file("muscles.toml")?,
-        pattern,
-    };
-    Ok((spec, base))
+    Ok((spec, BaseConfigs::shipped(pattern)?))
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize)> {

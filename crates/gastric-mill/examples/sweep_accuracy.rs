@@ -8,7 +8,7 @@
 #![allow(clippy::unwrap_used, clippy::print_stdout, missing_docs)]
 
 use gastric_mill::config::parse_toml;
-use gastric_mill::geometry::{shipped_file, shipped_pattern};
+use gastric_mill::geometry::shipped_pattern;
 use gastric_mill::model::{IntegratorKind, SolverConfig};
 use gastric_mill::sweep::{BaseConfigs, METRICS, SweepSpec, run_point};
 use rayon::prelude::*;
@@ -21,12 +21,7 @@ fn main() {
     let n: usize = args.get(2).map_or(20, |s| s.parse().unwrap());
     let spec: SweepSpec = parse_toml(file, &std::fs::read_to_string(file).unwrap()).unwrap();
     spec.validate(file).unwrap();
-    let base = BaseConfigs {
-        model: shipped_file("default.toml").unwrap(),
-        geometry: shipped_file("geometry.toml").unwrap(),
-        muscles: shipped_file("muscles.toml").unwrap(),
-        pattern: shipped_pattern(&spec.pattern).unwrap(),
-    };
+    let base = BaseConfigs::shipped(shipped_pattern(&spec.pattern).unwrap()).unwrap();
     let mut reference = spec.clone();
     reference.solver = Some(SolverConfig {
         integrator: IntegratorKind::Rk4,

@@ -84,6 +84,19 @@ pub struct BaseConfigs {
     pub pattern: Source,
 }
 
+impl BaseConfigs {
+    /// The shipped model, geometry and muscle files with `pattern`.
+    pub fn shipped(pattern: Source) -> Result<Self, ModelError> {
+        use crate::geometry::shipped_file;
+        Ok(Self {
+            model: shipped_file("default.toml")?,
+            geometry: shipped_file("geometry.toml")?,
+            muscles: shipped_file("muscles.toml")?,
+            pattern,
+        })
+    }
+}
+
 /// The metrics columns of a row, after the run index and the parameters.
 pub const METRICS: [&str; 13] = [
     "complete",

@@ -1,7 +1,7 @@
 //! Sweep designs and config addressing.
 
 use gastric_mill::config::parse_toml;
-use gastric_mill::geometry::{shipped_file, shipped_pattern};
+use gastric_mill::geometry::shipped_pattern;
 use gastric_mill::sweep::{BaseConfigs, METRICS, SweepSpec, get_value, run_point, set_value};
 use proptest::prelude::*;
 
@@ -84,12 +84,7 @@ const SOLVER: &str = "[solver]\nintegrator = \"rosenbrock\"\ndt = 0.001\nrtol = 
 
 #[test]
 fn a_sweeps_solver_table_replaces_the_models_and_keeps_the_metrics() {
-    let base = BaseConfigs {
-        model: shipped_file("default.toml").unwrap(),
-        geometry: shipped_file("geometry.toml").unwrap(),
-        muscles: shipped_file("muscles.toml").unwrap(),
-        pattern: shipped_pattern("proctolin").unwrap(),
-    };
+    let base = BaseConfigs::shipped(shipped_pattern("proctolin").unwrap()).unwrap();
     let text = GRID.replace("duration = 5.0", "duration = 30.0");
     let rk4 = spec(&text);
     let ros = spec(&format!("{text}{SOLVER}"));
