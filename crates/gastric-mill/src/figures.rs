@@ -221,6 +221,29 @@ fn stacked<const K: usize>(heights: [f64; K]) -> [Panel; K] {
 
 /// The two lower panels of [`figure5`] and [`network_figure`]: the cusp
 /// displacements from rest and the seven activations against time.
+/// The framed raster panel with one 16-px row per label, labelled on the
+/// left; the top of each row, for the caller to draw into.
+fn labelled_rows(out: &mut String, raster: Panel, labels: &[&str]) -> Vec<f64> {
+    let _ = writeln!(
+        out,
+        r##"<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="#444"/>"##,
+        raster.x, raster.y, raster.w, raster.h
+    );
+    (0..labels.len())
+        .map(|row| {
+            let y0 = raster.y + 16.0 * row as f64;
+            let _ = writeln!(
+                out,
+                r#"<text x="{}" y="{}" text-anchor="end">{}</text>"#,
+                raster.x - 4.0,
+                y0 + 12.0,
+                labels[row]
+            );
+            y0
+        })
+        .collect()
+}
+
 fn cusp_and_activation_panels(out: &mut String, xa: &Axis, cusp: Panel, act: Panel, trace: &Trace) {
     // Cusp coordinates relative to their values at t = 0 (rest).
     let rel = |v: &[f64]| -> Vec<f64> {
@@ -313,19 +336,10 @@ pub fn figure5(name: &str, table: &SpikeTable, trace: &Trace) -> String {
             "{name}: motor pattern, predicted cusp motion and muscle activation (cf. the seed's Figure 5)"
         ),
     );
-    let _ = writeln!(
-        out,
-        r##"<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="#444"/>"##,
-        raster.x, raster.y, raster.w, raster.h
-    );
-    for (row, n) in neurons.iter().enumerate() {
-        let y0 = raster.y + 16.0 * row as f64;
-        let _ = writeln!(
-            out,
-            r#"<text x="{}" y="{}" text-anchor="end">{n}</text>"#,
-            raster.x - 4.0,
-            y0 + 12.0
-        );
+    for (n, y0) in neurons
+        .iter()
+        .zip(labelled_rows(&mut out, raster, &neurons))
+    {
         if let Some(cells) = table.cells(n) {
             let count = cells.len().max(1) as f64;
             let mut d = String::new();
@@ -616,24 +630,12 @@ pub fn network_figure(name: &str, net: &crate::closed_loop::NetTrace, trace: &Tr
         h,
         &format!("{name}: network rates (bands), membrane potentials, cusp motion and activation"),
     );
-    let _ = writeln!(
-        out,
-        r##"<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="#444"/>"##,
-        raster.x, raster.y, raster.w, raster.h
-    );
     let rmax = net
         .rates
         .iter()
         .flat_map(|v| v.iter().copied())
         .fold(1e-9, f64::max);
-    for (row, tname) in order.iter().enumerate() {
-        let y0 = raster.y + 16.0 * row as f64;
-        let _ = writeln!(
-            out,
-            r#"<text x="{}" y="{}" text-anchor="end">{tname}</text>"#,
-            raster.x - 4.0,
-            y0 + 12.0
-        );
+    for (tname, y0) in order.iter().zip(labelled_rows(&mut out, raster, &order)) {
         let Some(k) = stg_network::TYPES.iter().position(|(t, _)| t == tname) else {
             continue;
         };
