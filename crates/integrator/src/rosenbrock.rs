@@ -131,7 +131,8 @@ impl RosenbrockScheme {
 /// ```
 ///
 /// with `a = alpha Gamma^-1`, `c = -gamma (Gamma^-1)` below the diagonal,
-/// `m = b Gamma^-1`; derived from [`Classical`] in one place.
+/// `m = b Gamma^-1`, and the error weights `e = m - b_hat Gamma^-1` (the
+/// difference to the embedded solution); derived from [`Classical`] in one place.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Tableau {
     s: usize,
@@ -141,7 +142,7 @@ struct Tableau {
     /// Stage times `alpha_i = sum_j alpha_ij`.
     t: [f64; MAX_STAGES],
     m: [f64; MAX_STAGES],
-    m_hat: [f64; MAX_STAGES],
+    e: [f64; MAX_STAGES],
     order: u32,
 }
 
@@ -170,7 +171,7 @@ impl Tableau {
             c: [[0.0; MAX_STAGES]; MAX_STAGES],
             t: [0.0; MAX_STAGES],
             m: [0.0; MAX_STAGES],
-            m_hat: [0.0; MAX_STAGES],
+            e: [0.0; MAX_STAGES],
             order: k.order,
         };
         for i in 0..s {
@@ -180,7 +181,8 @@ impl Tableau {
                 tab.c[i][j] = -k.gamma * gi[i][j];
             }
             tab.m[i] = (i..s).map(|l| k.b[l] * gi[l][i]).sum();
-            tab.m_hat[i] = (i..s).map(|l| k.b_hat[l] * gi[l][i]).sum();
+            let m_hat: f64 = (i..s).map(|l| k.b_hat[l] * gi[l][i]).sum();
+            tab.e[i] = tab.m[i] - m_hat;
         }
         tab
     }
@@ -224,7 +226,7 @@ impl Tableau {
             }
             w.solve_in_place(ui);
             y_new.axpy(self.m[i], ui, 1.0);
-            err.axpy(self.m[i] - self.m_hat[i], ui, 1.0);
+            err.axpy(self.e[i], ui, 1.0);
         }
         Ok((y_new, err))
     }
@@ -286,11 +288,6 @@ impl Rosenbrock {
             *ctl = ctl.with_step_limits(h_min, h_max)?;
         }
         Ok(self)
-    }
-
-    /// The scheme.
-    pub fn scheme(&self) -> RosenbrockScheme {
-        self.scheme
     }
 }
 
