@@ -233,13 +233,14 @@ impl<const N: usize, S: OdeSystem<N>> Stepper<N> for DopriStepper<'_, N, S> {
 }
 
 impl Method for DormandPrince54 {
-    fn integrate<const N: usize, S, O>(
+    fn integrate_counting<const N: usize, S, O>(
         &self,
         sys: &S,
         grid: &OutputGrid,
         y0: State<N>,
         mut observer: O,
-    ) -> Result<Stats, IntegratorError>
+        stats: &mut Stats,
+    ) -> Result<(), IntegratorError>
     where
         S: OdeSystem<N>,
         O: FnMut(f64, &State<N>) -> ControlFlow<()>,
@@ -258,6 +259,7 @@ impl Method for DormandPrince54 {
             grid,
             y0,
             &mut observer,
+            stats,
         )
     }
 }

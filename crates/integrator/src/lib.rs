@@ -280,10 +280,25 @@ impl OutputGrid {
 /// A method that integrates an [`OdeSystem`] over an [`OutputGrid`].
 pub trait Method {
     /// Integrates `sys` from `y0` at `grid.t0()` to `grid.t_end()`, calling
-    /// `observer(t, y)` at every grid time in order (including `t0`).
+    /// `observer(t, y)` at every grid time in order (including `t0`), and
+    /// adding the work done to `stats`, also when the run fails or is
+    /// stopped (so a caller can say how far it got).
     ///
     /// The observer may stop the run by returning `ControlFlow::Break(())`,
     /// which gives [`IntegratorError::Stopped`].
+    fn integrate_counting<const N: usize, S, O>(
+        &self,
+        sys: &S,
+        grid: &OutputGrid,
+        y0: State<N>,
+        observer: O,
+        stats: &mut Stats,
+    ) -> Result<(), IntegratorError>
+    where
+        S: OdeSystem<N>,
+        O: FnMut(f64, &State<N>) -> ControlFlow<()>;
+
+    /// [`Method::integrate_counting`] from zero statistics, returning them.
     fn integrate<const N: usize, S, O>(
         &self,
         sys: &S,
@@ -293,7 +308,12 @@ pub trait Method {
     ) -> Result<Stats, IntegratorError>
     where
         S: OdeSystem<N>,
-        O: FnMut(f64, &State<N>) -> ControlFlow<()>;
+        O: FnMut(f64, &State<N>) -> ControlFlow<()>,
+    {
+        let mut stats = Stats::default();
+        self.integrate_counting(sys, grid, y0, observer, &mut stats)?;
+        Ok(stats)
+    }
 }
 
 /// Run-time choice between the methods of this crate (for configs and CLIs).
@@ -308,21 +328,22 @@ pub enum AnyMethod {
 }
 
 impl Method for AnyMethod {
-    fn integrate<const N: usize, S, O>(
+    fn integrate_counting<const N: usize, S, O>(
         &self,
         sys: &S,
         grid: &OutputGrid,
         y0: State<N>,
         observer: O,
-    ) -> Result<Stats, IntegratorError>
+        stats: &mut Stats,
+    ) -> Result<(), IntegratorError>
     where
         S: OdeSystem<N>,
         O: FnMut(f64, &State<N>) -> ControlFlow<()>,
     {
         match self {
-            AnyMethod::Rk4(m) => m.integrate(sys, grid, y0, observer),
-            AnyMethod::DormandPrince54(m) => m.integrate(sys, grid, y0, observer),
-            AnyMethod::Rosenbrock(m) => m.integrate(sys, grid, y0, observer),
+            AnyMethod::Rk4(m) => m.integrate_counting(sys, grid, y0, observer, stats),
+            AnyMethod::DormandPrince54(m) => m.integrate_counting(sys, grid, y0, observer, stats),
+            AnyMethod::Rosenbrock(m) => m.integrate_counting(sys, grid, y0, observer, stats),
         }
     }
 }
@@ -362,12 +383,12 @@ pub(crate) fn fixed_steps<const N: usize, O>(
     grid: &OutputGrid,
     y0: State<N>,
     observer: &mut O,
+    stats: &mut Stats,
     mut step: impl FnMut(f64, &State<N>, f64, &mut Stats) -> Result<State<N>, IntegratorError>,
-) -> Result<Stats, IntegratorError>
+) -> Result<(), IntegratorError>
 where
     O: FnMut(f64, &State<N>) -> ControlFlow<()>,
 {
-    let mut stats = Stats::default();
     let t0 = grid.t0();
     // Two times closer than this are the same time.
     let eps = 1e-9 * dt;
@@ -387,7 +408,7 @@ where
             } else {
                 i += 1;
             }
-            y = step(t, &y, t_next - t, &mut stats)?;
+            y = step(t, &y, t_next - t, stats)?;
             stats.steps += 1;
             stats.rhs_evals += evals;
             t = t_next;
@@ -395,7 +416,7 @@ where
         }
         observe(observer, t_out, &y)?;
     }
-    Ok(stats)
+    Ok(())
 }
 
 /// Step-size controller: safety factor and smallest shrink factor.
@@ -444,11 +465,11 @@ pub(crate) fn adaptive_steps<const N: usize, St: Stepper<N>, O>(
     grid: &OutputGrid,
     y0: State<N>,
     observer: &mut O,
-) -> Result<Stats, IntegratorError>
+    stats: &mut Stats,
+) -> Result<(), IntegratorError>
 where
     O: FnMut(f64, &State<N>) -> ControlFlow<()>,
 {
-    let mut stats = Stats::default();
     let t_end = grid.t_end();
     let mut t = grid.t0();
     let mut y = y0;
@@ -456,27 +477,27 @@ where
     check_state(t, &y)?;
     observe(observer, t, &y)?;
     if grid.len() == 1 {
-        return Ok(stats);
+        return Ok(());
     }
     let mut k_out: u64 = 1;
     let tiny = 1e-12 * (t_end - grid.t0()).abs().max(1.0);
     let mut h = stepper
-        .initial_step(t, &y, t_end - t, &mut stats)
+        .initial_step(t, &y, t_end - t, stats)
         .clamp(ctl.h_min, ctl.h_max);
     let mut last_rejected = false;
     while t < t_end - tiny {
-        ctl.check(t, h, &stats)?;
+        ctl.check(t, h, stats)?;
         // Do not leave a sliver before t_end.
         if t + 1.01 * h >= t_end {
             h = t_end - t;
         }
-        let (y_new, err) = stepper.attempt(t, &y, h, &mut stats)?;
+        let (y_new, err) = stepper.attempt(t, &y, h, stats)?;
         let en = ctl.norm(controlled, &y, &y_new, &err);
         let ok = en.is_finite() && y_new.iter().all(|v| v.is_finite());
         if ok && en <= 1.0 {
             let t_new = if h == t_end - t { t_end } else { t + h };
             let inside = k_out < grid.len() && grid.time(k_out) < t_new;
-            stepper.accept((t, h), &y, &y_new, inside, &mut stats);
+            stepper.accept((t, h), &y, &y_new, inside, stats);
             while k_out < grid.len() && grid.time(k_out) <= t_new + tiny {
                 let to = grid.time(k_out);
                 let yo = if to >= t_new {
@@ -505,7 +526,7 @@ where
         observe(observer, grid.time(k_out), &y)?;
         k_out += 1;
     }
-    Ok(stats)
+    Ok(())
 }
 
 /// The error control of the adaptive methods: tolerances, step limits and

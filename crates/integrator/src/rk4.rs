@@ -44,18 +44,19 @@ impl Rk4 {
 }
 
 impl Method for Rk4 {
-    fn integrate<const N: usize, S, O>(
+    fn integrate_counting<const N: usize, S, O>(
         &self,
         sys: &S,
         grid: &OutputGrid,
         y0: State<N>,
         mut observer: O,
-    ) -> Result<Stats, IntegratorError>
+        stats: &mut Stats,
+    ) -> Result<(), IntegratorError>
     where
         S: OdeSystem<N>,
         O: FnMut(f64, &State<N>) -> ControlFlow<()>,
     {
-        fixed_steps(self.dt, 4, grid, y0, &mut observer, |t, y, h, _| {
+        fixed_steps(self.dt, 4, grid, y0, &mut observer, stats, |t, y, h, _| {
             Ok(Rk4::step(sys, t, y, h))
         })
     }

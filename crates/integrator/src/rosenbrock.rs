@@ -289,16 +289,25 @@ impl Rosenbrock {
         }
         Ok(self)
     }
+
+    /// Caps the number of accepted plus rejected adaptive steps (no effect at a fixed step).
+    pub fn with_max_steps(mut self, max_steps: u64) -> Self {
+        if let Control::Adaptive(ctl) = &mut self.control {
+            ctl.max_steps = max_steps.max(1);
+        }
+        self
+    }
 }
 
 impl Method for Rosenbrock {
-    fn integrate<const N: usize, S, O>(
+    fn integrate_counting<const N: usize, S, O>(
         &self,
         sys: &S,
         grid: &OutputGrid,
         y0: State<N>,
         mut observer: O,
-    ) -> Result<Stats, IntegratorError>
+        stats: &mut Stats,
+    ) -> Result<(), IntegratorError>
     where
         S: OdeSystem<N>,
         O: FnMut(f64, &State<N>) -> ControlFlow<()>,
@@ -306,16 +315,18 @@ impl Method for Rosenbrock {
         let tab = Tableau::new(self.scheme);
         let mut w = WFactor::new();
         match self.control {
-            Control::Fixed { dt } => fixed_steps(dt, 0, grid, y0, &mut observer, |t, y, h, st| {
-                let (f, lin) = linearize(sys, t, y, &mut w, st);
-                let at = Point {
-                    t,
-                    y,
-                    f: &f,
-                    lin: &lin,
-                };
-                Ok(tab.step(sys, &at, h, &mut w, st)?.0)
-            }),
+            Control::Fixed { dt } => {
+                fixed_steps(dt, 0, grid, y0, &mut observer, stats, |t, y, h, st| {
+                    let (f, lin) = linearize(sys, t, y, &mut w, st);
+                    let at = Point {
+                        t,
+                        y,
+                        f: &f,
+                        lin: &lin,
+                    };
+                    Ok(tab.step(sys, &at, h, &mut w, st)?.0)
+                })
+            }
             Control::Adaptive(ctl) => {
                 let mut stepper = RosenbrockStepper {
                     tab,
@@ -336,6 +347,7 @@ impl Method for Rosenbrock {
                     grid,
                     y0,
                     &mut observer,
+                    stats,
                 )
             }
         }
