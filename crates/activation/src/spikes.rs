@@ -125,6 +125,8 @@ pub fn parse_csv(source_name: &str, text: &str) -> Result<SpikeTable, Activation
         line,
         rule,
     };
+    // A byte-order mark (spreadsheet exports write one) is not part of the header.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text
         .lines()
         .enumerate()
@@ -138,13 +140,13 @@ pub fn parse_csv(source_name: &str, text: &str) -> Result<SpikeTable, Activation
     let neuron_col = find("neuron").ok_or_else(|| {
         bad(
             header_line,
-            format!("missing column `neuron` in header `{header}`"),
+            format!("missing column `neuron` in header {header:?}"),
         )
     })?;
     let time_col = find("time_s").ok_or_else(|| {
         bad(
             header_line,
-            format!("missing column `time_s` in header `{header}`"),
+            format!("missing column `time_s` in header {header:?}"),
         )
     })?;
     let cell_col = find("cell");
@@ -172,6 +174,12 @@ pub fn parse_csv(source_name: &str, text: &str) -> Result<SpikeTable, Activation
             return Err(bad(line, "empty neuron name".into()));
         }
         let cell = cell_col.map_or("1", |c| fields[c]);
+        if cell.is_empty() {
+            return Err(bad(
+                line,
+                "empty cell id (give every row of a `cell` column an id, e.g. 1)".into(),
+            ));
+        }
         let time: f64 = fields[time_col].parse().map_err(|_| {
             bad(
                 line,
@@ -185,6 +193,13 @@ pub fn parse_csv(source_name: &str, text: &str) -> Result<SpikeTable, Activation
             .or_default();
         check_time(source_name, line, time, times.last().copied())?;
         times.push(time);
+    }
+    if raw.is_empty() {
+        return Err(bad(
+            header_line,
+            "no spikes: the file has a header but no rows (a run would have no input at all)"
+                .into(),
+        ));
     }
     Ok(SpikeTable {
         neurons: raw

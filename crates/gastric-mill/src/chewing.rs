@@ -250,6 +250,22 @@ pub struct ChewingSummary {
     pub other: usize,
 }
 
+impl ChewingSummary {
+    /// The class most of the steady cycles have (ties: cut-and-grind, then
+    /// squeeze), `None` when there is no steady cycle to classify.
+    pub fn class(&self) -> Option<&'static str> {
+        if self.cycles == 0 {
+            None
+        } else if self.cut_and_grind >= self.squeeze.max(self.other) {
+            Some("cut&grind")
+        } else if self.squeeze >= self.other {
+            Some("squeeze")
+        } else {
+            Some("other")
+        }
+    }
+}
+
 /// Summarises cycles.
 pub fn summarise(cycles: &[CycleMetrics]) -> ChewingSummary {
     let steady = if cycles.len() >= 2 {

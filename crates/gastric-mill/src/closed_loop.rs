@@ -176,17 +176,22 @@ pub fn run_loop(
     let grid = output_grid(model, opts)?;
     let mut trace = NetTrace::default();
     let mut k = 0usize;
-    let result = model
-        .method()?
-        .integrate(&sys, &grid, sys.initial_state()?, |t, y| {
+    let mut stats = integrator::Stats::default();
+    let result = model.method()?.integrate_counting(
+        &sys,
+        &grid,
+        sys.initial_state()?,
+        |t, y| {
             let (ym, n, yn) = sys.split(y);
             if rec.traces(k) {
                 trace.push(net, t, &yn);
             }
             k += 1;
             rec.observe(t, &ym, &n, &mut sink, &mut progress)
-        });
-    Ok((rec.finish(result, &mut progress)?, trace))
+        },
+        &mut stats,
+    );
+    Ok((rec.finish(result, stats, &mut progress)?, trace))
 }
 
 /// The coupled model integrated multirate: the network, whose fastest time
@@ -219,7 +224,7 @@ pub fn run_loop_multirate(
     if rec.traces(0) {
         trace.push(net, 0.0, &yn);
     }
-    let mut result: Result<Stats, IntegratorError> = Ok(Stats::default());
+    let mut result: Result<(), IntegratorError> = Ok(());
     if rec
         .observe(0.0, &ym, &n0, &mut sink, &mut progress)
         .is_continue()
@@ -255,18 +260,19 @@ pub fn run_loop_multirate(
                     source,
                 })?;
             let mut end = ym;
-            match method.integrate(&mill, &sub, ym, |_, y| {
-                end = *y;
-                ControlFlow::Continue(())
-            }) {
-                Ok(s) => {
-                    stats += s;
-                    stats.rhs_evals += 4; // the network's RK4 step
-                }
-                Err(e) => {
-                    result = Err(e);
-                    break;
-                }
+            stats.rhs_evals += 4; // the network's RK4 step
+            if let Err(e) = method.integrate_counting(
+                &mill,
+                &sub,
+                ym,
+                |_, y| {
+                    end = *y;
+                    ControlFlow::Continue(())
+                },
+                &mut stats,
+            ) {
+                result = Err(e);
+                break;
             }
             ym = end;
             n0 = n1;
@@ -282,9 +288,6 @@ pub fn run_loop_multirate(
             }
         }
     }
-    if result.is_ok() {
-        result = Ok(stats);
-    }
-    let outcome = rec.finish(result, &mut progress)?;
+    let outcome = rec.finish(result, stats, &mut progress)?;
     Ok((outcome, trace))
 }

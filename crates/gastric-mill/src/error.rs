@@ -58,4 +58,13 @@ pub enum ModelError {
         /// The rule it broke.
         rule: String,
     },
+    /// A run or sweep was refused before it started: it would exceed a
+    /// limit (docs/guarantees.md), or its size is not a finite number.
+    #[error("refused before starting ({what}): {rule}")]
+    Limit {
+        /// The limited quantity: duration, steps, output, spikes, runs.
+        what: String,
+        /// The estimate, the limit and how to change the outcome.
+        rule: String,
+    },
 }

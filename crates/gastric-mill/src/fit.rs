@@ -210,6 +210,11 @@ pub fn parse_trace(
     Ok((step, f))
 }
 
+/// The largest tension a trace may hold, mN: 100 N, some 500 times the
+/// largest force of a gastric muscle (biology.md); anything beyond is a
+/// units mistake or garbage.
+pub const MAX_TENSION_MN: f64 = 1e5;
+
 /// Validates a manifest and reads its traces; `read(file)` returns a trace
 /// file's text (relative to the manifest).
 pub fn load_data(
@@ -252,6 +257,34 @@ pub fn load_data(
         }
         let (name, text) = read(&e.file)?;
         let (step, tension) = parse_trace(&name, &text, ts, fs)?;
+        let end = step * tension.len().saturating_sub(1) as f64;
+        if e.train_start * ts >= end {
+            return Err(invalid(
+                manifest_file,
+                &key("train_start"),
+                e.train_start,
+                &format!(
+                    "the stimulus train starts at {} s, not before the end of {name} ({end} s): \
+                     the train lies outside the trace (check [units] time = \"{}\")",
+                    e.train_start * ts,
+                    m.units.time
+                ),
+            ));
+        }
+        if let Some(k) = tension.iter().position(|v| v.abs() > MAX_TENSION_MN) {
+            return Err(invalid(
+                manifest_file,
+                &key("file"),
+                &e.file,
+                &format!(
+                    "{name}: sample {} has a tension of {:e} mN, beyond the {MAX_TENSION_MN} mN (100 N) \
+                     no gastric muscle comes near (check [units] tension = \"{}\")",
+                    k + 1,
+                    tension[k],
+                    m.units.tension
+                ),
+            ));
+        }
         traces.push(Trace {
             file: name,
             muscle_length: e.muscle_length * ls,
@@ -645,6 +678,60 @@ pub struct FitConfig {
     pub max_iterations: usize,
 }
 
+impl FitConfig {
+    /// Checks the settings; errors name `file` and the key.
+    pub fn validate(&self, file: &str) -> Result<(), ModelError> {
+        if self.free.is_empty() {
+            return Err(invalid(
+                file,
+                "free",
+                "[]",
+                "needs at least one parameter to fit (e.g. free = [\"f_max\", \"v0\"])",
+            ));
+        }
+        for (i, p) in self.free.iter().enumerate() {
+            if self.free[..i].contains(p) {
+                return Err(invalid(
+                    file,
+                    &format!("free[{i}]"),
+                    p.name(),
+                    "is listed twice",
+                ));
+            }
+        }
+        if self.starts == 0 || self.starts > 1000 {
+            return Err(invalid(
+                file,
+                "starts",
+                self.starts,
+                "must lie in 1 ..= 1000",
+            ));
+        }
+        if !(self.spread.is_finite() && self.spread >= 0.0 && self.spread <= 5.0) {
+            return Err(invalid(
+                file,
+                "spread",
+                self.spread,
+                "must lie in [0, 5] (log units)",
+            ));
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 0.01) {
+            return Err(invalid(file, "dt", self.dt, "must lie in (0, 0.01] s"));
+        }
+        if self.max_iterations == 0 {
+            return Err(invalid(file, "max_iterations", 0, "must be at least 1"));
+        }
+        self.start
+            .muscle
+            .build()
+            .map_err(|source| ModelError::Muscle {
+                file: format!("{file} [start.muscle]"),
+                source,
+            })?;
+        Ok(())
+    }
+}
+
 /// One fitted parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Estimate {
@@ -696,6 +783,37 @@ pub struct FitReport {
     pub evaluations: usize,
     /// All-parameter identifiability at the fit.
     pub identifiability: Identifiability,
+    /// Whether the best start converged (false: it ran out of iterations).
+    pub converged: bool,
+}
+
+impl FitReport {
+    /// Why this fit must not be used as a parameter set: not converged,
+    /// uncertainties that are not finite numbers. Empty: usable.
+    pub fn problems(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if !self.converged {
+            out.push(format!(
+                "the best start did not converge within max_iterations ({} iterations)",
+                self.iterations
+            ));
+        }
+        for e in &self.estimates {
+            if !(e.rel_std_error.is_finite() && e.ci95.iter().all(|v| v.is_finite() && *v > 0.0)) {
+                out.push(format!(
+                    "{}: its uncertainty is not a finite number (relative se {}, interval {:?}): \
+                     the data do not determine it; fix it (remove it from `free`) or add data",
+                    e.param.name(),
+                    e.rel_std_error,
+                    e.ci95
+                ));
+            }
+        }
+        if !self.sigma.is_finite() {
+            out.push(format!("the residual sd is {}", self.sigma));
+        }
+        out
+    }
 }
 
 /// Fits `traces` with the settings `cfg`; `progress(start, iteration, cost)`.
@@ -705,6 +823,14 @@ pub fn fit(
     mut progress: impl FnMut(usize, usize, f64),
 ) -> Result<FitReport, ModelError> {
     let err = |e: lsq::LsqError| invalid("fit", "lsq", "", &e.to_string());
+    if cfg.free.is_empty() {
+        return Err(invalid(
+            "fit config",
+            "free",
+            "[]",
+            "needs at least one parameter to fit (e.g. free = [\"f_max\", \"v0\"])",
+        ));
+    }
     let problem = Gm1Fit::new(traces, cfg.start, cfg.free.clone(), cfg.dt);
     let p0 = problem.log_params(&cfg.start);
     let mut rng = SplitMix64(cfg.seed);
@@ -817,6 +943,7 @@ pub fn fit(
         start_costs,
         skipped_starts,
         iterations: best.iterations,
+        converged: best.stop != lsq::Stop::MaxIterations,
         evaluations,
         identifiability: Identifiability {
             params: names,

@@ -10,6 +10,7 @@
 //! * [`quasistatic`]: the direct equilibrium solve that measures the flow's lag.
 //! * [`figures`]: SVG figures (the seed's Figure 5 and more).
 //! * [`isometric`]: the single-muscle isometric experiment of section 2.
+//! * [`limits`]: the work a command may start, checked before it starts.
 //! * [`scaling`]: gm1's parameters applied to the other muscles.
 //! * [`config`], [`geometry`]: reading TOML with errors that name the file,
 //!   line and key; the shipped model, embedded.
@@ -24,6 +25,7 @@ pub mod figures;
 pub mod fit;
 pub mod geometry;
 pub mod isometric;
+pub mod limits;
 pub mod model;
 pub mod pattern;
 pub mod quasistatic;

@@ -179,6 +179,8 @@ pub struct MillModel {
     load: ExternalLoad,
     solver: SolverConfig,
     limits: Limits,
+    /// Most accepted plus rejected steps of an adaptive run.
+    step_budget: u64,
     analysis: crate::chewing::AnalysisParams,
     hash: u64,
 }
@@ -383,6 +385,7 @@ impl MillModel {
             load,
             solver: cfg.solver,
             limits: cfg.limits,
+            step_budget: 100_000_000,
             analysis: cfg.analysis,
             hash,
         })
@@ -416,6 +419,14 @@ impl MillModel {
     /// Replaces the solver settings (CLI overrides).
     pub fn with_solver(mut self, solver: SolverConfig) -> Self {
         self.solver = solver;
+        self
+    }
+
+    /// Caps the steps (accepted plus rejected) of an adaptive run: a run
+    /// that needs more stops, marked incomplete, instead of running on
+    /// (default 10^8; see [`crate::limits::Limits::max_steps`]).
+    pub fn with_step_budget(mut self, steps: u64) -> Self {
+        self.step_budget = steps;
         self
     }
 
@@ -463,13 +474,15 @@ impl MillModel {
                 Rosenbrock::adaptive(RosenbrockScheme::Ros34pw2, s.rtol, s.atol)
                     .map_err(err)?
                     .with_step_limits(1e-9, s.h_max)
-                    .map_err(err)?,
+                    .map_err(err)?
+                    .with_max_steps(self.step_budget),
             ),
             IntegratorKind::Adaptive => AnyMethod::DormandPrince54(
                 DormandPrince54::new(s.rtol, s.atol)
                     .map_err(err)?
                     .with_step_limits(1e-9, s.h_max)
-                    .map_err(err)?,
+                    .map_err(err)?
+                    .with_max_steps(self.step_budget),
             ),
         })
     }

@@ -3,6 +3,7 @@
 
 use crate::ModelError;
 use crate::config::invalid;
+use crate::limits::Limits;
 use crate::model::NEURONS;
 use activation::{Drive, DriveParams, SpikeDrive, SpikeTable, SpikeTrain};
 use serde::{Deserialize, Serialize};
@@ -58,6 +59,7 @@ pub struct BurstPattern {
 impl BurstPattern {
     /// Checks every value; errors name `file` and the key.
     pub fn validate(&self, file: &str) -> Result<(), ModelError> {
+        crate::config::check_name(file, "name", &self.name)?;
         if !(self.period.is_finite() && self.period > 0.0) {
             return Err(invalid(
                 file,
@@ -115,6 +117,40 @@ impl BurstPattern {
             }
         }
         Ok(())
+    }
+
+    /// An upper bound on the number of spikes [`BurstPattern::generate`]
+    /// makes over `duration` (computed, not generated: to refuse a
+    /// `period = 1e-9` or a `duration = 1e12` before any memory is used).
+    pub fn spike_bound(&self, duration: f64) -> f64 {
+        let cycles = (duration / self.period).ceil() + 1.0;
+        // Jittered intervals are floored at 0.2 of 1/f.
+        let jitter_floor = if self.jitter.is_some_and(|j| j.isi_cv > 0.0) {
+            0.2
+        } else {
+            1.0
+        };
+        self.neurons
+            .values()
+            .map(|b| {
+                let per_burst = (b.duty * self.period * b.frequency_hz / jitter_floor).ceil() + 1.0;
+                f64::from(b.cells) * per_burst * cycles
+            })
+            .sum()
+    }
+
+    /// Checks that generating `duration` seconds stays within `limits`
+    /// (spikes and cycles), naming `file`.
+    pub fn check_limits(
+        &self,
+        file: &str,
+        duration: f64,
+        limits: &Limits,
+    ) -> Result<(), ModelError> {
+        limits.check_spikes(
+            &format!("{file} over {duration} s"),
+            self.spike_bound(duration),
+        )
     }
 
     /// Generates the spike trains over `[0, duration)`.

@@ -223,6 +223,17 @@ impl<'m> Recorder<'m> {
         progress: &mut impl FnMut(f64),
     ) -> ControlFlow<()> {
         let model = self.model;
+        if let Some(k) = n.iter().position(|v| !v.is_finite()) {
+            self.divergence = Some(Divergence {
+                t,
+                what: format!(
+                    "the neural drive of {} is non-finite (the motor input, not the model: \
+                     too many spikes too close together?)",
+                    crate::model::NEURONS[k]
+                ),
+            });
+            return ControlFlow::Break(());
+        }
         let o = model.observe(t, y, n);
         if let Some(what) = check(&o, model.limits()) {
             self.divergence = Some(Divergence { t, what });
@@ -267,33 +278,32 @@ impl<'m> Recorder<'m> {
         sink(&o)
     }
 
-    /// The outcome, given how the integration ended.
+    /// The outcome, given how the integration ended and the work it did
+    /// (counted also when it stopped early).
     pub fn finish(
         mut self,
-        result: Result<Stats, IntegratorError>,
+        result: Result<(), IntegratorError>,
+        stats: Stats,
         progress: &mut impl FnMut(f64),
     ) -> Result<RunOutcome, ModelError> {
         if let Some(e) = self.lag_error {
             return Err(e);
         }
-        let stats = match result {
-            Ok(stats) => stats,
-            Err(IntegratorError::Stopped { .. }) => Stats::default(),
+        match result {
+            Ok(()) | Err(IntegratorError::Stopped { .. }) => {}
             Err(IntegratorError::NonFinite { t, index }) => {
                 self.divergence = Some(Divergence {
                     t,
                     what: format!("state component {index} became non-finite"),
                 });
-                Stats::default()
             }
             Err(source) => {
                 self.divergence = Some(Divergence {
                     t: self.t_end,
                     what: source.to_string(),
                 });
-                Stats::default()
             }
-        };
+        }
         if self.lag.samples > 0 {
             self.lag.mean_mm /= self.lag.samples as f64;
         }
@@ -328,11 +338,18 @@ pub fn run_system<const N: usize, S: OdeSystem<N>>(
     let mut rec = Recorder::new(model, cycles, opts)?;
     let grid = output_grid(model, opts)?;
     let method = model.method()?;
-    let result = method.integrate(system, &grid, y0, |t, yy: &State<N>| {
-        let (y, n) = split(t, yy);
-        rec.observe(t, &y, &n, &mut sink, &mut progress)
-    });
-    rec.finish(result, &mut progress)
+    let mut stats = Stats::default();
+    let result = method.integrate_counting(
+        system,
+        &grid,
+        y0,
+        |t, yy: &State<N>| {
+            let (y, n) = split(t, yy);
+            rec.observe(t, &y, &n, &mut sink, &mut progress)
+        },
+        &mut stats,
+    );
+    rec.finish(result, stats, &mut progress)
 }
 
 /// The output times of a run: every `output_step` of the model's solver
@@ -425,8 +442,9 @@ pub struct RunRecord {
     pub quasi_static_lag: LagStats,
     /// Largest cusp excursion from rest, mm.
     pub motion_mm: f64,
-    /// Means over steady cycles.
-    pub summary: ChewingSummary,
+    /// Means over steady cycles; absent (null) when the run has no
+    /// complete cycle, rather than zeros that would read as a result.
+    pub summary: Option<ChewingSummary>,
     /// Every cycle.
     pub cycles: Vec<CycleMetrics>,
 }
@@ -457,7 +475,7 @@ impl RunRecord {
             wall_time_s,
             quasi_static_lag: outcome.lag,
             motion_mm: outcome.motion_mm,
-            summary: outcome.summary,
+            summary: (outcome.summary.cycles > 0).then_some(outcome.summary),
             cycles: outcome.cycles.clone(),
         }
     }

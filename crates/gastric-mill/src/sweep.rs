@@ -117,6 +117,7 @@ pub const METRICS: [&str; 13] = [
 impl SweepSpec {
     /// Checks the spec; errors name `file` and the key.
     pub fn validate(&self, file: &str) -> Result<(), ModelError> {
+        crate::config::check_name(file, "name", &self.name)?;
         if !(self.duration.is_finite() && self.duration > 0.0) {
             return Err(invalid(
                 file,
@@ -301,24 +302,20 @@ pub fn run_point(spec: &SweepSpec, base: &BaseConfigs, index: usize, values: &[f
     for v in values {
         row.push_str(&format!(",{v:?}"));
     }
-    match simulate_point(spec, base, values) {
-        Ok(cols) => {
-            for c in cols {
-                row.push(',');
-                row.push_str(&c);
-            }
-            row.push(',');
-        }
+    let cols = match simulate_point(spec, base, values) {
+        Ok(cols) => cols,
+        // A run that cannot be set up is a row too: complete = false, the
+        // metrics empty, the reason in the last column.
         Err(e) => {
-            // A run that cannot be set up is a row too: complete = false, the
-            // metrics empty, the reason in the last column.
-            row.push_str(",false");
-            for _ in 2..METRICS.len() {
-                row.push(',');
-            }
-            row.push(',');
-            row.push_str(&e.to_string().replace([',', '\n', '\r'], ";"));
+            let mut cols = vec![String::new(); METRICS.len()];
+            cols[0] = "false".into();
+            cols[METRICS.len() - 1] = e.to_string();
+            cols
         }
+    };
+    for c in cols {
+        row.push(',');
+        row.push_str(&c.replace([',', '\n', '\r'], ";"));
     }
     row
 }
@@ -339,13 +336,7 @@ fn simulate_point(
         texts[k].text = set_value(&texts[k].name, &texts[k].text, rest, *v)?;
     }
     let [model_src, geo, mus, pat] = texts;
-    let mut model = MillModel::load(&model_src, |name| match name {
-        n if n == "geometry.toml" || n.ends_with("geometry.toml") => Ok(geo.clone()),
-        _ => Ok(mus.clone()),
-    })?;
-    if let Some(solver) = spec.solver {
-        model = model.with_solver(solver);
-    }
+    let model = load_model(spec, &model_src, &geo, &mus)?;
     let pattern: BurstPattern = parse_toml(&pat.name, &pat.text)?;
     pattern.validate(&pat.name)?;
     let d = drives(
@@ -366,21 +357,68 @@ fn simulate_point(
         |_| ControlFlow::Continue(()),
         |_| {},
     )?;
+    Ok(metric_columns(&out))
+}
+
+/// The [`METRICS`] columns of an outcome: the chewing metrics empty when the
+/// run has no steady cycle (absent, not zero), the reason in `error` when it
+/// stopped early, the steps actually taken in either case.
+fn metric_columns(out: &crate::simulate::RunOutcome) -> Vec<String> {
     let s = &out.summary;
-    Ok(vec![
+    let have = s.cycles > 0;
+    let num = |v: f64| {
+        if have {
+            format!("{v:?}")
+        } else {
+            String::new()
+        }
+    };
+    let count = |v: usize| if have { v.to_string() } else { String::new() };
+    vec![
         (out.divergence.is_none()).to_string(),
         s.cycles.to_string(),
-        format!("{:?}", s.forward_excursion),
-        format!("{:?}", s.gap_open),
-        format!("{:?}", s.gap_closed),
-        format!("{:?}", s.closure_phase),
-        format!("{:?}", s.forward_while_closed),
-        s.cut_and_grind.to_string(),
-        s.squeeze.to_string(),
-        s.other.to_string(),
+        num(s.forward_excursion),
+        num(s.gap_open),
+        num(s.gap_closed),
+        num(s.closure_phase),
+        num(s.forward_while_closed),
+        count(s.cut_and_grind),
+        count(s.squeeze),
+        count(s.other),
         out.stats.steps.to_string(),
         out.stats.rhs_evals.to_string(),
-    ])
+        out.divergence.as_ref().map_or(String::new(), |d| {
+            format!("stopped at t = {} s: {}", d.t, d.what)
+        }),
+    ]
+}
+
+/// Checks the cost of one run of `spec` (at the base values, no trajectory
+/// written) against `limits`.
+pub fn check_run_cost(
+    spec: &SweepSpec,
+    base: &BaseConfigs,
+    limits: &crate::limits::Limits,
+) -> Result<(), ModelError> {
+    let model = load_model(spec, &base.model, &base.geometry, &base.muscles)?;
+    limits.check_run(&model, spec.duration, false).map(|_| ())
+}
+
+/// The model of a sweep run from its (edited) texts, with the sweep's solver.
+fn load_model(
+    spec: &SweepSpec,
+    model: &Source,
+    geometry: &Source,
+    muscles: &Source,
+) -> Result<MillModel, ModelError> {
+    let mut model = MillModel::load(model, |name| match name {
+        n if n == "geometry.toml" || n.ends_with("geometry.toml") => Ok(geometry.clone()),
+        _ => Ok(muscles.clone()),
+    })?;
+    if let Some(solver) = spec.solver {
+        model = model.with_solver(solver);
+    }
+    Ok(model)
 }
 
 /// The value at a dotted `path` in a TOML text.
@@ -450,16 +488,56 @@ pub fn sensitivity(
     rel_step: f64,
 ) -> Result<Vec<Sensitivity>, ModelError> {
     use rayon::prelude::*;
+    if !(rel_step.is_finite() && rel_step > 0.0 && rel_step <= 0.5) {
+        return Err(invalid(
+            "--step",
+            "step",
+            rel_step,
+            "the relative step of the central differences must lie in (0, 0.5] (e.g. 0.01)",
+        ));
+    }
     let b = base_values(spec, base)?;
-    let metric = |values: &[f64]| -> Result<Vec<f64>, ModelError> {
-        let cols = simulate_point(spec, base, values)?;
+    // The metrics of one run; `moved`: which parameter was moved, for the message.
+    let metric = |values: &[f64], moved: Option<usize>| -> Result<Vec<f64>, ModelError> {
+        let at = || match moved {
+            Some(i) => format!(
+                "the run with {} = {:?} (base {:?} {} {rel_step:?} of it)",
+                spec.parameters[i].path,
+                values[i],
+                b[i],
+                if values[i] > b[i] { "plus" } else { "minus" }
+            ),
+            None => "the run at the base values".to_owned(),
+        };
+        let fail = |why: String| ModelError::Invalid {
+            file: "sensitivity".into(),
+            key: moved.map_or("base".into(), |i| spec.parameters[i].path.clone()),
+            value: moved.map_or(String::new(), |i| format!("{:?}", values[i])),
+            rule: format!("{} {why}", at()),
+        };
+        let cols = simulate_point(spec, base, values).map_err(|e| {
+            fail(format!(
+                "cannot be set up ({e}); a smaller --step may keep it valid"
+            ))
+        })?;
         // cols follow METRICS: forward_excursion 2, gap_closed 4, closure_phase 5, forward_while_closed 6
+        if !cols[METRICS.len() - 1].is_empty() {
+            return Err(fail(format!(
+                "{}; no difference can be taken",
+                cols[METRICS.len() - 1]
+            )));
+        }
+        if cols[2].is_empty() {
+            return Err(fail(
+                "has no steady cycle; no difference can be taken".into(),
+            ));
+        }
         Ok([2usize, 4, 5, 6]
             .iter()
             .map(|&k| cols[k].parse::<f64>().unwrap_or(f64::NAN))
             .collect())
     };
-    let m0 = metric(&b)?;
+    let m0 = metric(&b, None)?;
     let rows: Vec<Result<Sensitivity, ModelError>> = spec
         .parameters
         .par_iter()
@@ -469,7 +547,7 @@ pub fn sensitivity(
             let mut down = b.clone();
             up[i] = b[i] * (1.0 + rel_step);
             down[i] = b[i] * (1.0 - rel_step);
-            let (mu, md) = (metric(&up)?, metric(&down)?);
+            let (mu, md) = (metric(&up, Some(i))?, metric(&down, Some(i))?);
             let s = (0..m0.len())
                 .map(|k| {
                     let dm = (mu[k] - md[k]) / (2.0 * rel_step);
@@ -484,4 +562,265 @@ pub fn sensitivity(
         })
         .collect();
     rows.into_iter().collect()
+}
+
+/// The last column of a results file: the fingerprint of the sweep plan
+/// that wrote the row.
+pub const PLAN_COLUMN: &str = "plan";
+
+/// A sweep ready to run: the spec, the base configs, every run's parameter
+/// values, and the plan's fingerprint, which every results row carries so
+/// that resume and merge can prove a row belongs to this plan.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The sweep file, parsed and validated.
+    pub spec: SweepSpec,
+    /// The configs it edits.
+    pub base: BaseConfigs,
+    /// Parameter values of every run, in run order.
+    pub runs: Vec<Vec<f64>>,
+    /// FNV-1a (64 bit, hex) of the program version, the parsed spec and the
+    /// base config texts: any change to what a row means changes it.
+    pub fingerprint: String,
+}
+
+/// An existing results file, read and checked against a [`Plan`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CheckedResults {
+    /// Valid rows by run index (text without newline).
+    pub rows: std::collections::BTreeMap<usize, String>,
+    /// Rows that are not valid rows of the plan: (line, reason). Their runs
+    /// are rerun by a resume; merge reports them.
+    pub invalid: Vec<(usize, String)>,
+    /// The last line had no newline (a writer killed or still writing):
+    /// ignored, its run counted as missing.
+    pub partial_tail: bool,
+    /// The file had its header (false: empty file).
+    pub had_header: bool,
+}
+
+impl Plan {
+    /// Checks the sweep's size against `limits` before materialising any
+    /// run, then builds the plan; errors name `file`.
+    pub fn new(
+        file: &str,
+        spec: SweepSpec,
+        base: BaseConfigs,
+        limits: &crate::limits::Limits,
+    ) -> Result<Self, ModelError> {
+        spec.validate(file)?;
+        let row_bytes = 24.0 * (spec.parameters.len() + METRICS.len()) as f64 + 20.0;
+        limits.check_sweep(spec.run_count(), spec.duration, row_bytes)?;
+        if !(spec.duration <= limits.max_duration) {
+            return Err(invalid(
+                file,
+                "duration",
+                spec.duration,
+                &format!(
+                    "each run would simulate more than the limit of {} s; raise --max-duration if that is meant",
+                    limits.max_duration
+                ),
+            ));
+        }
+        check_run_cost(&spec, &base, limits)?;
+        let runs = spec.runs();
+        let spec_text =
+            toml::to_string(&spec).map_err(|e| invalid(file, "", "", &e.to_string()))?;
+        let fingerprint = format!(
+            "{:016x}",
+            crate::model::fnv1a(&[
+                env!("CARGO_PKG_VERSION"),
+                &spec_text,
+                &base.model.text,
+                &base.geometry.text,
+                &base.muscles.text,
+                &base.pattern.text,
+            ])
+        );
+        Ok(Self {
+            spec,
+            base,
+            runs,
+            fingerprint,
+        })
+    }
+
+    /// The header of the results file.
+    pub fn header(&self) -> String {
+        format!("{},{PLAN_COLUMN}", self.spec.header())
+    }
+
+    /// Runs run `index` and formats its row (no newline).
+    pub fn row(&self, index: usize) -> String {
+        let mut row = run_point(&self.spec, &self.base, index, &self.runs[index]);
+        row.push(',');
+        row.push_str(&self.fingerprint);
+        row
+    }
+
+    /// Checks one line of a results file: the run index it is a valid row
+    /// of, or why it is not one. `shard`: `(i, n)`, rows must have
+    /// `index % n == i`. A row of another plan is `Err(Ok(fingerprint))`.
+    fn check_row(
+        &self,
+        line: &str,
+        shard: (usize, usize),
+    ) -> Result<usize, Result<String, String>> {
+        let fields: Vec<&str> = line.split(',').collect();
+        let np = self.spec.parameters.len();
+        let expected = 1 + np + METRICS.len() + 1;
+        if fields.len() != expected {
+            return Err(Err(format!("{} fields, expected {expected}", fields.len())));
+        }
+        let plan = fields[expected - 1];
+        if plan != self.fingerprint {
+            if plan.len() == 16 && plan.bytes().all(|b| b.is_ascii_hexdigit()) {
+                return Err(Ok(plan.to_owned()));
+            }
+            return Err(Err(format!("`{plan}` is not a plan fingerprint")));
+        }
+        let index: usize = fields[0]
+            .parse()
+            .map_err(|_| Err(format!("`{}` is not a run index", fields[0])))?;
+        if index >= self.runs.len() {
+            return Err(Err(format!(
+                "run index {index} is out of range (the plan has {} runs)",
+                self.runs.len()
+            )));
+        }
+        if index % shard.1 != shard.0 {
+            return Err(Err(format!(
+                "run {index} does not belong to shard {}/{}",
+                shard.0, shard.1
+            )));
+        }
+        for (k, v) in self.runs[index].iter().enumerate() {
+            if fields[1 + k] != format!("{v:?}") {
+                return Err(Err(format!(
+                    "{} = {} is not the plan's value {v:?} for run {index}",
+                    self.spec.parameters[k].path,
+                    fields[1 + k]
+                )));
+            }
+        }
+        let metric =
+            |name: &str| fields[1 + np + METRICS.iter().position(|m| *m == name).unwrap_or(0)];
+        if !matches!(metric("complete"), "true" | "false") {
+            return Err(Err(format!(
+                "complete = `{}` is not true or false",
+                metric("complete")
+            )));
+        }
+        for name in ["cycles", "steps", "rhs_evals"] {
+            if metric(name).parse::<u64>().is_err() && !metric(name).is_empty() {
+                return Err(Err(format!("{name} = `{}` is not a count", metric(name))));
+            }
+        }
+        for name in [
+            "forward_excursion",
+            "gap_open",
+            "gap_closed",
+            "closure_phase",
+            "forward_while_closed",
+        ] {
+            let v = metric(name);
+            if !v.is_empty() && !v.parse::<f64>().is_ok_and(f64::is_finite) {
+                return Err(Err(format!("{name} = `{v}` is not a finite number")));
+            }
+        }
+        Ok(index)
+    }
+
+    /// Reads a results file's text (named `file`) for shard `(i, n)`
+    /// (`(0, 1)`: the whole sweep). Refuses a file with another header or
+    /// rows of another plan; collects every other bad row; never changes
+    /// the file (the caller decides what to write).
+    pub fn check_results(
+        &self,
+        file: &str,
+        text: &str,
+        shard: (usize, usize),
+    ) -> Result<CheckedResults, ModelError> {
+        let mut out = CheckedResults::default();
+        let complete_len = text.rfind('\n').map_or(0, |i| i + 1);
+        out.partial_tail = complete_len < text.len();
+        let mut lines = text[..complete_len].lines().enumerate();
+        let header = self.header();
+        match lines.next() {
+            None => return Ok(out),
+            Some((_, h)) if h == header => out.had_header = true,
+            Some((_, h)) => {
+                return Err(invalid(
+                    file,
+                    "header",
+                    h,
+                    &format!(
+                        "is not this sweep's header `{header}` (another sweep's results, or a file of an older version)"
+                    ),
+                ));
+            }
+        }
+        let mut seen: std::collections::BTreeMap<usize, usize> = std::collections::BTreeMap::new();
+        for (k, line) in lines {
+            let line_no = k + 1;
+            match self.check_row(line, shard) {
+                Ok(index) => match out.rows.get(&index) {
+                    Some(prev) if prev == line => {}
+                    Some(_) => {
+                        out.invalid.push((
+                            line_no,
+                            format!(
+                                "run {index} appears again with other values (first on line {})",
+                                seen.get(&index).copied().unwrap_or(0)
+                            ),
+                        ));
+                        out.rows.remove(&index);
+                    }
+                    None => {
+                        seen.insert(index, line_no);
+                        out.rows.insert(index, line.to_owned());
+                    }
+                },
+                Err(Ok(other)) => {
+                    return Err(invalid(
+                        &format!("{file}:{line_no}"),
+                        PLAN_COLUMN,
+                        other,
+                        &format!(
+                            "this row was written by another sweep plan than this one ({}): the sweep file, \
+                             the model files or the program version changed since; move the file away or \
+                             write to another --out",
+                            self.fingerprint
+                        ),
+                    ));
+                }
+                Err(Err(reason)) => out.invalid.push((line_no, reason)),
+            }
+        }
+        Ok(out)
+    }
+
+    /// The runs of shard `(i, n)`.
+    pub fn shard_runs(&self, shard: (usize, usize)) -> impl Iterator<Item = usize> + '_ {
+        (0..self.runs.len()).filter(move |i| i % shard.1 == shard.0)
+    }
+}
+
+impl SweepSpec {
+    /// The number of runs, computed without building them (a float, so that
+    /// an absurd design is counted, not overflowed).
+    pub fn run_count(&self) -> f64 {
+        match self.design {
+            Design::Grid => self
+                .parameters
+                .iter()
+                .map(|p| match (&p.values, p.steps) {
+                    (Some(v), _) => v.len() as f64,
+                    (None, Some(n)) => n as f64,
+                    _ => 0.0,
+                })
+                .product(),
+            Design::Lhs => self.samples.unwrap_or(0) as f64,
+        }
+    }
 }

@@ -1,0 +1,206 @@
+//! Limits on the work a command may start, checked before any work: a typo
+//! (`--duration 1e12`, `output_step = 1e-7`, a spike at t = 1e9 s) must be
+//! refused with the estimate in the message, not run until the disk or the
+//! memory is full. Every limit has a documented default (docs/guarantees.md)
+//! and a command-line flag to raise it.
+
+use crate::ModelError;
+use crate::model::{IntegratorKind, MillModel, Observation};
+use serde::Serialize;
+
+/// The limits in force. Defaults: [`Limits::default`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Limits {
+    /// Longest simulated time of one run, s (`--max-duration`).
+    pub max_duration: f64,
+    /// Most integration steps of one fixed-step run (`--max-steps`); the
+    /// adaptive methods stop at this budget instead.
+    pub max_steps: u64,
+    /// Most bytes of trajectory (or results) one command may write (`--max-output`).
+    pub max_output_bytes: u64,
+    /// Most spikes of one motor input, read or generated (`--max-spikes`).
+    pub max_spikes: u64,
+    /// Most runs of one sweep (`--max-runs`).
+    pub max_runs: u64,
+}
+
+impl Default for Limits {
+    /// A day of simulated time; 10^9 steps (10^6 s at 1 ms, about half an
+    /// hour of computing); 2 GB of output (about six simulated hours of the
+    /// default trajectory); 5 million spikes (a two-hour recording of every
+    /// gastric cell at 50 Hz is 4 million); a million sweep runs.
+    fn default() -> Self {
+        Self {
+            max_duration: 86_400.0,
+            max_steps: 1_000_000_000,
+            max_output_bytes: 2_000_000_000,
+            max_spikes: 5_000_000,
+            max_runs: 1_000_000,
+        }
+    }
+}
+
+/// What a run would cost, estimated before it starts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RunEstimate {
+    /// Simulated time, s.
+    pub duration: f64,
+    /// Integration steps (fixed-step methods; adaptive: `None`, bounded by the budget).
+    pub steps: Option<u64>,
+    /// Trajectory rows.
+    pub rows: u64,
+    /// Trajectory bytes (rows times the width of a typical row).
+    pub bytes: u64,
+}
+
+/// A quantity in bytes, for messages: "7.3 GB".
+pub fn human_bytes(b: f64) -> String {
+    const UNITS: [&str; 5] = ["B", "kB", "MB", "GB", "TB"];
+    let mut v = b;
+    let mut u = 0;
+    while v >= 1000.0 && u + 1 < UNITS.len() {
+        v /= 1000.0;
+        u += 1;
+    }
+    if u == 0 {
+        format!("{v:.0} {}", UNITS[u])
+    } else {
+        format!("{v:.1} {}", UNITS[u])
+    }
+}
+
+fn refuse(what: &str, rule: String) -> ModelError {
+    ModelError::Limit {
+        what: what.to_owned(),
+        rule,
+    }
+}
+
+impl Limits {
+    /// Checks a run of `duration` seconds of `model` that writes its
+    /// trajectory when `writes_trajectory`; the estimate, or an error that
+    /// gives it and says which flag or setting changes the outcome.
+    pub fn check_run(
+        &self,
+        model: &MillModel,
+        duration: f64,
+        writes_trajectory: bool,
+    ) -> Result<RunEstimate, ModelError> {
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(refuse(
+                "duration",
+                format!(
+                    "the simulated time must be a finite number of seconds > 0, not {duration}"
+                ),
+            ));
+        }
+        if duration > self.max_duration {
+            return Err(refuse(
+                "duration",
+                format!(
+                    "this run would simulate {duration} s, more than the limit of {} s; \
+                     raise --max-duration if that is meant",
+                    self.max_duration
+                ),
+            ));
+        }
+        let solver = model.solver();
+        let fixed = match solver.integrator {
+            IntegratorKind::Rk4 => true,
+            IntegratorKind::Adaptive | IntegratorKind::Rosenbrock => false,
+        };
+        let steps = fixed.then(|| (duration / solver.dt).ceil());
+        if let Some(s) = steps {
+            if s > self.max_steps as f64 {
+                return Err(refuse(
+                    "steps",
+                    format!(
+                        "this run would take {s:.3e} steps of {} s, more than the limit of {:.3e}; \
+                         raise --max-steps or choose a longer dt",
+                        solver.dt, self.max_steps as f64
+                    ),
+                ));
+            }
+        }
+        let rows = (duration / solver.output_step).floor() + 2.0;
+        let bytes = rows * row_bytes(model) as f64;
+        if writes_trajectory && bytes > self.max_output_bytes as f64 {
+            return Err(refuse(
+                "output",
+                format!(
+                    "this run would write {} of trajectory ({rows:.3e} rows every {} s); \
+                     raise --max-output or coarsen output_step (--output-step)",
+                    human_bytes(bytes),
+                    solver.output_step
+                ),
+            ));
+        }
+        if rows > 1e12 {
+            return Err(refuse(
+                "output",
+                format!("this run would have {rows:.3e} output times; coarsen output_step"),
+            ));
+        }
+        Ok(RunEstimate {
+            duration,
+            steps: steps.map(|s| s as u64),
+            rows: rows as u64,
+            bytes: bytes as u64,
+        })
+    }
+
+    /// Checks a number of spikes (`what`: where they come from).
+    pub fn check_spikes(&self, what: &str, spikes: f64) -> Result<(), ModelError> {
+        if spikes > self.max_spikes as f64 {
+            return Err(refuse(
+                "spikes",
+                format!(
+                    "{what} has {spikes:.3e} spikes (about {} in memory), more than the limit of {:.3e}; \
+                     raise --max-spikes if that is meant",
+                    human_bytes(spikes * 16.0),
+                    self.max_spikes as f64
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Checks a sweep of `runs` runs of `duration` seconds each, whose
+    /// results rows are about `row_bytes` wide.
+    pub fn check_sweep(&self, runs: f64, duration: f64, row_bytes: f64) -> Result<(), ModelError> {
+        if runs > self.max_runs as f64 {
+            return Err(refuse(
+                "runs",
+                format!(
+                    "this sweep has {runs:.3e} runs ({:.3e} simulated s, about {} of results), \
+                     more than the limit of {:.3e} runs; raise --max-runs or shrink the design",
+                    runs * duration,
+                    human_bytes(runs * row_bytes),
+                    self.max_runs as f64
+                ),
+            ));
+        }
+        let bytes = runs * row_bytes;
+        if bytes > self.max_output_bytes as f64 {
+            return Err(refuse(
+                "output",
+                format!(
+                    "this sweep would write {} of results; raise --max-output",
+                    human_bytes(bytes)
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The width of a trajectory row at rest, plus a margin for longer numbers.
+fn row_bytes(model: &MillModel) -> usize {
+    let mut row = String::new();
+    let y = model.rest_state().unwrap_or_default();
+    model
+        .observe(0.123_456_789, &y, &[0.5; 7])
+        .write_row(&mut row);
+    let header = Observation::header();
+    (row.len() + 1).max(header.len()) + row.len() / 5
+}
