@@ -2,7 +2,7 @@
 //! model to isometric gm1 tension traces, then scale it to every muscle.
 
 use crate::output::{AtomicDir, read_text};
-use anyhow::Result;
+use anyhow::{Result, bail};
 use gastric_mill::config::parse_toml;
 use gastric_mill::fit::{FitConfig, FitReport, Gm1Fit, load_data};
 use gastric_mill::geometry::{load_geometry, shipped_file};
@@ -26,6 +26,10 @@ pub struct Args {
     /// Output folder.
     #[arg(long, default_value = "out/fit-gm1")]
     out: PathBuf,
+    /// Write the output, parameter files included, even if the fit did not
+    /// converge or left parameters undetermined (they are marked so).
+    #[arg(long)]
+    accept_problems: bool,
 }
 
 pub fn run(args: &Args) -> Result<()> {
@@ -47,6 +51,7 @@ pub fn run(args: &Args) -> Result<()> {
     })?;
     let cfg_name = args.config.display().to_string();
     let cfg: FitConfig = parse_toml(&cfg_name, &read_text(&args.config)?)?;
+    cfg.validate(&cfg_name)?;
     let show = std::io::stderr().is_terminal();
     let report = gastric_mill::fit::fit(&traces, &cfg, |s, it, cost| {
         if show {
@@ -74,13 +79,28 @@ pub fn run(args: &Args) -> Result<()> {
     let table: BTreeMap<String, ScaleEntry> = parse_toml(&table_src.name, &table_src.text)?;
     let muscles = scaled_muscles(&skel, &report.params.muscle, &table, &table_src.name)?;
 
-    let dir = AtomicDir::new(&args.out)?;
-    let text = render_report(
+    let mut text = render_report(
         &report,
         &manifest.description,
         manifest.synthetic,
         started.elapsed().as_secs_f64(),
     );
+    let problems = report.problems();
+    if !problems.is_empty() {
+        let list = problems.join("\n  ");
+        if !args.accept_problems {
+            print!("{text}");
+            bail!(
+                "this fit is not usable, so nothing was written to {} (a previous fit there is kept):\n  {list}\n\
+                 (--accept-problems writes it anyway, marked)",
+                args.out.display()
+            );
+        }
+        text.push_str(&format!(
+            "\nNOT USABLE AS IS (written on --accept-problems):\n  {list}\n"
+        ));
+    }
+    let dir = AtomicDir::new(&args.out)?;
     dir.write("report.txt", text.as_bytes())?;
     dir.write(
         "fit.json",
@@ -90,8 +110,13 @@ pub fn run(args: &Args) -> Result<()> {
         "fit.svg",
         figures::fit_traces(&traces, &curves, &baselines).as_bytes(),
     )?;
+    let mark = if problems.is_empty() {
+        String::new()
+    } else {
+        format!("# WARNING: NOT USABLE AS IS: {}\n", problems.join("; "))
+    };
     let gm1 = format!(
-        "# gm1 parameter set FITTED by `cargo xtask fit-gm1` to {} ({}).\n# Fixed (priors): {}. Units: mm, mN, s.\n{}",
+        "{mark}# gm1 parameter set FITTED by `cargo xtask fit-gm1` to {} ({}).\n# Fixed (priors): {}. Units: mm, mN, s.\n{}",
         args.data.display(),
         if manifest.synthetic {
             "SYNTHETIC data"

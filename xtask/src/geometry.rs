@@ -15,11 +15,35 @@ pub struct Args {
     /// Configuration Theta (10 comma-separated values: y0, z0 in mm, then
     /// theta1, theta2, theta3, theta4, phi4, psi4, theta5, phi5 in rad)
     /// [default: the rest configuration].
-    #[arg(long, value_delimiter = ',', num_args = 10, allow_hyphen_values = true)]
-    theta: Option<Vec<f64>>,
+    #[arg(long, allow_hyphen_values = true)]
+    theta: Option<String>,
     /// Output SVG [default: out/geometry.svg].
     #[arg(long, default_value = "out/geometry.svg")]
     out: PathBuf,
+}
+
+/// `--theta`: ten numbers separated by commas and/or spaces, in the order of
+/// [`idx::NAMES`].
+fn parse_theta(text: &str) -> Result<Config> {
+    let parts: Vec<&str> = text
+        .split(|c: char| c == ',' || c.is_whitespace())
+        .filter(|p| !p.is_empty())
+        .collect();
+    if parts.len() != 10 {
+        bail!(
+            "--theta needs 10 values ({}), {} given in `{text}`",
+            idx::NAMES.join(", "),
+            parts.len()
+        );
+    }
+    let mut v = [0.0; 10];
+    for (k, p) in parts.iter().enumerate() {
+        v[k] = match p.parse::<f64>() {
+            Ok(x) if x.is_finite() => x,
+            _ => bail!("--theta: {} = `{p}` is not a finite number", idx::NAMES[k]),
+        };
+    }
+    Ok(Config::from_column_slice(&v))
 }
 
 pub fn run(args: &Args) -> Result<()> {
@@ -33,8 +57,7 @@ pub fn run(args: &Args) -> Result<()> {
     let skel = load_geometry(&file, &text)?;
     let q = match &args.theta {
         None => *skel.rest(),
-        Some(v) if v.len() == 10 && v.iter().all(|x| x.is_finite()) => Config::from_column_slice(v),
-        Some(v) => bail!("--theta needs 10 finite values ({} given)", v.len()),
+        Some(text) => parse_theta(text)?,
     };
     let title = if args.theta.is_some() {
         let parts: Vec<String> = idx::NAMES

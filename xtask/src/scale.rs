@@ -30,6 +30,13 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<()> {
     let gm1_file = args.gm1.display().to_string();
     let gm1: HillParams = parse_toml(&gm1_file, &read_text(&args.gm1)?)?;
+    // A set that is not a valid muscle (f_max < 0, ...) must not be scaled
+    // into a muscles file.
+    gm1.build()
+        .map_err(|source| gastric_mill::ModelError::Muscle {
+            file: gm1_file.clone(),
+            source,
+        })?;
     let table_file = args.table.display().to_string();
     let table: BTreeMap<String, ScaleEntry> = parse_toml(&table_file, &read_text(&args.table)?)?;
     let skel = load_geometry(

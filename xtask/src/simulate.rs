@@ -1,10 +1,12 @@
 //! `cargo xtask simulate`: from a motor pattern to the chewing it produces.
 
-use crate::output::{AtomicDir, read_text};
+use crate::limits::LimitArgs;
+use crate::output::{AtomicDir, OutLock, read_text};
 use anyhow::{Context, Result, bail};
 use gastric_mill::closed_loop::{run_loop, run_loop_multirate};
-use gastric_mill::config::parse_toml;
+use gastric_mill::config::{check_name, parse_toml};
 use gastric_mill::geometry::{shipped_model, shipped_pattern};
+use gastric_mill::limits::Limits;
 use gastric_mill::model::{IntegratorKind, MillModel, Observation, Source, fnv1a};
 use gastric_mill::pattern::{BurstPattern, detect_cycles, drives};
 use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run};
@@ -71,6 +73,8 @@ pub struct Args {
     /// interval); slower, the reference (docs/network.md).
     #[arg(long, requires = "network")]
     monolithic: bool,
+    #[command(flatten)]
+    limits: LimitArgs,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -163,7 +167,7 @@ fn load_model(args: &Args) -> Result<MillModel> {
     Ok(model.with_solver(solver))
 }
 
-fn load_pattern(spec: &str, duration: Option<f64>) -> Result<Input> {
+fn load_pattern(spec: &str, duration: Option<f64>, limits: &Limits) -> Result<Input> {
     let src = match shipped_pattern(spec) {
         Some(s) if !Path::new(spec).exists() => s,
         _ => Source {
@@ -174,6 +178,10 @@ fn load_pattern(spec: &str, duration: Option<f64>) -> Result<Input> {
     let pattern: BurstPattern = parse_toml(&src.name, &src.text)?;
     pattern.validate(&src.name)?;
     let duration = duration.unwrap_or(5.0 * pattern.period);
+    check_duration(duration, limits, &format!("5 periods of {}", src.name))?;
+    // Before generating anything: a period of 1e-9 s or a duration of 1e12 s
+    // must not fill the memory with spikes.
+    pattern.check_limits(&src.name, duration, limits)?;
     Ok(Input {
         name: pattern.name.clone(),
         source_name: src.name.clone(),
@@ -186,14 +194,53 @@ fn load_pattern(spec: &str, duration: Option<f64>) -> Result<Input> {
     })
 }
 
-fn load_spikes(path: &Path, duration: Option<f64>) -> Result<Input> {
+/// The simulated time must be finite, positive and within the limit; the
+/// message says where the default came from (`default_from`).
+fn check_duration(duration: f64, limits: &Limits, default_from: &str) -> Result<()> {
+    if !(duration.is_finite() && duration > 0.0) {
+        bail!("--duration must be a finite number of seconds > 0, not {duration}");
+    }
+    if duration > limits.max_duration {
+        bail!(
+            "refused before starting (duration): this run would simulate {duration} s \
+             (--duration, or by default {default_from}), more than the limit of {} s; \
+             give a shorter --duration or raise --max-duration",
+            limits.max_duration
+        );
+    }
+    Ok(())
+}
+
+/// Bytes per spike row that a spike file can hold at least ("GM,0.1\n").
+const MIN_SPIKE_ROW_BYTES: u64 = 6;
+
+fn load_spikes(path: &Path, duration: Option<f64>, limits: &Limits) -> Result<Input> {
     let name = path.display().to_string();
+    // Refuse a file too large to be within the spike limit before reading it.
+    if let Ok(meta) = std::fs::metadata(path) {
+        limits.check_spikes(
+            &format!("{name} ({} bytes)", meta.len()),
+            (meta.len() / MIN_SPIKE_ROW_BYTES) as f64 / 4.0,
+        )?;
+    }
     let text = read_text(path)?;
+    limits.check_spikes(&name, text.lines().count().saturating_sub(1) as f64)?;
     let table = spikes::parse_csv(&name, &text)?;
-    let duration = duration.unwrap_or(table.last_time().unwrap_or(0.0) + 2.0);
     let stem = path
         .file_stem()
         .map_or("spikes".into(), |s| s.to_string_lossy().into_owned());
+    check_name(
+        &name,
+        "(the file name, which names the output folder)",
+        &stem,
+    )?;
+    let last = table.last_time().unwrap_or(0.0);
+    let duration = duration.unwrap_or(last + 2.0);
+    check_duration(
+        duration,
+        limits,
+        &format!("the last spike of {name} (t = {last} s) + 2 s"),
+    )?;
     Ok(Input {
         name: stem,
         source_name: name,
@@ -206,7 +253,18 @@ fn load_spikes(path: &Path, duration: Option<f64>) -> Result<Input> {
     })
 }
 
+/// A motor input given as `--pattern`, `--compare` or a preset: a spike CSV
+/// (by its `.csv` extension) or a burst pattern (file or preset).
+fn load_input(spec: &str, duration: Option<f64>, limits: &Limits) -> Result<Input> {
+    if spec.to_ascii_lowercase().ends_with(".csv") {
+        load_spikes(Path::new(spec), duration, limits)
+    } else {
+        load_pattern(spec, duration, limits)
+    }
+}
+
 pub fn run_cmd(args: &Args) -> Result<()> {
+    let limits = args.limits.limits();
     let model = load_model(args)?;
     let mut inputs = Vec::new();
     if let Some(path) = &args.network {
@@ -218,10 +276,12 @@ pub fn run_cmd(args: &Args) -> Result<()> {
         gastric_mill::closed_loop::LoopSystem::new(&model, &net, true)
             .with_context(|| name.clone())?;
         let duration = args.duration.unwrap_or(60.0);
+        check_duration(duration, &limits, "60 s for a network")?;
         let suffix = args
             .modulator
             .as_deref()
             .map_or(String::new(), |m| format!("-{m}"));
+        check_name("--modulator", "modulator", &format!("network{suffix}"))?;
         for closed in [false, true] {
             if (closed && args.open_loop) || (!closed && args.closed_loop) {
                 continue;
@@ -253,28 +313,52 @@ pub fn run_cmd(args: &Args) -> Result<()> {
         return finish(&model, &inputs, args);
     }
     match (&args.pattern, &args.spikes) {
-        (Some(p), _) => inputs.push(load_pattern(p, args.duration)?),
-        (None, Some(s)) => inputs.push(load_spikes(s, args.duration)?),
+        (Some(p), _) => inputs.push(load_input(p, args.duration, &limits)?),
+        (None, Some(s)) => inputs.push(load_spikes(s, args.duration, &limits)?),
         (None, None) => {
-            inputs.push(load_pattern("spontaneous", args.duration)?);
+            inputs.push(load_pattern("spontaneous", args.duration, &limits)?);
             if args.compare.is_none() {
-                inputs.push(load_pattern("proctolin", args.duration)?);
+                inputs.push(load_pattern("proctolin", args.duration, &limits)?);
             }
         }
     }
     if let Some(c) = &args.compare {
-        inputs.push(load_pattern(c, args.duration)?);
+        inputs.push(load_input(c, args.duration, &limits)?);
     }
     finish(&model, &inputs, args)
 }
 
 /// Runs every input, writes the comparison of the first two and the summary.
+/// Every limit is checked, and the output folder locked, before the first run.
 fn finish(model: &MillModel, inputs: &[Input], args: &Args) -> Result<()> {
-    let model = model.clone();
+    let limits = args.limits.limits();
+    let mut names = std::collections::BTreeSet::new();
+    let mut bytes = 0u64;
+    for input in inputs {
+        let est = limits.check_run(model, input.duration, true)?;
+        bytes += est.bytes;
+        if !names.insert(input.name.as_str()) {
+            bail!(
+                "two inputs are both named `{}` and would write the same folder {}; \
+                 rename one (its `name`, or the file)",
+                input.name,
+                args.out.join(&input.name).display()
+            );
+        }
+    }
+    if bytes > limits.max_output_bytes {
+        bail!(
+            "refused before starting (output): these runs would write {} of trajectory together; \
+             raise --max-output or coarsen --output-step",
+            gastric_mill::limits::human_bytes(bytes as f64)
+        );
+    }
+    let model = model.clone().with_step_budget(limits.max_steps);
+    let _lock = OutLock::folder(&args.out)?;
     let mut results = Vec::new();
     let mut failed = None;
     for input in inputs {
-        match simulate_one(&model, input, args) {
+        match simulate_one(&model, input, args, &limits) {
             Ok(outcome) => {
                 if let Some(d) = &outcome.divergence {
                     failed.get_or_insert(format!(
@@ -303,7 +387,12 @@ fn finish(model: &MillModel, inputs: &[Input], args: &Args) -> Result<()> {
     Ok(())
 }
 
-fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutcome> {
+fn simulate_one(
+    model: &MillModel,
+    input: &Input,
+    args: &Args,
+    limits: &Limits,
+) -> Result<RunOutcome> {
     let dir = AtomicDir::new(&args.out.join(&input.name))?;
     let csv_path = dir.path().join("trajectory.csv");
     let file = std::fs::File::create(&csv_path)
@@ -350,6 +439,13 @@ fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutc
     };
     let (outcome, figure, spikes_csv) = match &input.drive {
         DriveSource::Spikes { table, cycles } => {
+            let count: usize = table
+                .neurons
+                .values()
+                .flat_map(|c| c.values())
+                .map(|t| t.len())
+                .sum();
+            limits.check_spikes(&input.source_name, count as f64)?;
             let drives = drives(table, model.drive_params(), &input.source_name)?;
             let outcome = run(model, &drives, cycles.clone(), &opts, sink, progress)?;
             let fig = figures::figure5(&input.name, table, &outcome.trace);
@@ -431,12 +527,12 @@ fn print_summary(results: &[(&Input, RunOutcome)]) {
     );
     for (input, o) in results {
         let s = &o.summary;
-        let class = if s.cut_and_grind >= s.squeeze.max(s.other) {
-            "cut&grind"
-        } else if s.squeeze >= s.other {
-            "squeeze"
-        } else {
-            "other"
+        let Some(class) = s.class() else {
+            println!(
+                "{:<24} {:>6} {:>10} {:>9} {:>9} {:>9} {:>11} {:>8} {:>10}",
+                input.name, 0, "-", "-", "-", "-", "-", "-", "none"
+            );
+            continue;
         };
         println!(
             "{:<24} {:>6} {:>10.3} {:>9.3} {:>9.3} {:>9.3} {:>11.3} {:>8.4} {:>10}",
@@ -451,5 +547,6 @@ fn print_summary(results: &[(&Input, RunOutcome)]) {
             class
         );
     }
-    println!("(means over the steady cycles: all but the first; classes per docs/simulate.md)");
+    println!("(means over the steady cycles: all but the first; classes per docs/simulate.md;");
+    println!(" a run with no steady cycle has no metrics: `-`, class `none`)");
 }

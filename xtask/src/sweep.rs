@@ -1,13 +1,18 @@
 //! `cargo xtask sweep <sweep.toml> [--out DIR] [--resume] [--shard I/N] [--threads N]`,
-//! `cargo xtask sweep merge <shard.csv>... --out FILE`,
+//! `cargo xtask sweep merge <shard.csv>... (--sweep F | --expect N) --out FILE [--allow-partial]`,
+//! `cargo xtask sweep status <sweep.toml> [--out DIR]`,
 //! `cargo xtask sensitivity <sweep.toml> [--out DIR]`.
 
-use crate::output::{read_text, write_atomic};
+use crate::limits::LimitArgs;
+use crate::output::{OutLock, read_text, write_atomic};
 use anyhow::{Context, Result, bail};
 use gastric_mill::config::parse_toml;
 use gastric_mill::geometry::shipped_pattern;
+use gastric_mill::limits::Limits;
 use gastric_mill::model::Source;
-use gastric_mill::sweep::{BaseConfigs, SENSITIVITY_METRICS, SweepSpec, run_point, sensitivity};
+use gastric_mill::sweep::{
+    BaseConfigs, CheckedResults, PLAN_COLUMN, Plan, SENSITIVITY_METRICS, SweepSpec, sensitivity,
+};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::fs::OpenOptions;
@@ -17,13 +22,14 @@ use std::time::Instant;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The sweep TOML, or `merge` followed by shard result files.
+    /// The sweep TOML; or `merge` followed by result files; or `status` and the sweep TOML.
     #[arg(required = true, num_args = 1..)]
     inputs: Vec<PathBuf>,
-    /// Output folder (sweep) or file (merge).
+    /// Output folder (sweep, status) or file (merge).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Run only the runs missing from an existing results file.
+    /// Run only the runs missing from an existing results file (its rows are
+    /// checked against the plan; invalid ones are rerun).
     #[arg(long)]
     resume: bool,
     /// Run the deterministic slice I of N (runs with index % N == I).
@@ -32,13 +38,25 @@ pub struct Args {
     /// Worker threads [default: all cores].
     #[arg(long)]
     threads: Option<usize>,
+    /// merge: the sweep file the results belong to (checks the plan and
+    /// knows which runs make it complete).
+    #[arg(long)]
+    sweep: Option<PathBuf>,
+    /// merge without the sweep file: the number of runs that make it complete.
+    #[arg(long, conflicts_with = "sweep")]
+    expect: Option<usize>,
+    /// merge: write what exists even if runs are missing (they are named).
+    #[arg(long)]
+    allow_partial: bool,
+    #[command(flatten)]
+    limits: LimitArgs,
 }
 
 #[derive(clap::Args)]
 pub struct SensitivityArgs {
     /// The sweep TOML (its parameters, at the base configs' values).
     sweep: PathBuf,
-    /// Relative step of the central differences.
+    /// Relative step of the central differences, in (0, 0.5].
     #[arg(long, default_value_t = 0.01)]
     step: f64,
     /// Output folder.
@@ -63,72 +81,93 @@ fn load(sweep: &Path) -> Result<(SweepSpec, BaseConfigs)> {
     Ok((spec, BaseConfigs::shipped(pattern)?))
 }
 
+fn load_plan(sweep: &Path, limits: &Limits) -> Result<Plan> {
+    let (spec, base) = load(sweep)?;
+    Ok(Plan::new(&sweep.display().to_string(), spec, base, limits)?)
+}
+
 fn parse_shard(s: &str) -> Result<(usize, usize)> {
-    let (i, n) = s.split_once('/').context("--shard takes I/N, e.g. 0/4")?;
-    let (i, n): (usize, usize) = (i.trim().parse()?, n.trim().parse()?);
+    let rule = || {
+        format!(
+            "--shard takes I/N with whole numbers 0 <= I < N (e.g. 0/4 for the first of four), not `{s}`"
+        )
+    };
+    let (i, n) = s.split_once('/').with_context(rule)?;
+    let (Ok(i), Ok(n)) = (i.trim().parse::<usize>(), n.trim().parse::<usize>()) else {
+        bail!(rule());
+    };
     if n == 0 || i >= n {
-        bail!("--shard {s}: need 0 <= I < N");
+        bail!(rule());
     }
     Ok((i, n))
 }
 
-/// Complete rows of an existing results file by run index; a trailing partial
-/// line (a run killed while writing) is dropped and the file truncated to it.
-fn existing_rows(path: &Path, header: &str) -> Result<BTreeMap<usize, String>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let complete_len = text.rfind('\n').map_or(0, |i| i + 1);
-    if complete_len < text.len() {
-        let f = OpenOptions::new().write(true).open(path)?;
-        f.set_len(complete_len as u64)?;
+/// The results file of a sweep (or of one shard) in `dir`.
+fn results_file(dir: &Path, name: &str, (i, n): (usize, usize)) -> PathBuf {
+    if n > 1 {
+        dir.join(format!("{name}.shard-{i}-of-{n}.csv"))
+    } else {
+        dir.join(format!("{name}.csv"))
     }
-    let mut lines = text[..complete_len].lines();
-    match lines.next() {
-        Some(h) if h == header => {}
-        Some(h) => bail!(
-            "{}: its header `{h}` is not this sweep's `{header}`",
-            path.display()
-        ),
-        None => return Ok(BTreeMap::new()),
+}
+
+/// Reads and checks an existing results file (read only).
+fn read_checked(plan: &Plan, path: &Path, shard: (usize, usize)) -> Result<CheckedResults> {
+    let text = read_text(path)?;
+    Ok(plan.check_results(&path.display().to_string(), &text, shard)?)
+}
+
+/// The text of a results file: the header and `rows` in run order.
+fn results_text(header: &str, rows: &BTreeMap<usize, String>) -> String {
+    let mut text = format!("{header}\n");
+    for row in rows.values() {
+        text.push_str(row);
+        text.push('\n');
     }
-    let mut rows = BTreeMap::new();
-    for (k, line) in lines.enumerate() {
-        let idx: usize = line
-            .split(',')
-            .next()
-            .and_then(|v| v.parse().ok())
-            .with_context(|| format!("{}:{}: no run index", path.display(), k + 2))?;
-        rows.insert(idx, line.to_owned());
+    text
+}
+
+fn describe_invalid(c: &CheckedResults) -> String {
+    let mut parts: Vec<String> = c
+        .invalid
+        .iter()
+        .take(5)
+        .map(|(line, why)| format!("line {line}: {why}"))
+        .collect();
+    if c.invalid.len() > 5 {
+        parts.push(format!("and {} more", c.invalid.len() - 5));
     }
-    Ok(rows)
+    parts.join("; ")
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    if args.inputs[0].as_os_str() == "merge" {
-        return merge(&args.inputs[1..], args.out.as_deref());
+    match args.inputs[0].as_os_str().to_str() {
+        Some("merge") => return merge(args),
+        Some("status") => return status(args),
+        _ => {}
     }
     if args.inputs.len() != 1 {
-        bail!("give one sweep file (or `merge` and shard files)");
+        bail!("give one sweep file (or `merge` and result files, or `status` and a sweep file)");
     }
-    let (spec, base) = load(&args.inputs[0])?;
-    let runs = spec.runs();
-    let header = spec.header();
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out/sweeps"));
-    std::fs::create_dir_all(&dir)?;
-    let (shard_i, shard_n) = args
+    let shard = args
         .shard
         .as_deref()
         .map(parse_shard)
         .transpose()?
         .unwrap_or((0, 1));
-    let file = if shard_n > 1 {
-        dir.join(format!("{}.shard-{shard_i}-of-{shard_n}.csv", spec.name))
-    } else {
-        dir.join(format!("{}.csv", spec.name))
-    };
+    let limits = args.limits.limits();
+    let plan = load_plan(&args.inputs[0], &limits)?;
+    let header = plan.header();
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out/sweeps"));
+    let file = results_file(&dir, &plan.spec.name, shard);
+    let file_name = file
+        .file_name()
+        .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+    // One writer per results file (shards of one sweep may share a folder).
+    let _lock = OutLock::acquire(&dir, &file_name)?;
     let done = if file.exists() {
         if !args.resume {
             bail!(
@@ -136,18 +175,41 @@ pub fn run(args: &Args) -> Result<()> {
                 file.display()
             );
         }
-        existing_rows(&file, &header)?
+        let checked = read_checked(&plan, &file, shard)?;
+        if !checked.invalid.is_empty() || checked.partial_tail {
+            eprintln!(
+                "resume: {} valid rows kept; {} invalid rows dropped and rerun{}{}",
+                checked.rows.len(),
+                checked.invalid.len(),
+                if checked.invalid.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", describe_invalid(&checked))
+                },
+                if checked.partial_tail {
+                    "; an unfinished last line dropped"
+                } else {
+                    ""
+                }
+            );
+        }
+        // Start from the valid rows only, written whole (the old file is
+        // replaced atomically: valid rows are never lost).
+        write_atomic(&file, results_text(&header, &checked.rows).as_bytes())?;
+        checked.rows
     } else {
-        std::fs::write(&file, format!("{header}\n"))?;
+        write_atomic(&file, format!("{header}\n").as_bytes())?;
         BTreeMap::new()
     };
-    let pending: Vec<(usize, &Vec<f64>)> = runs
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| i % shard_n == shard_i && !done.contains_key(i))
+    let pending: Vec<usize> = plan
+        .shard_runs(shard)
+        .filter(|i| !done.contains_key(i))
         .collect();
     let total = pending.len();
-    let mut out = OpenOptions::new().append(true).open(&file)?;
+    let mut out = OpenOptions::new()
+        .append(true)
+        .open(&file)
+        .with_context(|| format!("cannot open {} to append", file.display()))?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0))
         .build()?;
@@ -158,15 +220,17 @@ pub fn run(args: &Args) -> Result<()> {
     std::thread::scope(|s| -> Result<()> {
         s.spawn(|| {
             pool.install(|| {
-                pending.par_iter().for_each_with(tx, |tx, (i, v)| {
-                    let _ = tx.send(run_point(&spec, &base, *i, v));
+                pending.par_iter().for_each_with(tx, |tx, i| {
+                    let mut row = plan.row(*i);
+                    row.push('\n');
+                    let _ = tx.send(row);
                 });
             });
         });
         for row in rx {
-            out.write_all(row.as_bytes())?;
-            out.write_all(b"\n")?;
-            out.flush()?;
+            // One write per row, line and newline together.
+            out.write_all(row.as_bytes())
+                .with_context(|| format!("cannot append to {}", file.display()))?;
             written += 1;
             if show {
                 let el = started.elapsed().as_secs_f64();
@@ -174,7 +238,7 @@ pub fn run(args: &Args) -> Result<()> {
                 let eta = (total - written) as f64 / rate.max(1e-9);
                 eprint!(
                     "\r{}: {written}/{total} runs, {rate:.1} runs/s, {eta:.0} s left   ",
-                    spec.name
+                    plan.spec.name
                 );
             }
         }
@@ -187,62 +251,304 @@ pub fn run(args: &Args) -> Result<()> {
     // Finished: rewrite the file in run order (atomically), so that a sweep's
     // results do not depend on the thread count or on interruptions.
     drop(out);
-    let rows = existing_rows(&file, &header)?;
-    let mut text = format!("{header}\n");
-    for row in rows.values() {
-        text.push_str(row);
-        text.push('\n');
+    let checked = read_checked(&plan, &file, shard)?;
+    if !checked.invalid.is_empty() || checked.partial_tail {
+        bail!(
+            "{}: {} rows written by this run are invalid ({}); this is a bug, please report it",
+            file.display(),
+            checked.invalid.len(),
+            describe_invalid(&checked)
+        );
     }
-    write_atomic(&file, text.as_bytes())?;
+    write_atomic(&file, results_text(&header, &checked.rows).as_bytes())?;
     println!(
         "{}: {written} runs in {wall:.2} s ({} done before); results in {}",
-        spec.name,
+        plan.spec.name,
         done.len(),
         file.display()
     );
     Ok(())
 }
 
-fn merge(files: &[PathBuf], out: Option<&Path>) -> Result<()> {
-    let out = out.context("merge needs --out FILE")?;
+/// The run indices in `0..total` missing from `rows`, as ranges for messages.
+fn missing_ranges(total: usize, rows: &BTreeMap<usize, String>) -> (usize, String) {
+    let mut ranges: Vec<String> = Vec::new();
+    let mut count = 0;
+    let mut i = 0;
+    while i < total {
+        if rows.contains_key(&i) {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < total && !rows.contains_key(&i) {
+            i += 1;
+        }
+        count += i - start;
+        ranges.push(if i - start == 1 {
+            start.to_string()
+        } else {
+            format!("{start}-{}", i - 1)
+        });
+    }
+    let shown: Vec<String> = ranges.iter().take(12).cloned().collect();
+    let more = if ranges.len() > 12 {
+        format!(" and {} more ranges", ranges.len() - 12)
+    } else {
+        String::new()
+    };
+    (count, format!("{}{more}", shown.join(", ")))
+}
+
+fn merge(args: &Args) -> Result<()> {
+    let files = &args.inputs[1..];
+    let out = args.out.as_deref().context("merge needs --out FILE")?;
+    if files.is_empty() {
+        bail!("merge needs the result files to merge");
+    }
+    let canonical = |p: &Path| std::fs::canonicalize(p).ok();
+    if let Some(f) = files
+        .iter()
+        .find(|f| canonical(f).is_some() && canonical(f) == canonical(out))
+    {
+        bail!(
+            "--out {} is one of the inputs ({}): merge never writes its inputs",
+            out.display(),
+            f.display()
+        );
+    }
+    let plan = match &args.sweep {
+        Some(s) => Some(load_plan(s, &args.limits.limits())?),
+        None => None,
+    };
+    let total = match (&plan, args.expect) {
+        (Some(p), _) => p.runs.len(),
+        (None, Some(n)) => n,
+        (None, None) => bail!(
+            "merge needs --sweep FILE (the sweep the results belong to) or --expect N \
+             (the number of runs), to know when the results are complete"
+        ),
+    };
     let mut header: Option<String> = None;
+    let mut fingerprint: Option<(String, PathBuf)> = None;
     let mut rows: BTreeMap<usize, String> = BTreeMap::new();
+    let mut from: BTreeMap<usize, PathBuf> = BTreeMap::new();
+    let mut problems: Vec<String> = Vec::new();
     for f in files {
         let text = read_text(f)?;
         let h = text.lines().next().unwrap_or("").to_owned();
-        if let Some(prev) = &header {
-            if *prev != h {
-                bail!("{}: header differs from the first shard's", f.display());
-            }
+        if !h.ends_with(&format!(",{PLAN_COLUMN}")) {
+            bail!(
+                "{}: its header has no `{PLAN_COLUMN}` column: not a results file of this version \
+                 (rerun it, or merge it with the version that wrote it)",
+                f.display()
+            );
         }
-        header = Some(h.clone());
-        for (idx, row) in existing_rows(f, &h)? {
-            if let Some(prev) = rows.get(&idx) {
-                if *prev != row {
-                    bail!("run {idx} differs between shards ({})", f.display());
+        match &header {
+            Some(prev) if *prev != h => bail!(
+                "{}: its header differs from {}'s: results of different sweeps",
+                f.display(),
+                files[0].display()
+            ),
+            _ => header = Some(h.clone()),
+        }
+        let checked = match &plan {
+            Some(p) => p.check_results(&f.display().to_string(), &text, (0, 1))?,
+            None => check_without_plan(&f.display().to_string(), &text, total)?,
+        };
+        for (i, row) in &checked.rows {
+            let fp = row.rsplit(',').next().unwrap_or("").to_owned();
+            match &fingerprint {
+                Some((prev, where_)) if *prev != fp => bail!(
+                    "{}: run {i} belongs to sweep plan {fp}, {} to plan {prev}: \
+                     results of different plans cannot be merged",
+                    f.display(),
+                    where_.display()
+                ),
+                Some(_) => {}
+                None => fingerprint = Some((fp, f.clone())),
+            }
+            if let Some(prev) = from.get(i) {
+                if rows.get(i) != Some(row) {
+                    bail!(
+                        "run {i} differs between {} and {}",
+                        prev.display(),
+                        f.display()
+                    );
                 }
+                problems.push(format!(
+                    "run {i} is in both {} and {} (overlapping shards)",
+                    prev.display(),
+                    f.display()
+                ));
+                continue;
             }
-            rows.insert(idx, row);
+            rows.insert(*i, row.clone());
+            from.insert(*i, f.clone());
+        }
+        if !checked.invalid.is_empty() {
+            problems.push(format!(
+                "{}: {} invalid rows ({})",
+                f.display(),
+                checked.invalid.len(),
+                describe_invalid(&checked)
+            ));
+        }
+        if checked.partial_tail {
+            problems.push(format!(
+                "{}: its last line is unfinished (a run still writing, or killed): left out",
+                f.display()
+            ));
         }
     }
-    let mut text = header.context("no files to merge")?;
-    text.push('\n');
-    for row in rows.values() {
-        text.push_str(row);
-        text.push('\n');
+    let (missing, ranges) = missing_ranges(total, &rows);
+    if missing > 0 {
+        problems.push(format!("{missing} of {total} runs are missing: {ranges}"));
     }
-    write_atomic(out, text.as_bytes())?;
+    if !problems.is_empty() && !args.allow_partial {
+        bail!(
+            "not merged, the results are not complete and clean:\n  {}\n\
+             (finish the missing runs with `sweep --resume --shard I/N`, or merge what exists with --allow-partial)",
+            problems.join("\n  ")
+        );
+    }
+    let header = header.context("no files to merge")?;
+    write_atomic(out, results_text(&header, &rows).as_bytes())?;
+    for p in &problems {
+        eprintln!("warning: {p}");
+    }
     println!(
-        "merged {} runs from {} files into {}",
+        "merged {} of {total} runs from {} files into {}{}",
         rows.len(),
         files.len(),
-        out.display()
+        out.display(),
+        if missing > 0 { " (PARTIAL)" } else { "" }
     );
     Ok(())
 }
 
+/// Without the sweep file: rows are checked for a run index in range and a
+/// plan fingerprint; their values cannot be checked.
+fn check_without_plan(file: &str, text: &str, total: usize) -> Result<CheckedResults> {
+    let mut out = CheckedResults::default();
+    let complete_len = text.rfind('\n').map_or(0, |i| i + 1);
+    out.partial_tail = complete_len < text.len();
+    let mut lines = text[..complete_len].lines().enumerate();
+    let Some((_, header)) = lines.next() else {
+        return Ok(out);
+    };
+    out.had_header = true;
+    let width = header.split(',').count();
+    for (k, line) in lines {
+        let fields: Vec<&str> = line.split(',').collect();
+        let index = fields[0].parse::<usize>().ok().filter(|i| *i < total);
+        let fp = fields.last().copied().unwrap_or("");
+        match index {
+            _ if fields.len() != width => out
+                .invalid
+                .push((k + 1, format!("{} fields, expected {width}", fields.len()))),
+            None => out.invalid.push((
+                k + 1,
+                format!("`{}` is not a run index below {total}", fields[0]),
+            )),
+            Some(_) if !(fp.len() == 16 && fp.bytes().all(|b| b.is_ascii_hexdigit())) => out
+                .invalid
+                .push((k + 1, format!("`{fp}` is not a plan fingerprint"))),
+            Some(i) => {
+                if out
+                    .rows
+                    .insert(i, line.to_owned())
+                    .is_some_and(|p| p != line)
+                {
+                    bail!("{file}: run {i} appears twice with different values");
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// `sweep status`: per results file of the sweep in `--out`, how many of its
+/// runs are done; read only.
+fn status(args: &Args) -> Result<()> {
+    let [_, sweep] = &args.inputs[..] else {
+        bail!("status takes the sweep file: `sweep status <sweep.toml> [--out DIR]`");
+    };
+    let plan = load_plan(sweep, &args.limits.limits())?;
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out/sweeps"));
+    let name = &plan.spec.name;
+    let mut found: Vec<(PathBuf, (usize, usize))> = Vec::new();
+    let entries =
+        std::fs::read_dir(&dir).with_context(|| format!("cannot read {}", dir.display()))?;
+    for e in entries.flatten() {
+        let f = e.file_name().to_string_lossy().into_owned();
+        if f == format!("{name}.csv") {
+            found.push((e.path(), (0, 1)));
+        } else if let Some(rest) = f
+            .strip_prefix(&format!("{name}.shard-"))
+            .and_then(|r| r.strip_suffix(".csv"))
+        {
+            if let Some((i, n)) = rest.split_once("-of-") {
+                if let (Ok(i), Ok(n)) = (i.parse(), n.parse()) {
+                    found.push((e.path(), (i, n)));
+                }
+            }
+        }
+    }
+    found.sort();
+    if found.is_empty() {
+        bail!("no results of sweep `{name}` in {}", dir.display());
+    }
+    let mut all: BTreeMap<usize, String> = BTreeMap::new();
+    println!(
+        "{:<48} {:>8} {:>8} {:>8}",
+        "results file", "done", "of", "invalid"
+    );
+    for (path, shard) in &found {
+        let c = read_checked(&plan, path, *shard)?;
+        let expected = plan.shard_runs(*shard).count();
+        println!(
+            "{:<48} {:>8} {:>8} {:>8}{}",
+            path.display(),
+            c.rows.len(),
+            expected,
+            c.invalid.len(),
+            if c.partial_tail {
+                "  (last line unfinished)"
+            } else {
+                ""
+            }
+        );
+        all.extend(c.rows);
+    }
+    let (missing, ranges) = missing_ranges(plan.runs.len(), &all);
+    if missing == 0 {
+        println!("complete: all {} runs done", plan.runs.len());
+    } else {
+        println!(
+            "{} of {} runs done; missing: {ranges}",
+            plan.runs.len() - missing,
+            plan.runs.len()
+        );
+    }
+    Ok(())
+}
+
 pub fn run_sensitivity(args: &SensitivityArgs) -> Result<()> {
+    if !(args.step.is_finite() && args.step > 0.0 && args.step <= 0.5) {
+        bail!(
+            "--step {}: the relative step of the central differences must lie in (0, 0.5] (e.g. 0.01)",
+            args.step
+        );
+    }
     let (spec, base) = load(&args.sweep)?;
+    // The size of each run (the sweep's own design is not run here, only its
+    // parameters at the base values and their neighbours).
+    gastric_mill::sweep::check_run_cost(&spec, &base, &Limits::default())?;
+    let _lock = OutLock::folder(&args.out)?;
     let rows = sensitivity(&spec, &base, args.step)?;
     let mut ranked = rows.clone();
     ranked.sort_by(|a, b| b.values[3].abs().total_cmp(&a.values[3].abs()));
@@ -265,7 +571,6 @@ pub fn run_sensitivity(args: &SensitivityArgs) -> Result<()> {
         "(normalised sensitivities (dm/m)/(dp/p), central differences at +-{} %)\n",
         100.0 * args.step
     ));
-    std::fs::create_dir_all(&args.out)?;
     write_atomic(&args.out.join("sensitivity.txt"), table.as_bytes())?;
     let bars: Vec<(String, f64)> = ranked
         .iter()

@@ -2,36 +2,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
+mod common;
+use common::{ROOT, scratch, text, xtask};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-
-/// A fresh working directory.
-fn scratch() -> PathBuf {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let d = std::env::temp_dir().join(format!(
-        "gastric-mill-cli-{}-{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn xtask(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap()
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
+use std::process::Command;
 
 #[test]
 fn simulate_with_no_arguments_writes_both_presets_the_comparison_and_the_summary() {
@@ -66,11 +41,12 @@ fn simulate_with_no_arguments_writes_both_presets_the_comparison_and_the_summary
         assert_eq!(csv.lines().count(), 1 + 2001);
         assert!(csv.starts_with("t,y0,z0,theta1"));
     }
-    // Nothing temporary left behind.
+    // Nothing temporary left behind (the lock files stay, by design).
     let leftovers: Vec<_> = std::fs::read_dir(dir.join("out"))
         .unwrap()
         .filter_map(|e| e.ok())
-        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.') && !n.ends_with(".lock"))
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
@@ -155,6 +131,9 @@ fn a_diverging_run_keeps_its_output_marked_incomplete() {
         json.contains("\"complete\": false") && json.contains("medial cusp"),
         "{json}"
     );
+    // The steps actually taken, not 0.
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert!(v["steps"].as_u64().unwrap() > 0, "{json}");
     let csv = std::fs::read_to_string(dir.join("out/proctolin/trajectory.csv")).unwrap();
     assert!(csv.lines().count() > 2 && csv.ends_with('\n'));
 }
@@ -334,7 +313,7 @@ fn shards_merge_to_the_single_machine_result_whatever_the_threads() {
     }
     let mut args = vec!["sweep", "merge"];
     args.extend(shards.iter().map(String::as_str));
-    args.extend(["--out", "merged.csv"]);
+    args.extend(["--out", "merged.csv", "--sweep", sweep.to_str().unwrap()]);
     let out = xtask(&dir, &args);
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert_eq!(rows(&dir.join("merged.csv")), rows(&dir.join("one/s.csv")));
