@@ -10,6 +10,7 @@ mod output;
 mod scale;
 mod simulate;
 mod sweep;
+mod test;
 
 use clap::{Parser, Subcommand};
 
@@ -43,6 +44,8 @@ enum Command {
     MakeFixtures(fixtures::Args),
     /// Scale the gm1 parameter set to every muscle by relative length and thickness.
     ScaleMuscles(scale::Args),
+    /// Run every test of the project, installing what the tests need where it can.
+    Test(test::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -56,6 +59,7 @@ fn main() -> std::process::ExitCode {
         Command::ScaleMuscles(args) => scale::run(&args),
         Command::MakeFixtures(args) => fixtures::run(&args),
         Command::FitGm1(args) => fit::run(&args),
+        Command::Test(args) => test::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -481,8 +481,18 @@ fn status(args: &Args) -> Result<()> {
         .unwrap_or_else(|| PathBuf::from("out/sweeps"));
     let name = &plan.spec.name;
     let mut found: Vec<(PathBuf, (usize, usize))> = Vec::new();
-    let entries =
-        std::fs::read_dir(&dir).with_context(|| format!("cannot read {}", dir.display()))?;
+    let entries = match std::fs::read_dir(&dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            println!(
+                "no results yet in {}: 0 of {} runs done",
+                dir.display(),
+                plan.runs.len()
+            );
+            return Ok(());
+        }
+        Err(e) => return Err(e).with_context(|| format!("cannot read {}", dir.display())),
+    };
     for e in entries.flatten() {
         let f = e.file_name().to_string_lossy().into_owned();
         if f == format!("{name}.csv") {
@@ -500,7 +510,12 @@ fn status(args: &Args) -> Result<()> {
     }
     found.sort();
     if found.is_empty() {
-        bail!("no results of sweep `{name}` in {}", dir.display());
+        println!(
+            "no results of sweep `{name}` yet in {}: 0 of {} runs done",
+            dir.display(),
+            plan.runs.len()
+        );
+        return Ok(());
     }
     let mut all: BTreeMap<usize, String> = BTreeMap::new();
     println!(
