@@ -404,6 +404,9 @@ fn merge(args: &Args) -> Result<()> {
     let (missing, ranges) = missing_ranges(total, &rows);
     if missing > 0 {
         problems.push(format!("{missing} of {total} runs are missing: {ranges}"));
+        if let Some(absent) = absent_shards(files) {
+            problems.push(absent);
+        }
     }
     if !problems.is_empty() && !args.allow_partial {
         bail!(
@@ -425,6 +428,29 @@ fn merge(args: &Args) -> Result<()> {
         if missing > 0 { " (PARTIAL)" } else { "" }
     );
     Ok(())
+}
+
+/// The shards of an `I-of-N` set that no input file is named after, when the
+/// inputs are shard files of one N: "shards not given: 2, 3 (of 4)".
+fn absent_shards(files: &[PathBuf]) -> Option<String> {
+    let mut n_all = None;
+    let mut given = std::collections::BTreeSet::new();
+    for f in files {
+        let name = f.file_name()?.to_string_lossy().into_owned();
+        let (_, rest) = name.rsplit_once(".shard-")?;
+        let (i, n) = rest.strip_suffix(".csv")?.split_once("-of-")?;
+        let (i, n): (usize, usize) = (i.parse().ok()?, n.parse().ok()?);
+        if *n_all.get_or_insert(n) != n {
+            return None;
+        }
+        given.insert(i);
+    }
+    let n = n_all?;
+    let absent: Vec<String> = (0..n)
+        .filter(|i| !given.contains(i))
+        .map(|i| i.to_string())
+        .collect();
+    (!absent.is_empty()).then(|| format!("shards not given: {} (of {n})", absent.join(", ")))
 }
 
 /// Without the sweep file: rows are checked for a run index in range and a

@@ -74,13 +74,40 @@ pub fn run(args: &Args) -> Result<()> {
         install();
     }
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let status = Command::new(cargo)
+    let mut child = Command::new(cargo)
         .args(["test", "--workspace", "--locked"])
         .args(&args.cargo_args)
-        .status()
+        .stdout(std::process::Stdio::piped())
+        .spawn()
         .context("cannot run cargo test")?;
+    // Pass the output on, adding up the test binaries' result lines.
+    let mut totals = [0u64; 3];
+    if let Some(out) = child.stdout.take() {
+        for line in std::io::BufRead::lines(std::io::BufReader::new(out)) {
+            let line = line.context("cannot read cargo test's output")?;
+            println!("{line}");
+            if let Some(rest) = line.strip_prefix("test result: ") {
+                for (k, word) in ["passed", "failed", "ignored"].iter().enumerate() {
+                    totals[k] += count_before(rest, word);
+                }
+            }
+        }
+    }
+    let status = child.wait().context("cannot wait for cargo test")?;
+    println!(
+        "all test binaries: {} passed, {} failed, {} ignored",
+        totals[0], totals[1], totals[2]
+    );
     if !status.success() {
         bail!("cargo test failed ({status})");
     }
     Ok(())
+}
+
+/// The number before ` word` in a `test result:` line ("ok. 12 passed; ...").
+fn count_before(line: &str, word: &str) -> u64 {
+    line.split(';')
+        .filter_map(|part| part.trim().strip_suffix(word))
+        .filter_map(|n| n.trim().rsplit(' ').next()?.parse::<u64>().ok())
+        .sum()
 }

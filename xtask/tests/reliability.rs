@@ -536,7 +536,10 @@ fn merge_never_writes_its_inputs_and_refuses_missing_runs() {
     refused_saying(
         &dir,
         &["sweep", "merge", a_s, "--sweep", s, "--out", "m.csv"],
-        &["2 of 4 runs are missing: 1, 3"],
+        &[
+            "2 of 4 runs are missing: 1, 3",
+            "shards not given: 1 (of 2)",
+        ],
     );
     assert!(!dir.join("m.csv").exists());
     // Without knowing the plan: refused.
@@ -624,6 +627,34 @@ fn fits_that_cannot_be_trusted_write_nothing() {
         ],
         &["c.toml", "`free`"],
     );
+    // A fit that does not converge writes nothing, unless asked, and then marked.
+    std::fs::write(
+        dir.join("short.toml"),
+        replace_line(&cfg, "max_iterations", "max_iterations = 1"),
+    )
+    .unwrap();
+    let fit = [
+        "fit-gm1",
+        "--data",
+        &data,
+        "--config",
+        "short.toml",
+        "--out",
+        "fit",
+    ];
+    refused_saying(
+        &dir,
+        &fit,
+        &["not usable", "did not converge", "nothing was written"],
+    );
+    assert!(!dir.join("fit").exists());
+    let mut accept = fit.to_vec();
+    accept.push("--accept-problems");
+    let out = xtask(&dir, &accept);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let gm1 = std::fs::read_to_string(dir.join("fit/gm1.toml")).unwrap();
+    assert!(gm1.starts_with("# WARNING: NOT USABLE AS IS"), "{gm1}");
+    std::fs::remove_dir_all(dir.join("fit")).unwrap();
     // Garbage data: a tension of 1e300, a train after the trace ends.
     for (what, edit) in [("tension", 0), ("train", 1)] {
         let d = dir.join(format!("data-{what}"));
