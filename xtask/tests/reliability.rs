@@ -830,6 +830,7 @@ mod generated {
     use super::*;
     use proptest::prelude::*;
     use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+    use std::sync::atomic::{AtomicUsize, Ordering};
 
     /// A mutation of the shipped proctolin pattern: a key's value replaced,
     /// a key renamed, a line dropped or duplicated, bytes inserted.
@@ -860,7 +861,8 @@ mod generated {
             Just("é".to_owned()),
             Just("\r\n".to_owned()),
         ];
-        (0..n, 0..4u8, values, junk).prop_map(move |(k, how, value, junk)| {
+        // how: 0-3 a mutation, 4-5 the valid pattern (so that runs happen too).
+        (0..n, 0..6u8, values, junk).prop_map(move |(k, how, value, junk)| {
             let mut l = lines.clone();
             match how {
                 0 => {
@@ -874,9 +876,10 @@ mod generated {
                 2 => {
                     l.remove(k);
                 }
-                _ => {
+                3 => {
                     l[k].insert_str(0, &junk);
                 }
+                _ => {}
             }
             l.join("\n")
         })
@@ -964,6 +967,9 @@ mod generated {
         )
     }
 
+    /// Cases that ran to success (the generator must also produce valid inputs).
+    static SUCCESSES: AtomicUsize = AtomicUsize::new(0);
+
     /// Runs one case in a fresh folder and checks the guarantees.
     fn check((input, extra): (Input, Vec<String>)) -> Result<(), TestCaseError> {
         let dir = scratch();
@@ -996,6 +1002,9 @@ mod generated {
         let out = xtask(&dir, &refs);
         let err = text(&out.stderr);
         let code = out.status.code();
+        if code == Some(0) {
+            SUCCESSES.fetch_add(1, Ordering::SeqCst);
+        }
         prop_assert!(
             code == Some(0) || (matches!(code, Some(1 | 2)) && err.contains("error: ")),
             "{args:?} exit {code:?}: {err}"
@@ -1053,9 +1062,13 @@ mod generated {
     #[test]
     fn generated_inputs_with_a_fixed_seed_never_panic_or_touch_other_files() {
         let rng = TestRng::from_seed(RngAlgorithm::ChaCha, &[7u8; 32]);
+        let before = SUCCESSES.load(Ordering::SeqCst);
         if let Err(e) = runner(rng, 40).run(&case(), check) {
             panic!("{e}");
         }
+        let ran = SUCCESSES.load(Ordering::SeqCst) - before;
+        eprintln!("{ran} of 40 generated cases ran to success");
+        assert!(ran >= 4, "only {ran} of 40 generated cases were valid runs");
     }
 
     /// A new seed each run, printed on failure to reproduce it.
