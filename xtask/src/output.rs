@@ -211,7 +211,7 @@ fn writer_alive(name: &str) -> bool {
 /// commit, the temporary folder is removed and the target is untouched.
 /// Holds the lock `.NAME.lock` beside the target from start to commit.
 pub struct AtomicDir {
-    tmp: Option<tempfile::TempDir>,
+    tmp: tempfile::TempDir,
     target: PathBuf,
     _lock: OutLock,
 }
@@ -227,7 +227,7 @@ impl AtomicDir {
             .tempdir_in(parent)
             .with_context(|| format!("cannot create a temporary folder in {}", parent.display()))?;
         Ok(Self {
-            tmp: Some(tmp),
+            tmp,
             target: target.to_path_buf(),
             _lock: lock,
         })
@@ -235,7 +235,7 @@ impl AtomicDir {
 
     /// The temporary folder, for streamed files.
     pub fn path(&self) -> &Path {
-        self.tmp.as_ref().map_or(Path::new("."), |t| t.path())
+        self.tmp.path()
     }
 
     /// Writes one whole file into the folder.
@@ -247,34 +247,33 @@ impl AtomicDir {
     /// Replaces the target with the finished folder. The previous target is
     /// moved aside first (`.NAME.old-...`) and removed after; a kill between
     /// the two renames leaves it there, and the next writer puts it back.
-    pub fn commit(mut self) -> Result<PathBuf> {
-        let Some(tmp) = self.tmp.take() else {
-            bail!("{} was already committed", self.target.display());
-        };
+    pub fn commit(self) -> Result<PathBuf> {
+        // The lock is held until the end of this function.
+        let Self { tmp, target, _lock } = self;
         let tmp = tmp.keep();
         let result = (|| -> Result<()> {
-            if self.target.exists() {
+            if target.exists() {
                 let tmp_name = file_name_of(&tmp)?;
                 let old = tmp.with_file_name(tmp_name.replacen(".tmp-", ".old-", 1));
-                fs::rename(&self.target, &old)
-                    .with_context(|| format!("cannot move aside {}", self.target.display()))?;
-                if let Err(e) = fs::rename(&tmp, &self.target) {
+                fs::rename(&target, &old)
+                    .with_context(|| format!("cannot move aside {}", target.display()))?;
+                if let Err(e) = fs::rename(&tmp, &target) {
                     // Put the previous result back before reporting.
-                    fs::rename(&old, &self.target).ok();
+                    fs::rename(&old, &target).ok();
                     return Err(e)
-                        .with_context(|| format!("cannot rename into {}", self.target.display()));
+                        .with_context(|| format!("cannot rename into {}", target.display()));
                 }
                 fs::remove_dir_all(&old).ok();
             } else {
-                fs::rename(&tmp, &self.target)
-                    .with_context(|| format!("cannot rename into {}", self.target.display()))?;
+                fs::rename(&tmp, &target)
+                    .with_context(|| format!("cannot rename into {}", target.display()))?;
             }
             Ok(())
         })();
         if result.is_err() {
             fs::remove_dir_all(&tmp).ok();
         }
-        result.map(|()| self.target.clone())
+        result.map(|()| target)
     }
 }
 

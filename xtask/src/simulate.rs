@@ -195,33 +195,19 @@ fn load_pattern(spec: &str, duration: Option<f64>, limits: &Limits) -> Result<In
 }
 
 /// The simulated time must be finite, positive and within the limit; the
-/// message says where the default came from (`default_from`).
+/// message says where a default came from (`default_from`).
 fn check_duration(duration: f64, limits: &Limits, default_from: &str) -> Result<()> {
-    if !(duration.is_finite() && duration > 0.0) {
-        bail!("--duration must be a finite number of seconds > 0, not {duration}");
-    }
-    if duration > limits.max_duration {
-        bail!(
-            "refused before starting (duration): this run would simulate {duration} s \
-             (--duration, or by default {default_from}), more than the limit of {} s; \
-             give a shorter --duration or raise --max-duration",
-            limits.max_duration
-        );
-    }
-    Ok(())
+    Ok(limits.check_duration(
+        duration,
+        &format!("--duration, or by default {default_from}"),
+    )?)
 }
-
-/// Bytes per spike row that a spike file can hold at least ("GM,0.1\n").
-const MIN_SPIKE_ROW_BYTES: u64 = 6;
 
 fn load_spikes(path: &Path, duration: Option<f64>, limits: &Limits) -> Result<Input> {
     let name = path.display().to_string();
     // Refuse a file too large to be within the spike limit before reading it.
     if let Ok(meta) = std::fs::metadata(path) {
-        limits.check_spikes(
-            &format!("{name} ({} bytes)", meta.len()),
-            (meta.len() / MIN_SPIKE_ROW_BYTES) as f64 / 4.0,
-        )?;
+        limits.check_spike_file(&name, meta.len())?;
     }
     let text = read_text(path)?;
     limits.check_spikes(&name, text.lines().count().saturating_sub(1) as f64)?;
@@ -358,7 +344,7 @@ fn finish(model: &MillModel, inputs: &[Input], args: &Args) -> Result<()> {
     let mut results = Vec::new();
     let mut failed = None;
     for input in inputs {
-        match simulate_one(&model, input, args, &limits) {
+        match simulate_one(&model, input, args) {
             Ok(outcome) => {
                 if let Some(d) = &outcome.divergence {
                     failed.get_or_insert(format!(
@@ -387,12 +373,7 @@ fn finish(model: &MillModel, inputs: &[Input], args: &Args) -> Result<()> {
     Ok(())
 }
 
-fn simulate_one(
-    model: &MillModel,
-    input: &Input,
-    args: &Args,
-    limits: &Limits,
-) -> Result<RunOutcome> {
+fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutcome> {
     let dir = AtomicDir::new(&args.out.join(&input.name))?;
     let csv_path = dir.path().join("trajectory.csv");
     let file = std::fs::File::create(&csv_path)
@@ -439,13 +420,6 @@ fn simulate_one(
     };
     let (outcome, figure, spikes_csv) = match &input.drive {
         DriveSource::Spikes { table, cycles } => {
-            let count: usize = table
-                .neurons
-                .values()
-                .flat_map(|c| c.values())
-                .map(|t| t.len())
-                .sum();
-            limits.check_spikes(&input.source_name, count as f64)?;
             let drives = drives(table, model.drive_params(), &input.source_name)?;
             let outcome = run(model, &drives, cycles.clone(), &opts, sink, progress)?;
             let fig = figures::figure5(&input.name, table, &outcome.trace);

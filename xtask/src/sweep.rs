@@ -111,6 +111,19 @@ fn results_file(dir: &Path, name: &str, (i, n): (usize, usize)) -> PathBuf {
     }
 }
 
+/// The sweep name and shard of a results file name ([`results_file`]'s
+/// inverse): `NAME.csv` is `(NAME, (0, 1))`, `NAME.shard-I-of-N.csv` `(NAME, (I, N))`.
+fn shard_of(file_name: &str) -> Option<(&str, (usize, usize))> {
+    let stem = file_name.strip_suffix(".csv")?;
+    match stem.rsplit_once(".shard-") {
+        Some((name, rest)) => {
+            let (i, n) = rest.split_once("-of-")?;
+            Some((name, (i.parse().ok()?, n.parse().ok()?)))
+        }
+        None => Some((stem, (0, 1))),
+    }
+}
+
 /// Reads and checks an existing results file (read only).
 fn read_checked(plan: &Plan, path: &Path, shard: (usize, usize)) -> Result<CheckedResults> {
     let text = read_text(path)?;
@@ -354,7 +367,7 @@ fn merge(args: &Args) -> Result<()> {
         }
         let checked = match &plan {
             Some(p) => p.check_results(&f.display().to_string(), &text, (0, 1))?,
-            None => check_without_plan(&f.display().to_string(), &text, total)?,
+            None => CheckedResults::without_plan(&f.display().to_string(), &text, total)?,
         };
         for (i, row) in &checked.rows {
             let fp = row.rsplit(',').next().unwrap_or("").to_owned();
@@ -437,10 +450,8 @@ fn absent_shards(files: &[PathBuf]) -> Option<String> {
     let mut given = std::collections::BTreeSet::new();
     for f in files {
         let name = f.file_name()?.to_string_lossy().into_owned();
-        let (_, rest) = name.rsplit_once(".shard-")?;
-        let (i, n) = rest.strip_suffix(".csv")?.split_once("-of-")?;
-        let (i, n): (usize, usize) = (i.parse().ok()?, n.parse().ok()?);
-        if *n_all.get_or_insert(n) != n {
+        let (_, (i, n)) = shard_of(&name)?;
+        if n == 1 || *n_all.get_or_insert(n) != n {
             return None;
         }
         given.insert(i);
@@ -451,47 +462,6 @@ fn absent_shards(files: &[PathBuf]) -> Option<String> {
         .map(|i| i.to_string())
         .collect();
     (!absent.is_empty()).then(|| format!("shards not given: {} (of {n})", absent.join(", ")))
-}
-
-/// Without the sweep file: rows are checked for a run index in range and a
-/// plan fingerprint; their values cannot be checked.
-fn check_without_plan(file: &str, text: &str, total: usize) -> Result<CheckedResults> {
-    let mut out = CheckedResults::default();
-    let complete_len = text.rfind('\n').map_or(0, |i| i + 1);
-    out.partial_tail = complete_len < text.len();
-    let mut lines = text[..complete_len].lines().enumerate();
-    let Some((_, header)) = lines.next() else {
-        return Ok(out);
-    };
-    out.had_header = true;
-    let width = header.split(',').count();
-    for (k, line) in lines {
-        let fields: Vec<&str> = line.split(',').collect();
-        let index = fields[0].parse::<usize>().ok().filter(|i| *i < total);
-        let fp = fields.last().copied().unwrap_or("");
-        match index {
-            _ if fields.len() != width => out
-                .invalid
-                .push((k + 1, format!("{} fields, expected {width}", fields.len()))),
-            None => out.invalid.push((
-                k + 1,
-                format!("`{}` is not a run index below {total}", fields[0]),
-            )),
-            Some(_) if !(fp.len() == 16 && fp.bytes().all(|b| b.is_ascii_hexdigit())) => out
-                .invalid
-                .push((k + 1, format!("`{fp}` is not a plan fingerprint"))),
-            Some(i) => {
-                if out
-                    .rows
-                    .insert(i, line.to_owned())
-                    .is_some_and(|p| p != line)
-                {
-                    bail!("{file}: run {i} appears twice with different values");
-                }
-            }
-        }
-    }
-    Ok(out)
 }
 
 /// `sweep status`: per results file of the sweep in `--out`, how many of its
@@ -506,34 +476,19 @@ fn status(args: &Args) -> Result<()> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("out/sweeps"));
     let name = &plan.spec.name;
-    let mut found: Vec<(PathBuf, (usize, usize))> = Vec::new();
-    let entries = match std::fs::read_dir(&dir) {
-        Ok(entries) => entries,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            println!(
-                "no results yet in {}: 0 of {} runs done",
-                dir.display(),
-                plan.runs.len()
-            );
-            return Ok(());
-        }
+    // Read only: a folder that does not exist yet holds no results.
+    let mut found: Vec<(PathBuf, (usize, usize))> = match std::fs::read_dir(&dir) {
+        Ok(entries) => entries
+            .flatten()
+            .filter_map(|e| {
+                let f = e.file_name().to_string_lossy().into_owned();
+                let (of, shard) = shard_of(&f)?;
+                (of == name.as_str()).then(|| (e.path(), shard))
+            })
+            .collect(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
         Err(e) => return Err(e).with_context(|| format!("cannot read {}", dir.display())),
     };
-    for e in entries.flatten() {
-        let f = e.file_name().to_string_lossy().into_owned();
-        if f == format!("{name}.csv") {
-            found.push((e.path(), (0, 1)));
-        } else if let Some(rest) = f
-            .strip_prefix(&format!("{name}.shard-"))
-            .and_then(|r| r.strip_suffix(".csv"))
-        {
-            if let Some((i, n)) = rest.split_once("-of-") {
-                if let (Ok(i), Ok(n)) = (i.parse(), n.parse()) {
-                    found.push((e.path(), (i, n)));
-                }
-            }
-        }
-    }
     found.sort();
     if found.is_empty() {
         println!(

@@ -737,6 +737,23 @@ fn messages_say_each_thing_once_and_name_what_to_fix() {
     .unwrap();
     let err = refused(&xtask(&dir, &["sweep", "s.toml"]));
     assert_eq!(err.matches("must be finite").count(), 1, "{err}");
+    // An error with a source (a muscle value in a model file) was printed
+    // as "file: rule: rule".
+    for f in ["default.toml", "geometry.toml"] {
+        std::fs::copy(format!("{ROOT}/configs/model/{f}"), dir.join(f)).unwrap();
+    }
+    let muscles = std::fs::read_to_string(format!("{ROOT}/configs/model/muscles.toml")).unwrap();
+    std::fs::write(
+        dir.join("muscles.toml"),
+        muscles.replacen("f_max = 199.99586875977516", "f_max = -1.0", 1),
+    )
+    .unwrap();
+    let err = refused_saying(
+        &dir,
+        &["simulate", "--model", "default.toml", "--duration", "3"],
+        &["muscles.toml", "f_max"],
+    );
+    assert_eq!(err.matches("must be finite and > 0").count(), 1, "{err}");
     refused_saying(
         &dir,
         &["sweep", "s.toml", "--shard", "a/b"],

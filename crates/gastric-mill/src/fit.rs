@@ -823,14 +823,8 @@ pub fn fit(
     mut progress: impl FnMut(usize, usize, f64),
 ) -> Result<FitReport, ModelError> {
     let err = |e: lsq::LsqError| invalid("fit", "lsq", "", &e.to_string());
-    if cfg.free.is_empty() {
-        return Err(invalid(
-            "fit config",
-            "free",
-            "[]",
-            "needs at least one parameter to fit (e.g. free = [\"f_max\", \"v0\"])",
-        ));
-    }
+    // Callers that did not validate (with the file name) get the same checks.
+    cfg.validate("fit config")?;
     let problem = Gm1Fit::new(traces, cfg.start, cfg.free.clone(), cfg.dt);
     let p0 = problem.log_params(&cfg.start);
     let mut rng = SplitMix64(cfg.seed);

@@ -6,10 +6,9 @@
 
 use crate::ModelError;
 use crate::model::{IntegratorKind, MillModel, Observation};
-use serde::Serialize;
 
 /// The limits in force. Defaults: [`Limits::default`].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
     /// Longest simulated time of one run, s (`--max-duration`).
     pub max_duration: f64,
@@ -40,11 +39,14 @@ impl Default for Limits {
     }
 }
 
+/// The longest row of a spike file the size check allows for: a neuron
+/// name, a cell id and a time at full precision ("LPG,12,1234.5678901234567")
+/// take under 32 bytes; 64 leaves room for comments and padding.
+pub const MAX_BYTES_PER_SPIKE: u64 = 64;
+
 /// What a run would cost, estimated before it starts.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunEstimate {
-    /// Simulated time, s.
-    pub duration: f64,
     /// Integration steps (fixed-step methods; adaptive: `None`, bounded by the budget).
     pub steps: Option<u64>,
     /// Trajectory rows.
@@ -86,24 +88,7 @@ impl Limits {
         duration: f64,
         writes_trajectory: bool,
     ) -> Result<RunEstimate, ModelError> {
-        if !(duration.is_finite() && duration > 0.0) {
-            return Err(refuse(
-                "duration",
-                format!(
-                    "the simulated time must be a finite number of seconds > 0, not {duration}"
-                ),
-            ));
-        }
-        if duration > self.max_duration {
-            return Err(refuse(
-                "duration",
-                format!(
-                    "this run would simulate {duration} s, more than the limit of {} s; \
-                     raise --max-duration if that is meant",
-                    self.max_duration
-                ),
-            ));
-        }
+        self.check_duration(duration, "")?;
         let solver = model.solver();
         let fixed = match solver.integrator {
             IntegratorKind::Rk4 => true,
@@ -142,11 +127,59 @@ impl Limits {
             ));
         }
         Ok(RunEstimate {
-            duration,
             steps: steps.map(|s| s as u64),
             rows: rows as u64,
             bytes: bytes as u64,
         })
+    }
+
+    /// Checks a simulated time: finite, > 0 and within the limit. `origin`
+    /// says where the value came from, for the message (e.g. "by default
+    /// the last spike of rec.csv + 2 s"; empty: nothing to add).
+    pub fn check_duration(&self, duration: f64, origin: &str) -> Result<(), ModelError> {
+        let origin = if origin.is_empty() {
+            String::new()
+        } else {
+            format!(" ({origin})")
+        };
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(refuse(
+                "duration",
+                format!(
+                    "the simulated time{origin} must be a finite number of seconds > 0, not {duration}"
+                ),
+            ));
+        }
+        if duration > self.max_duration {
+            return Err(refuse(
+                "duration",
+                format!(
+                    "this run would simulate {duration} s{origin}, more than the limit of {} s; \
+                     give a shorter duration or raise --max-duration",
+                    self.max_duration
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Checks the size of a spike file before it is read: a file larger than
+    /// [`MAX_BYTES_PER_SPIKE`] per allowed spike is refused unread.
+    pub fn check_spike_file(&self, name: &str, bytes: u64) -> Result<(), ModelError> {
+        let allowed = self.max_spikes.saturating_mul(MAX_BYTES_PER_SPIKE);
+        if bytes > allowed {
+            return Err(refuse(
+                "spikes",
+                format!(
+                    "{name} is {}, more than the {} that {:.3e} spikes (the limit) take at up to \
+                     {MAX_BYTES_PER_SPIKE} bytes a row; raise --max-spikes if that is meant",
+                    human_bytes(bytes as f64),
+                    human_bytes(allowed as f64),
+                    self.max_spikes as f64
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// Checks a number of spikes (`what`: where they come from).

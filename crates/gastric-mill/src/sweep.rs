@@ -595,8 +595,70 @@ pub struct CheckedResults {
     /// The last line had no newline (a writer killed or still writing):
     /// ignored, its run counted as missing.
     pub partial_tail: bool,
-    /// The file had its header (false: empty file).
-    pub had_header: bool,
+}
+
+/// Whether a field is a plan fingerprint (16 hex digits).
+fn is_fingerprint(field: &str) -> bool {
+    field.len() == 16 && field.bytes().all(|b| b.is_ascii_hexdigit())
+}
+
+/// The complete lines of a results file (numbered from 1) and whether an
+/// unfinished last line (no newline) was left out.
+fn complete_lines(text: &str) -> (impl Iterator<Item = (usize, &str)>, bool) {
+    let complete_len = text.rfind('\n').map_or(0, |i| i + 1);
+    let lines = text[..complete_len]
+        .lines()
+        .enumerate()
+        .map(|(k, l)| (k + 1, l));
+    (lines, complete_len < text.len())
+}
+
+impl CheckedResults {
+    /// Reads a results file's text without its sweep plan (merge with
+    /// `--expect total`): rows are checked for the header's field count, a
+    /// run index below `total` and a plan fingerprint; their values cannot
+    /// be checked. The same run twice with different rows is an error.
+    pub fn without_plan(file: &str, text: &str, total: usize) -> Result<Self, ModelError> {
+        let (mut lines, partial_tail) = complete_lines(text);
+        let mut out = Self {
+            partial_tail,
+            ..Self::default()
+        };
+        let Some((_, header)) = lines.next() else {
+            return Ok(out);
+        };
+        let width = header.split(',').count();
+        for (line_no, line) in lines {
+            let fields: Vec<&str> = line.split(',').collect();
+            let fp = fields.last().copied().unwrap_or("");
+            let reason = if fields.len() != width {
+                format!("{} fields, expected {width}", fields.len())
+            } else if !is_fingerprint(fp) {
+                format!("`{fp}` is not a plan fingerprint")
+            } else {
+                match fields[0].parse::<usize>() {
+                    Ok(i) if i < total => {
+                        if out
+                            .rows
+                            .insert(i, line.to_owned())
+                            .is_some_and(|p| p != line)
+                        {
+                            return Err(invalid(
+                                &format!("{file}:{line_no}"),
+                                "run",
+                                i,
+                                "appears twice with different values",
+                            ));
+                        }
+                        continue;
+                    }
+                    _ => format!("`{}` is not a run index below {total}", fields[0]),
+                }
+            };
+            out.invalid.push((line_no, reason));
+        }
+        Ok(out)
+    }
 }
 
 impl Plan {
@@ -611,17 +673,7 @@ impl Plan {
         spec.validate(file)?;
         let row_bytes = 24.0 * (spec.parameters.len() + METRICS.len()) as f64 + 20.0;
         limits.check_sweep(spec.run_count(), spec.duration, row_bytes)?;
-        if !(spec.duration <= limits.max_duration) {
-            return Err(invalid(
-                file,
-                "duration",
-                spec.duration,
-                &format!(
-                    "each run would simulate more than the limit of {} s; raise --max-duration if that is meant",
-                    limits.max_duration
-                ),
-            ));
-        }
+        limits.check_duration(spec.duration, &format!("`duration` of each run in {file}"))?;
         check_run_cost(&spec, &base, limits)?;
         let runs = spec.runs();
         let spec_text =
@@ -674,7 +726,7 @@ impl Plan {
         }
         let plan = fields[expected - 1];
         if plan != self.fingerprint {
-            if plan.len() == 16 && plan.bytes().all(|b| b.is_ascii_hexdigit()) {
+            if is_fingerprint(plan) {
                 return Err(Ok(plan.to_owned()));
             }
             return Err(Err(format!("`{plan}` is not a plan fingerprint")));
@@ -741,14 +793,15 @@ impl Plan {
         text: &str,
         shard: (usize, usize),
     ) -> Result<CheckedResults, ModelError> {
-        let mut out = CheckedResults::default();
-        let complete_len = text.rfind('\n').map_or(0, |i| i + 1);
-        out.partial_tail = complete_len < text.len();
-        let mut lines = text[..complete_len].lines().enumerate();
+        let (mut lines, partial_tail) = complete_lines(text);
+        let mut out = CheckedResults {
+            partial_tail,
+            ..CheckedResults::default()
+        };
         let header = self.header();
         match lines.next() {
             None => return Ok(out),
-            Some((_, h)) if h == header => out.had_header = true,
+            Some((_, h)) if h == header => {}
             Some((_, h)) => {
                 return Err(invalid(
                     file,
@@ -761,8 +814,7 @@ impl Plan {
             }
         }
         let mut seen: std::collections::BTreeMap<usize, usize> = std::collections::BTreeMap::new();
-        for (k, line) in lines {
-            let line_no = k + 1;
+        for (line_no, line) in lines {
             match self.check_row(line, shard) {
                 Ok(index) => match out.rows.get(&index) {
                     Some(prev) if prev == line => {}
