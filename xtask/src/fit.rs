@@ -30,6 +30,10 @@ pub struct Args {
     /// converge or left parameters undetermined (they are marked so).
     #[arg(long)]
     accept_problems: bool,
+    /// Change a value of the fit config: PATH=VALUE, e.g.
+    /// experiment.start.muscle.v0=12 or experiment.starts=5; repeatable.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    set: Vec<String>,
 }
 
 pub fn run(args: &Args) -> Result<()> {
@@ -49,8 +53,17 @@ pub fn run(args: &Args) -> Result<()> {
             }),
         }
     })?;
-    let cfg_name = args.config.display().to_string();
-    let cfg: FitConfig = parse_toml(&cfg_name, &read_text(&args.config)?)?;
+    let set = gastric_mill::overrides::Overrides::parse(&args.set)?;
+    set.check_heads("fit-gm1", &["experiment"])?;
+    let cfg_src = set.apply(
+        "experiment",
+        &gastric_mill::model::Source {
+            name: args.config.display().to_string(),
+            text: read_text(&args.config)?,
+        },
+    )?;
+    let cfg_name = cfg_src.name.clone();
+    let cfg: FitConfig = parse_toml(&cfg_name, &cfg_src.text)?;
     cfg.validate(&cfg_name)?;
     let show = std::io::stderr().is_terminal();
     let report = gastric_mill::fit::fit(&traces, &cfg, |s, it, cost| {
@@ -66,6 +79,7 @@ pub fn run(args: &Args) -> Result<()> {
         eprintln!();
     }
     let problem = Gm1Fit::new(&traces, report.params, vec![], cfg.dt);
+    let warnings = gastric_mill::fit::warnings(&report.estimates);
     let curves: Vec<Vec<f64>> = traces
         .iter()
         .map(|t| problem.model_trace(&report.params, t))
@@ -85,6 +99,12 @@ pub fn run(args: &Args) -> Result<()> {
         manifest.synthetic,
         started.elapsed().as_secs_f64(),
     );
+    if !warnings.is_empty() {
+        text.push_str(&format!(
+            "\nWARNINGS (the values are written; read them with these in mind):\n  {}\n",
+            warnings.join("\n  ")
+        ));
+    }
     let problems = report.problems();
     if !problems.is_empty() {
         let list = problems.join("\n  ");
@@ -99,6 +119,9 @@ pub fn run(args: &Args) -> Result<()> {
         text.push_str(&format!(
             "\nNOT USABLE AS IS (written on --accept-problems):\n  {list}\n"
         ));
+    }
+    for w in &warnings {
+        eprintln!("warning: {w}");
     }
     let dir = AtomicDir::new(&args.out)?;
     dir.write("report.txt", text.as_bytes())?;
@@ -160,7 +183,11 @@ fn render_report(r: &FitReport, description: &str, synthetic: bool, wall: f64) -
     );
     let _ = writeln!(
         s,
-        "\n{:<20} {:>12} {:>26} {:>9}",
+        "\nthe free parameters fitted, the others fixed (these are the uncertainties of the fit):"
+    );
+    let _ = writeln!(
+        s,
+        "{:<20} {:>12} {:>26} {:>9}",
         "parameter", "value", "95% interval", "rel. se"
     );
     for e in &r.estimates {
@@ -180,7 +207,10 @@ fn render_report(r: &FitReport, description: &str, synthetic: bool, wall: f64) -
             "{:<20} {:>12.5} {:>26} {:>9}",
             p.name(),
             v,
-            "(fixed prior)",
+            match r.fixed_from {
+                gastric_mill::fit::FixedFrom::Shipped => "(fixed: shipped set)",
+                gastric_mill::fit::FixedFrom::Start => "(fixed: config start)",
+            },
             ""
         );
     }
@@ -194,7 +224,9 @@ fn render_report(r: &FitReport, description: &str, synthetic: bool, wall: f64) -
     let id = &r.identifiability;
     let _ = writeln!(
         s,
-        "\nidentifiability (all eleven parameters free, log scale, columns normalised):"
+        "\nidentifiability, a diagnostic: what the data could determine were all eleven parameters \
+         free (log scale, columns normalised); the singular values and correlations say which \
+         combinations are undetermined (uncertainties: the table above)"
     );
     let _ = writeln!(
         s,
@@ -206,18 +238,10 @@ fn render_report(r: &FitReport, description: &str, synthetic: bool, wall: f64) -
             .collect::<Vec<_>>()
             .join(", ")
     );
-    let _ = writeln!(
-        s,
-        "  {:<20} {:>10} {:>28}",
-        "parameter", "rel. se", "worst correlation"
-    );
+    let _ = writeln!(s, "  {:<20} {:>28}", "parameter", "worst correlation");
     for (i, p) in id.params.iter().enumerate() {
         let (c, with) = id.worst_correlation[i];
-        let _ = writeln!(
-            s,
-            "  {p:<20} {:>9.2}% {c:>+9.4} with {with}",
-            100.0 * id.rel_std_errors[i]
-        );
+        let _ = writeln!(s, "  {p:<20} {c:>+13.4} with {with}");
     }
     let _ = writeln!(
         s,

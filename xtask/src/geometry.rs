@@ -20,6 +20,10 @@ pub struct Args {
     /// Output SVG [default: out/geometry.svg].
     #[arg(long, default_value = "out/geometry.svg")]
     out: PathBuf,
+    /// Change a value of the geometry: PATH=VALUE, e.g.
+    /// geometry.suspension.translation=150; repeatable.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    set: Vec<String>,
 }
 
 /// `--theta`: ten numbers separated by commas and/or spaces, in the order of
@@ -54,7 +58,13 @@ pub fn run(args: &Args) -> Result<()> {
             SHIPPED_GEOMETRY.to_owned(),
         ),
     };
-    let skel = load_geometry(&file, &text)?;
+    let set = gastric_mill::overrides::Overrides::parse(&args.set)?;
+    set.check_heads("geometry", &["geometry"])?;
+    let src = set.apply(
+        "geometry",
+        &gastric_mill::model::Source { name: file, text },
+    )?;
+    let skel = load_geometry(&src.name, &src.text)?;
     let q = match &args.theta {
         None => *skel.rest(),
         Some(text) => parse_theta(text)?,

@@ -4,6 +4,8 @@ use crate::output::{csv, read_text, write_atomic};
 use anyhow::Result;
 use gastric_mill::config::parse_toml;
 use gastric_mill::isometric::{Isometric, IsometricConfig, IsometricSample};
+use gastric_mill::model::Source;
+use gastric_mill::overrides::Overrides;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -13,11 +15,23 @@ pub struct Args {
     /// Output CSV [default: out/isometric/<experiment name>.csv].
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Change a value of the experiment: PATH=VALUE, e.g.
+    /// experiment.stimulus.frequency_hz=10; repeatable.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    set: Vec<String>,
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let file = args.experiment.display().to_string();
-    let text = read_text(&args.experiment)?;
+    let set = Overrides::parse(&args.set)?;
+    set.check_heads("isometric", &["experiment"])?;
+    let src = set.apply(
+        "experiment",
+        &Source {
+            name: args.experiment.display().to_string(),
+            text: read_text(&args.experiment)?,
+        },
+    )?;
+    let (file, text) = (src.name, src.text);
     let cfg: IsometricConfig = parse_toml(&file, &text)?;
     let experiment = Isometric::new(&file, &cfg)?;
     let mut rows = Vec::new();

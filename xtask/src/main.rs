@@ -1,6 +1,7 @@
 //! `cargo xtask <command>`: the project's command-line tasks. This binary only
 //! parses arguments, reads files, calls the libraries and writes results.
 
+mod compare;
 mod fit;
 mod fixtures;
 mod geometry;
@@ -30,6 +31,8 @@ struct Cli {
 enum Command {
     /// From a motor pattern (preset, burst TOML or spike CSV) to the chewing it produces.
     Simulate(simulate::Args),
+    /// Compare runs that `simulate` wrote: one figure, one table of every metric and its difference.
+    Compare(compare::Args),
     /// Run a parameter sweep (grid or Latin hypercube), or `sweep merge` shard results.
     Sweep(sweep::Args),
     /// Local sensitivities of the chewing metrics to a sweep's parameters.
@@ -52,6 +55,7 @@ fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(args) => simulate::run_cmd(&args),
+        Command::Compare(args) => compare::run(&args),
         Command::Isometric(args) => isometric::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Sensitivity(args) => sweep::run_sensitivity(&args),

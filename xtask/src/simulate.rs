@@ -5,19 +5,21 @@ use crate::output::{AtomicDir, OutLock, read_text};
 use anyhow::{Context, Result, bail};
 use gastric_mill::closed_loop::{run_loop, run_loop_multirate};
 use gastric_mill::config::{check_name, parse_toml};
-use gastric_mill::geometry::{shipped_model, shipped_pattern};
+use gastric_mill::figures::CompareRun;
+use gastric_mill::geometry::{shipped_file, shipped_pattern};
 use gastric_mill::limits::Limits;
 use gastric_mill::model::{IntegratorKind, MillModel, Observation, Source, fnv1a};
+use gastric_mill::overrides::Overrides;
 use gastric_mill::pattern::{BurstPattern, detect_cycles, drives};
 use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run};
-use gastric_mill::stg_network::{Network, NetworkConfig};
+use gastric_mill::stg_network::Network;
 use gastric_mill::{activation::SpikeTable, activation::spikes, figures};
 use std::io::{IsTerminal, Write};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-#[derive(clap::Args)]
+#[derive(clap::Args, Clone)]
 pub struct Args {
     /// Model TOML [default: the shipped configs/model/default.toml].
     #[arg(long)]
@@ -49,9 +51,15 @@ pub struct Args {
     /// Interval between CSV rows, s [default: the model's].
     #[arg(long)]
     output_step: Option<f64>,
-    /// A second pattern (file or preset) to run and overlay.
+    /// Also run this and compare: a preset, a burst-pattern TOML, a spike CSV,
+    /// or `default` (the same input on the shipped model, without --set).
     #[arg(long)]
     compare: Option<String>,
+    /// Change one number (or switch, or name) of the model, geometry, muscles,
+    /// pattern or network for this run: PATH=VALUE with the sweeps' config
+    /// paths, e.g. muscles.gm1.v0=5.06; repeatable; recorded in run.json.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    set: Vec<String>,
     /// Skip the quasi-static lag check (faster).
     #[arg(long)]
     no_lag_check: bool,
@@ -78,7 +86,7 @@ pub struct Args {
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
-enum IntegratorArg {
+pub enum IntegratorArg {
     /// Classical RK4 at a fixed step (the seed's).
     Rk4,
     /// Dormand-Prince 5(4), explicit, adaptive.
@@ -89,11 +97,14 @@ enum IntegratorArg {
 
 /// A motor input, resolved.
 struct Input {
+    /// The run folder's name.
     name: String,
     source_name: String,
     hash: u64,
     drive: DriveSource,
     duration: f64,
+    /// The input's own `--set` overrides (pattern or network), as given.
+    overrides: Vec<String>,
 }
 
 /// Where the motor pattern comes from.
@@ -108,29 +119,51 @@ enum DriveSource {
     },
 }
 
-fn load_model(args: &Args) -> Result<MillModel> {
+/// One run: an input on one of the models.
+struct Job {
+    input: Input,
+    /// 0: the model as given (with --set); 1: the shipped model, for `--compare default`.
+    model: usize,
+    /// Every override of this run (model and input).
+    overrides: Vec<String>,
+}
+
+/// The model of `--model` (or the shipped one) with `set` applied.
+fn load_model(args: &Args, set: &Overrides) -> Result<MillModel> {
     let model = match &args.model {
-        None => shipped_model()?,
+        None => {
+            let resolve = |key: &str, name: &str| set.apply(key, &shipped_file(name)?);
+            MillModel::load(
+                &set.apply("model", &shipped_file("default.toml")?)?,
+                resolve,
+            )?
+        }
         Some(path) => {
             let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-            let src = Source {
-                name: path.display().to_string(),
-                text: read_text(path)?,
-            };
-            MillModel::load(&src, |rel| {
+            let src = set.apply(
+                "model",
+                &Source {
+                    name: path.display().to_string(),
+                    text: read_text(path)?,
+                },
+            )?;
+            MillModel::load(&src, |key, rel| {
                 let p = dir.join(rel);
-                match read_text(&p) {
-                    Ok(text) => Ok(Source {
+                let file = match read_text(&p) {
+                    Ok(text) => Source {
                         name: p.display().to_string(),
                         text,
-                    }),
-                    Err(_) => Err(gastric_mill::ModelError::Invalid {
-                        file: src.name.clone(),
-                        key: "geometry/muscles".into(),
-                        value: rel.into(),
-                        rule: format!("cannot read {}", p.display()),
-                    }),
-                }
+                    },
+                    Err(_) => {
+                        return Err(gastric_mill::ModelError::Invalid {
+                            file: src.name.clone(),
+                            key: "geometry/muscles".into(),
+                            value: rel.into(),
+                            rule: format!("cannot read {}", p.display()),
+                        });
+                    }
+                };
+                set.apply(key, &file)
             })?
         }
     };
@@ -167,7 +200,12 @@ fn load_model(args: &Args) -> Result<MillModel> {
     Ok(model.with_solver(solver))
 }
 
-fn load_pattern(spec: &str, duration: Option<f64>, limits: &Limits) -> Result<Input> {
+fn load_pattern(
+    spec: &str,
+    duration: Option<f64>,
+    limits: &Limits,
+    set: &Overrides,
+) -> Result<Input> {
     let src = match shipped_pattern(spec) {
         Some(s) if !Path::new(spec).exists() => s,
         _ => Source {
@@ -175,6 +213,7 @@ fn load_pattern(spec: &str, duration: Option<f64>, limits: &Limits) -> Result<In
             text: read_text(Path::new(spec))?,
         },
     };
+    let src = set.apply("pattern", &src)?;
     let pattern: BurstPattern = parse_toml(&src.name, &src.text)?;
     pattern.validate(&src.name)?;
     let duration = duration.unwrap_or(5.0 * pattern.period);
@@ -191,6 +230,7 @@ fn load_pattern(spec: &str, duration: Option<f64>, limits: &Limits) -> Result<In
             cycles: pattern.cycle_starts(duration),
         },
         duration,
+        overrides: set.of("pattern"),
     })
 }
 
@@ -211,7 +251,7 @@ fn load_spikes(path: &Path, duration: Option<f64>, limits: &Limits) -> Result<In
     }
     let text = read_text(path)?;
     limits.check_spikes(&name, text.lines().count().saturating_sub(1) as f64)?;
-    let table = spikes::parse_csv(&name, &text)?;
+    let table = gastric_mill::pattern::parse_spikes(&name, &text)?;
     let stem = path
         .file_stem()
         .map_or("spikes".into(), |s| s.to_string_lossy().into_owned());
@@ -236,99 +276,243 @@ fn load_spikes(path: &Path, duration: Option<f64>, limits: &Limits) -> Result<In
             table,
         },
         duration,
+        overrides: Vec::new(),
     })
 }
 
 /// A motor input given as `--pattern`, `--compare` or a preset: a spike CSV
-/// (by its `.csv` extension) or a burst pattern (file or preset).
-fn load_input(spec: &str, duration: Option<f64>, limits: &Limits) -> Result<Input> {
+/// (by its `.csv` extension) or a burst pattern (file or preset); `set`
+/// applies to a pattern (a spike file has no numbers to set).
+fn load_input(
+    spec: &str,
+    duration: Option<f64>,
+    limits: &Limits,
+    set: &Overrides,
+) -> Result<Input> {
     if spec.to_ascii_lowercase().ends_with(".csv") {
+        if let Some(o) = set.0.iter().find(|o| o.split().0 == "pattern") {
+            bail!(
+                "--set {}: {spec} is a spike file, which has no pattern numbers to set",
+                o.text()
+            );
+        }
         load_spikes(Path::new(spec), duration, limits)
     } else {
-        load_pattern(spec, duration, limits)
+        load_pattern(spec, duration, limits, set)
+    }
+}
+
+/// The network input(s) of `--network`, open and/or closed loop.
+fn network_inputs(
+    path: &Path,
+    args: &Args,
+    set: &Overrides,
+    limits: &Limits,
+    model: &MillModel,
+) -> Result<Vec<Input>> {
+    let src = set.apply(
+        "network",
+        &Source {
+            name: path.display().to_string(),
+            text: read_text(path)?,
+        },
+    )?;
+    let net = gastric_mill::closed_loop::load_network(&src, args.modulator.as_deref())?;
+    // Receptors name muscles of the model: check them before any run.
+    gastric_mill::closed_loop::LoopSystem::new(model, &net, true)?;
+    let duration = args.duration.unwrap_or(60.0);
+    check_duration(duration, limits, "60 s for a network")?;
+    // The folder says which network and modulator ran: gastric-proctolin-closed.
+    let stem = path
+        .file_stem()
+        .map_or("network".into(), |s| s.to_string_lossy().into_owned());
+    let suffix = args
+        .modulator
+        .as_deref()
+        .map_or(String::new(), |m| format!("-{m}"));
+    check_name(
+        "--network/--modulator",
+        "the run folder name",
+        &format!("{stem}{suffix}-closed"),
+    )?;
+    let mut inputs = Vec::new();
+    for closed in [false, true] {
+        if (closed && args.open_loop) || (!closed && args.closed_loop) {
+            continue;
+        }
+        let which = if closed { "closed" } else { "open" };
+        inputs.push(Input {
+            name: format!("{stem}{suffix}-{which}"),
+            source_name: format!("{} ({which} loop)", src.name),
+            hash: fnv1a(&[&src.text, &duration.to_string(), &suffix, which]),
+            drive: DriveSource::Network {
+                net: Box::new(net.clone()),
+                closed,
+                monolithic: args.monolithic,
+            },
+            duration,
+            overrides: set.of("network"),
+        });
+    }
+    Ok(inputs)
+}
+
+/// The run folder suffix of a run changed by `--set`: `+PATH=VALUE+...`,
+/// or `+set-HASH` when that would be too long for a folder name.
+fn set_suffix(set: &Overrides) -> String {
+    if set.is_empty() {
+        return String::new();
+    }
+    let all = set
+        .texts()
+        .iter()
+        .map(|t| format!("+{t}"))
+        .collect::<String>();
+    if all.len() <= 60 && !all.contains(['/', '\\']) && !all.chars().any(char::is_control) {
+        all
+    } else {
+        format!("+set-{:08x}", fnv1a(&[&set.texts().join("\n")]) as u32)
     }
 }
 
 pub fn run_cmd(args: &Args) -> Result<()> {
     let limits = args.limits.limits();
-    let model = load_model(args)?;
-    let mut inputs = Vec::new();
+    let set = Overrides::parse(&args.set)?;
+    let input_head = if args.network.is_some() {
+        "network"
+    } else {
+        "pattern"
+    };
+    set.check_heads("simulate", &["model", "geometry", "muscles", input_head])?;
+    let model = load_model(args, &set)?;
+    let compare_default = args.compare.as_deref() == Some("default");
+    if compare_default && set.is_empty() && args.model.is_none() {
+        bail!(
+            "--compare default: this run already is the default (the shipped model, no --set); \
+             change it with --set or --model, or compare with another input"
+        );
+    }
+    let mut main: Vec<Input> = Vec::new();
     if let Some(path) = &args.network {
-        let name = path.display().to_string();
-        let text = read_text(path)?;
-        let cfg: NetworkConfig = parse_toml(&name, &text)?;
-        let net = Network::new(&cfg, args.modulator.as_deref()).with_context(|| name.clone())?;
-        // Receptors name muscles of the model: check them before any run.
-        gastric_mill::closed_loop::LoopSystem::new(&model, &net, true)
-            .with_context(|| name.clone())?;
-        let duration = args.duration.unwrap_or(60.0);
-        check_duration(duration, &limits, "60 s for a network")?;
-        let suffix = args
-            .modulator
-            .as_deref()
-            .map_or(String::new(), |m| format!("-{m}"));
-        check_name("--modulator", "modulator", &format!("network{suffix}"))?;
-        for closed in [false, true] {
-            if (closed && args.open_loop) || (!closed && args.closed_loop) {
-                continue;
+        main = network_inputs(path, args, &set, &limits, &model)?;
+    } else {
+        match (&args.pattern, &args.spikes) {
+            (Some(p), _) => main.push(load_input(p, args.duration, &limits, &set)?),
+            (None, Some(s)) => main.push(load_input(
+                &s.display().to_string(),
+                args.duration,
+                &limits,
+                &set,
+            )?),
+            (None, None) => {
+                main.push(load_pattern("spontaneous", args.duration, &limits, &set)?);
+                if args.compare.is_none() || compare_default {
+                    main.push(load_pattern("proctolin", args.duration, &limits, &set)?);
+                }
             }
-            inputs.push(Input {
-                name: format!("network{suffix}-{}", if closed { "closed" } else { "open" }),
-                source_name: format!(
-                    "{name}{}",
-                    if closed {
-                        " (closed loop)"
-                    } else {
-                        " (open loop)"
+        }
+    }
+    let suffix = set_suffix(&set);
+    let mut jobs: Vec<Job> = Vec::new();
+    let mut pairs: Vec<(usize, usize)> = Vec::new();
+    let none = Overrides::default();
+    for mut input in main {
+        let default_twin = if compare_default {
+            // The same input, unchanged, on the shipped model.
+            let twin = match &args.network {
+                Some(path) => network_inputs(path, args, &none, &limits, &model)?
+                    .into_iter()
+                    .find(|i| i.name == input.name),
+                None => Some(match &input.drive {
+                    DriveSource::Spikes { .. } if input.source_name.ends_with(".csv") => {
+                        load_spikes(Path::new(&input.source_name), args.duration, &limits)?
                     }
-                ),
-                hash: fnv1a(&[
-                    &text,
-                    &duration.to_string(),
-                    &suffix,
-                    if closed { "closed" } else { "open" },
-                ]),
-                drive: DriveSource::Network {
-                    net: Box::new(net.clone()),
-                    closed,
-                    monolithic: args.monolithic,
-                },
-                duration,
+                    _ => load_input(
+                        args.pattern.as_deref().unwrap_or(&input.name),
+                        args.duration,
+                        &limits,
+                        &none,
+                    )?,
+                }),
+            };
+            twin.map(|mut t| {
+                if suffix.is_empty() {
+                    t.name.push_str("+shipped-model");
+                }
+                t
+            })
+        } else {
+            None
+        };
+        input.name.push_str(&suffix);
+        jobs.push(Job {
+            overrides: set.texts(),
+            input,
+            model: 0,
+        });
+        if let Some(twin) = default_twin {
+            // The default first: differences are the change's.
+            pairs.push((jobs.len(), jobs.len() - 1));
+            jobs.push(Job {
+                input: twin,
+                model: 1,
+                overrides: Vec::new(),
             });
         }
-        return finish(&model, &inputs, args);
     }
-    match (&args.pattern, &args.spikes) {
-        (Some(p), _) => inputs.push(load_input(p, args.duration, &limits)?),
-        (None, Some(s)) => inputs.push(load_spikes(s, args.duration, &limits)?),
-        (None, None) => {
-            inputs.push(load_pattern("spontaneous", args.duration, &limits)?);
-            if args.compare.is_none() {
-                inputs.push(load_pattern("proctolin", args.duration, &limits)?);
-            }
-        }
+    if let (Some(c), false) = (&args.compare, compare_default) {
+        let input = load_input(c, args.duration, &limits, &none)?;
+        pairs.push((0, jobs.len()));
+        jobs.push(Job {
+            overrides: model_overrides(&set),
+            input,
+            model: 0,
+        });
+    } else if args.compare.is_none() && jobs.len() == 2 {
+        pairs.push((0, 1));
     }
-    if let Some(c) = &args.compare {
-        inputs.push(load_input(c, args.duration, &limits)?);
-    }
-    finish(&model, &inputs, args)
+    let models = if compare_default {
+        vec![model, load_model_plain(args)?]
+    } else {
+        vec![model]
+    };
+    finish(&models, &jobs, &pairs, args)
 }
 
-/// Runs every input, writes the comparison of the first two and the summary.
+/// The overrides that changed the model (not an input), as texts.
+fn model_overrides(set: &Overrides) -> Vec<String> {
+    set.0
+        .iter()
+        .filter(|o| !matches!(o.split().0, "pattern" | "network"))
+        .map(|o| o.text())
+        .collect()
+}
+
+/// The shipped model (with the command's solver options), for `--compare default`.
+fn load_model_plain(args: &Args) -> Result<MillModel> {
+    let plain = Args {
+        model: None,
+        ..args.clone()
+    };
+    load_model(&plain, &Overrides::default())
+}
+
+/// Runs every job, writes the comparison of each pair and the summary.
 /// Every limit is checked, and the output folder locked, before the first run.
-fn finish(model: &MillModel, inputs: &[Input], args: &Args) -> Result<()> {
+fn finish(models: &[MillModel], jobs: &[Job], pairs: &[(usize, usize)], args: &Args) -> Result<()> {
     let limits = args.limits.limits();
     let mut names = std::collections::BTreeSet::new();
     let mut bytes = 0u64;
-    for input in inputs {
-        let est = limits.check_run(model, input.duration, true)?;
+    for job in jobs {
+        let est = limits.check_run(&models[job.model], job.input.duration, true)?;
         bytes += est.bytes;
-        if !names.insert(input.name.as_str()) {
+        check_name("the run", "folder name", &job.input.name)?;
+        if !names.insert(job.input.name.as_str()) {
             bail!(
                 "two inputs are both named `{}` and would write the same folder {}; \
                  rename one (its `name`, or the file)",
-                input.name,
-                args.out.join(&input.name).display()
+                job.input.name,
+                args.out.join(&job.input.name).display()
             );
         }
     }
@@ -339,41 +523,80 @@ fn finish(model: &MillModel, inputs: &[Input], args: &Args) -> Result<()> {
             gastric_mill::limits::human_bytes(bytes as f64)
         );
     }
-    let model = model.clone().with_step_budget(limits.max_steps);
+    let models: Vec<MillModel> = models
+        .iter()
+        .map(|m| m.clone().with_step_budget(limits.max_steps))
+        .collect();
     let _lock = OutLock::folder(&args.out)?;
     let mut results = Vec::new();
     let mut failed = None;
-    for input in inputs {
-        match simulate_one(&model, input, args) {
-            Ok(outcome) => {
-                if let Some(d) = &outcome.divergence {
-                    failed.get_or_insert(format!(
-                        "{}: stopped at t = {} s: {}",
-                        input.name, d.t, d.what
-                    ));
-                }
-                results.push((input, outcome));
-            }
-            Err(e) => return Err(e),
+    for job in jobs {
+        let outcome = simulate_one(&models[job.model], job, args)?;
+        if let Some(d) = &outcome.divergence {
+            failed.get_or_insert(format!(
+                "{}: stopped at t = {} s: {}",
+                job.input.name, d.t, d.what
+            ));
         }
+        results.push((job, outcome));
     }
-    if results.len() >= 2 {
-        let (a, b) = (&results[0], &results[1]);
+    for &(a, b) in pairs {
+        let (ja, oa) = &results[a];
+        let (jb, ob) = &results[b];
+        let (ra, rb) = (compare_run(ja, oa, &models), compare_run(jb, ob, &models));
+        let svg = figures::compare(&[ra, rb]);
         let path = args
             .out
-            .join(format!("compare-{}-{}.svg", a.0.name, b.0.name));
-        let svg = figures::compare(&[(&a.0.name, &a.1.trace), (&b.0.name, &b.1.trace)]);
+            .join(format!("compare-{}-{}.svg", ra.name, rb.name));
         crate::output::write_atomic(&path, svg.as_bytes())?;
         println!("wrote {}", path.display());
     }
-    print_summary(&results);
+    let rows: Vec<(&str, &RunOutcome)> = results
+        .iter()
+        .map(|(j, o)| (j.input.name.as_str(), o))
+        .collect();
+    print_summary(&rows);
+    for &(a, b) in pairs {
+        println!();
+        print!(
+            "{}",
+            crate::compare::difference_table(
+                &[rows[a].0, rows[b].0],
+                &[summary_of(rows[a].1), summary_of(rows[b].1)]
+            )
+        );
+    }
     if let Some(f) = failed {
         bail!("{f} (the output written so far is kept, marked incomplete in run.json)");
     }
     Ok(())
 }
 
-fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutcome> {
+/// A finished job as a run of a comparison figure.
+fn compare_run<'a>(j: &'a Job, o: &'a RunOutcome, models: &[MillModel]) -> CompareRun<'a> {
+    CompareRun {
+        name: &j.input.name,
+        trace: &o.trace,
+        spikes: spikes_of(&j.input),
+        closed_below: Some(models[j.model].closed_gap_below()),
+    }
+}
+
+/// The summary of a run, `None` without a steady cycle.
+fn summary_of(o: &RunOutcome) -> Option<gastric_mill::chewing::ChewingSummary> {
+    (o.summary.cycles > 0).then_some(o.summary)
+}
+
+/// The spike table of an input with spike trains.
+fn spikes_of(input: &Input) -> Option<&SpikeTable> {
+    match &input.drive {
+        DriveSource::Spikes { table, .. } => Some(table),
+        DriveSource::Network { .. } => None,
+    }
+}
+
+fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<RunOutcome> {
+    let input = &job.input;
     let dir = AtomicDir::new(&args.out.join(&input.name))?;
     let csv_path = dir.path().join("trajectory.csv");
     let file = std::fs::File::create(&csv_path)
@@ -418,12 +641,12 @@ fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutc
             }
         }
     };
-    let (outcome, figure, spikes_csv) = match &input.drive {
+    let (outcome, figure, extra) = match &input.drive {
         DriveSource::Spikes { table, cycles } => {
             let drives = drives(table, model.drive_params(), &input.source_name)?;
             let outcome = run(model, &drives, cycles.clone(), &opts, sink, progress)?;
             let fig = figures::figure5(&input.name, table, &outcome.trace);
-            (outcome, fig, Some(spikes::to_csv(table)))
+            (outcome, fig, ("spikes.csv", spikes::to_csv(table)))
         }
         DriveSource::Network {
             net,
@@ -436,7 +659,7 @@ fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutc
                 run_loop_multirate(model, net, *closed, &opts, sink, progress)?
             };
             let fig = figures::network_figure(&input.name, &net_trace, &outcome.trace);
-            (outcome, fig, None)
+            (outcome, fig, ("network.csv", net_trace.to_csv()))
         }
     };
     let wall = started.elapsed().as_secs_f64();
@@ -445,7 +668,7 @@ fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutc
     }
     csv.flush()?;
     drop(csv);
-    let record = RunRecord::new(
+    let mut record = RunRecord::new(
         model,
         &input.source_name,
         input.hash,
@@ -453,14 +676,28 @@ fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutc
         &outcome,
         wall,
     );
+    record.overrides = job.overrides.clone();
+    for o in &input.overrides {
+        if !record.overrides.contains(o) {
+            record.overrides.push(o.clone());
+        }
+    }
     dir.write(
         "run.json",
         serde_json::to_string_pretty(&record)?.as_bytes(),
     )?;
-    if let Some(text) = spikes_csv {
-        dir.write("spikes.csv", text.as_bytes())?;
-    }
+    dir.write(extra.0, extra.1.as_bytes())?;
     dir.write("figure5.svg", figure.as_bytes())?;
+    dir.write(
+        "cycles.svg",
+        figures::cycles(
+            &input.name,
+            &outcome.trace,
+            &outcome.cycles,
+            model.analysis(),
+        )
+        .as_bytes(),
+    )?;
     dir.write(
         "cusp-paths.svg",
         figures::cusp_paths(&[(&input.name, &outcome.trace)]).as_bytes(),
@@ -481,46 +718,55 @@ fn simulate_one(model: &MillModel, input: &Input, args: &Args) -> Result<RunOutc
     Ok(outcome)
 }
 
-fn print_summary(results: &[(&Input, RunOutcome)]) {
+fn print_summary(results: &[(&str, &RunOutcome)]) {
+    let width = results.iter().map(|r| r.0.len()).max().unwrap_or(0).max(24);
     println!();
     println!(
-        "{:<24} {:>6} {:>10} {:>9} {:>9} {:>9} {:>11} {:>8} {:>10}",
+        "{:<width$} {:>6} {:>10} {:>9} {:>10} {:>9} {:>11} {:>8} {:>10}",
         "input",
         "cycles",
         "excursion",
         "gap open",
-        "gap shut",
+        "gap closed",
         "phase",
         "fwd closed",
         "lag max",
         "class"
     );
     println!(
-        "{:<24} {:>6} {:>10} {:>9} {:>9} {:>9} {:>11} {:>8} {:>10}",
+        "{:<width$} {:>6} {:>10} {:>9} {:>10} {:>9} {:>11} {:>8} {:>10}",
         "", "", "mm", "mm", "mm", "cycles", "mm", "mm", "(steady)"
     );
-    for (input, o) in results {
+    for (name, o) in results {
         let s = &o.summary;
+        // A run without the lag check has no lag: a dash, not 0.
+        let lag = if o.lag.samples > 0 {
+            format!("{:.4}", o.lag.max_mm)
+        } else {
+            "-".into()
+        };
         let Some(class) = s.class() else {
             println!(
-                "{:<24} {:>6} {:>10} {:>9} {:>9} {:>9} {:>11} {:>8} {:>10}",
-                input.name, 0, "-", "-", "-", "-", "-", "-", "none"
+                "{:<width$} {:>6} {:>10} {:>9} {:>10} {:>9} {:>11} {:>8} {:>10}",
+                name, 0, "-", "-", "-", "-", "-", lag, "none"
             );
             continue;
         };
         println!(
-            "{:<24} {:>6} {:>10.3} {:>9.3} {:>9.3} {:>9.3} {:>11.3} {:>8.4} {:>10}",
-            input.name,
+            "{:<width$} {:>6} {:>10.3} {:>9.3} {:>10.3} {:>9.3} {:>11.3} {:>8} {:>10}",
+            name,
             s.cycles,
             s.forward_excursion,
             s.gap_open,
             s.gap_closed,
             s.closure_phase,
             s.forward_while_closed,
-            o.lag.max_mm,
+            lag,
             class
         );
     }
     println!("(means over the steady cycles: all but the first; classes per docs/simulate.md;");
-    println!(" a run with no steady cycle has no metrics: `-`, class `none`)");
+    println!(
+        " a run with no steady cycle has no metrics: `-`, class `none`; lag `-`: not checked)"
+    );
 }

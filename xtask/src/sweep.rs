@@ -7,11 +7,13 @@ use crate::limits::LimitArgs;
 use crate::output::{OutLock, read_text, write_atomic};
 use anyhow::{Context, Result, bail};
 use gastric_mill::config::parse_toml;
-use gastric_mill::geometry::shipped_pattern;
+use gastric_mill::geometry::{shipped_network_file, shipped_pattern};
 use gastric_mill::limits::Limits;
 use gastric_mill::model::Source;
+use gastric_mill::overrides::Overrides;
 use gastric_mill::sweep::{
-    BaseConfigs, CheckedResults, PLAN_COLUMN, Plan, SENSITIVITY_METRICS, SweepSpec, sensitivity,
+    BaseConfigs, CheckedResults, InputConfig, PLAN_COLUMN, Plan, SENSITIVITY_METRICS, SweepSpec,
+    sensitivity,
 };
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -48,6 +50,17 @@ pub struct Args {
     /// merge: write what exists even if runs are missing (they are named).
     #[arg(long)]
     allow_partial: bool,
+    /// Change a number of the base configs for every run (PATH=VALUE, the
+    /// sweep's config paths, e.g. muscles.gm4.v0=5); repeatable.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    set: Vec<String>,
+    /// Also keep every run's trajectory, as <out>/<name>-runs/run-<index>.csv.
+    #[arg(long)]
+    trajectories: bool,
+    /// After the sweep: plot METRIC (a results column, e.g. forward_while_closed)
+    /// against the swept values, as <out>/<name>-<METRIC>.svg.
+    #[arg(long, value_name = "METRIC")]
+    plot: Option<String>,
     #[command(flatten)]
     limits: LimitArgs,
 }
@@ -62,27 +75,50 @@ pub struct SensitivityArgs {
     /// Output folder.
     #[arg(long, default_value = "out/sensitivity")]
     out: PathBuf,
+    /// Change a number of the base configs (PATH=VALUE); repeatable.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    set: Vec<String>,
 }
 
-fn load(sweep: &Path) -> Result<(SweepSpec, BaseConfigs)> {
+/// The sweep file and the configs it edits, with `--set` applied to them.
+fn load(sweep: &Path, set: &[String]) -> Result<(SweepSpec, BaseConfigs)> {
     let name = sweep.display().to_string();
     let spec: SweepSpec = parse_toml(&name, &read_text(sweep)?)?;
     spec.validate(&name)?;
-    let pattern = match shipped_pattern(&spec.pattern) {
-        Some(p) => p,
-        None => {
-            let p = sweep.parent().unwrap_or(Path::new(".")).join(&spec.pattern);
-            Source {
-                name: p.display().to_string(),
-                text: read_text(&p)?,
-            }
-        }
+    let beside = |file: &str| -> Result<Source> {
+        let p = sweep.parent().unwrap_or(Path::new(".")).join(file);
+        Ok(Source {
+            name: p.display().to_string(),
+            text: read_text(&p)?,
+        })
     };
-    Ok((spec, BaseConfigs::shipped(pattern)?))
+    let input = match (&spec.pattern, &spec.network) {
+        (Some(p), _) => InputConfig::Pattern(match shipped_pattern(p) {
+            Some(s) => s,
+            None => beside(p)?,
+        }),
+        (None, Some(n)) if n == "gastric" => InputConfig::Network(shipped_network_file()),
+        (None, Some(n)) => InputConfig::Network(beside(n)?),
+        (None, None) => bail!("{name}: a sweep needs `pattern` or `network`"),
+    };
+    let mut base = BaseConfigs::shipped_with(input)?;
+    let set = Overrides::parse(set)?;
+    set.check_heads(
+        "this sweep",
+        &["model", "geometry", "muscles", base.input.head()],
+    )?;
+    base.model = set.apply("model", &base.model)?;
+    base.geometry = set.apply("geometry", &base.geometry)?;
+    base.muscles = set.apply("muscles", &base.muscles)?;
+    base.input = match &base.input {
+        InputConfig::Pattern(s) => InputConfig::Pattern(set.apply("pattern", s)?),
+        InputConfig::Network(s) => InputConfig::Network(set.apply("network", s)?),
+    };
+    Ok((spec, base))
 }
 
-fn load_plan(sweep: &Path, limits: &Limits) -> Result<Plan> {
-    let (spec, base) = load(sweep)?;
+fn load_plan(sweep: &Path, set: &[String], limits: &Limits) -> Result<Plan> {
+    let (spec, base) = load(sweep, set)?;
     Ok(Plan::new(&sweep.display().to_string(), spec, base, limits)?)
 }
 
@@ -168,8 +204,16 @@ pub fn run(args: &Args) -> Result<()> {
         .map(parse_shard)
         .transpose()?
         .unwrap_or((0, 1));
+    if let Some(m) = &args.plot {
+        if !gastric_mill::figures::PLOTTABLE.contains(&m.as_str()) {
+            bail!(
+                "--plot {m}: must be one of {}",
+                gastric_mill::figures::PLOTTABLE.join(", ")
+            );
+        }
+    }
     let limits = args.limits.limits();
-    let plan = load_plan(&args.inputs[0], &limits)?;
+    let plan = load_plan(&args.inputs[0], &args.set, &limits)?;
     let header = plan.header();
     let dir = args
         .out
@@ -219,6 +263,20 @@ pub fn run(args: &Args) -> Result<()> {
         .filter(|i| !done.contains_key(i))
         .collect();
     let total = pending.len();
+    let runs_dir = dir.join(format!("{}-runs", plan.spec.name));
+    if args.trajectories {
+        let est = gastric_mill::sweep::check_run_cost(&plan.spec, &plan.base, &limits)?;
+        let bytes = est.bytes as f64 * total as f64;
+        if bytes > limits.max_output_bytes as f64 {
+            bail!(
+                "refused before starting (output): --trajectories would write {} ({total} runs of {}); \
+                 raise --max-output, coarsen the sweep's solver.output_step, or drop --trajectories",
+                gastric_mill::limits::human_bytes(bytes),
+                gastric_mill::limits::human_bytes(est.bytes as f64)
+            );
+        }
+        crate::output::create_dir(&runs_dir)?;
+    }
     let mut out = OpenOptions::new()
         .append(true)
         .open(&file)
@@ -234,7 +292,11 @@ pub fn run(args: &Args) -> Result<()> {
         s.spawn(|| {
             pool.install(|| {
                 pending.par_iter().for_each_with(tx, |tx, i| {
-                    let mut row = plan.row(*i);
+                    let mut row = if args.trajectories {
+                        run_with_trajectory(&plan, *i, &runs_dir)
+                    } else {
+                        plan.row(*i)
+                    };
                     row.push('\n');
                     let _ = tx.send(row);
                 });
@@ -280,7 +342,40 @@ pub fn run(args: &Args) -> Result<()> {
         done.len(),
         file.display()
     );
+    if args.trajectories {
+        println!("trajectories in {}", runs_dir.display());
+    }
+    if let Some(metric) = &args.plot {
+        let text = results_text(&header, &checked.rows);
+        let svg = gastric_mill::figures::sweep_plot(&plan.spec, &text, metric)
+            .with_context(|| format!("--plot {metric}"))?;
+        let path = dir.join(format!("{}-{metric}.svg", plan.spec.name));
+        write_atomic(&path, svg.as_bytes())?;
+        println!("wrote {}", path.display());
+    }
     Ok(())
+}
+
+/// One run's row, its trajectory written to `dir/run-<index>.csv` (whole or
+/// not at all; a trajectory that cannot be written is warned about, and the
+/// row, whose metrics do not depend on it, stands).
+fn run_with_trajectory(plan: &Plan, index: usize, dir: &Path) -> String {
+    let mut text = gastric_mill::model::Observation::header();
+    text.push('\n');
+    let mut sink = |o: &gastric_mill::model::Observation| {
+        o.write_row(&mut text);
+        text.push('\n');
+        std::ops::ControlFlow::Continue(())
+    };
+    let row = plan.row_with(index, Some(&mut sink));
+    let path = dir.join(format!("run-{index:06}.csv"));
+    match write_atomic(&path, text.as_bytes()) {
+        Ok(()) => row,
+        Err(e) => {
+            eprintln!("warning: run {index}: {e:#}");
+            row
+        }
+    }
 }
 
 /// The run indices in `0..total` missing from `rows`, as ranges for messages.
@@ -331,7 +426,7 @@ fn merge(args: &Args) -> Result<()> {
         );
     }
     let plan = match &args.sweep {
-        Some(s) => Some(load_plan(s, &args.limits.limits())?),
+        Some(s) => Some(load_plan(s, &args.set, &args.limits.limits())?),
         None => None,
     };
     let total = match (&plan, args.expect) {
@@ -470,7 +565,7 @@ fn status(args: &Args) -> Result<()> {
     let [_, sweep] = &args.inputs[..] else {
         bail!("status takes the sweep file: `sweep status <sweep.toml> [--out DIR]`");
     };
-    let plan = load_plan(sweep, &args.limits.limits())?;
+    let plan = load_plan(sweep, &args.set, &args.limits.limits())?;
     let dir = args
         .out
         .clone()
@@ -540,7 +635,7 @@ pub fn run_sensitivity(args: &SensitivityArgs) -> Result<()> {
             args.step
         );
     }
-    let (spec, base) = load(&args.sweep)?;
+    let (spec, base) = load(&args.sweep, &args.set)?;
     // The size of each run (the sweep's own design is not run here, only its
     // parameters at the base values and their neighbours).
     gastric_mill::sweep::check_run_cost(&spec, &base, &Limits::default())?;

@@ -335,14 +335,43 @@ fn network_runs_open_and_closed_and_bad_networks_name_the_key() {
         ],
     );
     assert!(out.status.success(), "{}", text(&out.stderr));
+    // Folders are named after the network file (and the modulator, below).
     assert!(
-        dir.join("out/compare-network-open-network-closed.svg")
+        dir.join("out/compare-gastric-open-gastric-closed.svg")
             .is_file()
     );
-    for run in ["network-open", "network-closed"] {
+    for run in ["gastric-open", "gastric-closed"] {
         assert!(dir.join("out").join(run).join("figure5.svg").is_file());
         assert!(dir.join("out").join(run).join("trajectory.csv").is_file());
+        // The network's rates and potentials, as CSV.
+        let csv = std::fs::read_to_string(dir.join("out").join(run).join("network.csv")).unwrap();
+        let header = csv.lines().next().unwrap();
+        assert!(
+            header.starts_with("t,rate_") && header.contains("v_LG"),
+            "{header}"
+        );
+        assert!(csv.lines().count() > 100);
     }
+    let out = xtask(
+        &dir,
+        &[
+            "simulate",
+            "--network",
+            &net,
+            "--modulator",
+            "proctolin",
+            "--closed-loop",
+            "--duration",
+            "5",
+            "--no-lag-check",
+        ],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(dir.join("out/gastric-proctolin-closed/run.json").is_file());
+    assert!(
+        dir.join("out/gastric-closed/run.json").is_file(),
+        "the earlier run is kept"
+    );
     let text_net = std::fs::read_to_string(&net).unwrap();
     std::fs::write(
         dir.join("bad.toml"),

@@ -120,6 +120,17 @@ impl SpikeTable {
 /// Parses the spike-time CSV (see the module docs). `source_name` (the file
 /// name) and the line number appear in every error.
 pub fn parse_csv(source_name: &str, text: &str) -> Result<SpikeTable, ActivationError> {
+    parse_csv_of(source_name, text, None)
+}
+
+/// [`parse_csv`], with every row's neuron name checked against `known`
+/// (case-sensitive): an unknown one is an error naming its line, and the
+/// known name it differs from only by case, if there is one.
+pub fn parse_csv_of(
+    source_name: &str,
+    text: &str,
+    known: Option<&[&str]>,
+) -> Result<SpikeTable, ActivationError> {
     let bad = |line: usize, rule: String| ActivationError::BadRow {
         source_name: source_name.to_owned(),
         line,
@@ -172,6 +183,21 @@ pub fn parse_csv(source_name: &str, text: &str) -> Result<SpikeTable, Activation
         let neuron = fields[neuron_col];
         if neuron.is_empty() {
             return Err(bad(line, "empty neuron name".into()));
+        }
+        if let Some(known) = known.filter(|k| !k.contains(&neuron)) {
+            let hint = known
+                .iter()
+                .find(|k| k.eq_ignore_ascii_case(neuron))
+                .map_or(String::new(), |k| {
+                    format!("names are case-sensitive: did you mean `{k}`? ")
+                });
+            return Err(bad(
+                line,
+                format!(
+                    "unknown neuron `{neuron}` ({hint}expected one of {})",
+                    known.join(", ")
+                ),
+            ));
         }
         let cell = cell_col.map_or("1", |c| fields[c]);
         if cell.is_empty() {

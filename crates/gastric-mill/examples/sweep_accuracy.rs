@@ -21,7 +21,8 @@ fn main() {
     let n: usize = args.get(2).map_or(20, |s| s.parse().unwrap());
     let spec: SweepSpec = parse_toml(file, &std::fs::read_to_string(file).unwrap()).unwrap();
     spec.validate(file).unwrap();
-    let base = BaseConfigs::shipped(shipped_pattern(&spec.pattern).unwrap()).unwrap();
+    let preset = spec.pattern.as_deref().expect("a pattern sweep");
+    let base = BaseConfigs::shipped(shipped_pattern(preset).expect("a preset pattern")).unwrap();
     let mut reference = spec.clone();
     reference.solver = Some(SolverConfig {
         integrator: IntegratorKind::Rk4,

@@ -53,7 +53,7 @@ impl Default for AnalysisParams {
 }
 
 /// A cycle's class.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CycleClass {
     /// Lateral teeth close, then grind while the medial tooth moves forward.
@@ -76,7 +76,7 @@ impl CycleClass {
 }
 
 /// The metrics of one cycle.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CycleMetrics {
     /// Start, s.
     pub start: f64,
@@ -228,7 +228,7 @@ impl CycleAnalyser {
 }
 
 /// Means over the steady cycles (all but the first, when there are two or more).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct ChewingSummary {
     /// Cycles averaged.
     pub cycles: usize,

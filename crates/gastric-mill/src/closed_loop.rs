@@ -15,6 +15,21 @@ use ossicle_kin::Lengths;
 use std::ops::ControlFlow;
 use stg_network::{N_CELLS, N_NET, NetState, Network, TYPES};
 
+/// A network from its config file, with a modulator preset (`None`:
+/// unmodulated); errors name the file.
+pub fn load_network(
+    src: &crate::model::Source,
+    modulator: Option<&str>,
+) -> Result<Network, ModelError> {
+    let cfg: stg_network::NetworkConfig = crate::config::parse_toml(&src.name, &src.text)?;
+    Network::new(&cfg, modulator).map_err(|e| ModelError::Invalid {
+        file: src.name.clone(),
+        key: "network".into(),
+        value: String::new(),
+        rule: e.to_string(),
+    })
+}
+
 /// Dimension of the coupled state.
 pub const N_LOOP: usize = N_STATE + N_NET;
 
@@ -149,6 +164,30 @@ pub struct NetTrace {
 }
 
 impl NetTrace {
+    /// The trace as CSV: `t`, the rate of each type (`rate_LG`, Hz), the
+    /// potential of each cell (`v_LG`, the cell model's units); one row per
+    /// figure-trace point (every k-th output row, at most
+    /// [`crate::simulate::TRACE_POINTS`]).
+    pub fn to_csv(&self) -> String {
+        use std::fmt::Write;
+        let mut out = String::from("t");
+        for (t, _) in TYPES {
+            let _ = write!(out, ",rate_{t}");
+        }
+        for c in stg_network::CELLS {
+            let _ = write!(out, ",v_{c}");
+        }
+        out.push('\n');
+        for (k, t) in self.t.iter().enumerate() {
+            let _ = write!(out, "{t:?}");
+            for v in self.rates.iter().chain(self.v.iter()) {
+                let _ = write!(out, ",{:?}", v[k]);
+            }
+            out.push('\n');
+        }
+        out
+    }
+
     fn push(&mut self, net: &Network, t: f64, yn: &NetState) {
         self.t.push(t);
         for (v, x) in self.rates.iter_mut().zip(net.type_rates(yn)) {

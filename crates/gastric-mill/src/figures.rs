@@ -3,7 +3,9 @@
 //!   cusp coordinates and the muscle activations (the seed's Figure 5);
 //! * [`cusp_paths`]: cusp paths in the plane (medial: side view y-z; lateral:
 //!   dorsal view x-y);
-//! * [`compare`]: two or more runs overlaid.
+//! * [`compare`]: two or more runs overlaid, with their motor patterns;
+//! * [`cycles`]: the chewing metrics per cycle, drawn;
+//! * [`sweep_plot`]: a sweep's metric against its swept values.
 
 use crate::model::{MUSCLES, NEURONS};
 use crate::simulate::Trace;
@@ -15,7 +17,7 @@ const COLORS: [&str; 8] = [
 ];
 const W: f64 = 900.0;
 const LEFT: f64 = 70.0;
-const RIGHT: f64 = 150.0;
+const RIGHT: f64 = 170.0;
 
 /// A rectangle on the page.
 #[derive(Clone, Copy)]
@@ -280,6 +282,29 @@ fn cusp_and_activation_panels(out: &mut String, xa: &Axis, cusp: Panel, act: Pan
             .map(|s| (s.0.to_owned(), s.2, false))
             .collect::<Vec<_>>(),
     );
+    activation_panel(out, xa, act, trace);
+}
+
+/// Muscles whose activations are identical (the same drive and the same
+/// activation parameters: GM drives gm1, gm2, gm3a and gm3c alike) as one
+/// group each, in muscle order: the indices of each group.
+pub fn activation_groups(trace: &Trace) -> Vec<Vec<usize>> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for i in 0..MUSCLES.len() {
+        match groups
+            .iter_mut()
+            .find(|g| trace.activation[g[0]] == trace.activation[i])
+        {
+            Some(g) => g.push(i),
+            None => groups.push(vec![i]),
+        }
+    }
+    groups
+}
+
+/// The activations against time, one line per group of identical ones,
+/// with the meaning of a = 1 on the axis.
+fn activation_panel(out: &mut String, xa: &Axis, act: Panel, trace: &Trace) {
     let aa = Axis::of(
         trace
             .activation
@@ -287,8 +312,17 @@ fn cusp_and_activation_panels(out: &mut String, xa: &Axis, cusp: Panel, act: Pan
             .flat_map(|v| v.iter().copied())
             .chain([0.0]),
     );
-    axes(out, act, xa, &aa, "activation a", Some("time (s)"));
-    for (i, v) in trace.activation.iter().enumerate() {
+    axes(
+        out,
+        act,
+        xa,
+        &aa,
+        "activation a (1: steady firing at f_ref)",
+        Some("time (s)"),
+    );
+    let groups = activation_groups(trace);
+    let mut items = Vec::new();
+    for (k, g) in groups.iter().enumerate() {
         polyline(
             out,
             &Frame {
@@ -297,20 +331,20 @@ fn cusp_and_activation_panels(out: &mut String, xa: &Axis, cusp: Panel, act: Pan
                 ya: &aa,
             },
             &trace.t,
-            v,
-            COLORS[i],
+            &trace.activation[g[0]],
+            COLORS[k % COLORS.len()],
             false,
         );
+        let names: Vec<&str> = g.iter().map(|&i| MUSCLES[i]).collect();
+        let label = match trace.drivers[g[0]] {
+            Some(d) if g.iter().all(|&i| trace.drivers[i] == Some(d)) => {
+                format!("{d}: {}", names.join(", "))
+            }
+            _ => names.join(", "),
+        };
+        items.push((label, COLORS[k % COLORS.len()], false));
     }
-    legend(
-        out,
-        act,
-        &MUSCLES
-            .iter()
-            .enumerate()
-            .map(|(i, m)| (m.to_string(), COLORS[i], false))
-            .collect::<Vec<_>>(),
-    );
+    legend(out, act, &items);
 }
 
 /// The seed's Figure 5 for one run: raster of the motor neurons, cusp
@@ -438,74 +472,6 @@ pub fn cusp_paths(runs: &[(&str, &Trace)]) -> String {
     out
 }
 
-/// Two or more runs overlaid: cusp coordinates against time, then the paths.
-pub fn compare(runs: &[(&str, &Trace)]) -> String {
-    let t_end = runs
-        .iter()
-        .filter_map(|r| r.1.t.last().copied())
-        .fold(1e-9, f64::max);
-    let xa = Axis { lo: 0.0, hi: t_end };
-    let pw = W - LEFT - RIGHT;
-    let names = runs.iter().map(|r| r.0).collect::<Vec<_>>().join(" vs ");
-    let mut out = String::new();
-    let panels = [
-        ("medial y (mm, back +)", 0usize),
-        ("medial z (mm, up +)", 1),
-        ("lateral x (mm, out +)", 2),
-    ];
-    let ph = 150.0;
-    let h = 50.0 + panels.len() as f64 * (ph + 20.0) + 40.0;
-    header(&mut out, h, &format!("comparison: {names}"));
-    for (k, (label, which)) in panels.iter().enumerate() {
-        let p = Panel {
-            x: LEFT,
-            y: 40.0 + k as f64 * (ph + 20.0),
-            w: pw,
-            h: ph,
-        };
-        let get = |tr: &Trace| -> Vec<f64> {
-            match which {
-                0 => tr.medial_y.clone(),
-                1 => tr.medial_z.clone(),
-                _ => tr.lateral_x.clone(),
-            }
-        };
-        let ya = Axis::of(runs.iter().flat_map(|r| get(r.1)));
-        axes(
-            &mut out,
-            p,
-            &xa,
-            &ya,
-            label,
-            if k + 1 == panels.len() {
-                Some("time (s)")
-            } else {
-                None
-            },
-        );
-        let mut items = Vec::new();
-        for (i, (name, tr)) in runs.iter().enumerate() {
-            let c = COLORS[i % COLORS.len()];
-            polyline(
-                &mut out,
-                &Frame {
-                    p,
-                    xa: &xa,
-                    ya: &ya,
-                },
-                &tr.t,
-                &get(tr),
-                c,
-                i > 0,
-            );
-            items.push((name.to_string(), c, i > 0));
-        }
-        legend(&mut out, p, &items);
-    }
-    out.push_str("</svg>\n");
-    out
-}
-
 /// Data against fit for every trace of an isometric fit, one small panel each
 /// (data grey, fit plus the trace's fitted baseline red).
 pub fn fit_traces(
@@ -513,10 +479,12 @@ pub fn fit_traces(
     fits: &[Vec<f64>],
     baselines: &[[f64; 2]],
 ) -> String {
-    let cols = 4usize;
+    // As many columns as traces, up to four: the panels fill the width.
+    let cols = traces.len().clamp(1, 4);
     let rows = traces.len().div_ceil(cols).max(1);
-    let (pw, ph) = ((W - LEFT - 40.0) / cols as f64 - 50.0, 120.0);
-    let h = 50.0 + rows as f64 * (ph + 50.0);
+    let gap = 60.0;
+    let (pw, ph) = ((W - LEFT - 20.0) / cols as f64 - gap, 120.0);
+    let h = 60.0 + rows as f64 * (ph + 56.0);
     let mut out = String::new();
     header(
         &mut out,
@@ -526,8 +494,8 @@ pub fn fit_traces(
     for (i, tr) in traces.iter().enumerate() {
         let (c, r) = (i % cols, i / cols);
         let p = Panel {
-            x: LEFT + c as f64 * (pw + 50.0),
-            y: 45.0 + r as f64 * (ph + 50.0),
+            x: LEFT + c as f64 * (pw + gap),
+            y: 50.0 + r as f64 * (ph + 56.0),
             w: pw,
             h: ph,
         };
@@ -552,15 +520,15 @@ pub fn fit_traces(
         let name = std::path::Path::new(&tr.file)
             .file_name()
             .map_or(tr.file.clone(), |n| n.to_string_lossy().into_owned());
+        // Short titles (the panel may be narrow); the file name in full on hover.
         let _ = writeln!(
             out,
-            r#"<text x="{}" y="{}">{}</text>"#,
-            p.x + 4.0,
-            p.y - 4.0,
-            escape(&format!(
-                "{name}: {} mm, {} Hz",
-                tr.muscle_length, tr.stimulus.frequency_hz
-            ))
+            r#"<text x="{}" y="{}" font-size="10"><title>{}</title>{} mm, {} Hz</text>"#,
+            p.x,
+            p.y - 5.0,
+            escape(&name),
+            tr.muscle_length,
+            tr.stimulus.frequency_hz
         );
     }
     out.push_str("</svg>\n");
@@ -683,4 +651,603 @@ pub fn network_figure(name: &str, net: &crate::closed_loop::NetTrace, trace: &Tr
     cusp_and_activation_panels(&mut out, &xa, cusp, act, trace);
     out.push_str("</svg>\n");
     out
+}
+
+/// One run in a [`compare`] figure.
+#[derive(Clone, Copy)]
+pub struct CompareRun<'a> {
+    /// Its name (the legend).
+    pub name: &'a str,
+    /// Its trace.
+    pub trace: &'a Trace,
+    /// Its motor pattern, when it has spike trains (a network run has none).
+    pub spikes: Option<&'a SpikeTable>,
+    /// The lateral gap below which its teeth count as closed, mm.
+    pub closed_below: Option<f64>,
+}
+
+/// Positions relative to the first (rest) value.
+fn displacement(v: &[f64]) -> Vec<f64> {
+    let v0 = v.first().copied().unwrap_or(0.0);
+    v.iter().map(|x| x - v0).collect()
+}
+
+/// Two or more runs overlaid: the motor patterns (one raster row per
+/// neuron and run, in the run's colour), the cusp displacements from rest,
+/// and the lateral gap with each run's closed intervals shaded and its
+/// threshold dashed, against time.
+pub fn compare(runs: &[CompareRun]) -> String {
+    let t_end = runs
+        .iter()
+        .filter_map(|r| r.trace.t.last().copied())
+        .fold(1e-9, f64::max);
+    let xa = Axis { lo: 0.0, hi: t_end };
+    let names = runs.iter().map(|r| r.name).collect::<Vec<_>>().join(" vs ");
+    let neurons: Vec<&str> = NEURONS
+        .iter()
+        .copied()
+        .filter(|n| {
+            runs.iter()
+                .any(|r| r.spikes.is_some_and(|t| t.cells(n).is_some()))
+        })
+        .collect();
+    let per = runs.len().max(1) as f64;
+    let raster_h = 16.0 * neurons.len() as f64;
+    let mut panels = stacked([raster_h.max(1.0), 130.0, 110.0, 110.0, 130.0]);
+    // The runs' legend: one line each under the title, whatever their names' length.
+    let legend_h = 14.0 * (runs.len() + 1) as f64 + 6.0;
+    for p in &mut panels {
+        p.y += legend_h;
+    }
+    let [raster, my, mz, lx, gap] = panels;
+    let h = gap.y + gap.h + 50.0;
+    let mut out = String::new();
+    header(&mut out, h, &format!("comparison: {names}"));
+    for (k, r) in runs.iter().enumerate() {
+        let y = 36.0 + 14.0 * k as f64;
+        let _ = writeln!(
+            out,
+            r#"<line x1="{LEFT}" y1="{y}" x2="{}" y2="{y}" stroke="{}" stroke-width="2"/><text x="{}" y="{}">{}</text>"#,
+            LEFT + 18.0,
+            COLORS[k % COLORS.len()],
+            LEFT + 24.0,
+            y + 4.0,
+            escape(r.name)
+        );
+    }
+    let _ = writeln!(
+        out,
+        r#"<text x="{LEFT}" y="{}" font-size="10">displacements from rest: y back +, z up +, x out + (mm); shaded and dashed: each run's closed intervals and threshold</text>"#,
+        40.0 + 14.0 * runs.len() as f64,
+    );
+    if !neurons.is_empty() {
+        for (n, y0) in neurons
+            .iter()
+            .zip(labelled_rows(&mut out, raster, &neurons))
+        {
+            for (k, r) in runs.iter().enumerate() {
+                let Some(cells) = r.spikes.and_then(|t| t.cells(n)) else {
+                    continue;
+                };
+                let (a, b) = (
+                    y0 + 2.0 + 12.0 * k as f64 / per,
+                    y0 + 2.0 + 12.0 * (k as f64 + 1.0) / per,
+                );
+                let mut d = String::new();
+                for train in cells.values() {
+                    for &t in train.times().iter().filter(|t| **t <= t_end) {
+                        let x = map(t, &xa, raster.x, raster.x + raster.w);
+                        let _ = write!(d, "M{x:.1} {a:.1}V{b:.1}");
+                    }
+                }
+                let _ = writeln!(
+                    out,
+                    r#"<path d="{d}" stroke="{}" stroke-width="0.6"/>"#,
+                    COLORS[k % COLORS.len()]
+                );
+            }
+        }
+    }
+    let gaps: Vec<Vec<f64>> = runs
+        .iter()
+        .map(|r| r.trace.lateral_x.iter().map(|x| 2.0 * x).collect())
+        .collect();
+    let series: [(Panel, &str, Vec<Vec<f64>>); 4] = [
+        (
+            my,
+            "medial y (mm)",
+            runs.iter()
+                .map(|r| displacement(&r.trace.medial_y))
+                .collect(),
+        ),
+        (
+            mz,
+            "medial z (mm)",
+            runs.iter()
+                .map(|r| displacement(&r.trace.medial_z))
+                .collect(),
+        ),
+        (
+            lx,
+            "lateral x (mm)",
+            runs.iter()
+                .map(|r| displacement(&r.trace.lateral_x))
+                .collect(),
+        ),
+        (gap, "lateral gap (mm)", gaps),
+    ];
+    for (k, (p, label, ys)) in series.iter().enumerate() {
+        let thresholds = runs.iter().filter_map(|r| r.closed_below);
+        let ya = if k == 3 {
+            Axis::of(ys.iter().flatten().copied().chain(thresholds))
+        } else {
+            Axis::of(ys.iter().flatten().copied())
+        };
+        axes(
+            &mut out,
+            *p,
+            &xa,
+            &ya,
+            label,
+            (k == 3).then_some("time (s)"),
+        );
+        let frame = Frame {
+            p: *p,
+            xa: &xa,
+            ya: &ya,
+        };
+        if k == 3 {
+            for (i, (r, g)) in runs.iter().zip(ys).enumerate() {
+                if let Some(th) = r.closed_below {
+                    let c = COLORS[i % COLORS.len()];
+                    shade_closed(&mut out, &frame, &r.trace.t, g, th, c, 0.12);
+                }
+            }
+        }
+        for (i, (r, y)) in runs.iter().zip(ys).enumerate() {
+            let c = COLORS[i % COLORS.len()];
+            polyline(&mut out, &frame, &r.trace.t, y, c, false);
+            if k == 3 {
+                if let Some(th) = r.closed_below {
+                    polyline(&mut out, &frame, &[0.0, t_end], &[th, th], c, true);
+                }
+            }
+        }
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// Shades, over the whole height of panel `p`, every run of trace intervals
+/// whose two ends have a lateral gap at or below `th` (closed, the
+/// analysis's rule at the trace's resolution).
+fn shade_closed(
+    out: &mut String,
+    f: &Frame,
+    t: &[f64],
+    gap: &[f64],
+    th: f64,
+    color: &str,
+    opacity: f64,
+) {
+    let closed = |k: usize| gap[k] <= th && gap.get(k + 1).is_some_and(|g| *g <= th);
+    let mut k = 0;
+    while k + 1 < gap.len() {
+        if !closed(k) {
+            k += 1;
+            continue;
+        }
+        let start = k;
+        while k + 1 < gap.len() && closed(k) {
+            k += 1;
+        }
+        let p = f.p;
+        let x0 = map(t[start], f.xa, p.x, p.x + p.w);
+        let x1 = map(t[k], f.xa, p.x, p.x + p.w);
+        let _ = writeln!(
+            out,
+            r#"<rect class="closed" x="{x0:.1}" y="{}" width="{:.1}" height="{}" fill="{color}" fill-opacity="{opacity}"/>"#,
+            p.y,
+            (x1 - x0).max(0.5),
+            p.h
+        );
+    }
+}
+
+/// The chewing metric per cycle, drawn: the lateral gap with the intervals
+/// counted as closed shaded and the cycles' bounds and classes; the medial
+/// cusp's forward position with the forward movement counted while closed
+/// drawn thick; per cycle, the forward excursion and the forward movement
+/// while closed as bars. From the figure trace (decimated to at most
+/// [`crate::simulate::TRACE_POINTS`] points); the numbers printed are the
+/// analysis's own, at every output row.
+pub fn cycles(
+    name: &str,
+    trace: &Trace,
+    cycles: &[crate::chewing::CycleMetrics],
+    analysis: &crate::chewing::AnalysisParams,
+) -> String {
+    let t_end = trace.t.last().copied().unwrap_or(1.0).max(1e-9);
+    let xa = Axis { lo: 0.0, hi: t_end };
+    let [gp, fp, mut bp] = stacked([170.0, 150.0, 150.0]);
+    // Room for the time axis labels of the middle panel.
+    bp.y += 25.0;
+    let h = bp.y + bp.h + 50.0;
+    let mut out = String::new();
+    header(
+        &mut out,
+        h,
+        &format!(
+            "{name}: per cycle, the lateral teeth closed (shaded) and the medial tooth's forward movement while closed (red)"
+        ),
+    );
+    let gap: Vec<f64> = trace.lateral_x.iter().map(|x| 2.0 * x).collect();
+    let rest = gap.first().copied().unwrap_or(0.0);
+    let th = rest - analysis.closed_gap_change;
+    let closed = |k: usize| gap[k] <= th && gap.get(k + 1).is_some_and(|g| *g <= th);
+    let ga = Axis::of(gap.iter().copied().chain([th, rest]));
+    axes(&mut out, gp, &xa, &ga, "lateral gap (mm)", None);
+    let gframe = Frame {
+        p: gp,
+        xa: &xa,
+        ya: &ga,
+    };
+    shade_closed(&mut out, &gframe, &trace.t, &gap, th, "#2ca02c", 0.18);
+    polyline(&mut out, &gframe, &trace.t, &gap, COLORS[2], false);
+    polyline(&mut out, &gframe, &[0.0, t_end], &[th, th], "#444", true);
+    legend(
+        &mut out,
+        gp,
+        &[
+            ("lateral gap".into(), COLORS[2], false),
+            (format!("closed below {} mm", fmt_tick(th)), "#444", true),
+        ],
+    );
+    // Cycle bounds and classes, on both time panels.
+    for (i, c) in cycles.iter().enumerate() {
+        for p in [gp, fp] {
+            for t in [c.start, c.end] {
+                let x = map(t, &xa, p.x, p.x + p.w);
+                let _ = writeln!(
+                    out,
+                    r##"<line x1="{x:.1}" y1="{}" x2="{x:.1}" y2="{}" stroke="#888" stroke-dasharray="2 2"/>"##,
+                    p.y,
+                    p.y + p.h
+                );
+            }
+        }
+        let xm = map(0.5 * (c.start + c.end), &xa, gp.x, gp.x + gp.w);
+        let label = if i == 0 && cycles.len() >= 2 {
+            "(first: not averaged)".to_owned()
+        } else {
+            c.class.name().to_owned()
+        };
+        let _ = writeln!(
+            out,
+            r#"<text class="cycle-class" x="{xm:.1}" y="{}" text-anchor="middle" font-size="10">{}</text>"#,
+            gp.y + 12.0,
+            escape(&label)
+        );
+    }
+    // Forward position (forward +: -y from rest), counted steps thick red.
+    let fwd: Vec<f64> = trace
+        .medial_y
+        .iter()
+        .map(|y| -(y - trace.medial_y.first().copied().unwrap_or(0.0)))
+        .collect();
+    let fa = Axis::of(fwd.iter().copied());
+    axes(
+        &mut out,
+        fp,
+        &xa,
+        &fa,
+        "medial forward (mm, from rest)",
+        Some("time (s)"),
+    );
+    let fframe = Frame {
+        p: fp,
+        xa: &xa,
+        ya: &fa,
+    };
+    polyline(&mut out, &fframe, &trace.t, &fwd, COLORS[0], false);
+    let mut d = String::new();
+    for k in 0..fwd.len().saturating_sub(1) {
+        if closed(k) && fwd[k + 1] > fwd[k] {
+            let _ = write!(
+                d,
+                "M{:.1} {:.1}L{:.1} {:.1}",
+                map(trace.t[k], &xa, fp.x, fp.x + fp.w),
+                map(fwd[k], &fa, fp.y + fp.h, fp.y),
+                map(trace.t[k + 1], &xa, fp.x, fp.x + fp.w),
+                map(fwd[k + 1], &fa, fp.y + fp.h, fp.y)
+            );
+        }
+    }
+    let _ = writeln!(
+        out,
+        r##"<path d="{d}" fill="none" stroke="{}" stroke-width="3"/>"##,
+        COLORS[1]
+    );
+    legend(
+        &mut out,
+        fp,
+        &[
+            ("medial forward".into(), COLORS[0], false),
+            ("counted: closed".into(), COLORS[1], false),
+        ],
+    );
+    // Bars per cycle.
+    let ba = Axis::of(
+        cycles
+            .iter()
+            .flat_map(|c| [c.forward_excursion, c.forward_while_closed])
+            .chain([0.0]),
+    );
+    let n = cycles.len().max(1) as f64;
+    let cx = Axis { lo: 0.0, hi: n };
+    axes(
+        &mut out,
+        bp,
+        &Axis { lo: 0.0, hi: 1.0 },
+        &ba,
+        "per cycle (mm)",
+        None,
+    );
+    let slot = bp.w / n;
+    let y_of = |v: f64| map(v, &ba, bp.y + bp.h, bp.y);
+    for (i, c) in cycles.iter().enumerate() {
+        let x = map(i as f64, &cx, bp.x, bp.x + bp.w);
+        let bw = (slot * 0.35).min(40.0);
+        for (j, (v, color)) in [
+            (c.forward_excursion, "#999"),
+            (c.forward_while_closed, COLORS[1]),
+        ]
+        .iter()
+        .enumerate()
+        {
+            let x0 = x + slot * 0.5 - bw + j as f64 * bw;
+            let _ = writeln!(
+                out,
+                r#"<rect x="{x0:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{color}"/>"#,
+                y_of(*v),
+                bw - 1.0,
+                (y_of(0.0) - y_of(*v)).max(0.0)
+            );
+        }
+        let _ = writeln!(
+            out,
+            r#"<text x="{:.1}" y="{}" text-anchor="middle" font-size="10">{}: {} / {} mm</text>"#,
+            x + slot * 0.5,
+            bp.y + bp.h + 14.0,
+            i + 1,
+            fmt_tick(c.forward_while_closed),
+            fmt_tick(c.forward_excursion)
+        );
+    }
+    legend(
+        &mut out,
+        bp,
+        &[
+            ("forward excursion".into(), "#999", false),
+            ("forward while closed".into(), COLORS[1], false),
+        ],
+    );
+    let _ = writeln!(
+        out,
+        r#"<text x="{}" y="{}" font-size="10">cycle: forward while closed / excursion; closed = both ends of an output step below the threshold (docs/simulate.md)</text>"#,
+        bp.x,
+        bp.y + bp.h + 30.0
+    );
+    out.push_str("</svg>\n");
+    out
+}
+
+/// The columns of a sweep's results a plot can show: the metrics but the
+/// first (`complete`) and the last (`error`).
+pub const PLOTTABLE: &[&str] = crate::sweep::METRICS
+    .split_at(1)
+    .1
+    .split_at(crate::sweep::METRICS.len() - 2)
+    .0;
+
+/// A metric of a sweep's results (`text`, the CSV) against the swept values:
+/// a line for one parameter on a grid, a heat map for two, and for Latin
+/// hypercubes or more parameters one scatter panel per parameter. Runs
+/// without the metric (no steady cycle, failed) are left out, and counted
+/// in the title.
+pub fn sweep_plot(
+    spec: &crate::sweep::SweepSpec,
+    text: &str,
+    metric: &str,
+) -> Result<String, crate::ModelError> {
+    let bad = |rule: String| crate::ModelError::Invalid {
+        file: "--plot".into(),
+        key: "metric".into(),
+        value: metric.into(),
+        rule,
+    };
+    if !PLOTTABLE.contains(&metric) {
+        return Err(bad(format!("must be one of {}", PLOTTABLE.join(", "))));
+    }
+    let mut lines = text.lines();
+    let columns: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = columns
+        .iter()
+        .position(|h| *h == metric)
+        .ok_or_else(|| bad("is not a column of these results".into()))?;
+    let np = spec.parameters.len();
+    let mut points: Vec<(Vec<f64>, f64)> = Vec::new();
+    let mut missing = 0usize;
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        let params: Option<Vec<f64>> = (1..=np)
+            .map(|k| f.get(k).and_then(|v| v.parse().ok()))
+            .collect();
+        match (params, f.get(col).and_then(|v| v.parse::<f64>().ok())) {
+            (Some(p), Some(v)) if v.is_finite() => points.push((p, v)),
+            _ => missing += 1,
+        }
+    }
+    let paths: Vec<&str> = spec.parameters.iter().map(|p| p.path.as_str()).collect();
+    let note = if missing > 0 {
+        format!(" ({missing} runs without it left out)")
+    } else {
+        String::new()
+    };
+    let title = format!("sweep {}: {metric}{note}", spec.name);
+    let mut out = String::new();
+    let grid = spec.design == crate::sweep::Design::Grid;
+    if grid && np == 2 {
+        heat_map(&mut out, &title, &paths, &points, metric);
+    } else if grid && np == 1 {
+        let [p] = stacked([300.0]);
+        header(&mut out, p.y + p.h + 50.0, &title);
+        let mut pts = points.clone();
+        pts.sort_by(|a, b| a.0[0].total_cmp(&b.0[0]));
+        let xs: Vec<f64> = pts.iter().map(|p| p.0[0]).collect();
+        let ys: Vec<f64> = pts.iter().map(|p| p.1).collect();
+        let (xa, ya) = (Axis::of(xs.iter().copied()), Axis::of(ys.iter().copied()));
+        axes(&mut out, p, &xa, &ya, metric, Some(paths[0]));
+        let frame = Frame {
+            p,
+            xa: &xa,
+            ya: &ya,
+        };
+        polyline(&mut out, &frame, &xs, &ys, COLORS[0], false);
+        dots(&mut out, &frame, &xs, &ys);
+    } else {
+        let ph = 200.0;
+        let h = 50.0 + np as f64 * (ph + 50.0);
+        header(&mut out, h, &title);
+        for (k, path) in paths.iter().enumerate() {
+            let p = Panel {
+                x: LEFT,
+                y: 45.0 + k as f64 * (ph + 50.0),
+                w: W - LEFT - RIGHT,
+                h: ph,
+            };
+            let xs: Vec<f64> = points.iter().map(|p| p.0[k]).collect();
+            let ys: Vec<f64> = points.iter().map(|p| p.1).collect();
+            let (xa, ya) = (Axis::of(xs.iter().copied()), Axis::of(ys.iter().copied()));
+            axes(&mut out, p, &xa, &ya, metric, Some(path));
+            dots(
+                &mut out,
+                &Frame {
+                    p,
+                    xa: &xa,
+                    ya: &ya,
+                },
+                &xs,
+                &ys,
+            );
+        }
+    }
+    out.push_str("</svg>\n");
+    Ok(out)
+}
+
+fn dots(out: &mut String, f: &Frame, xs: &[f64], ys: &[f64]) {
+    for (x, y) in xs.iter().zip(ys) {
+        let _ = writeln!(
+            out,
+            r#"<circle class="point" cx="{:.1}" cy="{:.1}" r="2.5" fill="{}" fill-opacity="0.7"/>"#,
+            map(*x, f.xa, f.p.x, f.p.x + f.p.w),
+            map(*y, f.ya, f.p.y + f.p.h, f.p.y),
+            COLORS[0]
+        );
+    }
+}
+
+/// A colour from white (0) to dark blue (1).
+fn shade(u: f64) -> String {
+    let u = u.clamp(0.0, 1.0);
+    let c = |a: f64, b: f64| (a + (b - a) * u).round() as u8;
+    format!(
+        "#{:02x}{:02x}{:02x}",
+        c(247.0, 8.0),
+        c(251.0, 48.0),
+        c(255.0, 107.0)
+    )
+}
+
+/// A two-parameter grid as a heat map, the value written in each cell.
+fn heat_map(
+    out: &mut String,
+    title: &str,
+    paths: &[&str],
+    points: &[(Vec<f64>, f64)],
+    metric: &str,
+) {
+    let uniq = |k: usize| {
+        let mut v: Vec<f64> = points.iter().map(|p| p.0[k]).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v
+    };
+    let (xs, ys) = (uniq(0), uniq(1));
+    let [p] = stacked([360.0]);
+    header(out, p.y + p.h + 60.0, title);
+    let (lo, hi) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.1), b.max(p.1))
+        });
+    let (cw, ch) = (p.w / xs.len().max(1) as f64, p.h / ys.len().max(1) as f64);
+    for (x, y, v) in points.iter().map(|q| (q.0[0], q.0[1], q.1)) {
+        let (Some(i), Some(j)) = (
+            xs.iter().position(|a| *a == x),
+            ys.iter().position(|a| *a == y),
+        ) else {
+            continue;
+        };
+        let u = if hi > lo { (v - lo) / (hi - lo) } else { 0.5 };
+        let (x0, y0) = (p.x + i as f64 * cw, p.y + p.h - (j as f64 + 1.0) * ch);
+        let _ = writeln!(
+            out,
+            r#"<rect class="cell" x="{x0:.1}" y="{y0:.1}" width="{cw:.1}" height="{ch:.1}" fill="{}"/><text x="{:.1}" y="{:.1}" text-anchor="middle" fill="{}">{}</text>"#,
+            shade(u),
+            x0 + cw / 2.0,
+            y0 + ch / 2.0 + 4.0,
+            if u > 0.55 { "white" } else { "black" },
+            fmt_tick(v)
+        );
+    }
+    let _ = writeln!(
+        out,
+        r##"<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="#444"/>"##,
+        p.x, p.y, p.w, p.h
+    );
+    for (i, x) in xs.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            r#"<text x="{:.1}" y="{}" text-anchor="middle">{}</text>"#,
+            p.x + (i as f64 + 0.5) * cw,
+            p.y + p.h + 14.0,
+            fmt_tick(*x)
+        );
+    }
+    for (j, y) in ys.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            r#"<text x="{}" y="{:.1}" text-anchor="end">{}</text>"#,
+            p.x - 4.0,
+            p.y + p.h - (j as f64 + 0.5) * ch + 4.0,
+            fmt_tick(*y)
+        );
+    }
+    let _ = writeln!(
+        out,
+        r#"<text x="{}" y="{}" text-anchor="middle">{}</text><text transform="translate({},{}) rotate(-90)" text-anchor="middle">{}</text><text x="{}" y="{}">{}: {} (white) to {} (dark)</text>"#,
+        p.x + p.w / 2.0,
+        p.y + p.h + 32.0,
+        escape(paths[0]),
+        p.x - 48.0,
+        p.y + p.h / 2.0,
+        escape(paths[1]),
+        p.x + p.w + 8.0,
+        p.y + 12.0,
+        escape(metric),
+        fmt_tick(lo),
+        fmt_tick(hi)
+    );
 }

@@ -658,14 +658,46 @@ pub fn make_fixtures(
     Ok(out)
 }
 
+/// Where the parameters that are not fitted take their values from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum FixedFrom {
+    /// The shipped gm1 set (configs/model/gm1.toml, and the activation and
+    /// drive of configs/model/default.toml): a parameter one stops fitting
+    /// keeps its fitted value, not a starting guess.
+    #[default]
+    Shipped,
+    /// The `start` values of the fit config (priors of one's own).
+    Start,
+}
+
+impl ParamSet {
+    /// The shipped gm1 set: configs/model/gm1.toml with the activation and
+    /// drive of configs/model/default.toml.
+    pub fn shipped() -> Result<Self, ModelError> {
+        let gm1 = crate::geometry::shipped_file("gm1.toml")?;
+        let model = crate::geometry::shipped_file("default.toml")?;
+        let cfg: crate::model::ModelConfig = crate::config::parse_toml(&model.name, &model.text)?;
+        Ok(Self {
+            muscle: crate::config::parse_toml(&gm1.name, &gm1.text)?,
+            activation: cfg.activation,
+            drive: cfg.drive,
+        })
+    }
+}
+
 /// The fit settings (`configs/fit/gm1.toml`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FitConfig {
-    /// The starting point and the values of the fixed parameters (priors).
+    /// The starting point of the free parameters (and, with `fixed_from =
+    /// "start"`, the values of the fixed ones).
     pub start: ParamSet,
-    /// Parameters fitted; the others are fixed at `start`.
+    /// Parameters fitted; the others are fixed at the values `fixed_from` says.
     pub free: Vec<Param>,
+    /// Where the fixed parameters' values come from (default: the shipped set).
+    #[serde(default)]
+    pub fixed_from: FixedFrom,
     /// Number of starts: the first at `start`, the others scattered around it.
     pub starts: usize,
     /// Scatter of the other starts, in log units (uniform in +-).
@@ -679,6 +711,21 @@ pub struct FitConfig {
 }
 
 impl FitConfig {
+    /// The first start: the free parameters at `start`, the fixed ones from
+    /// where `fixed_from` says.
+    pub fn base(&self) -> Result<ParamSet, ModelError> {
+        let mut base = match self.fixed_from {
+            FixedFrom::Start => return Ok(self.start),
+            FixedFrom::Shipped => ParamSet::shipped()?,
+        };
+        for p in &self.free {
+            p.set(&mut base, p.get(&self.start));
+        }
+        // The PE rest length is tied to l_c0 (either one's).
+        base.muscle.parallel.rest_length = base.muscle.l_c0;
+        Ok(base)
+    }
+
     /// Checks the settings; errors name `file` and the key.
     pub fn validate(&self, file: &str) -> Result<(), ModelError> {
         if self.free.is_empty() {
@@ -754,7 +801,9 @@ pub struct Identifiability {
     pub singular_values: Vec<f64>,
     /// For each singular value, the parameter with the largest weight in its direction.
     pub dominant: Vec<&'static str>,
-    /// Relative standard error each parameter would have if all were fitted.
+    /// Relative standard error each parameter would have if all eleven were
+    /// fitted (a diagnostic of the design; the fit's uncertainties are
+    /// [`Estimate::rel_std_error`], with the fixed parameters fixed).
     pub rel_std_errors: Vec<f64>,
     /// Largest |correlation| of each parameter with another, and with which.
     pub worst_correlation: Vec<(f64, &'static str)>,
@@ -785,6 +834,8 @@ pub struct FitReport {
     pub identifiability: Identifiability,
     /// Whether the best start converged (false: it ran out of iterations).
     pub converged: bool,
+    /// Where the fixed parameters' values came from.
+    pub fixed_from: FixedFrom,
 }
 
 impl FitReport {
@@ -816,6 +867,42 @@ impl FitReport {
     }
 }
 
+/// Warnings about fitted values the data hardly determine, each naming the
+/// parameter: a relative standard error over 100 %, a 95 % interval that
+/// spans more than a factor of 10, a value at (within 0.1 % of) a bound of
+/// [`Param::bounds`]. The uncertainty is the one of the free parameters
+/// fitted with the others fixed (the first table of the report).
+pub fn warnings(estimates: &[Estimate]) -> Vec<String> {
+    let mut out = Vec::new();
+    for e in estimates {
+        let name = e.param.name();
+        if e.rel_std_error.is_finite() && e.rel_std_error > 1.0 {
+            out.push(format!(
+                "{name}: relative standard error {:.0} % (over 100 %): the data hardly determine it",
+                100.0 * e.rel_std_error
+            ));
+        }
+        let [lo, hi] = e.ci95;
+        if lo.is_finite() && hi.is_finite() && lo > 0.0 && hi / lo > 10.0 {
+            out.push(format!(
+                "{name}: its 95 % interval {lo:.3e} .. {hi:.3e} spans a factor of {:.1e}",
+                hi / lo
+            ));
+        }
+        let (blo, bhi) = e.param.bounds();
+        for (b, which) in [(blo, "lower"), (bhi, "upper")] {
+            if (e.value / b - 1.0).abs() < 1e-3 {
+                out.push(format!(
+                    "{name} = {:.4e} sits on its {which} bound {b:e}: the fit pushed it as far as \
+                     allowed; its interval means nothing, fix it or add data",
+                    e.value
+                ));
+            }
+        }
+    }
+    out
+}
+
 /// Fits `traces` with the settings `cfg`; `progress(start, iteration, cost)`.
 pub fn fit(
     traces: &[Trace],
@@ -825,8 +912,9 @@ pub fn fit(
     let err = |e: lsq::LsqError| invalid("fit", "lsq", "", &e.to_string());
     // Callers that did not validate (with the file name) get the same checks.
     cfg.validate("fit config")?;
-    let problem = Gm1Fit::new(traces, cfg.start, cfg.free.clone(), cfg.dt);
-    let p0 = problem.log_params(&cfg.start);
+    let base = cfg.base()?;
+    let problem = Gm1Fit::new(traces, base, cfg.free.clone(), cfg.dt);
+    let p0 = problem.log_params(&base);
     let mut rng = SplitMix64(cfg.seed);
     let solver = lsq::LevenbergMarquardt {
         max_iterations: cfg.max_iterations,
@@ -938,6 +1026,7 @@ pub fn fit(
         skipped_starts,
         iterations: best.iterations,
         converged: best.stop != lsq::Stop::MaxIterations,
+        fixed_from: cfg.fixed_from,
         evaluations,
         identifiability: Identifiability {
             params: names,

@@ -55,7 +55,7 @@ pub fn shipped_file(name: &str) -> Result<crate::model::Source, ModelError> {
 
 /// The shipped model, validated.
 pub fn shipped_model() -> Result<crate::model::MillModel, ModelError> {
-    crate::model::MillModel::load(&shipped_file("default.toml")?, shipped_file)
+    crate::model::MillModel::load(&shipped_file("default.toml")?, |_, name| shipped_file(name))
 }
 
 /// The shipped geometry, validated.
@@ -91,12 +91,13 @@ pub const SHIPPED_NETWORK: &str = include_str!("../../../configs/network/gastric
 
 /// The shipped network, validated, with a modulator preset (`None`: unmodulated).
 pub fn shipped_network(modulator: Option<&str>) -> Result<stg_network::Network, ModelError> {
-    let file = "configs/network/gastric.toml (shipped)";
-    let cfg: stg_network::NetworkConfig = parse_toml(file, SHIPPED_NETWORK)?;
-    stg_network::Network::new(&cfg, modulator).map_err(|e| ModelError::Invalid {
-        file: file.into(),
-        key: "network".into(),
-        value: String::new(),
-        rule: e.to_string(),
-    })
+    crate::closed_loop::load_network(&shipped_network_file(), modulator)
+}
+
+/// The shipped network file.
+pub fn shipped_network_file() -> crate::model::Source {
+    crate::model::Source {
+        name: "configs/network/gastric.toml (shipped)".into(),
+        text: SHIPPED_NETWORK.to_owned(),
+    }
 }

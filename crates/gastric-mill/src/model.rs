@@ -189,15 +189,16 @@ pub struct MillModel {
 pub const REST_LENGTH_TOLERANCE: f64 = 1e-9;
 
 impl MillModel {
-    /// Loads a model from its file; `resolve` reads the files it names
-    /// (relative to it). Every error names the file and the key.
+    /// Loads a model from its file; `resolve(key, name)` reads the file it
+    /// names under `key` (`geometry` or `muscles`; the name is relative to
+    /// the model file). Every error names the file and the key.
     pub fn load(
         model: &Source,
-        resolve: impl Fn(&str) -> Result<Source, ModelError>,
+        resolve: impl Fn(&str, &str) -> Result<Source, ModelError>,
     ) -> Result<Self, ModelError> {
         let cfg: ModelConfig = parse_toml(&model.name, &model.text)?;
-        let geo_src = resolve(&cfg.geometry)?;
-        let mus_src = resolve(&cfg.muscles)?;
+        let geo_src = resolve("geometry", &cfg.geometry)?;
+        let mus_src = resolve("muscles", &cfg.muscles)?;
         let geo: GeometryConfig = parse_toml(&geo_src.name, &geo_src.text)?;
         let skeleton = Skeleton::new(&geo).map_err(|source| ModelError::Geometry {
             file: geo_src.name.clone(),
@@ -438,6 +439,16 @@ impl MillModel {
     /// Chewing-analysis thresholds.
     pub fn analysis(&self) -> &crate::chewing::AnalysisParams {
         &self.analysis
+    }
+
+    /// The lateral gap at rest, mm (twice the left cusp's distance from the midline).
+    pub fn rest_gap(&self) -> f64 {
+        2.0 * self.skeleton.cusps(self.skeleton.rest()).left.x
+    }
+
+    /// The lateral gap below which the teeth count as closed, mm.
+    pub fn closed_gap_below(&self) -> f64 {
+        self.rest_gap() - self.analysis.closed_gap_change
     }
 
     /// The external load.

@@ -236,6 +236,25 @@ pub fn detect_cycles(table: &SpikeTable, gap: f64) -> Vec<f64> {
     Vec::new()
 }
 
+/// A spike-time CSV of the model's neuron types ([`NEURONS`], case-sensitive):
+/// an unknown name is an error naming its line.
+pub fn parse_spikes(file: &str, text: &str) -> Result<SpikeTable, ModelError> {
+    activation::spikes::parse_csv_of(file, text, Some(&NEURONS)).map_err(|e| match e {
+        activation::ActivationError::BadRow {
+            source_name,
+            line,
+            rule,
+        } => ModelError::Parse {
+            file: format!("{source_name}:{line}"),
+            message: rule,
+        },
+        source => ModelError::Activation {
+            file: file.to_owned(),
+            source,
+        },
+    })
+}
+
 /// The drive of each neuron type in [`NEURONS`] order (zero where there are no spikes).
 /// Unknown neuron names in the table are an error naming `file`.
 pub fn drives(

@@ -9,7 +9,7 @@ use crate::model::{MillModel, MillState, N_MUSCLES, Observation};
 use crate::quasistatic;
 use activation::Drive;
 use integrator::{IntegratorError, Method, OdeSystem, OutputGrid, State, Stats};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
 
 /// Most points kept for figures.
@@ -30,6 +30,9 @@ pub struct Trace {
     pub lateral_y: Vec<f64>,
     /// Activations, per muscle.
     pub activation: [Vec<f64>; N_MUSCLES],
+    /// The neuron type driving each muscle (the model's innervation; `None`:
+    /// none, or not known, e.g. a trace read back from a file).
+    pub drivers: [Option<&'static str>; N_MUSCLES],
 }
 
 impl Trace {
@@ -46,7 +49,7 @@ impl Trace {
 }
 
 /// How far the flow lagged the equilibrium (see [`crate::quasistatic`]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct LagStats {
     /// Checks made.
     pub samples: usize,
@@ -69,7 +72,7 @@ pub struct RunOptions {
 }
 
 /// Where and why a run stopped early.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Divergence {
     /// Time, s.
     pub t: f64,
@@ -193,9 +196,14 @@ impl<'m> Recorder<'m> {
             stride: opts.trace.then(|| outputs.div_ceil(TRACE_POINTS).max(1)),
             lag_stride: opts.lag_every.map(|e| ((e / step).round() as u64).max(1)),
             onset,
-            analyser: CycleAnalyser::new(starts, 2.0 * rest_cusps.left.x, *model.analysis()),
+            analyser: CycleAnalyser::new(starts, model.rest_gap(), *model.analysis()),
             prev_drive: f64::INFINITY,
-            trace: Trace::default(),
+            trace: Trace {
+                drivers: model
+                    .innervation()
+                    .map(|n| n.map(|k| crate::model::NEURONS[k])),
+                ..Trace::default()
+            },
             lag: LagStats::default(),
             lag_error: None,
             divergence: None,
@@ -447,6 +455,11 @@ pub struct RunRecord {
     pub summary: Option<ChewingSummary>,
     /// Every cycle.
     pub cycles: Vec<CycleMetrics>,
+    /// The lateral gap below which the teeth count as closed, mm (the rest
+    /// gap minus `analysis.closed_gap_change`).
+    pub closed_gap_below_mm: f64,
+    /// Every `--set PATH=VALUE` the model and input were changed by.
+    pub overrides: Vec<String>,
 }
 
 impl RunRecord {
@@ -477,6 +490,8 @@ impl RunRecord {
             motion_mm: outcome.motion_mm,
             summary: (outcome.summary.cycles > 0).then_some(outcome.summary),
             cycles: outcome.cycles.clone(),
+            closed_gap_below_mm: model.closed_gap_below(),
+            overrides: Vec::new(),
         }
     }
 }

@@ -4,17 +4,22 @@
 //! deterministic, so a sweep can be split into shards, interrupted and
 //! resumed, and its rows do not depend on the order or the thread count.
 //!
-//! A parameter path is `<file>.<key>.<key>...`, with `<file>` one of `model`
-//! (configs/model/default.toml), `geometry`, `muscles`, `pattern`; e.g.
-//! `muscles.gm1.f_max`, `geometry.suspension.translation`, `pattern.period`,
-//! `pattern.neurons.LG.duty`, `model.activation.tau_a`.
+//! A parameter path is a config path of [`crate::overrides`]
+//! (`<file>.<key>.<key>...`, the same as `--set`); e.g. `muscles.gm1.f_max`,
+//! `geometry.suspension.translation`, `pattern.period`,
+//! `pattern.neurons.LG.duty`, `model.activation.tau_a`, and in a sweep driven
+//! by the network, `network.cells.LG.tau_s`. A tie sets a path to the value
+//! of a swept one in every run (`tie = { "pattern.neurons.MG.duty" =
+//! "pattern.neurons.LG.duty" }`).
 
 use crate::ModelError;
 use crate::config::{invalid, parse_toml};
-use crate::model::{MillModel, SolverConfig, Source};
+use crate::model::{MillModel, Observation, SolverConfig, Source};
+use crate::overrides::{Override, Overrides, check_path, split};
 use crate::pattern::{BurstPattern, SplitMix64, drives};
-use crate::simulate::{RunOptions, run};
+use crate::simulate::{RunOptions, RunOutcome, run};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 
 /// How the runs are chosen.
@@ -51,7 +56,19 @@ pub struct SweepSpec {
     /// Name (the results file is `<name>.csv`).
     pub name: String,
     /// Burst pattern: a preset name or a file (relative to the sweep file).
-    pub pattern: String,
+    /// Exactly one of `pattern` and `network`.
+    #[serde(default)]
+    pub pattern: Option<String>,
+    /// Network driving the mill: `gastric` (the shipped one) or a file
+    /// (relative to the sweep file); its numbers are addressed as `network.`.
+    #[serde(default)]
+    pub network: Option<String>,
+    /// With `network`: a modulator preset of the network file.
+    #[serde(default)]
+    pub modulator: Option<String>,
+    /// With `network`: sensory feedback on (the intact animal, default) or off.
+    #[serde(default = "yes")]
+    pub closed_loop: bool,
     /// Simulated time per run, s.
     pub duration: f64,
     /// Grid or LHS.
@@ -65,10 +82,18 @@ pub struct SweepSpec {
     /// The swept parameters.
     #[serde(rename = "parameter")]
     pub parameters: Vec<SweptParam>,
+    /// Tied paths: each key takes, in every run, the value of the swept
+    /// parameter its value names.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub tie: BTreeMap<String, String>,
     /// Solver settings for every run, replacing the model's `[solver]`
     /// (same keys); absent: the model's.
     #[serde(default)]
     pub solver: Option<SolverConfig>,
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// The base configuration texts a sweep edits.
@@ -80,20 +105,62 @@ pub struct BaseConfigs {
     pub geometry: Source,
     /// Muscles.
     pub muscles: Source,
-    /// Pattern.
-    pub pattern: Source,
+    /// The motor input: a burst pattern, or a network driving the mill.
+    pub input: InputConfig,
+}
+
+/// What drives the runs of a sweep.
+#[derive(Debug, Clone)]
+pub enum InputConfig {
+    /// A burst pattern (`pattern.` paths).
+    Pattern(Source),
+    /// A network (`network.` paths).
+    Network(Source),
+}
+
+impl InputConfig {
+    /// The file head its paths use.
+    pub fn head(&self) -> &'static str {
+        match self {
+            InputConfig::Pattern(_) => "pattern",
+            InputConfig::Network(_) => "network",
+        }
+    }
+
+    /// The file.
+    pub fn source(&self) -> &Source {
+        match self {
+            InputConfig::Pattern(s) | InputConfig::Network(s) => s,
+        }
+    }
 }
 
 impl BaseConfigs {
     /// The shipped model, geometry and muscle files with `pattern`.
     pub fn shipped(pattern: Source) -> Result<Self, ModelError> {
+        Self::shipped_with(InputConfig::Pattern(pattern))
+    }
+
+    /// The shipped model, geometry and muscle files with `input`.
+    pub fn shipped_with(input: InputConfig) -> Result<Self, ModelError> {
         use crate::geometry::shipped_file;
         Ok(Self {
             model: shipped_file("default.toml")?,
             geometry: shipped_file("geometry.toml")?,
             muscles: shipped_file("muscles.toml")?,
-            pattern,
+            input,
         })
+    }
+
+    /// The file a config path's head addresses.
+    fn file(&self, head: &str) -> Option<&Source> {
+        match head {
+            "model" => Some(&self.model),
+            "geometry" => Some(&self.geometry),
+            "muscles" => Some(&self.muscles),
+            h if h == self.input.head() => Some(self.input.source()),
+            _ => None,
+        }
     }
 }
 
@@ -134,18 +201,62 @@ impl SweepSpec {
                 "needs at least one [[parameter]]",
             ));
         }
-        for (i, p) in self.parameters.iter().enumerate() {
-            let key = |k: &str| format!("parameter[{i}].{k}");
-            let head = p.path.split('.').next().unwrap_or("");
-            if !matches!(head, "model" | "geometry" | "muscles" | "pattern")
-                || !p.path.contains('.')
-            {
+        let input_head = match (&self.pattern, &self.network) {
+            (Some(_), None) => "pattern",
+            (None, Some(_)) => "network",
+            _ => {
                 return Err(invalid(
                     file,
-                    &key("path"),
-                    &p.path,
-                    "must start with model., geometry., muscles. or pattern.",
+                    "pattern",
+                    "",
+                    "a sweep needs exactly one of `pattern` (a preset or file) and `network`",
                 ));
+            }
+        };
+        if input_head == "pattern" && self.modulator.is_some() {
+            return Err(invalid(
+                file,
+                "modulator",
+                self.modulator.as_deref().unwrap_or(""),
+                "a modulator preset belongs to a `network` sweep (a pattern preset already is one)",
+            ));
+        }
+        let check = |key: &str, path: &str| -> Result<(), ModelError> {
+            check_path(file, path).map_err(|_| {
+                invalid(
+                    file,
+                    key,
+                    path,
+                    "must be a config path <file>.<key>... with <file> one of model, geometry,                      muscles, and pattern or network (whichever drives this sweep)",
+                )
+            })?;
+            let head = split(path).0;
+            if !matches!(
+                head,
+                "model" | "geometry" | "muscles" | "pattern" | "network"
+            ) {
+                return Err(invalid(
+                    file,
+                    key,
+                    path,
+                    "a sweep sets the model, geometry, muscles and its pattern or network",
+                ));
+            }
+            if matches!(head, "pattern" | "network") && head != input_head {
+                return Err(invalid(
+                    file,
+                    key,
+                    path,
+                    &format!("this sweep is driven by a {input_head}, not a {head}"),
+                ));
+            }
+            Ok(())
+        };
+        for (i, p) in self.parameters.iter().enumerate() {
+            let key = |k: &str| format!("parameter[{i}].{k}");
+            check(&key("path"), &p.path)?;
+            if self.parameters[..i].iter().any(|q| q.path == p.path) {
+                return Err(invalid(file, &key("path"), &p.path, "is swept twice"));
             }
             if let Some(r) = p.range {
                 if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
@@ -185,6 +296,26 @@ impl SweepSpec {
                 }
             }
         }
+        for (target, source) in &self.tie {
+            let key = format!("tie.\"{target}\"");
+            check(&key, target)?;
+            if self.parameters.iter().any(|p| &p.path == target) {
+                return Err(invalid(
+                    file,
+                    &key,
+                    source,
+                    "is swept itself; a tied path follows a swept one",
+                ));
+            }
+            if !self.parameters.iter().any(|p| &p.path == source) {
+                return Err(invalid(
+                    file,
+                    &key,
+                    source,
+                    "must name one of the swept parameters' paths",
+                ));
+            }
+        }
         if let Some(solver) = &self.solver {
             solver.validate(file, "solver")?;
         }
@@ -209,7 +340,7 @@ impl SweepSpec {
                     .map(|p| match (&p.values, p.range, p.steps) {
                         (Some(v), _, _) => v.clone(),
                         (None, Some(r), Some(n)) => (0..n)
-                            .map(|k| r[0] + (r[1] - r[0]) * k as f64 / (n - 1) as f64)
+                            .map(|k| round12(r[0] + (r[1] - r[0]) * k as f64 / (n - 1) as f64))
                             .collect(),
                         _ => vec![],
                     })
@@ -250,6 +381,22 @@ impl SweepSpec {
         }
     }
 
+    /// The overrides of one run: its parameter values and the ties.
+    pub fn overrides(&self, values: &[f64]) -> Overrides {
+        let mut list: Vec<Override> = self
+            .parameters
+            .iter()
+            .zip(values)
+            .map(|(p, v)| Override::number(&p.path, *v))
+            .collect();
+        for (target, source) in &self.tie {
+            if let Some(k) = self.parameters.iter().position(|p| &p.path == source) {
+                list.push(Override::number(target, values[k]));
+            }
+        }
+        Overrides(list)
+    }
+
     /// CSV header of the results.
     pub fn header(&self) -> String {
         let mut cols = vec!["run".to_owned()];
@@ -259,51 +406,35 @@ impl SweepSpec {
     }
 }
 
-/// Sets the number at a dotted `path` in a TOML text; errors name `file` and the path.
-pub fn set_value(file: &str, text: &str, path: &str, value: f64) -> Result<String, ModelError> {
-    let mut doc: toml::Table = parse_toml(file, text)?;
-    let keys: Vec<&str> = path.split('.').collect();
-    let (last, parents) = keys
-        .split_last()
-        .ok_or_else(|| invalid(file, path, "", "empty path"))?;
-    let mut table = &mut doc;
-    for k in parents {
-        table = table
-            .get_mut(*k)
-            .and_then(toml::Value::as_table_mut)
-            .ok_or_else(|| invalid(file, path, "", &format!("no table `{k}` on the way")))?;
-    }
-    match table.get_mut(*last) {
-        Some(v @ (toml::Value::Float(_) | toml::Value::Integer(_))) => {
-            *v = toml::Value::Float(value)
-        }
-        Some(_) => return Err(invalid(file, path, "", "is not a number")),
-        None => return Err(invalid(file, path, "", "no such key")),
-    }
-    toml::to_string(&doc).map_err(|e| invalid(file, path, "", &e.to_string()))
+/// `x` to 12 significant digits: grid values computed from a range print
+/// as the numbers meant (0.45, not 0.45000000000000007).
+fn round12(x: f64) -> f64 {
+    format!("{x:.11e}").parse().unwrap_or(x)
 }
 
-/// Which config a parameter path addresses (0 model, 1 geometry, 2 muscles,
-/// 3 pattern; validated by [`SweepSpec::validate`]) and the key path within it.
-fn file_of(path: &str) -> (usize, &str) {
-    let (head, rest) = path.split_once('.').unwrap_or(("", ""));
-    let k = match head {
-        "model" => 0,
-        "geometry" => 1,
-        "muscles" => 2,
-        _ => 3,
-    };
-    (k, rest)
-}
+/// Where a run's observations go besides the analysis (a per-run trajectory).
+pub type Sink<'a> = Option<&'a mut dyn FnMut(&Observation) -> ControlFlow<()>>;
 
 /// Runs one point of a sweep and formats its CSV row (no newline).
 pub fn run_point(spec: &SweepSpec, base: &BaseConfigs, index: usize, values: &[f64]) -> String {
+    run_point_with(spec, base, index, values, None)
+}
+
+/// [`run_point`], with every observation of the run also given to `sink`
+/// (a per-run trajectory; `Break` stops the run, e.g. on a write error).
+pub fn run_point_with(
+    spec: &SweepSpec,
+    base: &BaseConfigs,
+    index: usize,
+    values: &[f64],
+    sink: Sink<'_>,
+) -> String {
     let mut row = format!("{index}");
     for v in values {
         row.push_str(&format!(",{v:?}"));
     }
-    let cols = match simulate_point(spec, base, values) {
-        Ok(cols) => cols,
+    let cols = match simulate_point(spec, base, values, sink) {
+        Ok(out) => metric_columns(&out),
         // A run that cannot be set up is a row too: complete = false, the
         // metrics empty, the reason in the last column.
         Err(e) => {
@@ -320,50 +451,65 @@ pub fn run_point(spec: &SweepSpec, base: &BaseConfigs, index: usize, values: &[f
     row
 }
 
+/// One run of a sweep at `values` (with its ties).
 fn simulate_point(
     spec: &SweepSpec,
     base: &BaseConfigs,
     values: &[f64],
-) -> Result<Vec<String>, ModelError> {
-    let mut texts = [
-        base.model.clone(),
-        base.geometry.clone(),
-        base.muscles.clone(),
-        base.pattern.clone(),
-    ];
-    for (p, v) in spec.parameters.iter().zip(values) {
-        let (k, rest) = file_of(&p.path);
-        texts[k].text = set_value(&texts[k].name, &texts[k].text, rest, *v)?;
-    }
-    let [model_src, geo, mus, pat] = texts;
-    let model = load_model(spec, &model_src, &geo, &mus)?;
-    let pattern: BurstPattern = parse_toml(&pat.name, &pat.text)?;
-    pattern.validate(&pat.name)?;
-    let d = drives(
-        &pattern.generate(spec.duration),
-        model.drive_params(),
-        &pat.name,
+    sink: Sink<'_>,
+) -> Result<RunOutcome, ModelError> {
+    let set = spec.overrides(values);
+    let model = load_model(
+        spec,
+        &set.apply("model", &base.model)?,
+        &set.apply("geometry", &base.geometry)?,
+        &set.apply("muscles", &base.muscles)?,
     )?;
+    let input = set.apply(base.input.head(), base.input.source())?;
     let opts = RunOptions {
         duration: spec.duration,
         lag_every: None,
         trace: false,
     };
-    let out = run(
-        &model,
-        &d,
-        pattern.cycle_starts(spec.duration),
-        &opts,
-        |_| ControlFlow::Continue(()),
-        |_| {},
-    )?;
-    Ok(metric_columns(&out))
+    let mut ignore = |_: &Observation| ControlFlow::Continue(());
+    let sink = sink.unwrap_or(&mut ignore);
+    match &base.input {
+        InputConfig::Pattern(_) => {
+            let pattern: BurstPattern = parse_toml(&input.name, &input.text)?;
+            pattern.validate(&input.name)?;
+            let d = drives(
+                &pattern.generate(spec.duration),
+                model.drive_params(),
+                &input.name,
+            )?;
+            run(
+                &model,
+                &d,
+                pattern.cycle_starts(spec.duration),
+                &opts,
+                sink,
+                |_| {},
+            )
+        }
+        InputConfig::Network(_) => {
+            let net = crate::closed_loop::load_network(&input, spec.modulator.as_deref())?;
+            crate::closed_loop::run_loop_multirate(
+                &model,
+                &net,
+                spec.closed_loop,
+                &opts,
+                sink,
+                |_| {},
+            )
+            .map(|(out, _)| out)
+        }
+    }
 }
 
 /// The [`METRICS`] columns of an outcome: the chewing metrics empty when the
 /// run has no steady cycle (absent, not zero), the reason in `error` when it
 /// stopped early, the steps actually taken in either case.
-fn metric_columns(out: &crate::simulate::RunOutcome) -> Vec<String> {
+fn metric_columns(out: &RunOutcome) -> Vec<String> {
     let s = &out.summary;
     let have = s.cycles > 0;
     let num = |v: f64| {
@@ -394,14 +540,15 @@ fn metric_columns(out: &crate::simulate::RunOutcome) -> Vec<String> {
 }
 
 /// Checks the cost of one run of `spec` (at the base values, no trajectory
-/// written) against `limits`.
+/// written) against `limits`; returns its estimate (the bytes are those of
+/// its trajectory, were it kept).
 pub fn check_run_cost(
     spec: &SweepSpec,
     base: &BaseConfigs,
     limits: &crate::limits::Limits,
-) -> Result<(), ModelError> {
+) -> Result<crate::limits::RunEstimate, ModelError> {
     let model = load_model(spec, &base.model, &base.geometry, &base.muscles)?;
-    limits.check_run(&model, spec.duration, false).map(|_| ())
+    limits.check_run(&model, spec.duration, false)
 }
 
 /// The model of a sweep run from its (edited) texts, with the sweep's solver.
@@ -411,8 +558,8 @@ fn load_model(
     geometry: &Source,
     muscles: &Source,
 ) -> Result<MillModel, ModelError> {
-    let mut model = MillModel::load(model, |name| match name {
-        n if n == "geometry.toml" || n.ends_with("geometry.toml") => Ok(geometry.clone()),
+    let mut model = MillModel::load(model, |key, _| match key {
+        "geometry" => Ok(geometry.clone()),
         _ => Ok(muscles.clone()),
     })?;
     if let Some(solver) = spec.solver {
@@ -421,27 +568,22 @@ fn load_model(
     Ok(model)
 }
 
-/// The value at a dotted `path` in a TOML text.
+/// The number at a dotted `path` in a TOML text (lists of tables by
+/// position, as [`crate::overrides`] addresses them).
 pub fn get_value(file: &str, text: &str, path: &str) -> Result<f64, ModelError> {
-    let doc: toml::Table = parse_toml(file, text)?;
-    let mut v: Option<&toml::Value> = None;
-    let mut table = &doc;
-    let keys: Vec<&str> = path.split('.').collect();
-    for (i, k) in keys.iter().enumerate() {
-        let next = table
-            .get(*k)
-            .ok_or_else(|| invalid(file, path, "", "no such key"))?;
-        if i + 1 == keys.len() {
-            v = Some(next);
-        } else {
-            table = next
-                .as_table()
-                .ok_or_else(|| invalid(file, path, "", &format!("`{k}` is not a table")))?;
+    let doc: toml::Value = toml::Value::Table(parse_toml(file, text)?);
+    let mut node = &doc;
+    for k in path.split('.') {
+        node = match node {
+            toml::Value::Table(t) => t.get(k),
+            toml::Value::Array(a) => k.parse::<usize>().ok().and_then(|i| a.get(i)),
+            _ => None,
         }
+        .ok_or_else(|| invalid(file, path, "", &format!("no key `{k}`")))?;
     }
-    match v {
-        Some(toml::Value::Float(f)) => Ok(*f),
-        Some(toml::Value::Integer(i)) => Ok(*i as f64),
+    match node {
+        toml::Value::Float(f) => Ok(*f),
+        toml::Value::Integer(i) => Ok(*i as f64),
         _ => Err(invalid(file, path, "", "is not a number")),
     }
 }
@@ -451,8 +593,10 @@ pub fn base_values(spec: &SweepSpec, base: &BaseConfigs) -> Result<Vec<f64>, Mod
     spec.parameters
         .iter()
         .map(|p| {
-            let (k, rest) = file_of(&p.path);
-            let src = [&base.model, &base.geometry, &base.muscles, &base.pattern][k];
+            let (head, rest) = split(&p.path);
+            let src = base.file(head).ok_or_else(|| {
+                invalid("sweep", &p.path, "", "no such config file in this sweep")
+            })?;
             get_value(&src.name, &src.text, rest)
         })
         .collect()
@@ -515,11 +659,13 @@ pub fn sensitivity(
             value: moved.map_or(String::new(), |i| format!("{:?}", values[i])),
             rule: format!("{} {why}", at()),
         };
-        let cols = simulate_point(spec, base, values).map_err(|e| {
-            fail(format!(
-                "cannot be set up ({e}); a smaller --step may keep it valid"
-            ))
-        })?;
+        let cols = simulate_point(spec, base, values, None)
+            .map(|out| metric_columns(&out))
+            .map_err(|e| {
+                fail(format!(
+                    "cannot be set up ({e}); a smaller --step may keep it valid"
+                ))
+            })?;
         // cols follow METRICS: forward_excursion 2, gap_closed 4, closure_phase 5, forward_while_closed 6
         if !cols[METRICS.len() - 1].is_empty() {
             return Err(fail(format!(
@@ -686,7 +832,7 @@ impl Plan {
                 &base.model.text,
                 &base.geometry.text,
                 &base.muscles.text,
-                &base.pattern.text,
+                &base.input.source().text,
             ])
         );
         Ok(Self {
@@ -704,7 +850,12 @@ impl Plan {
 
     /// Runs run `index` and formats its row (no newline).
     pub fn row(&self, index: usize) -> String {
-        let mut row = run_point(&self.spec, &self.base, index, &self.runs[index]);
+        self.row_with(index, None)
+    }
+
+    /// [`Plan::row`], every observation also given to `sink`.
+    pub fn row_with(&self, index: usize, sink: Sink<'_>) -> String {
+        let mut row = run_point_with(&self.spec, &self.base, index, &self.runs[index], sink);
         row.push(',');
         row.push_str(&self.fingerprint);
         row

@@ -196,3 +196,55 @@ fn malformed_traces_and_manifests_are_named() {
     let e = data_error(&|s| s.replace("muscle_length", "muscle_lenght"), ok);
     assert!(e.contains("muscle_lenght"), "{e}");
 }
+
+#[test]
+fn a_parameter_one_stops_fitting_keeps_the_shipped_value_not_the_guess() {
+    let mut cfg = config();
+    cfg.free.retain(|p| *p != Param::LC0 && *p != Param::TauA);
+    let shipped = ParamSet::shipped().unwrap();
+    let base = cfg.base().unwrap();
+    assert_eq!(base.muscle.l_c0, shipped.muscle.l_c0);
+    assert_eq!(base.muscle.parallel.rest_length, shipped.muscle.l_c0);
+    assert_eq!(base.activation.tau_a, shipped.activation.tau_a);
+    // the free ones start at the guesses
+    assert_eq!(base.muscle.v0, cfg.start.muscle.v0);
+    assert_ne!(base.muscle.l_c0, cfg.start.muscle.l_c0);
+    cfg.fixed_from = gastric_mill::fit::FixedFrom::Start;
+    assert_eq!(cfg.base().unwrap().muscle.l_c0, cfg.start.muscle.l_c0);
+}
+
+#[test]
+fn undetermined_fits_are_warned_about() {
+    use gastric_mill::fit::{Estimate, warnings};
+    let e = |param, value: f64, se: f64| Estimate {
+        param,
+        value,
+        ci95: [value * (-1.96 * se).exp(), value * (1.96 * se).exp()],
+        rel_std_error: se,
+    };
+    assert!(warnings(&[e(Param::V0, 10.0, 0.02)]).is_empty());
+    let w = warnings(&[e(Param::V0, 10.0, 1.5)]);
+    assert!(
+        w.iter()
+            .any(|w| w.contains("v0") && w.contains("over 100 %")),
+        "{w:?}"
+    );
+    assert!(w.iter().any(|w| w.contains("spans a factor")), "{w:?}");
+    let w = warnings(&[e(Param::SeriesK1, 0.001, 0.1)]);
+    assert!(
+        w.iter()
+            .any(|w| w.contains("series.k1") && w.contains("lower bound")),
+        "{w:?}"
+    );
+    // Two traces cannot determine ten parameters: the real fit says so.
+    let traces = read_fixtures();
+    let mut cfg = config();
+    cfg.starts = 1;
+    cfg.max_iterations = 20;
+    let report = fit(&traces[..2], &cfg, |_, _, _| {}).unwrap();
+    let w = warnings(&report.estimates);
+    assert!(
+        !w.is_empty() || !report.problems().is_empty(),
+        "no warning for a two-trace fit"
+    );
+}

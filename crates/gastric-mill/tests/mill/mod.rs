@@ -56,7 +56,7 @@ fn edited_model(file: &str, edit: impl Fn(&str) -> String) -> Result<MillModel, 
         }
         Ok(s)
     };
-    MillModel::load(&patch("default.toml")?, patch)
+    MillModel::load(&patch("default.toml")?, |_, name| patch(name))
 }
 
 #[test]

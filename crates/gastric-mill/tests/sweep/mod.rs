@@ -2,7 +2,9 @@
 
 use gastric_mill::config::parse_toml;
 use gastric_mill::geometry::shipped_pattern;
-use gastric_mill::sweep::{BaseConfigs, METRICS, SweepSpec, get_value, run_point, set_value};
+use gastric_mill::model::Source;
+use gastric_mill::overrides::{Override, Overrides};
+use gastric_mill::sweep::{BaseConfigs, METRICS, SweepSpec, get_value, run_point};
 use proptest::prelude::*;
 
 fn spec(text: &str) -> SweepSpec {
@@ -34,25 +36,95 @@ fn grid_runs_every_combination_last_parameter_fastest() {
 
 #[test]
 fn config_paths_set_and_get_numbers_and_name_bad_keys() {
-    let text = "a = 1.0\n[b]\nc = 2\nd = \"x\"\n";
-    let edited = set_value("f.toml", text, "b.c", 7.5).unwrap();
-    assert_eq!(get_value("f.toml", &edited, "b.c").unwrap(), 7.5);
-    assert_eq!(get_value("f.toml", &edited, "a").unwrap(), 1.0);
-    let e = set_value("f.toml", text, "b.zz", 1.0)
-        .unwrap_err()
-        .to_string();
+    let src = Source {
+        name: "f.toml".into(),
+        text: "a = 1.0\n[b]\nc = 2\nd = \"x\"\n".into(),
+    };
+    let set = |path: &str, v: f64| Overrides(vec![Override::number(path, v)]).apply("model", &src);
+    let edited = set("model.b.c", 7.0).unwrap();
+    assert_eq!(get_value("f.toml", &edited.text, "b.c").unwrap(), 7.0);
+    assert_eq!(get_value("f.toml", &edited.text, "a").unwrap(), 1.0);
+    let e = set("model.b.zz", 1.0).unwrap_err().to_string();
     assert!(
-        e.contains("f.toml") && e.contains("b.zz") && e.contains("no such key"),
+        e.contains("f.toml") && e.contains("model.b.zz") && e.contains("no key `zz`"),
         "{e}"
     );
-    let e = set_value("f.toml", text, "b.d", 1.0)
+    let e = set("model.b.d", 1.0).unwrap_err().to_string();
+    assert!(e.contains("has text here"), "{e}");
+    let e = set("model.q.c", 1.0).unwrap_err().to_string();
+    assert!(e.contains("no key `q`"), "{e}");
+}
+
+#[test]
+fn grid_values_from_a_range_are_the_numbers_meant() {
+    let s = spec(&GRID.replace(
+        "range = [8.0, 10.0]\nsteps = 3",
+        "range = [0.3, 0.6]\nsteps = 3",
+    ));
+    let header_free: Vec<String> = s.runs().iter().map(|r| format!("{:?}", r[1])).collect();
+    assert_eq!(header_free, ["0.3", "0.45", "0.6", "0.3", "0.45", "0.6"]);
+}
+
+#[test]
+fn a_tied_path_follows_its_swept_parameter_in_every_run() {
+    let base = BaseConfigs::shipped(shipped_pattern("proctolin").unwrap()).unwrap();
+    let tied = "name = \"t\"\npattern = \"proctolin\"\nduration = 12.0\ndesign = \"grid\"\n\
+        tie = { \"pattern.neurons.MG.duty\" = \"pattern.neurons.LG.duty\" }\n\
+        [[parameter]]\npath = \"pattern.neurons.LG.duty\"\nvalues = [0.3]\n";
+    let both = "name = \"b\"\npattern = \"proctolin\"\nduration = 12.0\ndesign = \"grid\"\n\
+        [[parameter]]\npath = \"pattern.neurons.LG.duty\"\nvalues = [0.3]\n\
+        [[parameter]]\npath = \"pattern.neurons.MG.duty\"\nvalues = [0.3]\n";
+    let lg_only = both.replace(
+        "[[parameter]]\npath = \"pattern.neurons.MG.duty\"\nvalues = [0.3]\n",
+        "",
+    );
+    let (t, b, l) = (spec(tied), spec(both), spec(&lg_only));
+    t.validate("t.toml").unwrap();
+    let metrics =
+        |row: String, skip: usize| row.split(',').skip(skip).collect::<Vec<_>>().join(",");
+    // Tying MG's duty to LG's is setting both; setting LG's alone differs.
+    let tied_row = metrics(run_point(&t, &base, 0, &[0.3]), 2);
+    assert_eq!(tied_row, metrics(run_point(&b, &base, 0, &[0.3, 0.3]), 3));
+    assert_ne!(tied_row, metrics(run_point(&l, &base, 0, &[0.3]), 2));
+    // Ties must follow a swept path, and a swept path is not tied.
+    let e = spec(&tied.replace("= \"pattern.neurons.LG.duty\" }", "= \"pattern.period\" }"))
+        .validate("t.toml")
         .unwrap_err()
         .to_string();
-    assert!(e.contains("not a number"), "{e}");
-    let e = set_value("f.toml", text, "q.c", 1.0)
+    assert!(e.contains("tie") && e.contains("swept parameters"), "{e}");
+}
+
+#[test]
+fn network_sweeps_address_the_network_and_run_it() {
+    use gastric_mill::sweep::InputConfig;
+    let text = "name = \"n\"\nnetwork = \"gastric\"\nduration = 20.0\ndesign = \"grid\"\n\
+        [[parameter]]\npath = \"network.cells.GM.i_ext\"\nvalues = [0.5, 0.0]\n";
+    let s = spec(text);
+    s.validate("n.toml").unwrap();
+    let base = BaseConfigs::shipped_with(InputConfig::Network(
+        gastric_mill::geometry::shipped_network_file(),
+    ))
+    .unwrap();
+    let (a, b) = (
+        run_point(&s, &base, 0, &[0.5]),
+        run_point(&s, &base, 1, &[0.0]),
+    );
+    assert!(a.contains(",true,") && b.contains(",true,"), "{a}\n{b}");
+    assert_ne!(
+        a.split(',').skip(2).collect::<Vec<_>>(),
+        b.split(',').skip(2).collect::<Vec<_>>()
+    );
+    // A pattern path in a network sweep, and a network path in a pattern sweep, are refused.
+    let e = spec(&text.replace("network.cells.GM.i_ext", "pattern.period"))
+        .validate("n.toml")
         .unwrap_err()
         .to_string();
-    assert!(e.contains("no table `q`"), "{e}");
+    assert!(e.contains("driven by a network"), "{e}");
+    let e = spec(&GRID.replace("pattern.period", "network.cells.GM.i_ext"))
+        .validate("s.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("driven by a pattern"), "{e}");
 }
 
 #[test]

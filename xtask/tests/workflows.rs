@@ -1,0 +1,364 @@
+//! The everyday workflows: one number changed with `--set`, any runs
+//! compared, the figures that show the metric, sweeps with plots, ties and
+//! per-run trajectories.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+mod common;
+use common::{ROOT, scratch, text, xtask};
+
+use std::path::Path;
+
+/// Runs `cargo xtask ARGS` in `dir` and fails unless it succeeds.
+fn ok(dir: &Path, args: &[&str]) -> std::process::Output {
+    let out = xtask(dir, args);
+    assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
+    out
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn set_changes_one_number_is_recorded_and_equals_an_edited_copy() {
+    let dir = scratch();
+    let out = ok(
+        &dir,
+        &[
+            "simulate",
+            "--pattern",
+            "proctolin",
+            "--duration",
+            "30",
+            "--no-lag-check",
+            "--set",
+            "muscles.gm1.v0=5.06",
+            "--compare",
+            "default",
+        ],
+    );
+    let changed = dir.join("out/proctolin+muscles.gm1.v0=5.06");
+    let plain = dir.join("out/proctolin");
+    let (a, b) = (
+        json(&changed.join("run.json")),
+        json(&plain.join("run.json")),
+    );
+    assert_eq!(a["overrides"], serde_json::json!(["muscles.gm1.v0=5.06"]));
+    assert_eq!(b["overrides"], serde_json::json!([]));
+    assert_ne!(a["model_hash"], b["model_hash"]);
+    assert_ne!(
+        a["summary"]["forward_while_closed"],
+        b["summary"]["forward_while_closed"]
+    );
+    // Side by side, the shipped model first, with the differences.
+    assert!(
+        dir.join("out/compare-proctolin-proctolin+muscles.gm1.v0=5.06.svg")
+            .is_file()
+    );
+    let stdout = text(&out.stdout);
+    assert!(
+        stdout.contains("forward while closed (mm)") && stdout.contains("difference"),
+        "{stdout}"
+    );
+    // The same as editing a copy of muscles.toml by hand.
+    let model = dir.join("model");
+    std::fs::create_dir_all(&model).unwrap();
+    for f in ["default.toml", "geometry.toml"] {
+        std::fs::copy(format!("{ROOT}/configs/model/{f}"), model.join(f)).unwrap();
+    }
+    let muscles = std::fs::read_to_string(format!("{ROOT}/configs/model/muscles.toml")).unwrap();
+    let edited = muscles.replacen("v0 = 10.122461994370857", "v0 = 5.06", 1);
+    assert_ne!(edited, muscles);
+    std::fs::write(model.join("muscles.toml"), edited).unwrap();
+    ok(
+        &dir,
+        &[
+            "simulate",
+            "--model",
+            "model/default.toml",
+            "--pattern",
+            "proctolin",
+            "--duration",
+            "30",
+            "--no-lag-check",
+            "--out",
+            "copy",
+        ],
+    );
+    let c = json(&dir.join("copy/proctolin/run.json"));
+    assert_eq!(c["summary"], a["summary"]);
+    assert_eq!(c["cycles"], a["cycles"]);
+}
+
+#[test]
+fn bad_settings_name_the_path_and_the_rule_before_any_run() {
+    let dir = scratch();
+    let refused = |args: &[&str], says: &[&str]| {
+        let out = xtask(&dir, args);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        let err = text(&out.stderr);
+        for s in says {
+            assert!(err.contains(s), "{args:?}: `{s}` not in {err}");
+        }
+        assert!(!dir.join("out").exists(), "{args:?} wrote output");
+    };
+    fn sim(set: &str) -> Vec<&str> {
+        vec!["simulate", "--duration", "3", "--set", set]
+    }
+    refused(&sim("muscles.gm1.v1=5"), &["muscles.gm1.v1", "no key `v1`"]);
+    refused(
+        &sim("muscles.gm1.v0=fast"),
+        &["muscles.gm1.v0", "has a number here"],
+    );
+    refused(&sim("muscle.gm1.v0=5"), &["<file>.<key>"]);
+    refused(&sim("muscles.gm1.v0"), &["PATH=VALUE"]);
+    refused(
+        &sim("muscles.gm1.v0=-5"),
+        &["--set muscles.gm1.v0=-5", "v0"],
+    );
+    refused(
+        &sim("network.cells.LG.tau_s=1"),
+        &["reads no `network` file"],
+    );
+    refused(
+        &[
+            "simulate",
+            "--set",
+            "model.drive.f_ref_hz=10",
+            "--set",
+            "model.drive.f_ref_hz=20",
+        ],
+        &["set twice"],
+    );
+    std::fs::write(dir.join("s.csv"), "neuron,time_s\nGM,0.5\n").unwrap();
+    refused(
+        &["simulate", "--spikes", "s.csv", "--set", "pattern.period=5"],
+        &["spike file", "pattern.period"],
+    );
+    refused(
+        &["simulate", "--compare", "default"],
+        &["already is the default"],
+    );
+    // Neuron names are case-sensitive, and the line is named.
+    std::fs::write(dir.join("s.csv"), "neuron,time_s\nGM,0.5\ngm,0.7\n").unwrap();
+    refused(
+        &["simulate", "--spikes", "s.csv"],
+        &["s.csv:3", "unknown neuron `gm`", "did you mean `GM`"],
+    );
+}
+
+#[test]
+fn compare_reads_any_run_folders_and_reports_every_difference() {
+    let dir = scratch();
+    ok(&dir, &["simulate", "--duration", "30", "--no-lag-check"]);
+    ok(
+        &dir,
+        &[
+            "simulate",
+            "--network",
+            &format!("{ROOT}/configs/network/gastric.toml"),
+            "--closed-loop",
+            "--duration",
+            "20",
+            "--no-lag-check",
+        ],
+    );
+    let out = ok(
+        &dir,
+        &[
+            "compare",
+            "out/spontaneous",
+            "out/proctolin",
+            "out/gastric-closed",
+            "--out",
+            "cmp/three.svg",
+        ],
+    );
+    let svg = std::fs::read_to_string(dir.join("cmp/three.svg")).unwrap();
+    assert!(svg.contains("gastric-closed") && svg.contains("spontaneous"));
+    let csv = std::fs::read_to_string(dir.join("cmp/three.csv")).unwrap();
+    assert!(csv.starts_with("metric,unit,spontaneous,"), "{csv}");
+    // The table's proctolin - spontaneous is the difference of the run records.
+    let s = json(&dir.join("out/spontaneous/run.json"));
+    let p = json(&dir.join("out/proctolin/run.json"));
+    let want = p["summary"]["forward_while_closed"].as_f64().unwrap()
+        - s["summary"]["forward_while_closed"].as_f64().unwrap();
+    let row = csv
+        .lines()
+        .find(|l| l.starts_with("forward while closed,"))
+        .unwrap();
+    let got: f64 = row.split(',').nth(6).unwrap().parse().unwrap();
+    assert!((got - want).abs() < 1e-12, "{row}: {got} vs {want}");
+    assert!(text(&out.stdout).contains("forward while closed (mm)"));
+    // Not a run folder: named.
+    let out = xtask(&dir, &["compare", "out/spontaneous", "cmp"]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("not a run folder"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn the_cycle_figure_marks_every_cycle_and_the_closed_intervals() {
+    let dir = scratch();
+    ok(
+        &dir,
+        &[
+            "simulate",
+            "--pattern",
+            "proctolin",
+            "--duration",
+            "40",
+            "--no-lag-check",
+        ],
+    );
+    let run = dir.join("out/proctolin");
+    let svg = std::fs::read_to_string(run.join("cycles.svg")).unwrap();
+    let cycles = json(&run.join("run.json"))["cycles"]
+        .as_array()
+        .unwrap()
+        .len();
+    assert!(cycles >= 3);
+    assert_eq!(svg.matches("class=\"cycle-class\"").count(), cycles);
+    // Proctolin closes the lateral teeth once per cycle.
+    let closed = svg.matches("class=\"closed\"").count();
+    assert!(
+        closed >= cycles && closed <= cycles + 1,
+        "{closed} closed intervals, {cycles} cycles"
+    );
+    // Muscles with one drive are drawn once, named by their neuron.
+    let f5 = std::fs::read_to_string(run.join("figure5.svg")).unwrap();
+    assert!(f5.contains("GM: gm1, gm2, gm3a, gm3c"), "activation legend");
+}
+
+#[test]
+fn sweeps_plot_keep_trajectories_and_print_the_numbers_meant() {
+    let dir = scratch();
+    std::fs::write(
+        dir.join("s.toml"),
+        "name = \"s\"\npattern = \"proctolin\"\nduration = 12.0\ndesign = \"grid\"\n\
+         tie = { \"pattern.neurons.MG.duty\" = \"pattern.neurons.LG.duty\" }\n\
+         [[parameter]]\npath = \"pattern.neurons.LG.duty\"\nrange = [0.3, 0.4]\nsteps = 3\n",
+    )
+    .unwrap();
+    ok(
+        &dir,
+        &[
+            "sweep",
+            "s.toml",
+            "--plot",
+            "forward_excursion",
+            "--trajectories",
+            "--set",
+            "muscles.gm1.v0=8",
+        ],
+    );
+    let csv = std::fs::read_to_string(dir.join("out/sweeps/s.csv")).unwrap();
+    let values: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap())
+        .collect();
+    assert_eq!(values, ["0.3", "0.35", "0.4"]);
+    let svg = std::fs::read_to_string(dir.join("out/sweeps/s-forward_excursion.svg")).unwrap();
+    assert_eq!(svg.matches("class=\"point\"").count(), 3);
+    for k in 0..3 {
+        let t = std::fs::read_to_string(dir.join(format!("out/sweeps/s-runs/run-00000{k}.csv")))
+            .unwrap();
+        assert!(t.starts_with("t,"));
+        assert_eq!(t.lines().count(), 1 + 1201);
+    }
+    // A bad metric is refused before any run; a resume without the --set is
+    // another plan, refused; with it, the finished sweep is plotted again.
+    let out = xtask(&dir, &["sweep", "s.toml", "--resume", "--plot", "speed"]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("must be one of"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = xtask(&dir, &["sweep", "s.toml", "--resume", "--plot", "cycles"]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("another sweep plan"),
+        "{}",
+        text(&out.stderr)
+    );
+    ok(
+        &dir,
+        &[
+            "sweep",
+            "s.toml",
+            "--resume",
+            "--plot",
+            "cycles",
+            "--set",
+            "muscles.gm1.v0=8",
+        ],
+    );
+    assert!(dir.join("out/sweeps/s-cycles.svg").is_file());
+}
+
+#[test]
+fn set_works_on_the_other_commands_files() {
+    let dir = scratch();
+    let exp = format!("{ROOT}/configs/isometric/gm1_20hz.toml");
+    let peak = |extra: &[&str]| -> f64 {
+        let mut args = vec!["isometric", exp.as_str(), "--out", "i.csv"];
+        args.extend_from_slice(extra);
+        let out = ok(&dir, &args);
+        let s = text(&out.stdout);
+        let k = s.find("peak tension ").unwrap() + "peak tension ".len();
+        s[k..].split(' ').next().unwrap().parse().unwrap()
+    };
+    let (at20, at10) = (
+        peak(&[]),
+        peak(&["--set", "experiment.stimulus.frequency_hz=10"]),
+    );
+    assert!(at10 < 0.8 * at20, "10 Hz {at10} mN vs 20 Hz {at20} mN");
+    ok(
+        &dir,
+        &[
+            "geometry",
+            "--out",
+            "g.svg",
+            "--set",
+            "geometry.suspension.translation=150",
+        ],
+    );
+    let fit_cfg = format!("{ROOT}/configs/fit/gm1.toml");
+    let fit_data = format!("{ROOT}/fixtures/gm1");
+    for (args, says) in [
+        (
+            vec!["geometry", "--set", "muscles.gm1.v0=1"],
+            "reads no `muscles` file",
+        ),
+        (
+            vec![
+                "fit-gm1",
+                "--data",
+                fit_data.as_str(),
+                "--config",
+                fit_cfg.as_str(),
+                "--set",
+                "experiment.startz=1",
+            ],
+            "no key `startz`",
+        ),
+        (
+            vec!["isometric", exp.as_str(), "--set", "experiment.dt=fast"],
+            "has a number here",
+        ),
+    ] {
+        let out = xtask(&dir, &args);
+        assert!(!out.status.success(), "{args:?}");
+        assert!(
+            text(&out.stderr).contains(says),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+    }
+}
