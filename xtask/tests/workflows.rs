@@ -1,6 +1,6 @@
 //! The everyday workflows: one number changed with `--set`, any runs
 //! compared, the figures that show the metric, sweeps with plots, ties and
-//! per-run trajectories.
+//! per-run trajectories, and the docs' links.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
@@ -300,6 +300,75 @@ fn sweeps_plot_keep_trajectories_and_print_the_numbers_meant() {
         ],
     );
     assert!(dir.join("out/sweeps/s-cycles.svg").is_file());
+}
+
+/// Every relative link of README.md and docs/*.md names a file that exists:
+/// markdown links (relative to the file), paths into the repository
+/// (`crates/...`, `configs/...`, `docs/...`, `xtask/...`, `fixtures/...`,
+/// from the root), and bare `NAME.md` in docs/ (a sibling doc).
+#[test]
+fn every_relative_link_in_the_docs_resolves() {
+    let root = Path::new(ROOT);
+    let mut files = vec![root.join("README.md")];
+    for e in std::fs::read_dir(root.join("docs")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "md") {
+            files.push(p);
+        }
+    }
+    let mut broken = Vec::new();
+    let mut checked = 0;
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        let dir = f.parent().unwrap();
+        let in_docs = dir.ends_with("docs");
+        // Markdown links: ](target)
+        let mut rest = text.as_str();
+        while let Some(i) = rest.find("](") {
+            rest = &rest[i + 2..];
+            let Some(j) = rest.find(')') else { break };
+            let target = rest[..j].split('#').next().unwrap().trim();
+            rest = &rest[j..];
+            if target.is_empty() || target.contains("://") || target.starts_with("mailto:") {
+                continue;
+            }
+            checked += 1;
+            if !dir.join(target).exists() {
+                broken.push(format!("{}: link {target}", f.display()));
+            }
+        }
+        // Paths written out in the text.
+        for word in text.split(|c: char| c.is_whitespace() || "`(),;\"'|".contains(c)) {
+            let w = word.trim_end_matches(['.', ':', ']']);
+            if w.contains(['*', '<', '>', '{', '[', '$']) || w.ends_with('/') {
+                continue;
+            }
+            let repo = ["crates/", "configs/", "docs/", "xtask/", "fixtures/"]
+                .iter()
+                .any(|p| w.starts_with(p));
+            let sibling = in_docs && !w.contains('/') && w.ends_with(".md") && w.len() > 3;
+            if repo {
+                checked += 1;
+                if !root.join(w).exists() {
+                    broken.push(format!("{}: path {w}", f.display()));
+                }
+            } else if sibling {
+                checked += 1;
+                if !dir.join(w).exists() {
+                    broken.push(format!("{}: doc {w}", f.display()));
+                }
+            }
+        }
+    }
+    assert!(
+        checked > 50,
+        "only {checked} references found: the scan is broken"
+    );
+    assert!(
+        broken.is_empty(),
+        "broken references:\n{}",
+        broken.join("\n")
+    );
 }
 
 #[test]
