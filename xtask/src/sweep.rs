@@ -24,7 +24,8 @@ use std::time::Instant;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The sweep TOML; or `merge` followed by result files; or `status` and the sweep TOML.
+    /// The sweep TOML; or `merge` followed by result files; or `status` or
+    /// `analyse` and the sweep TOML.
     #[arg(required = true, num_args = 1..)]
     inputs: Vec<PathBuf>,
     /// Output folder (sweep, status) or file (merge).
@@ -57,6 +58,10 @@ pub struct Args {
     /// Also keep every run's trajectory, as <out>/<name>-runs/run-<index>.csv.
     #[arg(long)]
     trajectories: bool,
+    /// analyse: the metrics whose indices are computed [default: the four
+    /// chewing metrics of `sensitivity`]; repeatable.
+    #[arg(long, value_name = "METRIC")]
+    metric: Vec<String>,
     /// After the sweep: plot METRIC (a results column, e.g. forward_while_closed)
     /// against the swept values, as <out>/<name>-<METRIC>.svg.
     #[arg(long, value_name = "METRIC")]
@@ -138,6 +143,13 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((i, n))
 }
 
+/// The folder of a sweep's results: `--out`, or out/sweeps.
+fn sweep_dir(args: &Args) -> PathBuf {
+    args.out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out/sweeps"))
+}
+
 /// The results file of a sweep (or of one shard) in `dir`.
 fn results_file(dir: &Path, name: &str, (i, n): (usize, usize)) -> PathBuf {
     if n > 1 {
@@ -193,6 +205,7 @@ pub fn run(args: &Args) -> Result<()> {
     match args.inputs[0].as_os_str().to_str() {
         Some("merge") => return merge(args),
         Some("status") => return status(args),
+        Some("analyse") | Some("analyze") => return analyse(args),
         _ => {}
     }
     if args.inputs.len() != 1 {
@@ -215,10 +228,7 @@ pub fn run(args: &Args) -> Result<()> {
     let limits = args.limits.limits();
     let plan = load_plan(&args.inputs[0], &args.set, &limits)?;
     let header = plan.header();
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out/sweeps"));
+    let dir = sweep_dir(args);
     let file = results_file(&dir, &plan.spec.name, shard);
     let file_name = file
         .file_name()
@@ -566,25 +576,9 @@ fn status(args: &Args) -> Result<()> {
         bail!("status takes the sweep file: `sweep status <sweep.toml> [--out DIR]`");
     };
     let plan = load_plan(sweep, &args.set, &args.limits.limits())?;
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out/sweeps"));
+    let dir = sweep_dir(args);
     let name = &plan.spec.name;
-    // Read only: a folder that does not exist yet holds no results.
-    let mut found: Vec<(PathBuf, (usize, usize))> = match std::fs::read_dir(&dir) {
-        Ok(entries) => entries
-            .flatten()
-            .filter_map(|e| {
-                let f = e.file_name().to_string_lossy().into_owned();
-                let (of, shard) = shard_of(&f)?;
-                (of == name.as_str()).then(|| (e.path(), shard))
-            })
-            .collect(),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
-        Err(e) => return Err(e).with_context(|| format!("cannot read {}", dir.display())),
-    };
-    found.sort();
+    let found = results_files(&dir, name)?;
     if found.is_empty() {
         println!(
             "no results of sweep `{name}` yet in {}: 0 of {} runs done",
@@ -625,6 +619,74 @@ fn status(args: &Args) -> Result<()> {
             plan.runs.len()
         );
     }
+    Ok(())
+}
+
+/// The results files of sweep `name` in `dir` (whole or shards), sorted;
+/// read only: a folder that does not exist yet holds none.
+fn results_files(dir: &Path, name: &str) -> Result<Vec<(PathBuf, (usize, usize))>> {
+    let mut found: Vec<(PathBuf, (usize, usize))> = match std::fs::read_dir(dir) {
+        Ok(entries) => entries
+            .flatten()
+            .filter_map(|e| {
+                let f = e.file_name().to_string_lossy().into_owned();
+                let (of, shard) = shard_of(&f)?;
+                (of == name).then(|| (e.path(), shard))
+            })
+            .collect(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+        Err(e) => return Err(e).with_context(|| format!("cannot read {}", dir.display())),
+    };
+    found.sort();
+    Ok(found)
+}
+
+/// `sweep analyse`: the indices of a finished Sobol, Morris or LHS sweep
+/// from its results in `--out` (whole or shards); read only, except the
+/// indices table and figures it writes there.
+fn analyse(args: &Args) -> Result<()> {
+    let [_, sweep] = &args.inputs[..] else {
+        bail!(
+            "analyse takes the sweep file: `sweep analyse <sweep.toml> [--out DIR] [--metric M]...`"
+        );
+    };
+    let plan = load_plan(sweep, &args.set, &args.limits.limits())?;
+    let dir = sweep_dir(args);
+    let name = &plan.spec.name;
+    let mut rows: BTreeMap<usize, String> = BTreeMap::new();
+    for (path, shard) in results_files(&dir, name)? {
+        rows.extend(read_checked(&plan, &path, shard)?.rows);
+    }
+    let (missing, ranges) = missing_ranges(plan.runs.len(), &rows);
+    if missing > 0 {
+        bail!(
+            "sweep `{name}` in {}: {missing} of {} runs are not done ({ranges}); \
+             finish it with --resume (or its shards) first",
+            dir.display(),
+            plan.runs.len()
+        );
+    }
+    let metrics: Vec<String> = if args.metric.is_empty() {
+        SENSITIVITY_METRICS.iter().map(|m| m.to_string()).collect()
+    } else {
+        args.metric.clone()
+    };
+    let mut csv = String::from("metric,parameter,index,value,ci_low,ci_high\n");
+    for m in &metrics {
+        let a = plan.analyse(&rows, m, 1000)?;
+        print!("{}", a.table());
+        for line in a.csv_rows() {
+            csv.push_str(&line);
+            csv.push('\n');
+        }
+        let svg = gastric_mill::figures::indices_chart(&plan.spec.name, &a);
+        let path = dir.join(format!("{name}-{m}-indices.svg"));
+        write_atomic(&path, svg.as_bytes())?;
+        println!("wrote {}\n", path.display());
+    }
+    let path = dir.join(format!("{name}-indices.csv"));
+    write_atomic(&path, csv.as_bytes())?;
+    println!("wrote {}", path.display());
     Ok(())
 }
 

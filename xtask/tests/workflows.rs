@@ -431,3 +431,86 @@ fn set_works_on_the_other_commands_files() {
         );
     }
 }
+
+/// The value of `index` of `param` in an indices CSV.
+fn index_value(csv: &str, param: &str, index: &str) -> f64 {
+    csv.lines()
+        .find(|l| l.contains(&format!(",{param},{index},")))
+        .unwrap()
+        .split(',')
+        .nth(3)
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
+#[test]
+fn sobol_and_morris_sweeps_stream_like_sweeps_and_analyse_into_indices() {
+    let dir = scratch();
+    // A threshold of the classifier cannot change the forward movement
+    // while closed: its total index must be exactly 0.
+    let sweep = |design: &str, samples: usize| {
+        format!(
+            "name = \"{design}\"\npattern = \"proctolin\"\nduration = 30.0\ndesign = \"{design}\"\n\
+             samples = {samples}\nseed = 3\n\
+             [solver]\nintegrator = \"rosenbrock\"\ndt = 0.001\nrtol = 2e-4\natol = 2e-4\nh_max = 0.05\noutput_step = 0.01\n\
+             [[parameter]]\npath = \"muscles.gm1.v0\"\nrange = [5.0, 20.0]\n\
+             [[parameter]]\npath = \"pattern.neurons.LG.duty\"\nrange = [0.3, 0.5]\n\
+             [[parameter]]\npath = \"model.analysis.squeeze_phase\"\nrange = [0.1, 0.2]\n"
+        )
+    };
+    std::fs::write(dir.join("sobol.toml"), sweep("sobol", 16)).unwrap();
+    std::fs::write(dir.join("morris.toml"), sweep("morris", 6)).unwrap();
+    // Sharded like any sweep, then analysed from the shards.
+    for i in 0..2 {
+        ok(&dir, &["sweep", "sobol.toml", "--shard", &format!("{i}/2")]);
+    }
+    let out = ok(
+        &dir,
+        &[
+            "sweep",
+            "analyse",
+            "sobol.toml",
+            "--metric",
+            "forward_while_closed",
+        ],
+    );
+    let table = text(&out.stdout);
+    assert!(
+        table.contains("Sobol indices") && table.contains("80 runs"),
+        "{table}"
+    );
+    let csv = std::fs::read_to_string(dir.join("out/sweeps/sobol-indices.csv")).unwrap();
+    let value = |param: &str, index: &str| index_value(&csv, param, index);
+    assert_eq!(value("model.analysis.squeeze_phase", "ST"), 0.0, "{csv}");
+    assert!(value("pattern.neurons.LG.duty", "ST") > 0.05, "{csv}");
+    assert!(
+        dir.join("out/sweeps/sobol-forward_while_closed-indices.svg")
+            .is_file()
+    );
+    // Morris: the same parameter has no effect at all.
+    ok(&dir, &["sweep", "morris.toml"]);
+    ok(
+        &dir,
+        &[
+            "sweep",
+            "analyse",
+            "morris.toml",
+            "--metric",
+            "forward_while_closed",
+        ],
+    );
+    let csv = std::fs::read_to_string(dir.join("out/sweeps/morris-indices.csv")).unwrap();
+    let mu_star = |param: &str| index_value(&csv, param, "mu*");
+    assert_eq!(mu_star("model.analysis.squeeze_phase"), 0.0, "{csv}");
+    assert!(mu_star("muscles.gm1.v0") > 0.0);
+    // An unfinished sweep is not analysed.
+    std::fs::remove_file(dir.join("out/sweeps/sobol.shard-1-of-2.csv")).unwrap();
+    let out = xtask(&dir, &["sweep", "analyse", "sobol.toml"]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("40 of 80 runs are not done"),
+        "{}",
+        text(&out.stderr)
+    );
+}

@@ -1251,3 +1251,127 @@ fn heat_map(
         fmt_tick(hi)
     );
 }
+
+/// A sweep's indices of one metric as horizontal bars with their 95 %
+/// intervals as whiskers: for Sobol the total (dark) and first-order (light)
+/// index of each parameter, for Morris mu*, for an LHS the PRCC; parameters
+/// ranked as in [`crate::sweep::Analysis::table`].
+pub fn indices_chart(sweep: &str, a: &crate::sweep::Analysis) -> String {
+    let entries = a.entries();
+    let (series, title): (Vec<usize>, &str) = match &a.indices {
+        crate::sweep::Indices::Sobol(_) => (
+            vec![1, 0],
+            "Sobol indices: total (dark) and first order (light), 95 % intervals",
+        ),
+        crate::sweep::Indices::Morris(_) => (
+            vec![0],
+            "Morris mu* (mean absolute elementary effect per unit range), 95 % intervals",
+        ),
+        crate::sweep::Indices::Prcc(_) => (vec![0], "partial rank correlation coefficients"),
+    };
+    let n = a.parameters.len();
+    let mut order: Vec<usize> = (0..n).collect();
+    let main = series[0];
+    order.sort_by(|&x, &y| {
+        entries[main].1[y]
+            .0
+            .abs()
+            .total_cmp(&entries[main].1[x].0.abs())
+    });
+    let left = 280.0;
+    let pw = W - left - 60.0;
+    let bh = 22.0;
+    let h = 80.0 + bh * n as f64 + 40.0;
+    let mut out = String::new();
+    header(&mut out, h, &format!("{sweep}: {} — {title}", a.metric));
+    let lo = entries
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| series.contains(k))
+        .flat_map(|(_, (_, v))| v.iter().map(|(x, ci)| x.min(ci[0])))
+        .fold(0.0f64, f64::min);
+    let hi = entries
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| series.contains(k))
+        .flat_map(|(_, (_, v))| v.iter().map(|(x, ci)| x.max(ci[1])))
+        .fold(0.0f64, f64::max);
+    let xa = Axis::of([lo, hi].into_iter());
+    let p = Panel {
+        x: left,
+        y: 45.0,
+        w: pw,
+        h: bh * n as f64,
+    };
+    // The frame and the x axis only (the rows are labelled by parameter).
+    let _ = writeln!(
+        out,
+        r##"<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="#444"/>"##,
+        p.x, p.y, p.w, p.h
+    );
+    for t in xa.ticks() {
+        let x = map(t, &xa, p.x, p.x + p.w);
+        let _ = writeln!(
+            out,
+            r##"<line x1="{x:.1}" y1="{}" x2="{x:.1}" y2="{}" stroke="#eee"/><text x="{x:.1}" y="{}" text-anchor="middle">{}</text>"##,
+            p.y,
+            p.y + p.h,
+            p.y + p.h + 14.0,
+            fmt_tick(t)
+        );
+    }
+    let x0 = map(0.0, &xa, p.x, p.x + p.w);
+    for (row, &i) in order.iter().enumerate() {
+        let y = p.y + bh * row as f64;
+        let _ = writeln!(
+            out,
+            r#"<text x="{}" y="{:.1}" text-anchor="end">{}</text>"#,
+            left - 6.0,
+            y + 15.0,
+            escape(&a.parameters[i])
+        );
+        for (k, &s) in series.iter().enumerate() {
+            let (v, ci) = entries[s].1[i];
+            let (bw, yb) = (
+                if series.len() > 1 { 8.0 } else { 14.0 },
+                y + 4.0 + 9.0 * k as f64,
+            );
+            let xv = map(v, &xa, p.x, p.x + p.w);
+            let color = if k == 0 { COLORS[0] } else { "#9ecae1" };
+            let _ = writeln!(
+                out,
+                r#"<rect class="index" x="{:.1}" y="{yb:.1}" width="{:.1}" height="{bw}" fill="{color}"/>"#,
+                xv.min(x0),
+                (xv - x0).abs()
+            );
+            if ci[0] != ci[1] {
+                let (c0, c1) = (
+                    map(ci[0], &xa, p.x, p.x + p.w),
+                    map(ci[1], &xa, p.x, p.x + p.w),
+                );
+                let ym = yb + bw / 2.0;
+                let _ = writeln!(
+                    out,
+                    r##"<path d="M{c0:.1} {ym:.1}H{c1:.1}M{c0:.1} {:.1}V{:.1}M{c1:.1} {:.1}V{:.1}" stroke="#333" fill="none"/>"##,
+                    ym - 3.0,
+                    ym + 3.0,
+                    ym - 3.0,
+                    ym + 3.0
+                );
+            }
+        }
+    }
+    let _ = writeln!(
+        out,
+        r#"<text x="{left}" y="{}" font-size="10">{} runs{}</text>"#,
+        p.y + p.h + 36.0,
+        a.runs_used,
+        if a.runs_missing > 0 {
+            format!(", {} without a value left out", a.runs_missing)
+        } else {
+            String::new()
+        }
+    );
+    out.push_str("</svg>\n");
+    out
+}

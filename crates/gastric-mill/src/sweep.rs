@@ -28,8 +28,15 @@ use std::ops::ControlFlow;
 pub enum Design {
     /// Every combination of the parameters' `values` (or `steps` evenly spaced over `range`).
     Grid,
-    /// A Latin hypercube of `samples` points over the parameters' `range`s, seeded.
+    /// A Latin hypercube of `samples` points over the parameters' `range`s,
+    /// seeded; analysed by PRCC.
     Lhs,
+    /// A Saltelli design of `samples` base rows (`samples (d + 2)` runs)
+    /// over the `range`s, for Sobol indices (crate `gsa`).
+    Sobol,
+    /// `samples` Morris trajectories (`samples (d + 1)` runs) on a grid of
+    /// `levels` levels over the `range`s, for screening.
+    Morris,
 }
 
 /// One swept parameter.
@@ -76,9 +83,12 @@ pub struct SweepSpec {
     /// LHS: number of runs.
     #[serde(default)]
     pub samples: Option<usize>,
-    /// LHS: seed.
+    /// LHS, Sobol, Morris: seed.
     #[serde(default)]
     pub seed: u64,
+    /// Morris: grid levels (even; default 4).
+    #[serde(default)]
+    pub levels: Option<usize>,
     /// The swept parameters.
     #[serde(rename = "parameter")]
     pub parameters: Vec<SweptParam>,
@@ -94,6 +104,15 @@ pub struct SweepSpec {
 
 fn yes() -> bool {
     true
+}
+
+/// The design of a Sobol or Morris sweep on the unit cube.
+#[derive(Debug, Clone)]
+pub enum UnitDesign {
+    /// Saltelli.
+    Sobol(gsa::SaltelliDesign),
+    /// Morris.
+    Morris(gsa::MorrisDesign),
 }
 
 /// The base configuration texts a sweep edits.
@@ -284,13 +303,13 @@ impl SweepSpec {
                         ));
                     }
                 }
-                Design::Lhs => {
+                Design::Lhs | Design::Sobol | Design::Morris => {
                     if p.range.is_none() {
                         return Err(invalid(
                             file,
                             &key("range"),
                             "",
-                            "an LHS parameter needs a `range`",
+                            "a parameter of an LHS, Sobol or Morris design needs a `range`",
                         ));
                     }
                 }
@@ -319,13 +338,42 @@ impl SweepSpec {
         if let Some(solver) = &self.solver {
             solver.validate(file, "solver")?;
         }
-        if self.design == Design::Lhs && self.samples.is_none_or(|s| s == 0) {
+        let need = match self.design {
+            Design::Grid => 0,
+            Design::Lhs => 1,
+            Design::Sobol | Design::Morris => 2,
+        };
+        if need > 0 && self.samples.is_none_or(|s| s < need) {
             return Err(invalid(
                 file,
                 "samples",
-                "",
-                "an LHS design needs `samples` > 0",
+                self.samples.map_or(String::new(), |s| s.to_string()),
+                match self.design {
+                    Design::Lhs => "an LHS design needs `samples` > 0",
+                    Design::Sobol => {
+                        "a Sobol design needs `samples` >= 2 base rows (a power of two, e.g. 1024)"
+                    }
+                    _ => "a Morris design needs `samples` >= 2 trajectories (e.g. 20)",
+                },
             ));
+        }
+        if self.design == Design::Sobol && self.parameters.len() > gsa::MAX_DIM {
+            return Err(invalid(
+                file,
+                "parameter",
+                self.parameters.len(),
+                "a Sobol design takes at most 128 parameters",
+            ));
+        }
+        if let Some(l) = self.levels {
+            if self.design != Design::Morris || l < 2 || l % 2 != 0 {
+                return Err(invalid(
+                    file,
+                    "levels",
+                    l,
+                    "belongs to a Morris design and must be even and >= 2 (e.g. 4)",
+                ));
+            }
         }
         Ok(())
     }
@@ -378,6 +426,43 @@ impl SweepSpec {
                     .map(|i| cols.iter().map(|c| c[i]).collect())
                     .collect()
             }
+            Design::Sobol | Design::Morris => {
+                let points: Vec<Vec<f64>> = match self.unit_design() {
+                    Some(UnitDesign::Sobol(d)) => (0..d.len()).map(|k| d.point(k)).collect(),
+                    Some(UnitDesign::Morris(d)) => (0..d.len()).map(|k| d.point(k)).collect(),
+                    None => Vec::new(),
+                };
+                points
+                    .into_iter()
+                    .map(|u| {
+                        u.iter()
+                            .zip(&self.parameters)
+                            .map(|(x, p)| {
+                                let r = p.range.unwrap_or([0.0, 1.0]);
+                                r[0] + (r[1] - r[0]) * x
+                            })
+                            .collect()
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    /// The design on the unit cube of a Sobol or Morris sweep (`None` for the
+    /// others, or settings `validate` refuses).
+    pub fn unit_design(&self) -> Option<UnitDesign> {
+        let d = self.parameters.len();
+        let n = self.samples.unwrap_or(0);
+        // The Sobol sequence takes a 32-bit seed: fold the 64 bits.
+        let seed32 = (self.seed ^ (self.seed >> 32)) as u32;
+        match self.design {
+            Design::Sobol => gsa::SaltelliDesign::new(n, d, seed32)
+                .ok()
+                .map(UnitDesign::Sobol),
+            Design::Morris => gsa::MorrisDesign::new(n, d, self.levels.unwrap_or(4), self.seed)
+                .ok()
+                .map(UnitDesign::Morris),
+            _ => None,
         }
     }
 
@@ -1024,6 +1109,251 @@ impl SweepSpec {
                 })
                 .product(),
             Design::Lhs => self.samples.unwrap_or(0) as f64,
+            Design::Sobol => self.samples.unwrap_or(0) as f64 * (self.parameters.len() + 2) as f64,
+            Design::Morris => self.samples.unwrap_or(0) as f64 * (self.parameters.len() + 1) as f64,
         }
+    }
+}
+
+/// What a sweep's design says about one metric.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Indices {
+    /// Sobol first-order and total indices (Sobol design).
+    Sobol(gsa::SobolIndices),
+    /// Morris screening measures (Morris design).
+    Morris(gsa::MorrisEffects),
+    /// Partial rank correlations (LHS design).
+    Prcc(gsa::Prcc),
+}
+
+/// The indices of one metric over a finished sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Analysis {
+    /// The metric (a results column).
+    pub metric: String,
+    /// The parameters, in order.
+    pub parameters: Vec<String>,
+    /// Runs whose metric entered the estimate.
+    pub runs_used: usize,
+    /// Runs without a value of the metric (no steady cycle, failed): left
+    /// out of a PRCC; a Sobol or Morris analysis refuses them.
+    pub runs_missing: usize,
+    /// The indices.
+    pub indices: Indices,
+}
+
+impl Plan {
+    /// The indices of `metric` from `rows` (every run of the plan, as
+    /// [`Plan::check_results`] returns them); `bootstrap` resamples for the
+    /// intervals (seeded by the sweep's seed).
+    pub fn analyse(
+        &self,
+        rows: &std::collections::BTreeMap<usize, String>,
+        metric: &str,
+        bootstrap: usize,
+    ) -> Result<Analysis, ModelError> {
+        let spec = &self.spec;
+        let np = spec.parameters.len();
+        let col = METRICS
+            .iter()
+            .position(|m| *m == metric)
+            .filter(|&k| k > 0 && k + 1 < METRICS.len())
+            .ok_or_else(|| {
+                invalid(
+                    "analyse",
+                    "metric",
+                    metric,
+                    &format!(
+                        "must be a numeric results column: {}",
+                        METRICS[1..METRICS.len() - 1].join(", ")
+                    ),
+                )
+            })?;
+        let total = self.runs.len();
+        if rows.len() != total {
+            return Err(invalid(
+                "analyse",
+                "runs",
+                rows.len(),
+                &format!(
+                    "the sweep has {total} runs; finish it (--resume) or merge its shards first"
+                ),
+            ));
+        }
+        let values: Vec<Option<f64>> = rows
+            .values()
+            .map(|row| {
+                row.split(',')
+                    .nth(1 + np + col)
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .filter(|v| v.is_finite())
+            })
+            .collect();
+        let missing: Vec<usize> = values
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.is_none())
+            .map(|(i, _)| i)
+            .collect();
+        let gsa_err = |e: gsa::GsaError| invalid("analyse", metric, "", &e.to_string());
+        let need_all = || -> Result<Vec<f64>, ModelError> {
+            if let Some(first) = missing.first() {
+                let shown: Vec<String> = missing.iter().take(8).map(|i| i.to_string()).collect();
+                return Err(invalid(
+                    "analyse",
+                    metric,
+                    "",
+                    &format!(
+                        "{} of {total} runs have no value (no steady cycle, or failed; first: run {first}; runs {}{}); \
+                         a {:?} analysis needs every point: narrow the ranges, or analyse another metric",
+                        missing.len(),
+                        shown.join(", "),
+                        if missing.len() > 8 { ", ..." } else { "" },
+                        spec.design
+                    ),
+                ));
+            }
+            Ok(values.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+        };
+        let indices = match (spec.design, spec.unit_design()) {
+            (Design::Sobol, Some(UnitDesign::Sobol(d))) => Indices::Sobol(
+                gsa::sobol_indices(&d, &need_all()?, bootstrap, spec.seed).map_err(gsa_err)?,
+            ),
+            (Design::Morris, Some(UnitDesign::Morris(d))) => Indices::Morris(
+                gsa::morris_effects(&d, &need_all()?, bootstrap, spec.seed).map_err(gsa_err)?,
+            ),
+            (Design::Lhs, _) => {
+                let (x, y): (Vec<Vec<f64>>, Vec<f64>) = self
+                    .runs
+                    .iter()
+                    .zip(&values)
+                    .filter_map(|(r, v)| v.map(|v| (r.clone(), v)))
+                    .unzip();
+                Indices::Prcc(gsa::prcc(&x, &y).map_err(gsa_err)?)
+            }
+            _ => {
+                return Err(invalid(
+                    "analyse",
+                    "design",
+                    format!("{:?}", spec.design),
+                    "indices come from lhs (PRCC), sobol or morris designs; a grid has none",
+                ));
+            }
+        };
+        Ok(Analysis {
+            metric: metric.to_owned(),
+            parameters: spec.parameters.iter().map(|p| p.path.clone()).collect(),
+            runs_used: total - missing.len(),
+            runs_missing: missing.len(),
+            indices,
+        })
+    }
+}
+
+/// One kind of index of every parameter: its name, and per parameter the
+/// value with its 95 % interval.
+pub type IndexColumn = (&'static str, Vec<(f64, [f64; 2])>);
+
+impl Analysis {
+    /// Per parameter, the named indices with their 95 % intervals (an
+    /// interval equal to the value where the method gives none).
+    pub fn entries(&self) -> Vec<IndexColumn> {
+        match &self.indices {
+            Indices::Sobol(s) => vec![
+                (
+                    "S1",
+                    s.first
+                        .iter()
+                        .copied()
+                        .zip(s.first_ci.iter().copied())
+                        .collect(),
+                ),
+                (
+                    "ST",
+                    s.total
+                        .iter()
+                        .copied()
+                        .zip(s.total_ci.iter().copied())
+                        .collect(),
+                ),
+            ],
+            Indices::Morris(m) => vec![
+                (
+                    "mu*",
+                    m.mu_star
+                        .iter()
+                        .copied()
+                        .zip(m.mu_star_ci.iter().copied())
+                        .collect(),
+                ),
+                ("mu", m.mu.iter().map(|v| (*v, [*v, *v])).collect()),
+                ("sigma", m.sigma.iter().map(|v| (*v, [*v, *v])).collect()),
+            ],
+            Indices::Prcc(p) => vec![
+                ("PRCC", p.r.iter().map(|v| (*v, [*v, *v])).collect()),
+                ("p", p.p.iter().map(|v| (*v, [*v, *v])).collect()),
+            ],
+        }
+    }
+
+    /// The indices as rows `metric,parameter,index,value,ci_low,ci_high`.
+    pub fn csv_rows(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for (name, vals) in self.entries() {
+            for (p, (v, ci)) in self.parameters.iter().zip(vals) {
+                out.push(format!(
+                    "{},{p},{name},{v:?},{:?},{:?}",
+                    self.metric, ci[0], ci[1]
+                ));
+            }
+        }
+        out
+    }
+
+    /// A text table, parameters ranked by the first index's size.
+    pub fn table(&self) -> String {
+        let entries = self.entries();
+        let mut order: Vec<usize> = (0..self.parameters.len()).collect();
+        let key = |i: usize| match &self.indices {
+            Indices::Sobol(s) => s.total[i].abs(),
+            _ => entries[0].1[i].0.abs(),
+        };
+        order.sort_by(|&a, &b| key(b).total_cmp(&key(a)));
+        let method = match &self.indices {
+            Indices::Sobol(_) => "Sobol indices (95 % bootstrap intervals), ranked by ST",
+            Indices::Morris(_) => {
+                "Morris screening (mu* with its 95 % bootstrap interval), ranked by mu*"
+            }
+            Indices::Prcc(_) => "partial rank correlation and its p-value, ranked by |PRCC|",
+        };
+        let mut out = format!(
+            "{}: {method}; {} runs{}\n{:<36}",
+            self.metric,
+            self.runs_used,
+            if self.runs_missing > 0 {
+                format!(" ({} without a value left out)", self.runs_missing)
+            } else {
+                String::new()
+            },
+            "parameter"
+        );
+        for (name, _) in &entries {
+            out.push_str(&format!(" {name:>24}"));
+        }
+        out.push('\n');
+        for i in order {
+            out.push_str(&format!("{:<36}", self.parameters[i]));
+            for (_, vals) in &entries {
+                let (v, ci) = vals[i];
+                let cell = if ci[0] == ci[1] {
+                    format!("{v:.4}")
+                } else {
+                    format!("{v:.3} [{:.3}, {:.3}]", ci[0], ci[1])
+                };
+                out.push_str(&format!(" {cell:>24}"));
+            }
+            out.push('\n');
+        }
+        out
     }
 }

@@ -9,8 +9,9 @@
 //!   indices from `N (d + 2)` evaluations, the matrices A and B from an
 //!   Owen-scrambled Sobol sequence of dimension `2 d` (as SALib's
 //!   `saltelli.sample` without second order); first order by Saltelli et al.
-//!   (2010, table 2 (b)), total by Jansen (1999) (the same table (f)); 95 %
-//!   intervals by bootstrap over the N base rows (percentile).
+//!   (2010, table 2 (b)) with the outputs centred on their mean, total by
+//!   Jansen (1999) (the same table (f)); 95 % intervals by bootstrap over the
+//!   N base rows (percentile).
 //! * [`MorrisDesign`] and [`morris_effects`]: r one-at-a-time trajectories on
 //!   a p-level grid with step `Delta = p / (2 (p - 1))` (Morris 1991), the
 //!   elementary effects' mean `mu`, mean of absolute values `mu*` (Campolongo,
@@ -225,10 +226,14 @@ fn sobol_of(d: usize, y: &[f64], rows: &[usize]) -> Option<(Vec<f64>, Vec<f64>)>
     let mut first = Vec::with_capacity(d);
     let mut total = Vec::with_capacity(d);
     for j in 0..d {
-        // Saltelli et al. 2010, table 2 (b): V_j = mean(f(B) (f(AB_j) - f(A))).
+        // Saltelli et al. 2010, table 2 (b): V_j = mean(f(B) (f(AB_j) - f(A))),
+        // with f(B) centred on the outputs' mean: the same expectation (E f(AB_j)
+        // = E f(A)), but a variance that no longer grows with the mean, which
+        // for outputs far from 0 (a chewing metric of 2 mm varying by 0.1)
+        // is the difference between a usable estimate and noise.
         let vj = rows
             .iter()
-            .map(|&i| fb(i) * (fab(i, j) - fa(i)))
+            .map(|&i| (fb(i) - m) * (fab(i, j) - fa(i)))
             .sum::<f64>()
             / n;
         // Jansen 1999 (table 2 (f)): E_j = mean((f(A) - f(AB_j))^2) / 2.

@@ -259,3 +259,14 @@ fn designs_are_reproducible_and_refuse_bad_sizes() {
             .contains("output 5")
     );
 }
+
+#[test]
+fn first_order_indices_do_not_depend_on_the_outputs_mean() {
+    // Ishigami + 1000: the same indices; an uncentred estimator's intervals
+    // would grow with the offset until they covered everything.
+    let (s, _) = ishigami_indices();
+    let r = run_saltelli(8192, 3, |u| ishigami(u) + 1000.0);
+    for j in 0..3 {
+        assert_inside(&format!("S{}", j + 1), s[j], r.first[j], r.first_ci[j]);
+    }
+}
