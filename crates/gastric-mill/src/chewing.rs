@@ -10,7 +10,8 @@
 //! * closed: the gap is at least `closed_gap_change` mm smaller than at rest
 //!   (the same criterion for every cycle and every input, so that runs compare);
 //! * forward movement while closed: the medial cusp's forward travel (sum of
-//!   its forward steps) while the lateral teeth are closed;
+//!   its forward steps) while the lateral teeth are closed, each sample
+//!   interval weighted by the share of it spent closed ([`closed_share`]);
 //! * closure phase: (time of the smallest gap - time of the most forward
 //!   medial position) / period, wrapped to [-0.5, 0.5): negative when the
 //!   lateral teeth close before the medial tooth is fully protracted.
@@ -39,6 +40,15 @@ pub struct AnalysisParams {
     pub grind_fraction: f64,
     /// Largest |closure phase| (cycles) of a squeeze.
     pub squeeze_phase: f64,
+    /// The analysis samples the cusps at every integrator step and at least
+    /// this often (s), whatever the output rows: the metrics do not depend
+    /// on `output_step`.
+    #[serde(default = "default_sample_step")]
+    pub sample_step: f64,
+}
+
+fn default_sample_step() -> f64 {
+    0.01
 }
 
 impl Default for AnalysisParams {
@@ -48,6 +58,7 @@ impl Default for AnalysisParams {
             min_motion: 0.1,
             grind_fraction: 0.5,
             squeeze_phase: 0.15,
+            sample_step: default_sample_step(),
         }
     }
 }
@@ -135,8 +146,9 @@ pub fn analyse(
     let threshold = rest_gap - p.closed_gap_change;
     let forward_while_closed: f64 = samples
         .windows(2)
-        .filter(|w| w[0].gap <= threshold && w[1].gap <= threshold)
-        .map(|w| (w[0].medial_y - w[1].medial_y).max(0.0))
+        .map(|w| {
+            closed_share(w[0].gap, w[1].gap, threshold) * (w[0].medial_y - w[1].medial_y).max(0.0)
+        })
         .sum();
     let period = end - start;
     let mut phase = (t_closed - t_forward) / period;
@@ -161,6 +173,22 @@ pub fn analyse(
         forward_while_closed,
         class,
     })
+}
+
+/// The share of a sample interval in which the lateral teeth are closed
+/// (gap at or below `threshold`), the gap taken linear across it: 1 or 0
+/// when both ends are on one side, the fraction up to the crossing
+/// otherwise. So the forward movement while closed changes continuously
+/// when a parameter moves a crossing across a sample.
+pub fn closed_share(g0: f64, g1: f64, threshold: f64) -> f64 {
+    match (g0 <= threshold, g1 <= threshold) {
+        (true, true) => 1.0,
+        (false, false) => 0.0,
+        // Closing within the interval: closed from the crossing to the end.
+        (false, true) => (threshold - g1) / (g0 - g1),
+        // Opening: closed from the start to the crossing.
+        (true, false) => (threshold - g0) / (g1 - g0),
+    }
 }
 
 /// Streams samples and cuts them into cycles at given start times; memory is

@@ -9,7 +9,7 @@
 
 use crate::ModelError;
 use crate::model::{MUSCLES, MillModel, MillState, N_STATE, NEURONS};
-use crate::simulate::{Cycles, Recorder, RunOptions, RunOutcome, output_grid};
+use crate::simulate::{Cycles, Recorder, RunOptions, RunOutcome, output_grid, theta_of};
 use integrator::{OdeSystem, State};
 use ossicle_kin::Lengths;
 use std::ops::ControlFlow;
@@ -211,26 +211,36 @@ pub fn run_loop(
 ) -> Result<(RunOutcome, NetTrace), ModelError> {
     use integrator::Method;
     let sys = LoopSystem::new(model, net, closed)?;
-    let mut rec = Recorder::new(model, sys.cycles(), opts)?;
+    let rec = std::cell::RefCell::new(Recorder::new(model, sys.cycles(), opts)?);
     let grid = output_grid(model, opts)?;
     let mut trace = NetTrace::default();
     let mut k = 0usize;
     let mut stats = integrator::Stats::default();
-    let result = model.method()?.integrate_counting(
+    let mut on_step =
+        |t0: f64, t1: f64, y1: &State<N_LOOP>, within: &dyn Fn(f64) -> State<N_LOOP>| {
+            rec.borrow_mut()
+                .sample_step(t0, t1, &theta_of(y1), &|s| theta_of(&within(s)));
+        };
+    let result = model.method()?.integrate_stepping(
         &sys,
         &grid,
         sys.initial_state()?,
         |t, y| {
             let (ym, n, yn) = sys.split(y);
+            let mut rec = rec.borrow_mut();
             if rec.traces(k) {
                 trace.push(net, t, &yn);
             }
             k += 1;
             rec.observe(t, &ym, &n, &mut sink, &mut progress)
         },
+        Some(&mut on_step),
         &mut stats,
     );
-    Ok((rec.finish(result, stats, &mut progress)?, trace))
+    Ok((
+        rec.into_inner().finish(result, stats, &mut progress)?,
+        trace,
+    ))
 }
 
 /// The coupled model integrated multirate: the network, whose fastest time
@@ -300,7 +310,11 @@ pub fn run_loop_multirate(
                 })?;
             let mut end = ym;
             stats.rhs_evals += 4; // the network's RK4 step
-            if let Err(e) = method.integrate_counting(
+            let mut on_step =
+                |t0: f64, t1: f64, y1: &MillState, within: &dyn Fn(f64) -> MillState| {
+                    rec.sample_step(t0, t1, &theta_of(y1), &|s| theta_of(&within(s)));
+                };
+            if let Err(e) = method.integrate_stepping(
                 &mill,
                 &sub,
                 ym,
@@ -308,6 +322,7 @@ pub fn run_loop_multirate(
                     end = *y;
                     ControlFlow::Continue(())
                 },
+                Some(&mut on_step),
                 &mut stats,
             ) {
                 result = Err(e);

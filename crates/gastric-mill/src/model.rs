@@ -356,6 +356,7 @@ impl MillModel {
             ("analysis.min_motion", an.min_motion),
             ("analysis.grind_fraction", an.grind_fraction),
             ("analysis.squeeze_phase", an.squeeze_phase),
+            ("analysis.sample_step", an.sample_step),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(invalid(file, key, v, "must be finite and > 0"));

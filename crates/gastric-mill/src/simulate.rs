@@ -9,6 +9,7 @@ use crate::model::{MillModel, MillState, N_MUSCLES, Observation};
 use crate::quasistatic;
 use activation::Drive;
 use integrator::{IntegratorError, Method, OdeSystem, OutputGrid, State, Stats};
+use ossicle_kin::Config;
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
 
@@ -164,6 +165,8 @@ pub struct Recorder<'m> {
     k: u64,
     t_end: f64,
     last_progress: f64,
+    /// Time of the last analysis sample.
+    last_sample: f64,
 }
 
 impl<'m> Recorder<'m> {
@@ -211,6 +214,7 @@ impl<'m> Recorder<'m> {
             k: 0,
             t_end: 0.0,
             last_progress: 0.0,
+            last_sample: f64::NEG_INFINITY,
         })
     }
 
@@ -258,11 +262,10 @@ impl<'m> Recorder<'m> {
             }
             self.prev_drive = n[neuron];
         }
-        self.analyser.push(CuspSample {
-            t,
-            medial_y: o.medial.y,
-            gap: o.lateral_gap(),
-        });
+        if self.k == 0 {
+            // The state the run starts from; later samples come from the steps.
+            self.push_sample(t, o.medial.y, o.lateral_gap());
+        }
         if self.traces(self.k as usize) {
             self.trace.push(&o);
         }
@@ -284,6 +287,43 @@ impl<'m> Recorder<'m> {
             progress(t / self.duration);
         }
         sink(&o)
+    }
+
+    /// Feeds the chewing analysis from one accepted integrator step `(t0,
+    /// t1]`: its end `theta1`, and when the step is longer than the
+    /// analysis's `sample_step`, evenly spaced points inside it from the
+    /// method's solution `within` (the configuration's 10 leading
+    /// components). The analysis so sees the same samples whatever the
+    /// output grid (docs/simulate.md).
+    pub fn sample_step(
+        &mut self,
+        t0: f64,
+        t1: f64,
+        theta1: &Config,
+        within: &dyn Fn(f64) -> Config,
+    ) {
+        let h = t1 - t0;
+        let m = (h / self.model.analysis().sample_step * (1.0 - 1e-9))
+            .ceil()
+            .max(1.0) as usize;
+        let skel = self.model.skeleton();
+        for k in 1..m {
+            let t = t0 + h * k as f64 / m as f64;
+            let c = skel.cusps_fast(&within(t));
+            self.push_sample(t, c.medial.y, 2.0 * c.left.x);
+        }
+        let c = skel.cusps_fast(theta1);
+        self.push_sample(t1, c.medial.y, 2.0 * c.left.x);
+    }
+
+    /// One analysis sample, in time order (a repeated time, as at the start
+    /// of a multirate interval, is the same sample and is skipped).
+    fn push_sample(&mut self, t: f64, medial_y: f64, gap: f64) {
+        if t <= self.last_sample {
+            return;
+        }
+        self.last_sample = t;
+        self.analyser.push(CuspSample { t, medial_y, gap });
     }
 
     /// The outcome, given how the integration ended and the work it did
@@ -343,21 +383,33 @@ pub fn run_system<const N: usize, S: OdeSystem<N>>(
     mut sink: impl FnMut(&Observation) -> ControlFlow<()>,
     mut progress: impl FnMut(f64),
 ) -> Result<RunOutcome, ModelError> {
-    let mut rec = Recorder::new(model, cycles, opts)?;
+    let rec = std::cell::RefCell::new(Recorder::new(model, cycles, opts)?);
     let grid = output_grid(model, opts)?;
     let method = model.method()?;
     let mut stats = Stats::default();
-    let result = method.integrate_counting(
+    let mut on_step = |t0: f64, t1: f64, y1: &State<N>, within: &dyn Fn(f64) -> State<N>| {
+        rec.borrow_mut()
+            .sample_step(t0, t1, &theta_of(y1), &|s| theta_of(&within(s)));
+    };
+    let result = method.integrate_stepping(
         system,
         &grid,
         y0,
         |t, yy: &State<N>| {
             let (y, n) = split(t, yy);
-            rec.observe(t, &y, &n, &mut sink, &mut progress)
+            rec.borrow_mut()
+                .observe(t, &y, &n, &mut sink, &mut progress)
         },
+        Some(&mut on_step),
         &mut stats,
     );
-    rec.finish(result, stats, &mut progress)
+    rec.into_inner().finish(result, stats, &mut progress)
+}
+
+/// The configuration `Theta`: the leading 10 components of a state that
+/// contains the mill's.
+pub(crate) fn theta_of<const N: usize>(y: &State<N>) -> Config {
+    Config::from_fn(|i, _| y[i])
 }
 
 /// The output times of a run: every `output_step` of the model's solver

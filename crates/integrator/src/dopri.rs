@@ -5,8 +5,8 @@
 //! Ordinary Differential Equations I*, section II.4-II.6 (code DOPRI5).
 
 use crate::{
-    ErrorControl, IntegratorError, Method, OdeSystem, OutputGrid, State, Stats, Stepper,
-    adaptive_steps,
+    ErrorControl, IntegratorError, Method, OdeSystem, OutputGrid, State, Stats, StepObserver,
+    Stepper, adaptive_steps,
 };
 use std::ops::ControlFlow;
 
@@ -233,12 +233,13 @@ impl<const N: usize, S: OdeSystem<N>> Stepper<N> for DopriStepper<'_, N, S> {
 }
 
 impl Method for DormandPrince54 {
-    fn integrate_counting<const N: usize, S, O>(
+    fn integrate_stepping<const N: usize, S, O>(
         &self,
         sys: &S,
         grid: &OutputGrid,
         y0: State<N>,
         mut observer: O,
+        on_step: Option<StepObserver<'_, N>>,
         stats: &mut Stats,
     ) -> Result<(), IntegratorError>
     where
@@ -259,6 +260,7 @@ impl Method for DormandPrince54 {
             grid,
             y0,
             &mut observer,
+            on_step,
             stats,
         )
     }

@@ -277,6 +277,13 @@ impl OutputGrid {
     }
 }
 
+/// Called after every accepted step with the step's span `(t0, t1)`, the
+/// state at `t1`, and the solution inside the step (the method's dense
+/// output; linear for the fixed-step methods): what an analysis that must
+/// not depend on the output grid samples (`gastric-mill`'s chewing metrics).
+pub type StepObserver<'a, const N: usize> =
+    &'a mut dyn FnMut(f64, f64, &State<N>, &dyn Fn(f64) -> State<N>);
+
 /// A method that integrates an [`OdeSystem`] over an [`OutputGrid`].
 pub trait Method {
     /// Integrates `sys` from `y0` at `grid.t0()` to `grid.t_end()`, calling
@@ -292,6 +299,25 @@ pub trait Method {
         grid: &OutputGrid,
         y0: State<N>,
         observer: O,
+        stats: &mut Stats,
+    ) -> Result<(), IntegratorError>
+    where
+        S: OdeSystem<N>,
+        O: FnMut(f64, &State<N>) -> ControlFlow<()>,
+    {
+        self.integrate_stepping(sys, grid, y0, observer, None, stats)
+    }
+
+    /// [`Method::integrate_counting`], with `on_step` (if any) also called
+    /// after every accepted step, before the grid times the step reached.
+    /// The steps, and so the solution, are the same with or without it.
+    fn integrate_stepping<const N: usize, S, O>(
+        &self,
+        sys: &S,
+        grid: &OutputGrid,
+        y0: State<N>,
+        observer: O,
+        on_step: Option<StepObserver<'_, N>>,
         stats: &mut Stats,
     ) -> Result<(), IntegratorError>
     where
@@ -328,12 +354,13 @@ pub enum AnyMethod {
 }
 
 impl Method for AnyMethod {
-    fn integrate_counting<const N: usize, S, O>(
+    fn integrate_stepping<const N: usize, S, O>(
         &self,
         sys: &S,
         grid: &OutputGrid,
         y0: State<N>,
         observer: O,
+        on_step: Option<StepObserver<'_, N>>,
         stats: &mut Stats,
     ) -> Result<(), IntegratorError>
     where
@@ -341,9 +368,13 @@ impl Method for AnyMethod {
         O: FnMut(f64, &State<N>) -> ControlFlow<()>,
     {
         match self {
-            AnyMethod::Rk4(m) => m.integrate_counting(sys, grid, y0, observer, stats),
-            AnyMethod::DormandPrince54(m) => m.integrate_counting(sys, grid, y0, observer, stats),
-            AnyMethod::Rosenbrock(m) => m.integrate_counting(sys, grid, y0, observer, stats),
+            AnyMethod::Rk4(m) => m.integrate_stepping(sys, grid, y0, observer, on_step, stats),
+            AnyMethod::DormandPrince54(m) => {
+                m.integrate_stepping(sys, grid, y0, observer, on_step, stats)
+            }
+            AnyMethod::Rosenbrock(m) => {
+                m.integrate_stepping(sys, grid, y0, observer, on_step, stats)
+            }
         }
     }
 }
@@ -377,12 +408,14 @@ pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<(), Integ
 /// which the grid is resumed, so output times never shift the steps that follow.
 /// `step(t, y, h, stats)` advances one step (and adds any work beyond the
 /// `evals` right-hand sides every step costs).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn fixed_steps<const N: usize, O>(
     dt: f64,
     evals: u64,
     grid: &OutputGrid,
     y0: State<N>,
     observer: &mut O,
+    mut on_step: Option<StepObserver<'_, N>>,
     stats: &mut Stats,
     mut step: impl FnMut(f64, &State<N>, f64, &mut Stats) -> Result<State<N>, IntegratorError>,
 ) -> Result<(), IntegratorError>
@@ -408,11 +441,17 @@ where
             } else {
                 i += 1;
             }
+            let y_old = y;
             y = step(t, &y, t_next - t, stats)?;
             stats.steps += 1;
             stats.rhs_evals += evals;
+            let t_old = t;
             t = t_next;
             check_state(t, &y)?;
+            if let Some(f) = on_step.as_mut() {
+                let (y1, h) = (y, t - t_old);
+                f(t_old, t, &y, &|s| y_old + (y1 - y_old) * ((s - t_old) / h));
+            }
         }
         observe(observer, t_out, &y)?;
     }
@@ -458,6 +497,7 @@ pub(crate) trait Stepper<const N: usize> {
 /// The loop of the adaptive methods: error control (on the leading
 /// `controlled` components), step-size control and output at the grid
 /// times, around a [`Stepper`].
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn adaptive_steps<const N: usize, St: Stepper<N>, O>(
     ctl: &ErrorControl,
     controlled: usize,
@@ -465,6 +505,7 @@ pub(crate) fn adaptive_steps<const N: usize, St: Stepper<N>, O>(
     grid: &OutputGrid,
     y0: State<N>,
     observer: &mut O,
+    mut on_step: Option<StepObserver<'_, N>>,
     stats: &mut Stats,
 ) -> Result<(), IntegratorError>
 where
@@ -497,7 +538,11 @@ where
         if ok && en <= 1.0 {
             let t_new = if h == t_end - t { t_end } else { t + h };
             let inside = k_out < grid.len() && grid.time(k_out) < t_new;
-            stepper.accept((t, h), &y, &y_new, inside, stats);
+            stepper.accept((t, h), &y, &y_new, inside || on_step.is_some(), stats);
+            if let Some(f) = on_step.as_mut() {
+                let st: &St = stepper;
+                f(t, t_new, &y_new, &|s| st.interpolate(s));
+            }
             while k_out < grid.len() && grid.time(k_out) <= t_new + tiny {
                 let to = grid.time(k_out);
                 let yo = if to >= t_new {

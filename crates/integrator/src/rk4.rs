@@ -1,7 +1,8 @@
 //! The classical fourth-order Runge-Kutta method at a fixed step (the seed, section 4).
 
 use crate::{
-    IntegratorError, Method, OdeSystem, OutputGrid, State, Stats, check_positive, fixed_steps,
+    IntegratorError, Method, OdeSystem, OutputGrid, State, Stats, StepObserver, check_positive,
+    fixed_steps,
 };
 use std::ops::ControlFlow;
 
@@ -44,20 +45,28 @@ impl Rk4 {
 }
 
 impl Method for Rk4 {
-    fn integrate_counting<const N: usize, S, O>(
+    fn integrate_stepping<const N: usize, S, O>(
         &self,
         sys: &S,
         grid: &OutputGrid,
         y0: State<N>,
         mut observer: O,
+        on_step: Option<StepObserver<'_, N>>,
         stats: &mut Stats,
     ) -> Result<(), IntegratorError>
     where
         S: OdeSystem<N>,
         O: FnMut(f64, &State<N>) -> ControlFlow<()>,
     {
-        fixed_steps(self.dt, 4, grid, y0, &mut observer, stats, |t, y, h, _| {
-            Ok(Rk4::step(sys, t, y, h))
-        })
+        fixed_steps(
+            self.dt,
+            4,
+            grid,
+            y0,
+            &mut observer,
+            on_step,
+            stats,
+            |t, y, h, _| Ok(Rk4::step(sys, t, y, h)),
+        )
     }
 }

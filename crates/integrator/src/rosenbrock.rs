@@ -20,7 +20,7 @@
 
 use crate::{
     ErrorControl, IntegratorError, Linearization, Method, OdeSystem, OutputGrid, State, Stats,
-    Stepper, Structure, adaptive_steps, check_positive, fixed_steps,
+    StepObserver, Stepper, Structure, adaptive_steps, check_positive, fixed_steps,
 };
 use nalgebra::SMatrix;
 use std::ops::ControlFlow;
@@ -300,12 +300,13 @@ impl Rosenbrock {
 }
 
 impl Method for Rosenbrock {
-    fn integrate_counting<const N: usize, S, O>(
+    fn integrate_stepping<const N: usize, S, O>(
         &self,
         sys: &S,
         grid: &OutputGrid,
         y0: State<N>,
         mut observer: O,
+        on_step: Option<StepObserver<'_, N>>,
         stats: &mut Stats,
     ) -> Result<(), IntegratorError>
     where
@@ -315,8 +316,15 @@ impl Method for Rosenbrock {
         let tab = Tableau::new(self.scheme);
         let mut w = WFactor::new();
         match self.control {
-            Control::Fixed { dt } => {
-                fixed_steps(dt, 0, grid, y0, &mut observer, stats, |t, y, h, st| {
+            Control::Fixed { dt } => fixed_steps(
+                dt,
+                0,
+                grid,
+                y0,
+                &mut observer,
+                on_step,
+                stats,
+                |t, y, h, st| {
                     let (f, lin) = linearize(sys, t, y, &mut w, st);
                     let at = Point {
                         t,
@@ -325,8 +333,8 @@ impl Method for Rosenbrock {
                         lin: &lin,
                     };
                     Ok(tab.step(sys, &at, h, &mut w, st)?.0)
-                })
-            }
+                },
+            ),
             Control::Adaptive(ctl) => {
                 let mut stepper = RosenbrockStepper {
                     tab,
@@ -347,6 +355,7 @@ impl Method for Rosenbrock {
                     grid,
                     y0,
                     &mut observer,
+                    on_step,
                     stats,
                 )
             }

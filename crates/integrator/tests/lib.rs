@@ -198,3 +198,56 @@ proptest! {
         prop_assert!(worst < 1e-7 * (1.0 + y0.abs()), "error {}", worst);
     }
 }
+
+/// Runs `m` on the oscillator with and without a step observer: the outputs
+/// must be the same bits and the steps tile the run; returns the number of
+/// steps and the largest error of the step ends and of the solution inside
+/// the steps.
+fn steps_seen<M: Method>(m: &M) -> (usize, f64) {
+    let p = Oscillator { omega: 1.0 };
+    let grid = OutputGrid::new(0.0, 6.0, 0.1).unwrap();
+    let outputs = |on_step: Option<integrator::StepObserver<'_, 2>>| {
+        let mut out = Vec::new();
+        m.integrate_stepping(
+            &p,
+            &grid,
+            p.exact(0.0),
+            |t, y| {
+                out.push((t, *y));
+                ControlFlow::Continue(())
+            },
+            on_step,
+            &mut Default::default(),
+        )
+        .unwrap();
+        out
+    };
+    let without = outputs(None);
+    let mut spans: Vec<(f64, f64)> = Vec::new();
+    let mut worst: f64 = 0.0;
+    let mut on_step = |t0: f64, t1: f64, y1: &State<2>, within: &dyn Fn(f64) -> State<2>| {
+        spans.push((t0, t1));
+        let tm = 0.5 * (t0 + t1);
+        worst = worst
+            .max((y1 - p.exact(t1)).amax())
+            .max((within(tm) - p.exact(tm)).amax());
+    };
+    assert_eq!(outputs(Some(&mut on_step)), without);
+    assert_eq!(spans.first().map(|s| s.0), Some(0.0));
+    assert!((spans.last().unwrap().1 - 6.0).abs() < 1e-12);
+    for w in spans.windows(2) {
+        assert_eq!(w[0].1, w[1].0, "steps must tile the run");
+    }
+    (spans.len(), worst)
+}
+
+#[test]
+fn a_step_observer_sees_every_step_with_its_solution_and_changes_nothing() {
+    // RK4 at 0.01: 600 steps; linear inside a step (error ~ h^2 / 8).
+    let (n, worst) = steps_seen(&Rk4::new(0.01).unwrap());
+    assert_eq!(n, 600);
+    assert!(worst < 2e-5, "{worst}");
+    // Dormand-Prince: its dense output inside the steps.
+    let (n, worst) = steps_seen(&DormandPrince54::new(1e-9, 1e-9).unwrap());
+    assert!(n > 10 && worst < 1e-7, "{n} steps, {worst}");
+}

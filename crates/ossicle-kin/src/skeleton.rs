@@ -320,10 +320,30 @@ impl Skeleton {
 
     /// Cusp positions at `q`.
     pub fn cusps<T: RealField + Copy>(&self, q: &Config<T>) -> Cusps<T> {
-        let poses = self.poses(q);
+        self.cusps_of(&self.poses(q))
+    }
+
+    /// The cusps of a set of poses.
+    fn cusps_of<T: RealField + Copy>(&self, poses: &Poses<T>) -> Cusps<T> {
         let left = poses.point(Body::P4, &self.cusp_lateral);
         Cusps {
             medial: poses.point(Body::P3, &self.cusp_medial),
+            left,
+            right: mirror(&left),
+        }
+    }
+
+    /// [`Skeleton::cusps`] with the fast sine and cosine of the hot path
+    /// (what the chewing analysis samples at every step).
+    pub fn cusps_fast(&self, q: &Config) -> Cusps<f64> {
+        self.cusps_fast_of(&self.poses_fast(q))
+    }
+
+    /// The cusps of fast poses, by the hot path's point transform.
+    fn cusps_fast_of(&self, poses: &Poses<f64>) -> Cusps<f64> {
+        let left = poses.point_fast(Body::P4, &self.cusp_lateral);
+        Cusps {
+            medial: poses.point_fast(Body::P3, &self.cusp_medial),
             left,
             right: mirror(&left),
         }
@@ -337,13 +357,7 @@ impl Skeleton {
             let p = &self.paths[i];
             (poses.point_fast(p.to.0, &p.to.1) - poses.point_fast(p.from.0, &p.from.1)).norm()
         });
-        let left = poses.point_fast(Body::P4, &self.cusp_lateral);
-        let cusps = Cusps {
-            medial: poses.point_fast(Body::P3, &self.cusp_medial),
-            left,
-            right: mirror(&left),
-        };
-        (l, cusps)
+        (l, self.cusps_fast_of(&poses))
     }
 
     /// `d(medial y, medial z, left x, left y, left z) / dTheta` at `q`.

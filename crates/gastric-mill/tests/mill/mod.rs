@@ -588,3 +588,86 @@ fn rosenbrock_handles_food_between_the_teeth_like_rk4() {
         .fold(0.0, f64::max);
     assert!(err < 5e-3, "Rosenbrock vs RK4 with food: {err} mm");
 }
+
+#[test]
+fn the_chewing_metrics_do_not_depend_on_the_output_step() {
+    let p = preset("proctolin");
+    for integrator in [IntegratorKind::Rk4, IntegratorKind::Rosenbrock] {
+        let summary = |output_step: f64| {
+            let base = shipped_model().unwrap();
+            let mut s = *base.solver();
+            s.integrator = integrator;
+            s.rtol = 2e-4;
+            s.atol = 2e-4;
+            s.output_step = output_step;
+            run_pattern(&base.with_solver(s), &p, 40.0).summary
+        };
+        let (coarse, fine) = (summary(0.01), summary(0.001));
+        for (name, a, b) in [
+            (
+                "forward_while_closed",
+                coarse.forward_while_closed,
+                fine.forward_while_closed,
+            ),
+            (
+                "forward_excursion",
+                coarse.forward_excursion,
+                fine.forward_excursion,
+            ),
+            ("gap_closed", coarse.gap_closed, fine.gap_closed),
+            ("closure_phase", coarse.closure_phase, fine.closure_phase),
+        ] {
+            assert!(
+                (a - b).abs() <= 1e-4 * b.abs(),
+                "{integrator:?} {name}: {a} at 10 ms output, {b} at 1 ms"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_forward_movement_while_closed_is_smooth_in_the_parameters() {
+    // A gap that closes and reopens, sampled every 1 ms, while the medial
+    // cusp moves forward at 1 mm/s; shifting the gap by 1e-5 s moves its
+    // crossings across samples. Counting whole intervals only, the metric
+    // would jump by a sample's 1 um every few shifts; with the closed share
+    // it moves by the shift's 0.01 um.
+    use gastric_mill::chewing::{AnalysisParams, CuspSample, analyse};
+    let p = AnalysisParams::default();
+    let fwc = |shift: f64| {
+        let samples: Vec<CuspSample> = (0..=1000)
+            .map(|k| {
+                let t = k as f64 * 1e-3;
+                CuspSample {
+                    t,
+                    medial_y: -t,
+                    gap: 5.0 - 2.0 * (std::f64::consts::PI * (t - shift)).sin(),
+                }
+            })
+            .collect();
+        analyse(&samples, 0.0, 1.0, 5.0, &p)
+            .unwrap()
+            .forward_while_closed
+    };
+    let v: Vec<f64> = (0..200).map(|k| fwc(1e-5 * k as f64)).collect();
+    let largest = v
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        largest < 2e-7,
+        "a step of {largest} mm for a shift of 1e-5 s"
+    );
+    // The closed interval is where 2 sin(pi (t - s)) >= 1: from 1/6 + s to 5/6 + s.
+    assert!((v[0] - 2.0 / 3.0).abs() < 1e-6, "{}", v[0]);
+}
+
+#[test]
+fn the_closed_share_of_an_interval_follows_the_crossing() {
+    use gastric_mill::chewing::closed_share;
+    assert_eq!(closed_share(3.0, 3.5, 4.0), 1.0);
+    assert_eq!(closed_share(5.0, 4.5, 4.0), 0.0);
+    assert!((closed_share(5.0, 3.0, 4.0) - 0.5).abs() < 1e-15);
+    assert!((closed_share(3.0, 5.0, 4.5) - 0.75).abs() < 1e-15);
+    assert_eq!(closed_share(4.0, 4.0, 4.0), 1.0);
+}
