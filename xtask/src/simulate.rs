@@ -103,8 +103,9 @@ struct Input {
     hash: u64,
     drive: DriveSource,
     duration: f64,
-    /// The input's own `--set` overrides (pattern or network), as given.
-    overrides: Vec<String>,
+    /// What it was loaded from (a preset, a pattern or spike file, a
+    /// network file), to load it again unchanged for `--compare default`.
+    spec: String,
 }
 
 /// Where the motor pattern comes from.
@@ -230,7 +231,7 @@ fn load_pattern(
             cycles: pattern.cycle_starts(duration),
         },
         duration,
-        overrides: set.of("pattern"),
+        spec: spec.to_owned(),
     })
 }
 
@@ -269,14 +270,14 @@ fn load_spikes(path: &Path, duration: Option<f64>, limits: &Limits) -> Result<In
     )?;
     Ok(Input {
         name: stem,
-        source_name: name,
+        source_name: name.clone(),
         hash: fnv1a(&[&text]),
         drive: DriveSource::Spikes {
             cycles: detect_cycles(&table, 1.0),
             table,
         },
         duration,
-        overrides: Vec::new(),
+        spec: name,
     })
 }
 
@@ -351,7 +352,7 @@ fn network_inputs(
                 monolithic: args.monolithic,
             },
             duration,
-            overrides: set.of("network"),
+            spec: path.display().to_string(),
         });
     }
     Ok(inputs)
@@ -423,17 +424,7 @@ pub fn run_cmd(args: &Args) -> Result<()> {
                 Some(path) => network_inputs(path, args, &none, &limits, &model)?
                     .into_iter()
                     .find(|i| i.name == input.name),
-                None => Some(match &input.drive {
-                    DriveSource::Spikes { .. } if input.source_name.ends_with(".csv") => {
-                        load_spikes(Path::new(&input.source_name), args.duration, &limits)?
-                    }
-                    _ => load_input(
-                        args.pattern.as_deref().unwrap_or(&input.name),
-                        args.duration,
-                        &limits,
-                        &none,
-                    )?,
-                }),
+                None => Some(load_input(&input.spec, args.duration, &limits, &none)?),
             };
             twin.map(|mut t| {
                 if suffix.is_empty() {
@@ -677,11 +668,6 @@ fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<RunOutcome>
         wall,
     );
     record.overrides = job.overrides.clone();
-    for o in &input.overrides {
-        if !record.overrides.contains(o) {
-            record.overrides.push(o.clone());
-        }
-    }
     dir.write(
         "run.json",
         serde_json::to_string_pretty(&record)?.as_bytes(),

@@ -673,7 +673,7 @@ fn analyse(args: &Args) -> Result<()> {
     };
     let mut csv = String::from("metric,parameter,index,value,ci_low,ci_high\n");
     for m in &metrics {
-        let a = plan.analyse(&rows, m, 1000)?;
+        let a = plan.analyse(&sweep.display().to_string(), &rows, m, 1000)?;
         print!("{}", a.table());
         for line in a.csv_rows() {
             csv.push_str(&line);

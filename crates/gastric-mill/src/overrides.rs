@@ -174,15 +174,6 @@ impl Overrides {
         })
     }
 
-    /// The overrides of the `head` file, as `PATH=VALUE`.
-    pub fn of(&self, head: &str) -> Vec<String> {
-        self.0
-            .iter()
-            .filter(|o| o.split().0 == head)
-            .map(Override::text)
-            .collect()
-    }
-
     /// Every override as `PATH=VALUE`.
     pub fn texts(&self) -> Vec<String> {
         self.0.iter().map(Override::text).collect()

@@ -1145,9 +1145,10 @@ pub struct Analysis {
 impl Plan {
     /// The indices of `metric` from `rows` (every run of the plan, as
     /// [`Plan::check_results`] returns them); `bootstrap` resamples for the
-    /// intervals (seeded by the sweep's seed).
+    /// intervals (seeded by the sweep's seed). Errors name `file`, the sweep.
     pub fn analyse(
         &self,
+        file: &str,
         rows: &std::collections::BTreeMap<usize, String>,
         metric: &str,
         bootstrap: usize,
@@ -1160,7 +1161,7 @@ impl Plan {
             .filter(|&k| k > 0 && k + 1 < METRICS.len())
             .ok_or_else(|| {
                 invalid(
-                    "analyse",
+                    file,
                     "metric",
                     metric,
                     &format!(
@@ -1172,7 +1173,7 @@ impl Plan {
         let total = self.runs.len();
         if rows.len() != total {
             return Err(invalid(
-                "analyse",
+                file,
                 "runs",
                 rows.len(),
                 &format!(
@@ -1195,12 +1196,12 @@ impl Plan {
             .filter(|(_, v)| v.is_none())
             .map(|(i, _)| i)
             .collect();
-        let gsa_err = |e: gsa::GsaError| invalid("analyse", metric, "", &e.to_string());
+        let gsa_err = |e: gsa::GsaError| invalid(file, metric, "", &e.to_string());
         let need_all = || -> Result<Vec<f64>, ModelError> {
             if let Some(first) = missing.first() {
                 let shown: Vec<String> = missing.iter().take(8).map(|i| i.to_string()).collect();
                 return Err(invalid(
-                    "analyse",
+                    file,
                     metric,
                     "",
                     &format!(
@@ -1233,7 +1234,7 @@ impl Plan {
             }
             _ => {
                 return Err(invalid(
-                    "analyse",
+                    file,
                     "design",
                     format!("{:?}", spec.design),
                     "indices come from lhs (PRCC), sobol or morris designs; a grid has none",

@@ -113,6 +113,21 @@ fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), GsaE
     }
 }
 
+/// Per estimate, the 95 % percentile interval of its bootstrap values (the
+/// estimate itself where there are none).
+fn intervals(estimates: &[f64], boot: &mut [Vec<f64>]) -> Vec<[f64; 2]> {
+    boot.iter_mut()
+        .zip(estimates)
+        .map(|(b, e)| {
+            if b.is_empty() {
+                [*e, *e]
+            } else {
+                percentile_95(b)
+            }
+        })
+        .collect()
+}
+
 /// The 2.5 % and 97.5 % points of `values` (sorted in place).
 fn percentile_95(values: &mut [f64]) -> [f64; 2] {
     values.sort_by(f64::total_cmp);
@@ -211,7 +226,8 @@ pub struct SobolIndices {
 }
 
 /// The indices of the base rows `rows` (with repetition, for the bootstrap).
-fn sobol_of(d: usize, y: &[f64], rows: &[usize]) -> Option<(Vec<f64>, Vec<f64>)> {
+/// First-order and total indices, and the output variance they divide by.
+fn sobol_of(d: usize, y: &[f64], rows: &[usize]) -> Option<(Vec<f64>, Vec<f64>, f64)> {
     let w = d + 2;
     let fa = |i: usize| y[i * w];
     let fb = |i: usize| y[i * w + 1];
@@ -245,7 +261,7 @@ fn sobol_of(d: usize, y: &[f64], rows: &[usize]) -> Option<(Vec<f64>, Vec<f64>)>
         first.push(vj / var);
         total.push(ej / var);
     }
-    Some((first, total))
+    Some((first, total, var))
 }
 
 /// Sobol indices from the outputs `y` of every point of `design`, in its
@@ -261,13 +277,7 @@ pub fn sobol_indices(
     check_finite(y)?;
     let d = design.d;
     let rows: Vec<usize> = (0..design.n).collect();
-    let (first, total) = sobol_of(d, y, &rows).ok_or(GsaError::NoVariance)?;
-    let all: Vec<f64> = rows
-        .iter()
-        .flat_map(|&i| [y[i * (d + 2)], y[i * (d + 2) + 1]])
-        .collect();
-    let m = mean(&all);
-    let variance = all.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (all.len() as f64 - 1.0);
+    let (first, total, variance) = sobol_of(d, y, &rows).ok_or(GsaError::NoVariance)?;
     let mut rng = Rng(seed);
     let mut fs: Vec<Vec<f64>> = vec![Vec::with_capacity(bootstrap); d];
     let mut ts: Vec<Vec<f64>> = vec![Vec::with_capacity(bootstrap); d];
@@ -276,28 +286,16 @@ pub fn sobol_indices(
         for s in sample.iter_mut() {
             *s = rng.below(design.n);
         }
-        if let Some((f, t)) = sobol_of(d, y, &sample) {
+        if let Some((f, t, _)) = sobol_of(d, y, &sample) {
             for j in 0..d {
                 fs[j].push(f[j]);
                 ts[j].push(t[j]);
             }
         }
     }
-    let ci = |est: &[f64], boot: &mut [Vec<f64>]| -> Vec<[f64; 2]> {
-        boot.iter_mut()
-            .zip(est)
-            .map(|(b, e)| {
-                if b.is_empty() {
-                    [*e, *e]
-                } else {
-                    percentile_95(b)
-                }
-            })
-            .collect()
-    };
     Ok(SobolIndices {
-        first_ci: ci(&first, &mut fs),
-        total_ci: ci(&total, &mut ts),
+        first_ci: intervals(&first, &mut fs),
+        total_ci: intervals(&total, &mut ts),
         first,
         total,
         variance,
@@ -453,17 +451,7 @@ pub fn morris_effects(
             b.push(col(j, &sample).iter().map(|v| v.abs()).sum::<f64>() / r as f64);
         }
     }
-    let mu_star_ci = boot
-        .iter_mut()
-        .zip(&mu_star)
-        .map(|(b, m)| {
-            if b.is_empty() {
-                [*m, *m]
-            } else {
-                percentile_95(b)
-            }
-        })
-        .collect();
+    let mu_star_ci = intervals(&mu_star, &mut boot);
     Ok(MorrisEffects {
         mu,
         mu_star,
