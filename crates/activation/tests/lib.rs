@@ -181,6 +181,7 @@ fn activation_parameters_are_validated() {
     let e = ActivationParams {
         tau_a: 0.0,
         tau_e: 0.1,
+        facilitation: 2.0,
     }
     .build()
     .unwrap_err()
@@ -190,7 +191,13 @@ fn activation_parameters_are_validated() {
 
 /// Integrates eq. (4) under a drive and returns (min n^2, max n^2, min a, max a, min e, max e).
 fn run_activation(drive: &Drive, tau_a: f64, tau_e: f64, dt: f64) -> [f64; 6] {
-    let act = ActivationParams { tau_a, tau_e }.build().unwrap();
+    let act = ActivationParams {
+        tau_a,
+        tau_e,
+        facilitation: 2.0,
+    }
+    .build()
+    .unwrap();
     let sys = |t: f64, y: &State<2>| {
         let (de, da) = act.derivative(y[0], y[1], drive.n(t));
         State::<2>::new(de, da)
@@ -260,4 +267,38 @@ proptest! {
         let n = d.n(t);
         prop_assert!(n.is_finite() && n >= 0.0);
     }
+}
+
+#[test]
+fn the_facilitation_exponent_is_the_seeds_square_by_default_and_a_power_otherwise() {
+    let build = |p: f64| {
+        ActivationParams {
+            tau_a: 0.2,
+            tau_e: 0.05,
+            facilitation: p,
+        }
+        .build()
+        .unwrap()
+    };
+    let parsed: ActivationParams = toml::from_str("tau_a = 0.2\ntau_e = 0.05\n").unwrap();
+    assert_eq!(parsed.facilitation, 2.0);
+    let (seed, linear, cubic) = (build(2.0), build(1.0), build(3.0));
+    for n in [0.0, 0.3, 1.0, 1.7, 2.5] {
+        // Bit for bit the seed's n^2.
+        assert_eq!(
+            seed.derivative(0.1, 0.2, n),
+            ((n * n - 0.1) * (1.0 / 0.05), (0.1 - 0.2) * (1.0 / 0.2))
+        );
+        assert_eq!(linear.facilitated(n), n);
+        assert!((cubic.facilitated(n) - n * n * n).abs() <= 1e-14 * (1.0 + n * n * n));
+    }
+    let e = ActivationParams {
+        tau_a: 0.2,
+        tau_e: 0.05,
+        facilitation: 0.0,
+    }
+    .build()
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("activation.facilitation"), "{e}");
 }

@@ -251,11 +251,11 @@ impl MillModel {
                     "every muscle needs a parameter set",
                 )
             })?;
-            let total = p.l_c0 + p.series.rest_length;
+            let total = p.rest_fraction * p.l_c0 + p.series.rest_length;
             if !((total - rest[i]).abs() <= REST_LENGTH_TOLERANCE * rest[i]) {
                 return Err(invalid(
                     muscles_file,
-                    &format!("{name}.l_c0 + {name}.series.rest_length"),
+                    &format!("{name}.rest_fraction * {name}.l_c0 + {name}.series.rest_length"),
                     total,
                     &format!(
                         "must equal the path length at rest, {:?} mm (geometry): regenerate with `cargo xtask scale-muscles`",

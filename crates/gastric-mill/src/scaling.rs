@@ -3,7 +3,7 @@
 //! muscles by considering their relative length and thickness").
 //!
 //! Rule, for a muscle of relative length `lambda` (its path length at rest over
-//! gm1's total rest length `l_c0 + l_s0`) and relative thickness `t`
+//! gm1's total rest length `rest_fraction l_c0 + l_s0`) and relative thickness `t`
 //! (cross-section `t^2`):
 //! * lengths `l_c0`, `series.rest_length`, `parallel.rest_length`: times `lambda`;
 //! * forces `f_max`, `series.k1`, `parallel.k1`: times `t^2` (force scales with cross-section);
@@ -26,7 +26,7 @@ pub struct ScaleEntry {
 /// Scales a reference (gm1) set to a muscle whose rest length is `rest_length`
 /// mm and whose thickness relative to gm1 is `thickness`.
 pub fn scale(gm1: &HillParams, rest_length: f64, thickness: f64) -> HillParams {
-    let lambda = rest_length / (gm1.l_c0 + gm1.series.rest_length);
+    let lambda = rest_length / (gm1.rest_fraction * gm1.l_c0 + gm1.series.rest_length);
     let area = thickness * thickness;
     let spring = |s: &SpringParams| SpringParams {
         rest_length: s.rest_length * lambda,
@@ -38,6 +38,7 @@ pub fn scale(gm1: &HillParams, rest_length: f64, thickness: f64) -> HillParams {
         l_c0: gm1.l_c0 * lambda,
         v0: gm1.v0 * lambda,
         gamma: gm1.gamma,
+        rest_fraction: gm1.rest_fraction,
         series: spring(&gm1.series),
         parallel: spring(&gm1.parallel),
         force_velocity: gm1.force_velocity,

@@ -83,6 +83,10 @@ fn default_gamma() -> f64 {
     1.5
 }
 
+fn one() -> f64 {
+    1.0
+}
+
 /// A Hill muscle's parameters (eqs. 1-3). Units: mm, mN, s.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -96,6 +100,12 @@ pub struct HillParams {
     /// Width of the force-length curve, eq. (2) (seed: 1.5).
     #[serde(default = "default_gamma")]
     pub gamma: f64,
+    /// CE length at the skeleton's rest as a fraction of `l_c0` (seed: 1,
+    /// the CE at its optimum; slow crustacean muscle rests at 0.77-1.0 of
+    /// it, Chapple 1983). The path length at rest is
+    /// `rest_fraction * l_c0 + series.rest_length`.
+    #[serde(default = "one")]
+    pub rest_fraction: f64,
     /// Series elasticity, eq. (3).
     pub series: SpringParams,
     /// Parallel elasticity, eq. (3) in CE length.
@@ -119,6 +129,13 @@ impl HillParams {
                 name: "gamma".into(),
                 value: self.gamma,
                 rule: "must be finite and > 1",
+            });
+        }
+        if !(self.rest_fraction > 0.0 && self.rest_fraction < self.gamma) {
+            return Err(MuscleError::InvalidParameter {
+                name: "rest_fraction".into(),
+                value: self.rest_fraction,
+                rule: "must lie in (0, gamma): the CE must be able to pull at rest",
             });
         }
         let floor = self.regularisation.f0_floor;

@@ -10,6 +10,7 @@ pub fn gm1_like() -> HillParams {
         l_c0: 10.0,
         v0: 20.0,
         gamma: 1.5,
+        rest_fraction: 1.0,
         series: SpringParams {
             rest_length: 2.0,
             k1: 30.0,
@@ -40,6 +41,7 @@ pub fn muscle_params() -> impl Strategy<Value = HillParams> {
                 l_c0,
                 v0: v_rel * l_c0,
                 gamma: 1.5,
+                rest_fraction: 1.0,
                 series: SpringParams {
                     rest_length: ls_rel * l_c0,
                     k1: k1s * f_max,
