@@ -8,6 +8,7 @@ mod geometry;
 mod isometric;
 mod limits;
 mod output;
+mod robustness;
 mod scale;
 mod simulate;
 mod sweep;
@@ -35,6 +36,9 @@ enum Command {
     Compare(compare::Args),
     /// Run a parameter sweep (grid or Latin hypercube), or `sweep merge` shard results.
     Sweep(sweep::Args),
+    /// How robust a claim is over the plausible ranges of the assumed numbers
+    /// (paired runs of two patterns per sample); or `robustness report`.
+    Robustness(sweep::Args),
     /// Local sensitivities of the chewing metrics to a sweep's parameters.
     Sensitivity(sweep::SensitivityArgs),
     /// Simulate an isometric experiment on one muscle and write the tension CSV.
@@ -58,6 +62,7 @@ fn main() -> std::process::ExitCode {
         Command::Compare(args) => compare::run(&args),
         Command::Isometric(args) => isometric::run(&args),
         Command::Sweep(args) => sweep::run(&args),
+        Command::Robustness(args) => robustness::run(&args),
         Command::Sensitivity(args) => sweep::run_sensitivity(&args),
         Command::Geometry(args) => geometry::run(&args),
         Command::ScaleMuscles(args) => scale::run(&args),

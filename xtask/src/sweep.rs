@@ -22,22 +22,22 @@ use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-#[derive(clap::Args)]
+#[derive(clap::Args, Clone)]
 pub struct Args {
     /// The sweep TOML; or `merge` followed by result files; or `status` or
     /// `analyse` and the sweep TOML.
     #[arg(required = true, num_args = 1..)]
-    inputs: Vec<PathBuf>,
+    pub(crate) inputs: Vec<PathBuf>,
     /// Output folder (sweep, status) or file (merge).
     #[arg(long)]
-    out: Option<PathBuf>,
+    pub(crate) out: Option<PathBuf>,
     /// Run only the runs missing from an existing results file (its rows are
     /// checked against the plan; invalid ones are rerun).
     #[arg(long)]
     resume: bool,
     /// Run the deterministic slice I of N (runs with index % N == I).
     #[arg(long)]
-    shard: Option<String>,
+    pub(crate) shard: Option<String>,
     /// Worker threads [default: all cores].
     #[arg(long)]
     threads: Option<usize>,
@@ -54,7 +54,7 @@ pub struct Args {
     /// Change a number of the base configs for every run (PATH=VALUE, the
     /// sweep's config paths, e.g. muscles.gm4.v0=5); repeatable.
     #[arg(long = "set", value_name = "PATH=VALUE")]
-    set: Vec<String>,
+    pub(crate) set: Vec<String>,
     /// Also keep every run's trajectory, as <out>/<name>-runs/run-<index>.csv.
     #[arg(long)]
     trajectories: bool,
@@ -67,7 +67,7 @@ pub struct Args {
     #[arg(long, value_name = "METRIC")]
     plot: Option<String>,
     #[command(flatten)]
-    limits: LimitArgs,
+    pub(crate) limits: LimitArgs,
 }
 
 #[derive(clap::Args)]
@@ -97,32 +97,38 @@ fn load(sweep: &Path, set: &[String]) -> Result<(SweepSpec, BaseConfigs)> {
             text: read_text(&p)?,
         })
     };
-    let input = match (&spec.pattern, &spec.network) {
-        (Some(p), _) => InputConfig::Pattern(match shipped_pattern(p) {
-            Some(s) => s,
-            None => beside(p)?,
-        }),
-        (None, Some(n)) if n == "gastric" => InputConfig::Network(shipped_network_file()),
-        (None, Some(n)) => InputConfig::Network(beside(n)?),
-        (None, None) => bail!("{name}: a sweep needs `pattern` or `network`"),
+    let pattern = |p: &str| -> Result<Source> {
+        match shipped_pattern(p) {
+            Some(s) => Ok(s),
+            None => beside(p),
+        }
+    };
+    let input = match (&spec.pattern, &spec.network, &spec.compare) {
+        (Some(p), _, _) => InputConfig::Pattern(pattern(p)?),
+        (None, Some(n), _) if n == "gastric" => InputConfig::Network(shipped_network_file()),
+        (None, Some(n), _) => InputConfig::Network(beside(n)?),
+        (None, None, Some(pair)) => InputConfig::Paired(pattern(&pair[0])?, pattern(&pair[1])?),
+        (None, None, None) => bail!("{name}: a sweep needs `pattern`, `network` or `compare`"),
     };
     let mut base = BaseConfigs::shipped_with(input)?;
     let set = Overrides::parse(set)?;
-    set.check_heads(
-        "this sweep",
-        &["model", "geometry", "muscles", base.input.head()],
-    )?;
+    let mut heads = vec!["model", "geometry", "muscles"];
+    if !matches!(base.input, InputConfig::Paired(..)) {
+        heads.push(base.input.head());
+    }
+    set.check_heads("this sweep", &heads)?;
     base.model = set.apply("model", &base.model)?;
     base.geometry = set.apply("geometry", &base.geometry)?;
     base.muscles = set.apply("muscles", &base.muscles)?;
     base.input = match &base.input {
         InputConfig::Pattern(s) => InputConfig::Pattern(set.apply("pattern", s)?),
         InputConfig::Network(s) => InputConfig::Network(set.apply("network", s)?),
+        InputConfig::Paired(a, b) => InputConfig::Paired(a.clone(), b.clone()),
     };
     Ok((spec, base))
 }
 
-fn load_plan(sweep: &Path, set: &[String], limits: &Limits) -> Result<Plan> {
+pub(crate) fn load_plan(sweep: &Path, set: &[String], limits: &Limits) -> Result<Plan> {
     let (spec, base) = load(sweep, set)?;
     Ok(Plan::new(&sweep.display().to_string(), spec, base, limits)?)
 }
@@ -144,7 +150,7 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 }
 
 /// The folder of a sweep's results: `--out`, or out/sweeps.
-fn sweep_dir(args: &Args) -> PathBuf {
+pub(crate) fn sweep_dir(args: &Args) -> PathBuf {
     args.out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out/sweeps"))
@@ -227,6 +233,12 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let limits = args.limits.limits();
     let plan = load_plan(&args.inputs[0], &args.set, &limits)?;
+    if args.trajectories && plan.spec.compare.is_some() {
+        bail!(
+            "--trajectories keeps one trajectory per run; a sweep that compares two patterns \
+             (`compare`) has two: simulate a sample of interest with --set instead"
+        );
+    }
     let header = plan.header();
     let dir = sweep_dir(args);
     let file = results_file(&dir, &plan.spec.name, shard);
@@ -641,6 +653,26 @@ fn results_files(dir: &Path, name: &str) -> Result<Vec<(PathBuf, (usize, usize))
     Ok(found)
 }
 
+/// Every row of a finished sweep from its results in `dir` (the whole file
+/// or its shards), checked against the plan; an error names the runs missing.
+pub(crate) fn finished_rows(plan: &Plan, dir: &Path) -> Result<BTreeMap<usize, String>> {
+    let name = &plan.spec.name;
+    let mut rows: BTreeMap<usize, String> = BTreeMap::new();
+    for (path, shard) in results_files(dir, name)? {
+        rows.extend(read_checked(plan, &path, shard)?.rows);
+    }
+    let (missing, ranges) = missing_ranges(plan.runs.len(), &rows);
+    if missing > 0 {
+        bail!(
+            "sweep `{name}` in {}: {missing} of {} runs are not done ({ranges}); \
+             finish it with --resume (or its shards) first",
+            dir.display(),
+            plan.runs.len()
+        );
+    }
+    Ok(rows)
+}
+
 /// `sweep analyse`: the indices of a finished Sobol, Morris or LHS sweep
 /// from its results in `--out` (whole or shards); read only, except the
 /// indices table and figures it writes there.
@@ -653,19 +685,7 @@ fn analyse(args: &Args) -> Result<()> {
     let plan = load_plan(sweep, &args.set, &args.limits.limits())?;
     let dir = sweep_dir(args);
     let name = &plan.spec.name;
-    let mut rows: BTreeMap<usize, String> = BTreeMap::new();
-    for (path, shard) in results_files(&dir, name)? {
-        rows.extend(read_checked(&plan, &path, shard)?.rows);
-    }
-    let (missing, ranges) = missing_ranges(plan.runs.len(), &rows);
-    if missing > 0 {
-        bail!(
-            "sweep `{name}` in {}: {missing} of {} runs are not done ({ranges}); \
-             finish it with --resume (or its shards) first",
-            dir.display(),
-            plan.runs.len()
-        );
-    }
+    let rows = finished_rows(&plan, &dir)?;
     let metrics: Vec<String> = if args.metric.is_empty() {
         SENSITIVITY_METRICS.iter().map(|m| m.to_string()).collect()
     } else {
@@ -679,7 +699,7 @@ fn analyse(args: &Args) -> Result<()> {
             csv.push_str(&line);
             csv.push('\n');
         }
-        let svg = gastric_mill::figures::indices_chart(&plan.spec.name, &a);
+        let svg = gastric_mill::figures::indices_chart(&plan.spec.name, &a, usize::MAX);
         let path = dir.join(format!("{name}-{m}-indices.svg"));
         write_atomic(&path, svg.as_bytes())?;
         println!("wrote {}\n", path.display());

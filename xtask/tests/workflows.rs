@@ -514,3 +514,84 @@ fn sobol_and_morris_sweeps_stream_like_sweeps_and_analyse_into_indices() {
         text(&out.stderr)
     );
 }
+
+/// A small robustness file: three assumed numbers, `design` and `samples` given.
+fn small_robustness(design: &str, samples: usize) -> String {
+    format!(
+        "name = \"r\"\ncompare = [\"spontaneous\", \"proctolin\"]\nduration = 20.0\n\
+         design = \"{design}\"\nsamples = {samples}\nseed = 3\nlengths_follow_paths = true\n\
+         [claim]\nmin_relative = 0.12\n\
+         [solver]\nintegrator = \"rosenbrock\"\ndt = 0.001\nrtol = 2e-4\natol = 2e-4\nh_max = 0.05\noutput_step = 0.01\n\
+         [[parameter]]\npath = \"muscles.gm1.v0\"\nfactor = [0.8, 3.2]\nsource = \"literature\"\n\
+         [[parameter]]\npath = \"muscles.gm6b.rest_fraction\"\nrange = [0.77, 1.0]\nsource = \"literature\"\n\
+         [[parameter]]\npath = \"geometry.paths.gm1.to.at.1\"\nshift = [-0.5, 0.5]\nsource = \"assumed\"\n"
+    )
+}
+
+#[test]
+fn robustness_runs_pairs_like_a_sweep_and_reports_the_same_from_shards() {
+    let dir = scratch();
+    std::fs::write(dir.join("r.toml"), small_robustness("sobol", 2)).unwrap();
+    let whole = ok(&dir, &["robustness", "r.toml", "--out", "whole"]);
+    let said = text(&whole.stdout);
+    assert!(said.contains("The claim holds in"), "{said}");
+    for f in [
+        "r.csv",
+        "r-report.md",
+        "r-effect.svg",
+        "r-classes.svg",
+        "r-holds-indices.svg",
+        "r-indices.csv",
+    ] {
+        assert!(dir.join("whole").join(f).is_file(), "{f}");
+    }
+    // Two shards, then the report from their files: the same report.
+    for s in ["0/2", "1/2"] {
+        ok(
+            &dir,
+            &["robustness", "r.toml", "--out", "sharded", "--shard", s],
+        );
+    }
+    assert!(!dir.join("sharded/r-report.md").exists());
+    ok(
+        &dir,
+        &["robustness", "report", "r.toml", "--out", "sharded"],
+    );
+    let read = |p: &str| std::fs::read_to_string(dir.join(p)).unwrap();
+    assert_eq!(read("whole/r-report.md"), read("sharded/r-report.md"));
+    assert_eq!(read("whole/r-indices.csv"), read("sharded/r-indices.csv"));
+    // Every row says whether the claim holds; the report counts them.
+    let csv = read("whole/r.csv");
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let k = header.iter().position(|h| *h == "holds").unwrap();
+    let holds = csv
+        .lines()
+        .skip(1)
+        .filter(|l| l.split(',').nth(k) == Some("true"))
+        .count();
+    assert_eq!(csv.lines().count() - 1, 2 * (3 + 2));
+    assert!(read("whole/r-report.md").contains(&format!("The claim holds in {holds} of")));
+}
+
+#[test]
+fn robustness_refuses_a_range_without_its_source_and_writes_nothing() {
+    let dir = scratch();
+    let bad = small_robustness("lhs", 4).replace("source = \"assumed\"\n", "");
+    std::fs::write(dir.join("r.toml"), bad).unwrap();
+    let out = xtask(&dir, &["robustness", "r.toml", "--out", "o"]);
+    assert!(!out.status.success());
+    let e = text(&out.stderr);
+    assert!(
+        e.contains("r.toml") && e.contains("parameter[2].source"),
+        "{e}"
+    );
+    assert!(!dir.join("o").exists());
+    let single = small_robustness("lhs", 4).replace(
+        "compare = [\"spontaneous\", \"proctolin\"]",
+        "pattern = \"proctolin\"",
+    );
+    std::fs::write(dir.join("s.toml"), single).unwrap();
+    let e = text(&xtask(&dir, &["robustness", "s.toml", "--out", "o"]).stderr);
+    assert!(e.contains("compare"), "{e}");
+    assert!(!dir.join("o").exists());
+}

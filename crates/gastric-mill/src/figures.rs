@@ -156,6 +156,16 @@ fn axes(out: &mut String, p: Panel, xa: &Axis, ya: &Axis, ylabel: &str, xlabel: 
     }
 }
 
+/// A dashed vertical line across panel `p` at page position `x`.
+fn vline(out: &mut String, p: Panel, x: f64, stroke: &str, dash: &str) {
+    let _ = writeln!(
+        out,
+        r#"<line x1="{x:.1}" y1="{}" x2="{x:.1}" y2="{}" stroke="{stroke}" stroke-dasharray="{dash}"/>"#,
+        p.y,
+        p.y + p.h
+    );
+}
+
 /// A panel with its axes.
 struct Frame<'a> {
     p: Panel,
@@ -907,13 +917,7 @@ pub fn cycles(
     for (i, c) in cycles.iter().enumerate() {
         for p in [gp, fp] {
             for t in [c.start, c.end] {
-                let x = map(t, &xa, p.x, p.x + p.w);
-                let _ = writeln!(
-                    out,
-                    r##"<line x1="{x:.1}" y1="{}" x2="{x:.1}" y2="{}" stroke="#888" stroke-dasharray="2 2"/>"##,
-                    p.y,
-                    p.y + p.h
-                );
+                vline(&mut out, p, map(t, &xa, p.x, p.x + p.w), "#888", "2 2");
             }
         }
         let xm = map(0.5 * (c.start + c.end), &xa, gp.x, gp.x + gp.w);
@@ -1255,8 +1259,9 @@ fn heat_map(
 /// A sweep's indices of one metric as horizontal bars with their 95 %
 /// intervals as whiskers: for Sobol the total (dark) and first-order (light)
 /// index of each parameter, for Morris mu*, for an LHS the PRCC; parameters
-/// ranked as in [`crate::sweep::Analysis::table`].
-pub fn indices_chart(sweep: &str, a: &crate::sweep::Analysis) -> String {
+/// ranked as in [`crate::sweep::Analysis::table`]; at most `most` of them
+/// (the most influential; the title says so when some are left out).
+pub fn indices_chart(sweep: &str, a: &crate::sweep::Analysis, most: usize) -> String {
     let entries = a.entries();
     let (series, title): (Vec<usize>, &str) = match &a.indices {
         crate::sweep::Indices::Sobol(_) => (
@@ -1281,9 +1286,21 @@ pub fn indices_chart(sweep: &str, a: &crate::sweep::Analysis) -> String {
     let left = 280.0;
     let pw = W - left - 60.0;
     let bh = 22.0;
+    let total = n;
+    order.truncate(most.max(1));
+    let n = order.len();
     let h = 80.0 + bh * n as f64 + 40.0;
     let mut out = String::new();
-    header(&mut out, h, &format!("{sweep}: {} — {title}", a.metric));
+    let shown = if n < total {
+        format!(" ({n} most influential of {total})")
+    } else {
+        String::new()
+    };
+    header(
+        &mut out,
+        h,
+        &format!("{sweep}: {} — {title}{shown}", a.metric),
+    );
     let lo = entries
         .iter()
         .enumerate()
@@ -1372,6 +1389,181 @@ pub fn indices_chart(sweep: &str, a: &crate::sweep::Analysis) -> String {
             String::new()
         }
     );
+    out.push_str("</svg>\n");
+    out
+}
+
+/// Most points a robustness scatter panel draws (a deterministic subset,
+/// by run index; the caption says how many).
+const MAX_SCATTER: usize = 1000;
+
+/// The robustness of a claim, drawn: the histogram of the relative effect
+/// (samples that hold in blue, the others red, the threshold dashed), and
+/// the relative effect against each of the two most influential parameters.
+pub fn robustness_effect(r: &crate::robustness::Robustness) -> String {
+    let [lo, hi] = r.display_range();
+    let thr = 100.0 * r.claim.min_relative;
+    // Shown within the display range; beyond it drawn at the edge.
+    let clip = |x: f64| 100.0 * x.clamp(lo, hi);
+    let top: Vec<usize> = r.ranked().into_iter().take(2).collect();
+    let ph = 220.0;
+    let panels = 1 + top.len();
+    let h = 60.0 + panels as f64 * (ph + 60.0);
+    let mut out = String::new();
+    let [a, b] = &r.labels;
+    header(
+        &mut out,
+        h,
+        &format!(
+            "{}: {} of {b} relative to {a}, {} samples that chew",
+            r.name,
+            r.claim.metric,
+            r.decided.len()
+        ),
+    );
+    let panel = |k: usize| Panel {
+        x: LEFT,
+        y: 45.0 + k as f64 * (ph + 60.0),
+        w: W - LEFT - RIGHT,
+        h: ph,
+    };
+    // Histogram.
+    let bins = r.histogram(40);
+    let p = panel(0);
+    let xa = Axis::of(
+        bins.iter()
+            .flat_map(|b| [100.0 * b.0, 100.0 * (b.0 + b.1)])
+            .chain(std::iter::once(thr)),
+    );
+    let ya = Axis::of(bins.iter().map(|b| b.2 as f64).chain(std::iter::once(0.0)));
+    let ya = Axis { lo: 0.0, hi: ya.hi };
+    axes(
+        &mut out,
+        p,
+        &xa,
+        &ya,
+        "samples",
+        Some(&format!(
+            "relative effect, % (quartiles +- 3 IQR; {} samples beyond, counted in the end bins)",
+            r.beyond_display()
+        )),
+    );
+    for (lo, w, c) in &bins {
+        let (x0, x1) = (
+            map(100.0 * lo, &xa, p.x, p.x + p.w),
+            map(100.0 * (lo + w), &xa, p.x, p.x + p.w),
+        );
+        let y = map(*c as f64, &ya, p.y + p.h, p.y);
+        let color = if 100.0 * (lo + w / 2.0) > thr {
+            COLORS[0]
+        } else {
+            COLORS[1]
+        };
+        let _ = writeln!(
+            out,
+            r#"<rect class="bin" x="{x0:.1}" y="{y:.1}" width="{:.1}" height="{:.1}" fill="{color}" fill-opacity="0.8"/>"#,
+            (x1 - x0 - 0.5).max(0.5),
+            p.y + p.h - y
+        );
+    }
+    vline(&mut out, p, map(thr, &xa, p.x, p.x + p.w), "#000", "4 3");
+    let (f, ci) = r.fraction();
+    let q = r.quartiles();
+    let _ = writeln!(
+        out,
+        r#"<text x="{}" y="{}">holds: {:.1} % [{:.1}, {:.1}]</text><text x="{}" y="{}">median {:.1} %</text><text x="{}" y="{}">quartiles {:.1}, {:.1} %</text>"#,
+        p.x + p.w + 8.0,
+        p.y + 14.0,
+        100.0 * f,
+        100.0 * ci[0],
+        100.0 * ci[1],
+        p.x + p.w + 8.0,
+        p.y + 30.0,
+        100.0 * q[2],
+        p.x + p.w + 8.0,
+        p.y + 46.0,
+        100.0 * q[1],
+        100.0 * q[3]
+    );
+    // Scatter against the two most influential parameters.
+    let shown: Vec<&crate::robustness::Sample> = r.decided.iter().take(MAX_SCATTER).collect();
+    for (k, &i) in top.iter().enumerate() {
+        let p = panel(k + 1);
+        let xs: Vec<f64> = shown.iter().map(|s| s.values[i]).collect();
+        let ys: Vec<f64> = shown.iter().map(|s| clip(s.relative)).collect();
+        let xa = Axis::of(xs.iter().copied());
+        let ya = Axis::of(ys.iter().copied().chain(std::iter::once(thr)));
+        let label = format!(
+            "{} (rank {}{})",
+            r.parameters[i],
+            k + 1,
+            if shown.len() < r.decided.len() {
+                format!("; {} of {} samples shown", shown.len(), r.decided.len())
+            } else {
+                String::new()
+            }
+        );
+        axes(&mut out, p, &xa, &ya, "relative effect, %", Some(&label));
+        let yt = map(thr, &ya, p.y + p.h, p.y);
+        let _ = writeln!(
+            out,
+            r##"<line x1="{}" y1="{yt:.1}" x2="{}" y2="{yt:.1}" stroke="#000" stroke-dasharray="4 3"/>"##,
+            p.x,
+            p.x + p.w
+        );
+        for (s, (x, y)) in shown.iter().zip(xs.iter().zip(&ys)) {
+            let _ = writeln!(
+                out,
+                r#"<circle cx="{:.1}" cy="{:.1}" r="1.6" fill="{}" fill-opacity="0.5"/>"#,
+                map(*x, &xa, p.x, p.x + p.w),
+                map(*y, &ya, p.y + p.h, p.y),
+                if s.holds { COLORS[0] } else { COLORS[1] }
+            );
+        }
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// The share of chewing samples in which each cycle class occurs, one bar
+/// per pattern and class.
+pub fn class_shares(r: &crate::robustness::Robustness) -> String {
+    let left = 230.0;
+    let pw = W - left - 120.0;
+    let bh = 18.0;
+    let rows = crate::robustness::CLASSES.len() * 3;
+    let h = 70.0 + bh * rows as f64 + 30.0;
+    let mut out = String::new();
+    header(
+        &mut out,
+        h,
+        &format!(
+            "{}: share of the {} chewing samples in which each cycle class occurs",
+            r.name,
+            r.decided.len()
+        ),
+    );
+    for (c, class) in crate::robustness::CLASSES.iter().enumerate() {
+        for (p, label) in r.labels.iter().enumerate() {
+            let y = 45.0 + bh * (3 * c + p) as f64;
+            let v = r.classes[p][c];
+            let _ = writeln!(
+                out,
+                r#"<rect class="share" x="{left}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{}"/><text x="{}" y="{:.1}" text-anchor="end">{} {}</text><text x="{:.1}" y="{:.1}">{:.1} %</text>"#,
+                y + 2.0,
+                v * pw,
+                bh - 4.0,
+                COLORS[p],
+                left - 6.0,
+                y + 13.0,
+                escape(&class.replace('_', " ")),
+                escape(label),
+                left + v * pw + 4.0,
+                y + 13.0,
+                100.0 * v
+            );
+        }
+    }
     out.push_str("</svg>\n");
     out
 }

@@ -30,6 +30,7 @@ pub mod model;
 pub mod overrides;
 pub mod pattern;
 pub mod quasistatic;
+pub mod robustness;
 pub mod runs;
 pub mod scaling;
 pub mod simulate;

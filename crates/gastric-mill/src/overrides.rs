@@ -167,7 +167,11 @@ impl Overrides {
         }
         let text =
             toml::to_string(&doc).map_err(|e| invalid(&src.name, head, "", &e.to_string()))?;
-        let list: Vec<String> = mine.iter().map(|o| o.text()).collect();
+        // Name at most three (a sweep may set a hundred), so messages stay readable.
+        let mut list: Vec<String> = mine.iter().take(3).map(|o| o.text()).collect();
+        if mine.len() > 3 {
+            list.push(format!("... ({} values set)", mine.len()));
+        }
         Ok(Source {
             name: format!("{} with --set {}", src.name, list.join(" --set ")),
             text,

@@ -54,6 +54,44 @@ pub struct SweptParam {
     /// Number of evenly spaced grid values over `range`.
     #[serde(default)]
     pub steps: Option<usize>,
+    /// Lower and upper bound as factors of the base configs' value (LHS,
+    /// Sobol, Morris; instead of `range`): `[0.5, 2.0]` is half to twice it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub factor: Option<[f64; 2]>,
+    /// Lower and upper bound as offsets added to the base configs' value
+    /// (instead of `range`): `[-0.5, 0.5]` is within 0.5 of it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shift: Option<[f64; 2]>,
+    /// Where the range comes from (a citation, or "assumed" and why);
+    /// required by `cargo xtask robustness`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
+}
+
+/// The claim a paired sweep tests in every run: the second pattern's
+/// `metric` exceeds the first's by more than `min_relative` of it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Claim {
+    /// A chewing metric (default: the seed's, forward movement while closed).
+    #[serde(default = "seed_claim_metric")]
+    pub metric: String,
+    /// Smallest relative increase that counts as the claim holding (default 0).
+    #[serde(default)]
+    pub min_relative: f64,
+}
+
+fn seed_claim_metric() -> String {
+    "forward_while_closed".to_owned()
+}
+
+impl Default for Claim {
+    fn default() -> Self {
+        Self {
+            metric: seed_claim_metric(),
+            min_relative: 0.0,
+        }
+    }
 }
 
 /// A sweep file.
@@ -70,6 +108,20 @@ pub struct SweepSpec {
     /// (relative to the sweep file); its numbers are addressed as `network.`.
     #[serde(default)]
     pub network: Option<String>,
+    /// Two patterns (presets or files) run with the same parameters in every
+    /// run of the sweep (instead of `pattern`): each row has both runs'
+    /// metrics and the [`Claim`]'s effect, second minus first.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub compare: Option<Vec<String>>,
+    /// After each run's values are set, scale every muscle's lengths and
+    /// `v0` so that it spans its path at rest in that run's geometry (the
+    /// rule of `cargo xtask scale-muscles`, [`crate::scaling::scale`]); needed
+    /// when attachment points or `rest_fraction` are swept. Default false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub lengths_follow_paths: bool,
+    /// With `compare`: the claim tested (default [`Claim::default`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub claim: Option<Claim>,
     /// With `network`: a modulator preset of the network file.
     #[serde(default)]
     pub modulator: Option<String>,
@@ -135,21 +187,32 @@ pub enum InputConfig {
     Pattern(Source),
     /// A network (`network.` paths).
     Network(Source),
+    /// Two burst patterns run with the same model (`compare`); their
+    /// numbers are not swept.
+    Paired(Source, Source),
 }
 
 impl InputConfig {
     /// The file head its paths use.
     pub fn head(&self) -> &'static str {
         match self {
-            InputConfig::Pattern(_) => "pattern",
+            InputConfig::Pattern(_) | InputConfig::Paired(..) => "pattern",
             InputConfig::Network(_) => "network",
         }
     }
 
-    /// The file.
+    /// The file (the first of a pair).
     pub fn source(&self) -> &Source {
         match self {
-            InputConfig::Pattern(s) | InputConfig::Network(s) => s,
+            InputConfig::Pattern(s) | InputConfig::Network(s) | InputConfig::Paired(s, _) => s,
+        }
+    }
+
+    /// Every file's text, for fingerprints.
+    pub fn texts(&self) -> Vec<&str> {
+        match self {
+            InputConfig::Pattern(s) | InputConfig::Network(s) => vec![&s.text],
+            InputConfig::Paired(a, b) => vec![&a.text, &b.text],
         }
     }
 }
@@ -177,7 +240,9 @@ impl BaseConfigs {
             "model" => Some(&self.model),
             "geometry" => Some(&self.geometry),
             "muscles" => Some(&self.muscles),
-            h if h == self.input.head() => Some(self.input.source()),
+            h if h == self.input.head() && !matches!(self.input, InputConfig::Paired(..)) => {
+                Some(self.input.source())
+            }
             _ => None,
         }
     }
@@ -220,19 +285,61 @@ impl SweepSpec {
                 "needs at least one [[parameter]]",
             ));
         }
-        let input_head = match (&self.pattern, &self.network) {
-            (Some(_), None) => "pattern",
-            (None, Some(_)) => "network",
+        let input_head = match (&self.pattern, &self.network, &self.compare) {
+            (Some(_), None, None) => "pattern",
+            (None, Some(_), None) => "network",
+            (None, None, Some(_)) => "compare",
             _ => {
                 return Err(invalid(
                     file,
                     "pattern",
                     "",
-                    "a sweep needs exactly one of `pattern` (a preset or file) and `network`",
+                    "a sweep needs exactly one of `pattern` (a preset or file), `network`, and \
+                     `compare` (two patterns)",
                 ));
             }
         };
-        if input_head == "pattern" && self.modulator.is_some() {
+        if let Some(pair) = &self.compare {
+            let labels = self.labels();
+            if pair.len() != 2 || labels[0] == labels[1] {
+                return Err(invalid(
+                    file,
+                    "compare",
+                    format!("{pair:?}"),
+                    "needs two patterns with different names, e.g. [\"spontaneous\", \"proctolin\"]",
+                ));
+            }
+            for l in &labels {
+                crate::config::check_name(file, "compare", l)?;
+            }
+        }
+        if let Some(claim) = &self.claim {
+            if self.compare.is_none() {
+                return Err(invalid(
+                    file,
+                    "claim",
+                    "",
+                    "belongs to a sweep that compares two patterns (`compare`)",
+                ));
+            }
+            if !CLAIM_METRICS.contains(&claim.metric.as_str()) {
+                return Err(invalid(
+                    file,
+                    "claim.metric",
+                    &claim.metric,
+                    &format!("must be one of {}", CLAIM_METRICS.join(", ")),
+                ));
+            }
+            if !claim.min_relative.is_finite() {
+                return Err(invalid(
+                    file,
+                    "claim.min_relative",
+                    claim.min_relative,
+                    "must be finite",
+                ));
+            }
+        }
+        if input_head != "pattern" && self.modulator.is_some() {
             return Err(invalid(
                 file,
                 "modulator",
@@ -261,6 +368,15 @@ impl SweepSpec {
                     "a sweep sets the model, geometry, muscles and its pattern or network",
                 ));
             }
+            if input_head == "compare" && matches!(head, "pattern" | "network") {
+                return Err(invalid(
+                    file,
+                    key,
+                    path,
+                    "a sweep that compares two patterns sets the model, geometry and muscles; \
+                     the patterns' numbers are what is compared, not swept",
+                ));
+            }
             if matches!(head, "pattern" | "network") && head != input_head {
                 return Err(invalid(
                     file,
@@ -277,18 +393,43 @@ impl SweepSpec {
             if self.parameters[..i].iter().any(|q| q.path == p.path) {
                 return Err(invalid(file, &key("path"), &p.path, "is swept twice"));
             }
-            if let Some(r) = p.range {
-                if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
-                    return Err(invalid(
-                        file,
-                        &key("range"),
-                        format!("{r:?}"),
-                        "needs finite lower < upper",
-                    ));
+            for (name, r) in [("range", p.range), ("factor", p.factor), ("shift", p.shift)] {
+                if let Some(r) = r {
+                    if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
+                        return Err(invalid(
+                            file,
+                            &key(name),
+                            format!("{r:?}"),
+                            "needs finite lower < upper",
+                        ));
+                    }
                 }
+            }
+            let given = [
+                p.range.is_some(),
+                p.values.is_some(),
+                p.factor.is_some(),
+                p.shift.is_some(),
+            ];
+            if given.iter().filter(|g| **g).count() > 1 {
+                return Err(invalid(
+                    file,
+                    &key("range"),
+                    "",
+                    "give one of `range`, `values`, `factor` (times the base value) and \
+                     `shift` (added to the base value)",
+                ));
             }
             match self.design {
                 Design::Grid => {
+                    if p.factor.is_some() || p.shift.is_some() {
+                        return Err(invalid(
+                            file,
+                            &key("factor"),
+                            "",
+                            "a grid takes `values`, or `range` and `steps`",
+                        ));
+                    }
                     let ok = p
                         .values
                         .as_ref()
@@ -304,12 +445,13 @@ impl SweepSpec {
                     }
                 }
                 Design::Lhs | Design::Sobol | Design::Morris => {
-                    if p.range.is_none() {
+                    if p.range.is_none() && p.factor.is_none() && p.shift.is_none() {
                         return Err(invalid(
                             file,
                             &key("range"),
                             "",
-                            "a parameter of an LHS, Sobol or Morris design needs a `range`",
+                            "a parameter of an LHS, Sobol or Morris design needs a `range` \
+                             (or `factor` or `shift`, relative to its base value)",
                         ));
                     }
                 }
@@ -486,8 +628,103 @@ impl SweepSpec {
     pub fn header(&self) -> String {
         let mut cols = vec!["run".to_owned()];
         cols.extend(self.parameters.iter().map(|p| p.path.clone()));
-        cols.extend(METRICS.iter().map(|s| s.to_string()));
+        cols.extend(self.metric_names());
         cols.join(",")
+    }
+
+    /// The names of the compared patterns (`compare`): a preset's name, a
+    /// file's stem; empty for other sweeps.
+    pub fn labels(&self) -> Vec<String> {
+        self.compare
+            .iter()
+            .flatten()
+            .map(|p| {
+                std::path::Path::new(p)
+                    .file_stem()
+                    .map_or_else(|| p.clone(), |s| s.to_string_lossy().into_owned())
+            })
+            .collect()
+    }
+
+    /// The metric columns of a row, after the run index and the parameters:
+    /// [`METRICS`]; with `compare`, [`METRICS`] once per pattern
+    /// (`proctolin.cycles`) and then [`PAIR_METRICS`].
+    pub fn metric_names(&self) -> Vec<String> {
+        let labels = self.labels();
+        if labels.is_empty() {
+            return METRICS.iter().map(|m| m.to_string()).collect();
+        }
+        let mut out: Vec<String> = labels
+            .iter()
+            .flat_map(|l| METRICS.iter().map(move |m| format!("{l}.{m}")))
+            .collect();
+        out.extend(PAIR_METRICS.iter().map(|m| m.to_string()));
+        out
+    }
+
+    /// The claim of a paired sweep.
+    pub fn claim(&self) -> Claim {
+        self.claim.clone().unwrap_or_default()
+    }
+
+    /// This spec with every `factor` or `shift` range made a `range` about
+    /// its value in `base` (so that the rows and the fingerprint carry the
+    /// numbers run).
+    pub fn resolved(&self, base: &BaseConfigs) -> Result<SweepSpec, ModelError> {
+        let mut out = self.clone();
+        for p in &mut out.parameters {
+            let (factor, shift) = (p.factor.take(), p.shift.take());
+            if factor.is_none() && shift.is_none() {
+                continue;
+            }
+            let (head, rest) = split(&p.path);
+            let src = base.file(head).ok_or_else(|| {
+                invalid("sweep", &p.path, "", "no such config file in this sweep")
+            })?;
+            let v = get_value(&src.name, &src.text, rest)?;
+            let [a, b] = match (factor, shift) {
+                (Some(f), _) => f.map(|f| round12(v * f)),
+                (_, Some(s)) => s.map(|s| round12(v + s)),
+                _ => [v, v],
+            };
+            if !(a.is_finite() && b.is_finite() && a != b) {
+                return Err(invalid(
+                    &src.name,
+                    &p.path,
+                    v,
+                    "a `factor` range needs a base value that is finite and not 0",
+                ));
+            }
+            p.range = Some([a.min(b), a.max(b)]);
+        }
+        Ok(out)
+    }
+}
+
+/// The chewing metrics a [`Claim`] can compare.
+pub const CLAIM_METRICS: [&str; 5] = [
+    "forward_excursion",
+    "gap_open",
+    "gap_closed",
+    "closure_phase",
+    "forward_while_closed",
+];
+
+/// The columns a paired sweep adds after both patterns' metrics: the claim
+/// metric's difference (second minus first, in its unit), that difference
+/// relative to the first (both empty when either run failed or has no
+/// steady cycle), and whether the claim holds: both runs chew and the
+/// difference exceeds `min_relative` of the first's value.
+pub const PAIR_METRICS: [&str; 3] = ["effect", "relative_effect", "holds"];
+
+/// The value of a [`CLAIM_METRICS`] metric in a summary.
+fn claim_value(s: &crate::chewing::ChewingSummary, metric: &str) -> f64 {
+    match metric {
+        "forward_excursion" => s.forward_excursion,
+        "gap_open" => s.gap_open,
+        "gap_closed" => s.gap_closed,
+        "closure_phase" => s.closure_phase,
+        _ => s.forward_while_closed,
     }
 }
 
@@ -518,22 +755,140 @@ pub fn run_point_with(
     for v in values {
         row.push_str(&format!(",{v:?}"));
     }
-    let cols = match simulate_point(spec, base, values, sink) {
-        Ok(out) => metric_columns(&out),
-        // A run that cannot be set up is a row too: complete = false, the
-        // metrics empty, the reason in the last column.
-        Err(e) => {
-            let mut cols = vec![String::new(); METRICS.len()];
-            cols[0] = "false".into();
-            cols[METRICS.len() - 1] = e.to_string();
-            cols
-        }
+    let cols = match &base.input {
+        InputConfig::Paired(first, second) => paired_columns(spec, base, values, [first, second]),
+        _ => outcome_columns(&simulate_point(spec, base, values, sink)),
     };
     for c in cols {
         row.push(',');
         row.push_str(&c.replace([',', '\n', '\r'], ";"));
     }
     row
+}
+
+/// The [`METRICS`] columns of a run, or of a run that could not be set up:
+/// complete = false, the metrics empty, the reason in the last column.
+fn outcome_columns(out: &Result<RunOutcome, ModelError>) -> Vec<String> {
+    match out {
+        Ok(out) => metric_columns(out),
+        Err(e) => {
+            let mut cols = vec![String::new(); METRICS.len()];
+            cols[0] = "false".into();
+            cols[METRICS.len() - 1] = e.to_string();
+            cols
+        }
+    }
+}
+
+/// The columns of a paired run: both patterns' [`METRICS`] with one model,
+/// then [`PAIR_METRICS`].
+fn paired_columns(
+    spec: &SweepSpec,
+    base: &BaseConfigs,
+    values: &[f64],
+    patterns: [&Source; 2],
+) -> Vec<String> {
+    let outs = match point_model(spec, base, values) {
+        Ok(m) => patterns.map(|p| run_pattern(spec, &m, p, None)),
+        Err(e) => {
+            let mut cols = outcome_columns(&Err(e));
+            cols.extend(cols.clone());
+            cols.extend([String::new(), String::new(), "false".to_owned()]);
+            return cols;
+        }
+    };
+    let mut cols: Vec<String> = outs.iter().flat_map(outcome_columns).collect();
+    let claim = spec.claim();
+    let value = |o: &Result<RunOutcome, ModelError>| {
+        o.as_ref()
+            .ok()
+            .filter(|o| o.divergence.is_none() && o.summary.cycles > 0)
+            .map(|o| claim_value(&o.summary, &claim.metric))
+    };
+    match (value(&outs[0]), value(&outs[1])) {
+        (Some(a), Some(b)) => {
+            let effect = b - a;
+            let relative = effect / a.abs();
+            cols.push(format!("{effect:?}"));
+            cols.push(if relative.is_finite() {
+                format!("{relative:?}")
+            } else {
+                String::new()
+            });
+            cols.push((effect > claim.min_relative * a.abs()).to_string());
+        }
+        // No chewing, or a failed run: the result is not reproduced.
+        _ => cols.extend([String::new(), String::new(), "false".to_owned()]),
+    }
+    cols
+}
+
+/// The model of one point of a sweep (its values and ties applied).
+fn point_model(
+    spec: &SweepSpec,
+    base: &BaseConfigs,
+    values: &[f64],
+) -> Result<MillModel, ModelError> {
+    let set = spec.overrides(values);
+    let geometry = set.apply("geometry", &base.geometry)?;
+    let mut muscles = set.apply("muscles", &base.muscles)?;
+    if spec.lengths_follow_paths {
+        muscles = span_paths(&geometry, &muscles)?;
+    }
+    load_model(spec, &set.apply("model", &base.model)?, &geometry, &muscles)
+}
+
+/// `muscles` with every muscle scaled to span its path at rest in
+/// `geometry` ([`SweepSpec::lengths_follow_paths`]).
+fn span_paths(geometry: &Source, muscles: &Source) -> Result<Source, ModelError> {
+    let skeleton = crate::geometry::load_geometry(&geometry.name, &geometry.text)?;
+    let rest = skeleton.lengths(skeleton.rest());
+    let mut set: BTreeMap<String, muscle_hill::HillParams> =
+        parse_toml(&muscles.name, &muscles.text)?;
+    for (i, name) in crate::model::MUSCLES.iter().enumerate() {
+        if let Some(p) = set.get_mut(*name) {
+            *p = crate::scaling::scale(p, rest[i], 1.0);
+        }
+    }
+    let text = toml::to_string(&set).map_err(|e| invalid(&muscles.name, "", "", &e.to_string()))?;
+    Ok(Source {
+        name: format!("{} (lengths fitted to the paths at rest)", muscles.name),
+        text,
+    })
+}
+
+fn run_options(spec: &SweepSpec) -> RunOptions {
+    RunOptions {
+        duration: spec.duration,
+        lag_every: None,
+        trace: false,
+    }
+}
+
+/// One run of `model` under the burst pattern `input`.
+fn run_pattern(
+    spec: &SweepSpec,
+    model: &MillModel,
+    input: &Source,
+    sink: Sink<'_>,
+) -> Result<RunOutcome, ModelError> {
+    let mut ignore = |_: &Observation| ControlFlow::Continue(());
+    let sink = sink.unwrap_or(&mut ignore);
+    let pattern: BurstPattern = parse_toml(&input.name, &input.text)?;
+    pattern.validate(&input.name)?;
+    let d = drives(
+        &pattern.generate(spec.duration),
+        model.drive_params(),
+        &input.name,
+    )?;
+    run(
+        model,
+        &d,
+        pattern.cycle_starts(spec.duration),
+        &run_options(spec),
+        sink,
+        |_| {},
+    )
 }
 
 /// One run of a sweep at `values` (with its ties).
@@ -544,39 +899,16 @@ fn simulate_point(
     sink: Sink<'_>,
 ) -> Result<RunOutcome, ModelError> {
     let set = spec.overrides(values);
-    let model = load_model(
-        spec,
-        &set.apply("model", &base.model)?,
-        &set.apply("geometry", &base.geometry)?,
-        &set.apply("muscles", &base.muscles)?,
-    )?;
+    let model = point_model(spec, base, values)?;
     let input = set.apply(base.input.head(), base.input.source())?;
-    let opts = RunOptions {
-        duration: spec.duration,
-        lag_every: None,
-        trace: false,
-    };
-    let mut ignore = |_: &Observation| ControlFlow::Continue(());
-    let sink = sink.unwrap_or(&mut ignore);
     match &base.input {
-        InputConfig::Pattern(_) => {
-            let pattern: BurstPattern = parse_toml(&input.name, &input.text)?;
-            pattern.validate(&input.name)?;
-            let d = drives(
-                &pattern.generate(spec.duration),
-                model.drive_params(),
-                &input.name,
-            )?;
-            run(
-                &model,
-                &d,
-                pattern.cycle_starts(spec.duration),
-                &opts,
-                sink,
-                |_| {},
-            )
+        InputConfig::Pattern(_) | InputConfig::Paired(..) => {
+            run_pattern(spec, &model, &input, sink)
         }
         InputConfig::Network(_) => {
+            let mut ignore = |_: &Observation| ControlFlow::Continue(());
+            let sink = sink.unwrap_or(&mut ignore);
+            let opts = run_options(spec);
             let net = crate::closed_loop::load_network(&input, spec.modulator.as_deref())?;
             crate::closed_loop::run_loop_multirate(
                 &model,
@@ -828,6 +1160,16 @@ pub struct CheckedResults {
     pub partial_tail: bool,
 }
 
+/// What a metric column holds, for messages.
+fn kind_of(bare: &str) -> &'static str {
+    match bare {
+        "complete" => "true or false",
+        "holds" => "true, false or empty",
+        "cycles" | "steps" | "rhs_evals" | "cut_and_grind" | "squeeze" | "other" => "a count",
+        _ => "a finite number",
+    }
+}
+
 /// Whether a field is a plan fingerprint (16 hex digits).
 fn is_fingerprint(field: &str) -> bool {
     field.len() == 16 && field.bytes().all(|b| b.is_ascii_hexdigit())
@@ -902,24 +1244,23 @@ impl Plan {
         limits: &crate::limits::Limits,
     ) -> Result<Self, ModelError> {
         spec.validate(file)?;
-        let row_bytes = 24.0 * (spec.parameters.len() + METRICS.len()) as f64 + 20.0;
+        let spec = spec.resolved(&base)?;
+        let row_bytes = 24.0 * (spec.parameters.len() + spec.metric_names().len()) as f64 + 20.0;
         limits.check_sweep(spec.run_count(), spec.duration, row_bytes)?;
         limits.check_duration(spec.duration, &format!("`duration` of each run in {file}"))?;
         check_run_cost(&spec, &base, limits)?;
         let runs = spec.runs();
         let spec_text =
             toml::to_string(&spec).map_err(|e| invalid(file, "", "", &e.to_string()))?;
-        let fingerprint = format!(
-            "{:016x}",
-            crate::model::fnv1a(&[
-                env!("CARGO_PKG_VERSION"),
-                &spec_text,
-                &base.model.text,
-                &base.geometry.text,
-                &base.muscles.text,
-                &base.input.source().text,
-            ])
-        );
+        let mut parts = vec![
+            env!("CARGO_PKG_VERSION"),
+            &spec_text,
+            &base.model.text,
+            &base.geometry.text,
+            &base.muscles.text,
+        ];
+        parts.extend(base.input.texts());
+        let fingerprint = format!("{:016x}", crate::model::fnv1a(&parts));
         Ok(Self {
             spec,
             base,
@@ -956,7 +1297,8 @@ impl Plan {
     ) -> Result<usize, Result<String, String>> {
         let fields: Vec<&str> = line.split(',').collect();
         let np = self.spec.parameters.len();
-        let expected = 1 + np + METRICS.len() + 1;
+        let names = self.spec.metric_names();
+        let expected = 1 + np + names.len() + 1;
         if fields.len() != expected {
             return Err(Err(format!("{} fields, expected {expected}", fields.len())));
         }
@@ -991,29 +1333,19 @@ impl Plan {
                 )));
             }
         }
-        let metric =
-            |name: &str| fields[1 + np + METRICS.iter().position(|m| *m == name).unwrap_or(0)];
-        if !matches!(metric("complete"), "true" | "false") {
-            return Err(Err(format!(
-                "complete = `{}` is not true or false",
-                metric("complete")
-            )));
-        }
-        for name in ["cycles", "steps", "rhs_evals"] {
-            if metric(name).parse::<u64>().is_err() && !metric(name).is_empty() {
-                return Err(Err(format!("{name} = `{}` is not a count", metric(name))));
-            }
-        }
-        for name in [
-            "forward_excursion",
-            "gap_open",
-            "gap_closed",
-            "closure_phase",
-            "forward_while_closed",
-        ] {
-            let v = metric(name);
-            if !v.is_empty() && !v.parse::<f64>().is_ok_and(f64::is_finite) {
-                return Err(Err(format!("{name} = `{v}` is not a finite number")));
+        for (name, v) in names.iter().zip(&fields[1 + np..]) {
+            let bare = name.rsplit('.').next().unwrap_or(name);
+            let ok = match bare {
+                "complete" => matches!(*v, "true" | "false"),
+                "holds" => matches!(*v, "true" | "false" | ""),
+                "cycles" | "steps" | "rhs_evals" | "cut_and_grind" | "squeeze" | "other" => {
+                    v.is_empty() || v.parse::<u64>().is_ok()
+                }
+                "error" => true,
+                _ => v.is_empty() || v.parse::<f64>().is_ok_and(f64::is_finite),
+            };
+            if !ok {
+                return Err(Err(format!("{name} = `{v}` is not {}", kind_of(bare))));
             }
         }
         Ok(index)
@@ -1155,19 +1487,22 @@ impl Plan {
     ) -> Result<Analysis, ModelError> {
         let spec = &self.spec;
         let np = spec.parameters.len();
-        let col = METRICS
+        let names = spec.metric_names();
+        let numeric: Vec<&str> = names
             .iter()
-            .position(|m| *m == metric)
-            .filter(|&k| k > 0 && k + 1 < METRICS.len())
+            .map(String::as_str)
+            .filter(|n| !matches!(n.rsplit('.').next(), Some("complete" | "error")))
+            .collect();
+        let col = names
+            .iter()
+            .position(|m| m == metric)
+            .filter(|_| numeric.contains(&metric))
             .ok_or_else(|| {
                 invalid(
                     file,
                     "metric",
                     metric,
-                    &format!(
-                        "must be a numeric results column: {}",
-                        METRICS[1..METRICS.len() - 1].join(", ")
-                    ),
+                    &format!("must be a numeric results column: {}", numeric.join(", ")),
                 )
             })?;
         let total = self.runs.len();
@@ -1186,7 +1521,11 @@ impl Plan {
             .map(|row| {
                 row.split(',')
                     .nth(1 + np + col)
-                    .and_then(|v| v.parse::<f64>().ok())
+                    .and_then(|v| match v {
+                        "true" => Some(1.0),
+                        "false" => Some(0.0),
+                        v => v.parse::<f64>().ok(),
+                    })
                     .filter(|v| v.is_finite())
             })
             .collect();

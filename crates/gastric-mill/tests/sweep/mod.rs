@@ -7,6 +7,8 @@ use gastric_mill::overrides::{Override, Overrides};
 use gastric_mill::sweep::{BaseConfigs, METRICS, SweepSpec, get_value, run_point};
 use proptest::prelude::*;
 
+mod paired;
+
 fn spec(text: &str) -> SweepSpec {
     parse_toml("s.toml", text).unwrap()
 }
