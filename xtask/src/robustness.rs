@@ -8,6 +8,7 @@ use crate::output::write_atomic;
 use crate::sweep::{self, Args};
 use anyhow::{Result, bail};
 use gastric_mill::robustness::{Robustness, check};
+use gastric_mill::sweep::Plan;
 use std::path::{Path, PathBuf};
 
 /// Bootstrap resamples of the Sobol intervals.
@@ -22,22 +23,19 @@ pub fn run(args: &Args) -> Result<()> {
     if args.out.is_none() {
         args.out = Some(PathBuf::from("out/robustness"));
     }
-    let file = match args.inputs[0].to_str() {
-        Some("report") => {
-            let [_, file] = &args.inputs[..] else {
-                bail!(
-                    "report takes the robustness file: `robustness report <file.toml> [--out DIR]`"
-                );
-            };
-            return report(&args, file);
+    let (file, report_only) = match (args.inputs[0].to_str(), &args.inputs[..]) {
+        (Some("report"), [_, file]) => (file.clone(), true),
+        (Some("report"), _) => {
+            bail!("report takes the robustness file: `robustness report <file.toml> [--out DIR]`")
         }
-        _ if args.inputs.len() != 1 => {
-            bail!("give one robustness file (or `report` and the file)")
-        }
-        _ => args.inputs[0].clone(),
+        (_, [file]) => (file.clone(), false),
+        _ => bail!("give one robustness file (or `report` and the file)"),
     };
     let plan = sweep::load_plan(&file, &args.set, &args.limits.limits())?;
     check(&file.display().to_string(), &plan.spec)?;
+    if report_only {
+        return report(&args, &file, &plan);
+    }
     sweep::run(&args)?;
     if args.shard.is_some() {
         println!(
@@ -48,19 +46,18 @@ pub fn run(args: &Args) -> Result<()> {
         );
         return Ok(());
     }
-    report(&args, &file)
+    report(&args, &file, &plan)
 }
 
-/// Reads the finished results and writes the report, its indices and figures.
-fn report(args: &Args, file: &Path) -> Result<()> {
+/// Reads the finished results of `plan` (the robustness file `file`, checked)
+/// and writes the report, its indices and figures.
+fn report(args: &Args, file: &Path, plan: &Plan) -> Result<()> {
     let name = file.display().to_string();
-    let plan = sweep::load_plan(file, &args.set, &args.limits.limits())?;
-    check(&name, &plan.spec)?;
     let dir = sweep::sweep_dir(args);
-    let rows = sweep::finished_rows(&plan, &dir)?;
-    let r = Robustness::new(&name, &plan, &rows, BOOTSTRAP)?;
+    let rows = sweep::finished_rows(plan, &dir)?;
+    let r = Robustness::new(&name, plan, &rows, BOOTSTRAP)?;
     let stem = &plan.spec.name;
-    let md = r.markdown(&plan, TOP);
+    let md = r.markdown(plan, TOP);
     let mut written = Vec::new();
     let mut write = |suffix: &str, text: &str| -> Result<()> {
         let path = dir.join(format!("{stem}-{suffix}"));

@@ -692,7 +692,7 @@ impl SweepSpec {
                     &src.name,
                     &p.path,
                     v,
-                    "a `factor` range needs a base value that is finite and not 0",
+                    "a `factor` or `shift` range needs a finite base value (a `factor` one that is not 0)",
                 ));
             }
             p.range = Some([a.min(b), a.max(b)]);
@@ -788,7 +788,7 @@ fn paired_columns(
     values: &[f64],
     patterns: [&Source; 2],
 ) -> Vec<String> {
-    let outs = match point_model(spec, base, values) {
+    let outs = match point_model(spec, base, &spec.overrides(values)) {
         Ok(m) => patterns.map(|p| run_pattern(spec, &m, p, None)),
         Err(e) => {
             let mut cols = outcome_columns(&Err(e));
@@ -823,13 +823,12 @@ fn paired_columns(
     cols
 }
 
-/// The model of one point of a sweep (its values and ties applied).
+/// The model of one point of a sweep (`set`: its values and ties).
 fn point_model(
     spec: &SweepSpec,
     base: &BaseConfigs,
-    values: &[f64],
+    set: &Overrides,
 ) -> Result<MillModel, ModelError> {
-    let set = spec.overrides(values);
     let geometry = set.apply("geometry", &base.geometry)?;
     let mut muscles = set.apply("muscles", &base.muscles)?;
     if spec.lengths_follow_paths {
@@ -899,7 +898,7 @@ fn simulate_point(
     sink: Sink<'_>,
 ) -> Result<RunOutcome, ModelError> {
     let set = spec.overrides(values);
-    let model = point_model(spec, base, values)?;
+    let model = point_model(spec, base, &set)?;
     let input = set.apply(base.input.head(), base.input.source())?;
     match &base.input {
         InputConfig::Pattern(_) | InputConfig::Paired(..) => {
@@ -1160,14 +1159,21 @@ pub struct CheckedResults {
     pub partial_tail: bool,
 }
 
-/// What a metric column holds, for messages.
-fn kind_of(bare: &str) -> &'static str {
-    match bare {
-        "complete" => "true or false",
-        "holds" => "true, false or empty",
-        "cycles" | "steps" | "rhs_evals" | "cut_and_grind" | "squeeze" | "other" => "a count",
-        _ => "a finite number",
-    }
+/// Whether `v` is a valid value of the metric column `bare` (its name
+/// without a pattern's prefix), or else what the column holds.
+fn check_cell(bare: &str, v: &str) -> Result<(), &'static str> {
+    let (ok, kind) = match bare {
+        "complete" | "holds" => (matches!(v, "true" | "false"), "true or false"),
+        "cycles" | "steps" | "rhs_evals" | "cut_and_grind" | "squeeze" | "other" => {
+            (v.is_empty() || v.parse::<u64>().is_ok(), "a count")
+        }
+        "error" => (true, ""),
+        _ => (
+            v.is_empty() || v.parse::<f64>().is_ok_and(f64::is_finite),
+            "a finite number",
+        ),
+    };
+    if ok { Ok(()) } else { Err(kind) }
 }
 
 /// Whether a field is a plan fingerprint (16 hex digits).
@@ -1335,18 +1341,7 @@ impl Plan {
         }
         for (name, v) in names.iter().zip(&fields[1 + np..]) {
             let bare = name.rsplit('.').next().unwrap_or(name);
-            let ok = match bare {
-                "complete" => matches!(*v, "true" | "false"),
-                "holds" => matches!(*v, "true" | "false" | ""),
-                "cycles" | "steps" | "rhs_evals" | "cut_and_grind" | "squeeze" | "other" => {
-                    v.is_empty() || v.parse::<u64>().is_ok()
-                }
-                "error" => true,
-                _ => v.is_empty() || v.parse::<f64>().is_ok_and(f64::is_finite),
-            };
-            if !ok {
-                return Err(Err(format!("{name} = `{v}` is not {}", kind_of(bare))));
-            }
+            check_cell(bare, v).map_err(|kind| Err(format!("{name} = `{v}` is not {kind}")))?;
         }
         Ok(index)
     }
