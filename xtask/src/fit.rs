@@ -214,6 +214,14 @@ fn render_report(r: &FitReport, description: &str, synthetic: bool, wall: f64) -
             ""
         );
     }
+    let ic = &r.information;
+    let _ = writeln!(
+        s,
+        "\nmodel comparison: AIC {:.2}, BIC {:.2} ({} residuals, {} fitted numbers with the \
+         baselines, RSS {:.4e} mN^2); compare with a fit of another activation model to the \
+         same data: the smaller wins, by over 10 decisively",
+        ic.aic, ic.bic, ic.n, ic.k, ic.rss
+    );
     let _ = writeln!(s, "\nresidual sd {:.4} mN; per trace RMS (mN):", r.sigma);
     for (f, v) in &r.rms_per_trace {
         let name = std::path::Path::new(f)

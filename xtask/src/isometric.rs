@@ -1,18 +1,24 @@
-//! `cargo xtask isometric <experiment.toml> [--out FILE]`
+//! `cargo xtask isometric <experiment.toml> [--out PATH]`: one experiment
+//! (a `[stimulus]`), or a protocol of runs (a `[protocol]`, see
+//! gastric_mill::protocol) written to a folder.
 
-use crate::output::{csv, read_text, write_atomic};
+use crate::output::{AtomicDir, OutLock, csv, read_text, write_atomic};
 use anyhow::Result;
 use gastric_mill::config::parse_toml;
+use gastric_mill::figures;
 use gastric_mill::isometric::{Isometric, IsometricConfig, IsometricSample};
 use gastric_mill::model::Source;
 use gastric_mill::overrides::Overrides;
-use std::path::PathBuf;
+use gastric_mill::protocol::{Protocol, ProtocolConfig, protocol_size};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
 pub struct Args {
     /// The experiment TOML (see configs/isometric/).
     experiment: PathBuf,
-    /// Output CSV [default: out/isometric/<experiment name>.csv].
+    /// Output CSV [default: out/isometric/<experiment name>.csv]; for a
+    /// protocol, the output folder [default: out/isometric/<name>/].
     #[arg(long)]
     out: Option<PathBuf>,
     /// Change a value of the experiment: PATH=VALUE, e.g.
@@ -32,18 +38,18 @@ pub fn run(args: &Args) -> Result<()> {
         },
     )?;
     let (file, text) = (src.name, src.text);
+    let doc: toml::Table = parse_toml(&file, &text)?;
+    if doc.contains_key("protocol") {
+        return run_protocol(args, &file, &text);
+    }
     let cfg: IsometricConfig = parse_toml(&file, &text)?;
     let experiment = Isometric::new(&file, &cfg)?;
     let mut rows = Vec::new();
     let stats = experiment.run(|s| rows.push(s.values()))?;
-    let out = args.out.clone().unwrap_or_else(|| {
-        let stem = args
-            .experiment
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "isometric".into());
-        PathBuf::from("out/isometric").join(format!("{stem}.csv"))
-    });
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out/isometric").join(format!("{}.csv", stem(args))));
     write_atomic(&out, csv(&IsometricSample::COLUMNS, &rows).as_bytes())?;
     let peak = rows.iter().map(|r| r[5]).fold(0.0f64, f64::max);
     println!(
@@ -53,5 +59,109 @@ pub fn run(args: &Args) -> Result<()> {
         stats.steps,
         stats.rhs_evals
     );
+    Ok(())
+}
+
+/// The stem of the experiment file (names the default output).
+fn stem(args: &Args) -> String {
+    args.experiment
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "isometric".into())
+}
+
+/// A protocol: every run, then traces.csv, peaks.csv and the figure in one folder.
+fn run_protocol(args: &Args, file: &str, text: &str) -> Result<()> {
+    let cfg: ProtocolConfig = parse_toml(file, text)?;
+    let spikes = match &cfg.protocol {
+        Protocol::Replay { file: f, .. } => {
+            let dir = args.experiment.parent().unwrap_or(Path::new(""));
+            Some(read_text(&dir.join(f))?)
+        }
+        _ => None,
+    };
+    let (count, seconds) = protocol_size(file, &cfg, spikes.as_deref())?;
+    if seconds > 1e6 {
+        anyhow::bail!(
+            "refused before starting: {file} asks for {count} runs of {seconds:.0} s simulated in all \
+             (more than 10^6 s); fewer frequencies, intervals or trains"
+        );
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out/isometric").join(stem(args)));
+    let _lock = OutLock::folder(out.parent().unwrap_or(Path::new(".")))?;
+    let dir = AtomicDir::new(&out)?;
+    let show = std::io::stderr().is_terminal();
+    let runs = gastric_mill::protocol::run_protocol(file, &cfg, spikes.as_deref(), |done, all| {
+        if show {
+            eprint!("\r{done}/{all} runs");
+            if done == all {
+                eprintln!();
+            }
+        }
+    })?;
+    let mut traces = csv::Writer::from_writer(Vec::new());
+    traces.write_record(
+        ["variant", "run"]
+            .iter()
+            .chain(IsometricSample::COLUMNS.iter()),
+    )?;
+    let mut peaks = csv::Writer::from_writer(Vec::new());
+    peaks.write_record([
+        "variant",
+        "run",
+        "frequency_hz",
+        "interval_s",
+        "spikes",
+        "train",
+        "onset_s",
+        "peak_mN",
+        "active_mN",
+        "active_over_first",
+    ])?;
+    for r in &runs {
+        for s in &r.samples {
+            let mut row = vec![r.variant.clone(), r.label.clone()];
+            row.extend(s.values().iter().map(|v| format!("{v:.6}")));
+            traces.write_record(&row)?;
+        }
+        let active = r.active_peaks();
+        for (k, (p, a)) in r.peaks.iter().zip(&active).enumerate() {
+            peaks.write_record([
+                r.variant.clone(),
+                r.label.clone(),
+                r.frequency_hz.to_string(),
+                r.interval.to_string(),
+                r.spikes.to_string(),
+                (k + 1).to_string(),
+                r.onsets[k].to_string(),
+                p.to_string(),
+                a.to_string(),
+                (a / active[0]).to_string(),
+            ])?;
+        }
+    }
+    dir.write("traces.csv", &traces.into_inner()?)?;
+    dir.write("peaks.csv", &peaks.into_inner()?)?;
+    dir.write(
+        "protocol.svg",
+        figures::protocol_figure(&stem(args), &cfg.protocol, &runs).as_bytes(),
+    )?;
+    dir.write("protocol.toml", text.as_bytes())?;
+    let done = dir.commit()?;
+    println!("wrote {} ({} runs)", done.display(), runs.len());
+    for r in &runs {
+        let a = r.active_peaks();
+        println!(
+            "  {:<12} {:<22} active peak {:>8.2} mN first, {:>8.2} mN last (last/first {:.3})",
+            r.variant,
+            r.label,
+            a.first().copied().unwrap_or(f64::NAN),
+            a.last().copied().unwrap_or(f64::NAN),
+            r.last_over_first()
+        );
+    }
     Ok(())
 }

@@ -76,6 +76,12 @@ pub struct Args {
     /// With --network: a neuromodulator preset of the network file (e.g. proctolin).
     #[arg(long, requires = "network")]
     modulator: Option<String>,
+    /// A modulator acting on the muscles too (a preset of configs/modulators/,
+    /// e.g. proctolin, or a file). Without --pattern, --spikes or --network:
+    /// runs spontaneous, the modulator's pattern alone (the seed), its muscle
+    /// action alone, and both, and compares them.
+    #[arg(long, value_name = "MODULATOR")]
+    on_muscles: Option<String>,
     /// With --network: integrate network and mill as one system by the mill's
     /// method, instead of multirate (the network by one RK4 step per output
     /// interval); slower, the reference (docs/network.md).
@@ -386,6 +392,81 @@ pub fn run_cmd(args: &Args) -> Result<()> {
     };
     set.check_heads("simulate", &["model", "geometry", "muscles", input_head])?;
     let model = load_model(args, &set)?;
+    let modulator = match &args.on_muscles {
+        None => None,
+        Some(spec) => Some(gastric_mill::modulator::Modulator::resolve(spec, |p| {
+            read_text(Path::new(p)).map_err(|e| gastric_mill::ModelError::Invalid {
+                file: p.to_owned(),
+                key: "--on-muscles".into(),
+                value: p.to_owned(),
+                rule: format!("{e:#}"),
+            })
+        })?),
+    };
+    if let Some(m) = &modulator {
+        let given = args.pattern.is_some() || args.spikes.is_some() || args.network.is_some();
+        if !given {
+            if args.compare.is_some() {
+                bail!(
+                    "--on-muscles without an input compares its own variants; \
+                     give --pattern, --spikes or --network to use --compare"
+                );
+            }
+            return modulator_variants(args, &set, &model, m, &limits);
+        }
+        let suffix = format!("+{}-on-muscles", m.config.name);
+        return run_inputs(args, &set, m.apply(&model)?, &suffix, &limits);
+    }
+    run_inputs(args, &set, model, "", &limits)
+}
+
+/// The seed's comparison with a modulator on the muscles: spontaneous, the
+/// modulator's pattern alone (as in the seed), the muscle action alone on
+/// the spontaneous pattern, and both; one table of all four.
+fn modulator_variants(
+    args: &Args,
+    set: &Overrides,
+    model: &MillModel,
+    m: &gastric_mill::modulator::Modulator,
+    limits: &Limits,
+) -> Result<()> {
+    let pattern = m.config.pattern.as_deref().ok_or_else(|| {
+        anyhow::anyhow!(
+            "{}: has no `pattern`, so there is no pattern-only variant to compare; \
+             give --pattern to run it on one",
+            m.file
+        )
+    })?;
+    let suffix = set_suffix(set);
+    let on = format!("+{}-on-muscles", m.config.name);
+    let mut jobs = Vec::new();
+    for (spec, modulated, extra) in [
+        ("spontaneous", 0, ""),
+        (pattern, 0, ""),
+        ("spontaneous", 1, on.as_str()),
+        (pattern, 1, on.as_str()),
+    ] {
+        let mut input = load_input(spec, args.duration, limits, set)?;
+        input.name = format!("{}{extra}{suffix}", input.name);
+        jobs.push(Job {
+            input,
+            model: modulated,
+            overrides: set.texts(),
+        });
+    }
+    let models = vec![model.clone(), m.apply(model)?];
+    finish(&models, &jobs, &[(0, 1), (0, 2), (0, 3)], args, true)
+}
+
+/// The runs of the given inputs on `model`; `name_suffix` marks every run folder.
+fn run_inputs(
+    args: &Args,
+    set: &Overrides,
+    model: MillModel,
+    name_suffix: &str,
+    limits: &Limits,
+) -> Result<()> {
+    let limits = *limits;
     let compare_default = args.compare.as_deref() == Some("default");
     if compare_default && set.is_empty() && args.model.is_none() {
         bail!(
@@ -395,25 +476,25 @@ pub fn run_cmd(args: &Args) -> Result<()> {
     }
     let mut main: Vec<Input> = Vec::new();
     if let Some(path) = &args.network {
-        main = network_inputs(path, args, &set, &limits, &model)?;
+        main = network_inputs(path, args, set, &limits, &model)?;
     } else {
         match (&args.pattern, &args.spikes) {
-            (Some(p), _) => main.push(load_input(p, args.duration, &limits, &set)?),
+            (Some(p), _) => main.push(load_input(p, args.duration, &limits, set)?),
             (None, Some(s)) => main.push(load_input(
                 &s.display().to_string(),
                 args.duration,
                 &limits,
-                &set,
+                set,
             )?),
             (None, None) => {
-                main.push(load_pattern("spontaneous", args.duration, &limits, &set)?);
+                main.push(load_pattern("spontaneous", args.duration, &limits, set)?);
                 if args.compare.is_none() || compare_default {
-                    main.push(load_pattern("proctolin", args.duration, &limits, &set)?);
+                    main.push(load_pattern("proctolin", args.duration, &limits, set)?);
                 }
             }
         }
     }
-    let suffix = set_suffix(&set);
+    let suffix = format!("{name_suffix}{}", set_suffix(set));
     let mut jobs: Vec<Job> = Vec::new();
     let mut pairs: Vec<(usize, usize)> = Vec::new();
     let none = Overrides::default();
@@ -455,7 +536,7 @@ pub fn run_cmd(args: &Args) -> Result<()> {
         let input = load_input(c, args.duration, &limits, &none)?;
         pairs.push((0, jobs.len()));
         jobs.push(Job {
-            overrides: model_overrides(&set),
+            overrides: model_overrides(set),
             input,
             model: 0,
         });
@@ -467,7 +548,7 @@ pub fn run_cmd(args: &Args) -> Result<()> {
     } else {
         vec![model]
     };
-    finish(&models, &jobs, &pairs, args)
+    finish(&models, &jobs, &pairs, args, false)
 }
 
 /// The overrides that changed the model (not an input), as texts.
@@ -490,7 +571,14 @@ fn load_model_plain(args: &Args) -> Result<MillModel> {
 
 /// Runs every job, writes the comparison of each pair and the summary.
 /// Every limit is checked, and the output folder locked, before the first run.
-fn finish(models: &[MillModel], jobs: &[Job], pairs: &[(usize, usize)], args: &Args) -> Result<()> {
+/// `all_table`: one more table of every run against the first.
+fn finish(
+    models: &[MillModel],
+    jobs: &[Job],
+    pairs: &[(usize, usize)],
+    args: &Args,
+    all_table: bool,
+) -> Result<()> {
     let limits = args.limits.limits();
     let mut names = std::collections::BTreeSet::new();
     let mut bytes = 0u64;
@@ -556,6 +644,12 @@ fn finish(models: &[MillModel], jobs: &[Job], pairs: &[(usize, usize)], args: &A
                 &[summary_of(rows[a].1), summary_of(rows[b].1)]
             )
         );
+    }
+    if all_table {
+        println!();
+        let names: Vec<&str> = rows.iter().map(|r| r.0).collect();
+        let summaries: Vec<_> = rows.iter().map(|r| summary_of(r.1)).collect();
+        print!("{}", crate::compare::difference_table(&names, &summaries));
     }
     if let Some(f) = failed {
         bail!("{f} (the output written so far is kept, marked incomplete in run.json)");

@@ -595,3 +595,100 @@ fn robustness_refuses_a_range_without_its_source_and_writes_nothing() {
     assert!(e.contains("compare"), "{e}");
     assert!(!dir.join("o").exists());
 }
+
+#[test]
+fn isometric_protocols_write_traces_peaks_and_a_figure_in_one_folder() {
+    let dir = scratch();
+    let exp = format!("{ROOT}/configs/isometric/morris_hooper1997.toml");
+    let out = ok(&dir, &["isometric", &exp, "--out", "mh"]);
+    assert!(
+        text(&out.stdout).contains("18 runs"),
+        "{}",
+        text(&out.stdout)
+    );
+    let peaks = std::fs::read_to_string(dir.join("mh/peaks.csv")).unwrap();
+    assert!(peaks.starts_with("variant,run,frequency_hz,interval_s,spikes,train,onset_s,peak_mN"));
+    assert_eq!(peaks.lines().count(), 1 + 18);
+    assert!(
+        peaks.contains("linear,\"20 Hz, 2 spikes\",20,NaN,2,1,"),
+        "{peaks}"
+    );
+    let traces = std::fs::read_to_string(dir.join("mh/traces.csv")).unwrap();
+    assert!(traces.starts_with("variant,run,t,n,e,a,l_c,tension\n"));
+    let svg = std::fs::read_to_string(dir.join("mh/protocol.svg")).unwrap();
+    assert!(svg.contains("against spike number") && svg.ends_with("</svg>\n"));
+    // A bad value is refused by key, and nothing is written.
+    let bad = xtask(
+        &dir,
+        &[
+            "isometric",
+            &exp,
+            "--out",
+            "bad",
+            "--set",
+            "experiment.protocol.start=-1",
+        ],
+    );
+    assert!(!bad.status.success());
+    assert!(
+        text(&bad.stderr).contains("protocol.start"),
+        "{}",
+        text(&bad.stderr)
+    );
+    assert!(!dir.join("bad").exists());
+}
+
+#[test]
+fn a_modulator_on_the_muscles_changes_the_run_and_names_its_folder() {
+    let dir = scratch();
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "simulate",
+            "--pattern",
+            "spontaneous",
+            "--duration",
+            "8",
+            "--no-lag-check",
+        ];
+        args.extend_from_slice(extra);
+        ok(&dir, &args)
+    };
+    run(&[]);
+    run(&["--on-muscles", "proctolin"]);
+    let plain = json(&dir.join("out/spontaneous/run.json"));
+    let moved = json(&dir.join("out/spontaneous+proctolin-on-muscles/run.json"));
+    assert_ne!(plain["model_hash"], moved["model_hash"]);
+    let peak = |d: &str| {
+        let csv = std::fs::read_to_string(dir.join(format!("out/{d}/trajectory.csv"))).unwrap();
+        let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let col = head.iter().position(|h| *h == "gm1_activation").unwrap();
+        csv.lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(col).unwrap().parse::<f64>().unwrap())
+            .fold(0.0, f64::max)
+    };
+    let (a, b) = (
+        peak("spontaneous"),
+        peak("spontaneous+proctolin-on-muscles"),
+    );
+    assert!(b > 1.2 * a, "gm1 activation peak {a} -> {b}");
+    // A modulator naming an unknown muscle is refused by key.
+    std::fs::write(
+        dir.join("bad.toml"),
+        "name = \"x\"\nnote = \"test\"\n[muscles.gm5]\ngain = 2.0\n",
+    )
+    .unwrap();
+    let bad = xtask(
+        &dir,
+        &[
+            "simulate",
+            "--pattern",
+            "spontaneous",
+            "--on-muscles",
+            "bad.toml",
+        ],
+    );
+    assert!(!bad.status.success());
+    let e = text(&bad.stderr);
+    assert!(e.contains("bad.toml") && e.contains("muscles.gm5"), "{e}");
+}

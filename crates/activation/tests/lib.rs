@@ -3,8 +3,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use activation::{
-    ActivationError, ActivationParams, Drive, DriveParams, SampledDrive, SpikeDrive, SpikeTrain,
-    spikes,
+    ActivationError, ActivationParams, ActivationPatch, Augmentation, Drive, DriveParams,
+    Facilitation, Modulation, SampledDrive, SpikeDrive, SpikeTrain, spikes,
 };
 use integrator::{Method, OutputGrid, Rk4, State};
 use proptest::prelude::*;
@@ -179,9 +179,8 @@ fn sampled_drive_interpolates_and_holds() {
 #[test]
 fn activation_parameters_are_validated() {
     let e = ActivationParams {
-        tau_a: 0.0,
-        tau_e: 0.1,
         facilitation: 2.0,
+        ..ActivationParams::seed(0.0, 0.1)
     }
     .build()
     .unwrap_err()
@@ -191,16 +190,10 @@ fn activation_parameters_are_validated() {
 
 /// Integrates eq. (4) under a drive and returns (min n^2, max n^2, min a, max a, min e, max e).
 fn run_activation(drive: &Drive, tau_a: f64, tau_e: f64, dt: f64) -> [f64; 6] {
-    let act = ActivationParams {
-        tau_a,
-        tau_e,
-        facilitation: 2.0,
-    }
-    .build()
-    .unwrap();
+    let act = ActivationParams::seed(tau_a, tau_e).build().unwrap();
     let sys = |t: f64, y: &State<2>| {
-        let (de, da) = act.derivative(y[0], y[1], drive.n(t));
-        State::<2>::new(de, da)
+        let d = act.derivative(&[y[0], y[1], 0.0, 0.0], drive.n(t));
+        State::<2>::new(d[0], d[1])
     };
     let n0 = drive.n(0.0);
     let y0 = State::<2>::new(n0 * n0, n0 * n0);
@@ -273,9 +266,8 @@ proptest! {
 fn the_facilitation_exponent_is_the_seeds_square_by_default_and_a_power_otherwise() {
     let build = |p: f64| {
         ActivationParams {
-            tau_a: 0.2,
-            tau_e: 0.05,
             facilitation: p,
+            ..ActivationParams::seed(0.2, 0.05)
         }
         .build()
         .unwrap()
@@ -286,19 +278,142 @@ fn the_facilitation_exponent_is_the_seeds_square_by_default_and_a_power_otherwis
     for n in [0.0, 0.3, 1.0, 1.7, 2.5] {
         // Bit for bit the seed's n^2.
         assert_eq!(
-            seed.derivative(0.1, 0.2, n),
-            ((n * n - 0.1) * (1.0 / 0.05), (0.1 - 0.2) * (1.0 / 0.2))
+            seed.derivative(&[0.1, 0.2, 0.0, 0.0], n),
+            [
+                (n * n - 0.1) * (1.0 / 0.05),
+                (0.1 - 0.2) * (1.0 / 0.2),
+                0.0,
+                0.0
+            ]
         );
         assert_eq!(linear.facilitated(n), n);
         assert!((cubic.facilitated(n) - n * n * n).abs() <= 1e-14 * (1.0 + n * n * n));
     }
     let e = ActivationParams {
-        tau_a: 0.2,
-        tau_e: 0.05,
         facilitation: 0.0,
+        ..ActivationParams::seed(0.2, 0.05)
     }
     .build()
     .unwrap_err()
     .to_string();
     assert!(e.contains("activation.facilitation"), "{e}");
+}
+
+/// A transform with every extension switched on.
+fn extended(p: f64, kf: f64, kx: f64) -> ActivationParams {
+    ActivationParams {
+        facilitation: p,
+        gain: 1.3,
+        facilitation_state: Some(Facilitation { gain: kf, tau: 0.4 }),
+        augmentation: Some(Augmentation {
+            gain: kx,
+            tau: 6.0,
+            half_drive: 0.05,
+        }),
+        ..ActivationParams::seed(0.2, 0.05)
+    }
+}
+
+#[test]
+fn the_seed_is_the_default_and_its_extra_states_stay_at_rest() {
+    let parsed: ActivationParams = toml::from_str("tau_a = 0.2\ntau_e = 0.05\n").unwrap();
+    assert_eq!(parsed, ActivationParams::seed(0.2, 0.05));
+    let seed = parsed.build().unwrap();
+    for n in [0.0, 0.4, 1.0, 2.5] {
+        let d = seed.derivative(&[0.3, 0.2, 0.7, 0.1], n);
+        // Bit for bit eq. (4), whatever f and x hold; f and x do not move.
+        assert_eq!(d[0], (n * n - 0.3) * (1.0 / 0.05));
+        assert_eq!(d[1], (0.3 - 0.2) * (1.0 / 0.2));
+        assert_eq!((d[2], d[3]), (0.0, 0.0));
+    }
+    assert_eq!(seed.memory(), 0.2);
+}
+
+#[test]
+fn patches_replace_and_modulations_scale() {
+    let base = ActivationParams::seed(0.2, 0.05);
+    let patch: ActivationPatch = toml::from_str(
+        "facilitation = 1.0\naugmentation = { gain = 2.0, tau = 5.0, half_drive = 0.1 }",
+    )
+    .unwrap();
+    let p = base.patched(&patch);
+    assert_eq!(p.facilitation, 1.0);
+    assert_eq!(p.tau_a, 0.2);
+    assert_eq!(p.augmentation.unwrap().tau, 5.0);
+    let m: Modulation = toml::from_str("gain = 1.5\ntau_a = 0.5").unwrap();
+    let q = p.modulated(&m);
+    assert_eq!(
+        (q.gain, q.tau_a, q.tau_e, q.facilitation),
+        (1.5, 0.1, 0.05, 1.0)
+    );
+    assert!(toml::from_str::<ActivationPatch>("tau = 1.0").is_err());
+    let bad = Modulation {
+        gain: 0.0,
+        ..Modulation::default()
+    };
+    let e = bad.validate("muscles.gm4").unwrap_err().to_string();
+    assert!(e.contains("muscles.gm4.gain"), "{e}");
+    let e = ActivationParams {
+        augmentation: Some(Augmentation {
+            gain: 1.0,
+            tau: -1.0,
+            half_drive: 0.1,
+        }),
+        ..base
+    }
+    .build()
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("activation.augmentation.tau"), "{e}");
+}
+
+proptest! {
+    #[test]
+    fn the_partials_match_finite_differences(
+        p in 0.5..3.0f64, kf in 0.0..3.0f64, kx in 0.0..6.0f64,
+        e in 0.0..3.0f64, a in 0.0..3.0f64, f in 0.0..2.0f64, x in 0.0..1.0f64,
+        n in 0.01..3.0f64,
+    ) {
+        let act = extended(p, kf, kx).build().unwrap();
+        let s = [e, a, f, x];
+        let j = act.partials(&s, n);
+        for col in 0..4 {
+            let h = 1e-6 * (1.0 + s[col].abs());
+            let (mut up, mut dn) = (s, s);
+            up[col] += h;
+            dn[col] -= h;
+            let (fu, fd) = (act.derivative(&up, n), act.derivative(&dn, n));
+            for row in 0..4 {
+                let fdiff = (fu[row] - fd[row]) / (2.0 * h);
+                prop_assert!((fdiff - j[row][col]).abs() <= 1e-6 * (1.0 + j[row][col].abs()),
+                    "d{}/d{}: {} vs {}", row, col, fdiff, j[row][col]);
+            }
+        }
+    }
+
+    #[test]
+    fn the_extended_states_stay_in_their_ranges(
+        samples in proptest::collection::vec(0.0..3.0f64, 2..20),
+        kf in 0.0..3.0f64, kx in 0.0..6.0f64,
+    ) {
+        let t: Vec<f64> = (0..samples.len()).map(|i| i as f64 * 5.0 / (samples.len() - 1) as f64).collect();
+        let (lo, hi) = samples.iter().fold((f64::INFINITY, 0.0f64), |(l, h), v| (l.min(*v), h.max(*v)));
+        let drive = Drive::Sampled(SampledDrive::new("p", t, samples).unwrap());
+        let act = extended(2.0, kf, kx).build().unwrap();
+        let sys = |t: f64, y: &State<4>| {
+            let d = act.derivative(&[y[0], y[1], y[2], y[3]], drive.n(t));
+            State::<4>::new(d[0], d[1], d[2], d[3])
+        };
+        let grid = OutputGrid::new(0.0, 5.0, 0.01).unwrap();
+        let mut ok = true;
+        Rk4::new(1e-3).unwrap().integrate(&sys, &grid, State::<4>::zeros(), |_, y| {
+            // f follows n (a low-pass), x its saturating image in [0, 1),
+            // e and a the non-negative drive.
+            ok &= y[2] >= -1e-12 && y[2] <= hi + 1e-12;
+            ok &= y[3] >= -1e-12 && y[3] < 1.0;
+            ok &= y[0] >= -1e-12 && y[1] >= -1e-12;
+            ControlFlow::Continue(())
+        }).unwrap();
+        prop_assert!(ok, "a state left its range (drive in [{}, {}])", lo, hi);
+    }
 }

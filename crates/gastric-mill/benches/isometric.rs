@@ -33,11 +33,11 @@ fn muscle_evaluate(b: divan::Bencher) {
         });
 }
 
-/// The full 3-state isometric right-hand side: drive n(t), eq. (4), muscle.
+/// The full isometric right-hand side: drive n(t), the transform (eq. 4), muscle.
 #[divan::bench]
 fn isometric_rhs(b: divan::Bencher) {
     let exp = experiment();
-    let y = State::<3>::new(0.9, 0.8, 9.8);
+    let y = State::<5>::new(0.9, 0.8, 0.0, 0.0, 9.8);
     b.bench(|| exp.rhs(divan::black_box(2.345), divan::black_box(&y)));
 }
 

@@ -1567,3 +1567,218 @@ pub fn class_shares(r: &crate::robustness::Robustness) -> String {
     out.push_str("</svg>\n");
     out
 }
+
+/// One panel of [`protocol_figure`]: series of (label, x, y), drawn as lines
+/// with dots.
+struct SeriesPanel {
+    title: String,
+    xlabel: &'static str,
+    ylabel: &'static str,
+    series: Vec<(String, Vec<f64>, Vec<f64>)>,
+}
+
+/// Panels of line-and-dot series stacked on one page.
+fn series_panels(title: &str, panels: &[SeriesPanel]) -> String {
+    let ph = 170.0;
+    let h = 50.0 + panels.len() as f64 * (ph + 70.0);
+    let mut out = String::new();
+    header(&mut out, h, title);
+    for (k, sp) in panels.iter().enumerate() {
+        let p = Panel {
+            x: LEFT,
+            y: 50.0 + k as f64 * (ph + 70.0),
+            w: W - LEFT - RIGHT,
+            h: ph,
+        };
+        let xa = Axis::of(sp.series.iter().flat_map(|s| s.1.iter().copied()));
+        let ya = Axis::of(
+            sp.series
+                .iter()
+                .flat_map(|s| s.2.iter().copied())
+                .chain([0.0]),
+        );
+        axes(&mut out, p, &xa, &ya, sp.ylabel, Some(sp.xlabel));
+        let _ = writeln!(
+            out,
+            r#"<text x="{}" y="{}" font-size="12">{}</text>"#,
+            p.x,
+            p.y - 6.0,
+            escape(&sp.title)
+        );
+        let frame = Frame {
+            p,
+            xa: &xa,
+            ya: &ya,
+        };
+        let mut items = Vec::new();
+        for (i, (label, xs, ys)) in sp.series.iter().enumerate().take(12) {
+            let color = COLORS[i % COLORS.len()];
+            let dash = i >= COLORS.len();
+            polyline(&mut out, &frame, xs, ys, color, dash);
+            if xs.len() <= 60 {
+                for (x, y) in xs.iter().zip(ys) {
+                    if x.is_finite() && y.is_finite() {
+                        let _ = writeln!(
+                            out,
+                            r#"<circle cx="{:.1}" cy="{:.1}" r="2.5" fill="{color}"/>"#,
+                            map(*x, &xa, p.x, p.x + p.w),
+                            map(*y, &ya, p.y + p.h, p.y)
+                        );
+                    }
+                }
+            }
+            items.push((label.clone(), color, dash));
+        }
+        legend(&mut out, p, &items);
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// One series per variant and distinct value of `key` (sorted), of the
+/// points `point(run)` of the runs that have both.
+fn curves_by(
+    runs: &[crate::protocol::ProtocolRun],
+    variants: &[&str],
+    key: impl Fn(&crate::protocol::ProtocolRun) -> f64,
+    label: impl Fn(&str, f64) -> String,
+    point: impl Fn(&crate::protocol::ProtocolRun) -> (f64, f64),
+) -> Vec<(String, Vec<f64>, Vec<f64>)> {
+    let mut keys: Vec<f64> = runs.iter().map(&key).collect();
+    keys.sort_by(f64::total_cmp);
+    keys.dedup();
+    let mut out = Vec::new();
+    for v in variants {
+        for &k in &keys {
+            let (xs, ys) = runs
+                .iter()
+                .filter(|r| r.variant == *v && key(r) == k)
+                .map(&point)
+                .unzip();
+            out.push((label(v, k), xs, ys));
+        }
+    }
+    out
+}
+
+/// The figure of a neuromuscular-transform protocol (`cargo xtask
+/// isometric` with a `[protocol]`): force traces, peak force per train, and
+/// the protocol's summary curve (repeated trains: last over first train
+/// against interval; burst grid: peak against spike number).
+pub fn protocol_figure(
+    name: &str,
+    protocol: &crate::protocol::Protocol,
+    runs: &[crate::protocol::ProtocolRun],
+) -> String {
+    use crate::protocol::Protocol;
+    let trace = |r: &crate::protocol::ProtocolRun| {
+        (
+            format!("{}: {}", r.variant, r.label),
+            r.samples.iter().map(|s| s.t).collect::<Vec<f64>>(),
+            r.samples.iter().map(|s| s.tension).collect::<Vec<f64>>(),
+        )
+    };
+    let variants: Vec<&str> = {
+        let mut v: Vec<&str> = runs.iter().map(|r| r.variant.as_str()).collect();
+        v.dedup();
+        v
+    };
+    let mut panels = Vec::new();
+    match protocol {
+        Protocol::RepeatedTrains { intervals, .. } => {
+            // Traces at the shortest interval and the first frequency, each variant.
+            let shortest = intervals.iter().copied().fold(f64::INFINITY, f64::min);
+            let f0 = runs.first().map_or(f64::NAN, |r| r.frequency_hz);
+            panels.push(SeriesPanel {
+                title: format!("force at {f0} Hz, trains {shortest} s apart"),
+                xlabel: "time (s)",
+                ylabel: "tension (mN)",
+                series: runs
+                    .iter()
+                    .filter(|r| r.interval == shortest && r.frequency_hz == f0)
+                    .map(trace)
+                    .collect(),
+            });
+            for v in &variants {
+                panels.push(SeriesPanel {
+                    title: format!("{v}: active peak of each train / the first's, at {f0} Hz"),
+                    xlabel: "train",
+                    ylabel: "peak / first peak",
+                    series: runs
+                        .iter()
+                        .filter(|r| r.variant == *v && r.frequency_hz == f0)
+                        .map(|r| {
+                            let a = r.active_peaks();
+                            let first = a.first().copied().unwrap_or(f64::NAN);
+                            (
+                                format!("{} s", r.interval),
+                                (1..=a.len()).map(|k| k as f64).collect(),
+                                a.iter().map(|p| p / first).collect(),
+                            )
+                        })
+                        .collect(),
+                });
+            }
+            let curves = curves_by(
+                runs,
+                &variants,
+                |r| r.frequency_hz,
+                |v, f| format!("{v}, {f} Hz"),
+                |r| (r.interval, r.last_over_first()),
+            );
+            panels.push(SeriesPanel {
+                title: "augmentation: last train's active peak / the first's".into(),
+                xlabel: "inter-train interval (s)",
+                ylabel: "last / first",
+                series: curves,
+            });
+        }
+        Protocol::BurstGrid { .. } => {
+            let first = |r: &crate::protocol::ProtocolRun| r.active_peaks()[0];
+            let curves = curves_by(
+                runs,
+                &variants,
+                |r| r.frequency_hz,
+                |v, f| format!("{v}, {f} Hz"),
+                |r| (r.spikes as f64, first(r)),
+            );
+            let by_f = curves_by(
+                runs,
+                &variants,
+                |r| r.spikes as f64,
+                |v, k| format!("{v}, {k} spikes"),
+                |r| (r.frequency_hz, first(r)),
+            );
+            panels.push(SeriesPanel {
+                title: "active peak force against spike number, one line per frequency".into(),
+                xlabel: "spikes in the burst",
+                ylabel: "active peak (mN)",
+                series: curves,
+            });
+            panels.push(SeriesPanel {
+                title: "active peak force against frequency, one line per spike number".into(),
+                xlabel: "frequency (Hz)",
+                ylabel: "active peak (mN)",
+                series: by_f,
+            });
+        }
+        Protocol::Replay { .. } => {
+            panels.push(SeriesPanel {
+                title: "force under the replayed spike train".into(),
+                xlabel: "time (s)",
+                ylabel: "tension (mN)",
+                series: runs.iter().map(trace).collect(),
+            });
+            panels.push(SeriesPanel {
+                title: "peak tension of each burst".into(),
+                xlabel: "burst onset (s)",
+                ylabel: "peak (mN)",
+                series: runs
+                    .iter()
+                    .map(|r| (r.variant.clone(), r.onsets.clone(), r.peaks.clone()))
+                    .collect(),
+            });
+        }
+    }
+    series_panels(&format!("{name}: isometric protocol"), &panels)
+}

@@ -47,6 +47,15 @@ pub struct TraceEntry {
     pub train_start: f64,
     /// Train end, in `units.time`.
     pub train_stop: f64,
+    /// Number of trains (default 1): repeated every `train_period`.
+    #[serde(
+        default = "crate::isometric::one_train",
+        skip_serializing_if = "crate::isometric::is_one_train"
+    )]
+    pub trains: usize,
+    /// Onset-to-onset interval of repeated trains, in `units.time`.
+    #[serde(default, skip_serializing_if = "crate::isometric::is_zero")]
+    pub train_period: f64,
 }
 
 /// The manifest of a data set (`manifest.toml`).
@@ -289,9 +298,9 @@ pub fn load_data(
             file: name,
             muscle_length: e.muscle_length * ls,
             stimulus: Stimulus {
-                frequency_hz: e.frequency_hz,
-                start: e.train_start * ts,
-                stop: e.train_stop * ts,
+                trains: e.trains,
+                period: e.train_period * ts,
+                ..Stimulus::single(e.frequency_hz, e.train_start * ts, e.train_stop * ts)
             },
             step,
             tension,
@@ -337,6 +346,21 @@ pub enum Param {
     /// enters); kept in the identifiability analysis to show it.
     #[serde(rename = "drive.f_ref_hz")]
     FRef,
+    /// The exponent `p` of the drive `n^p`.
+    #[serde(rename = "activation.facilitation")]
+    Exponent,
+    /// `k_f`: gain of the facilitation state.
+    #[serde(rename = "activation.facilitation_state.gain")]
+    FacGain,
+    /// `tau_f`, s.
+    #[serde(rename = "activation.facilitation_state.tau")]
+    FacTau,
+    /// `k_x`: gain of the augmentation state.
+    #[serde(rename = "activation.augmentation.gain")]
+    AugGain,
+    /// `tau_x`, s.
+    #[serde(rename = "activation.augmentation.tau")]
+    AugTau,
 }
 
 impl Param {
@@ -355,6 +379,16 @@ impl Param {
         Param::FRef,
     ];
 
+    /// The parameters of the transform beyond eq. (4): fitted when listed
+    /// in `free` (the start must have their table), else left as they are.
+    pub const TRANSFORM: [Param; 5] = [
+        Param::Exponent,
+        Param::FacGain,
+        Param::FacTau,
+        Param::AugGain,
+        Param::AugTau,
+    ];
+
     /// Name as in the parameter files.
     pub fn name(self) -> &'static str {
         match self {
@@ -369,6 +403,11 @@ impl Param {
             Param::TauA => "activation.tau_a",
             Param::TauE => "activation.tau_e",
             Param::FRef => "drive.f_ref_hz",
+            Param::Exponent => "activation.facilitation",
+            Param::FacGain => "activation.facilitation_state.gain",
+            Param::FacTau => "activation.facilitation_state.tau",
+            Param::AugGain => "activation.augmentation.gain",
+            Param::AugTau => "activation.augmentation.tau",
         }
     }
 
@@ -386,6 +425,12 @@ impl Param {
             Param::TauA => s.activation.tau_a,
             Param::TauE => s.activation.tau_e,
             Param::FRef => s.drive.f_ref_hz,
+            Param::Exponent => s.activation.facilitation,
+            // NaN when the set has no such state: not a number one can fit.
+            Param::FacGain => s.activation.facilitation_state.map_or(f64::NAN, |f| f.gain),
+            Param::FacTau => s.activation.facilitation_state.map_or(f64::NAN, |f| f.tau),
+            Param::AugGain => s.activation.augmentation.map_or(f64::NAN, |a| a.gain),
+            Param::AugTau => s.activation.augmentation.map_or(f64::NAN, |a| a.tau),
         }
     }
 
@@ -402,6 +447,9 @@ impl Param {
             Param::TauA => (0.01, 10.0),
             Param::TauE => (0.005, 10.0),
             Param::FRef => (0.1, 1000.0),
+            Param::Exponent => (0.2, 5.0),
+            Param::FacGain | Param::AugGain => (1e-4, 100.0),
+            Param::FacTau | Param::AugTau => (0.01, 100.0),
         }
     }
 
@@ -422,6 +470,27 @@ impl Param {
             Param::TauA => s.activation.tau_a = v,
             Param::TauE => s.activation.tau_e = v,
             Param::FRef => s.drive.f_ref_hz = v,
+            Param::Exponent => s.activation.facilitation = v,
+            Param::FacGain => {
+                if let Some(f) = s.activation.facilitation_state.as_mut() {
+                    f.gain = v;
+                }
+            }
+            Param::FacTau => {
+                if let Some(f) = s.activation.facilitation_state.as_mut() {
+                    f.tau = v;
+                }
+            }
+            Param::AugGain => {
+                if let Some(a) = s.activation.augmentation.as_mut() {
+                    a.gain = v;
+                }
+            }
+            Param::AugTau => {
+                if let Some(a) = s.activation.augmentation.as_mut() {
+                    a.tau = v;
+                }
+            }
         }
     }
 }
@@ -622,11 +691,7 @@ pub fn make_fixtures(
             let tr = Trace {
                 file: format!("L{l}_F{f}.csv"),
                 muscle_length: l,
-                stimulus: Stimulus {
-                    frequency_hz: f,
-                    start: spec.train[0],
-                    stop: spec.train[1],
-                },
+                stimulus: Stimulus::single(f, spec.train[0], spec.train[1]),
                 step: spec.step,
                 tension: vec![0.0; n],
             };
@@ -650,6 +715,8 @@ pub fn make_fixtures(
                     frequency_hz: f,
                     train_start: spec.train[0],
                     train_stop: spec.train[1],
+                    trains: 1,
+                    train_period: 0.0,
                 },
                 csv,
             ));
@@ -768,6 +835,17 @@ impl FitConfig {
         if self.max_iterations == 0 {
             return Err(invalid(file, "max_iterations", 0, "must be at least 1"));
         }
+        for p in &self.free {
+            if !p.get(&self.start).is_finite() {
+                let table = p.name().rsplit_once('.').map_or("", |(t, _)| t);
+                return Err(invalid(
+                    file,
+                    &format!("free ({})", p.name()),
+                    p.name(),
+                    &format!("is fitted, so [start.{table}] must give it a starting value"),
+                ));
+            }
+        }
         self.start
             .muscle
             .build()
@@ -836,6 +914,43 @@ pub struct FitReport {
     pub converged: bool,
     /// Where the fixed parameters' values came from.
     pub fixed_from: FixedFrom,
+    /// Model comparison at the fit (Gaussian errors of unknown variance).
+    pub information: Information,
+}
+
+/// Information criteria of a least-squares fit with `n` residuals and `k`
+/// fitted numbers (the free parameters and two baseline numbers per trace):
+/// `AIC = n ln(RSS/n) + 2k`, `BIC = n ln(RSS/n) + k ln n` (Akaike 1974,
+/// Schwarz 1978; up to a constant shared by every model of the same data).
+/// The smaller wins; a difference over about 10 is decisive (Burnham &
+/// Anderson 2002; Kass & Raftery 1995).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Information {
+    /// Residuals.
+    pub n: usize,
+    /// Fitted numbers.
+    pub k: usize,
+    /// Residual sum of squares, mN^2.
+    pub rss: f64,
+    /// Akaike's information criterion.
+    pub aic: f64,
+    /// The Bayesian (Schwarz) information criterion.
+    pub bic: f64,
+}
+
+impl Information {
+    /// The criteria of `rss` over `n` residuals with `k` fitted numbers.
+    pub fn new(n: usize, k: usize, rss: f64) -> Self {
+        let nf = n as f64;
+        let fit = nf * (rss / nf).ln();
+        Self {
+            n,
+            k,
+            rss,
+            aic: fit + 2.0 * k as f64,
+            bic: fit + k as f64 * nf.ln(),
+        }
+    }
 }
 
 impl FitReport {
@@ -974,8 +1089,16 @@ pub fn fit(
         .map(|&p| (p, p.get(&params)))
         .collect();
     let rms = problem.rms_per_trace(&best.params)?;
-    // Identifiability of all eleven parameters at the fitted point.
-    let all = Gm1Fit::new(traces, params, Param::ALL.to_vec(), cfg.dt);
+    let information = Information::new(
+        best.residuals.len(),
+        cfg.free.len() + extra,
+        2.0 * best.cost,
+    );
+    // Identifiability of all eleven parameters (and any free transform
+    // parameter) at the fitted point.
+    let mut listed = Param::ALL.to_vec();
+    listed.extend(cfg.free.iter().filter(|p| !Param::ALL.contains(p)));
+    let all = Gm1Fit::new(traces, params, listed.clone(), cfg.dt);
     let pa = all.log_params(&params);
     let mut r = vec![0.0; lsq::Problem::n_residuals(&all)];
     lsq::Problem::residuals(&all, &pa, &mut r)
@@ -994,7 +1117,7 @@ pub fn fit(
         stop: lsq::Stop::Gradient,
     };
     let fd = lsq::diagnose(&full, extra);
-    let names: Vec<&'static str> = Param::ALL.iter().map(|p| p.name()).collect();
+    let names: Vec<&'static str> = listed.iter().map(|p| p.name()).collect();
     let dominant = (0..fd.singular_values.len())
         .map(|k| {
             let col = fd.directions.column(k);
@@ -1027,6 +1150,7 @@ pub fn fit(
         iterations: best.iterations,
         converged: best.stop != lsq::Stop::MaxIterations,
         fixed_from: cfg.fixed_from,
+        information,
         evaluations,
         identifiability: Identifiability {
             params: names,

@@ -3,7 +3,8 @@
 //! the tension time course is recorded. It is the forward model of the gm1
 //! experiments to which the muscle parameters are fitted.
 //!
-//! State `y = (e, a, l_c)`: eq. (4) and the CE length of section 3.1.
+//! State `y = (e, a, f, x, l_c)`: the neuromuscular transform (eq. 4 and
+//! its extensions, `activation` crate) and the CE length of section 3.1.
 
 use crate::{ModelError, config::invalid};
 use activation::{Activation, ActivationParams, DriveParams, SpikeDrive, SpikeTrain};
@@ -12,7 +13,13 @@ use muscle_hill::{HillMuscle, HillParams};
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
 
-/// The stimulus: a regular pulse train on the motor nerve.
+/// Dimension of the isometric state: the transform's states, then `l_c`.
+pub const N_ISO: usize = activation::N_ACT + 1;
+/// Index of the CE length.
+const LC: usize = activation::N_ACT;
+
+/// The stimulus: a regular pulse train on the motor nerve, repeated
+/// `trains` times every `period` seconds (onset to onset).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Stimulus {
@@ -22,6 +29,80 @@ pub struct Stimulus {
     pub start: f64,
     /// Train end (exclusive), s.
     pub stop: f64,
+    /// Number of trains (default 1).
+    #[serde(default = "one_train", skip_serializing_if = "is_one_train")]
+    pub trains: usize,
+    /// Onset-to-onset interval of the trains, s (needed when `trains > 1`).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub period: f64,
+}
+
+/// Serde default: one train.
+pub(crate) fn one_train() -> usize {
+    1
+}
+
+/// Serde: skip a train count of one.
+pub(crate) fn is_one_train(n: &usize) -> bool {
+    *n == 1
+}
+
+/// Serde: skip a zero.
+pub(crate) fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+impl Stimulus {
+    /// One train from `start` to `stop` at `frequency_hz`.
+    pub fn single(frequency_hz: f64, start: f64, stop: f64) -> Self {
+        Self {
+            frequency_hz,
+            start,
+            stop,
+            trains: 1,
+            period: 0.0,
+        }
+    }
+
+    /// The onset of each train, s.
+    pub fn onsets(&self) -> Vec<f64> {
+        (0..self.trains)
+            .map(|k| self.start + k as f64 * self.period)
+            .collect()
+    }
+
+    /// The pulses; errors name `file` and `key` (the stimulus table).
+    pub fn train(&self, file: &str, key: &str) -> Result<SpikeTrain, ModelError> {
+        if self.trains == 0 || self.trains > 10_000 {
+            return Err(invalid(
+                file,
+                &format!("{key}.trains"),
+                self.trains,
+                "must lie in 1 ..= 10000",
+            ));
+        }
+        if self.trains > 1 && !(self.period.is_finite() && self.period > self.stop - self.start) {
+            return Err(invalid(
+                file,
+                &format!("{key}.period"),
+                self.period,
+                "must be longer than one train (stop - start) when trains > 1",
+            ));
+        }
+        let mut times = Vec::new();
+        for on in self.onsets() {
+            let t = SpikeTrain::regular(on, on + self.stop - self.start, self.frequency_hz)
+                .map_err(|source| ModelError::Activation {
+                    file: format!("{file} [{key}]"),
+                    source,
+                })?;
+            times.extend_from_slice(t.times());
+        }
+        SpikeTrain::new(file, times).map_err(|source| ModelError::Activation {
+            file: format!("{file} [{key}]"),
+            source,
+        })
+    }
 }
 
 /// An isometric experiment as read from TOML (units mm, mN, s).
@@ -92,6 +173,26 @@ pub struct Isometric {
 impl Isometric {
     /// Validates a config read from `file` (named in errors).
     pub fn new(file: &str, cfg: &IsometricConfig) -> Result<Self, ModelError> {
+        let act_err = |source| ModelError::Activation {
+            file: file.to_owned(),
+            source,
+        };
+        let train = if cfg.stimulus.trains == 1 {
+            let s = &cfg.stimulus;
+            SpikeTrain::regular(s.start, s.stop, s.frequency_hz).map_err(act_err)?
+        } else {
+            cfg.stimulus.train(file, "stimulus")?
+        };
+        Self::with_train(file, cfg, &train)
+    }
+
+    /// The experiment of `cfg` driven by `train` instead of its stimulus (a
+    /// protocol's trains, a recorded spike train).
+    pub fn with_train(
+        file: &str,
+        cfg: &IsometricConfig,
+        train: &SpikeTrain,
+    ) -> Result<Self, ModelError> {
         let muscle = cfg.muscle.build().map_err(|source| ModelError::Muscle {
             file: file.to_owned(),
             source,
@@ -101,9 +202,7 @@ impl Isometric {
             source,
         };
         let activation = cfg.activation.build().map_err(act_err)?;
-        let s = &cfg.stimulus;
-        let train = SpikeTrain::regular(s.start, s.stop, s.frequency_hz).map_err(act_err)?;
-        let drive = SpikeDrive::new(&[&train], &cfg.drive).map_err(act_err)?;
+        let drive = SpikeDrive::new(&[train], &cfg.drive).map_err(act_err)?;
         if !(cfg.muscle_length.is_finite() && cfg.muscle_length > muscle.series().rest_length()) {
             return Err(invalid(
                 file,
@@ -136,7 +235,7 @@ impl Isometric {
     /// The initial state: no drive (`e = a = 0`) and the passive equilibrium
     /// CE length (bisection, then Newton; see
     /// [`HillMuscle::equilibrium_ce_length`]).
-    pub fn initial_state(&self) -> Result<State<3>, ModelError> {
+    pub fn initial_state(&self) -> Result<State<N_ISO>, ModelError> {
         let l_c = self
             .muscle
             .equilibrium_ce_length(self.l_m, 0.0)
@@ -144,18 +243,20 @@ impl Isometric {
                 file: "isometric experiment".into(),
                 source,
             })?;
-        Ok(State::<3>::new(0.0, 0.0, l_c))
+        let mut y = State::<N_ISO>::zeros();
+        y[LC] = l_c;
+        Ok(y)
     }
 
     /// The output row at state `y`.
-    pub fn sample(&self, t: f64, y: &State<3>) -> IsometricSample {
+    pub fn sample(&self, t: f64, y: &State<N_ISO>) -> IsometricSample {
         IsometricSample {
             t,
             n: self.drive.n(t),
-            e: y[0],
-            a: y[1],
-            l_c: y[2],
-            tension: self.muscle.tension(self.l_m, y[2]),
+            e: y[activation::E],
+            a: y[activation::A],
+            l_c: y[LC],
+            tension: self.muscle.tension(self.l_m, y[LC]),
         }
     }
 
@@ -174,11 +275,15 @@ impl Isometric {
     }
 }
 
-impl OdeSystem<3> for Isometric {
+impl OdeSystem<N_ISO> for Isometric {
     #[inline]
-    fn rhs(&self, t: f64, y: &State<3>) -> State<3> {
+    fn rhs(&self, t: f64, y: &State<N_ISO>) -> State<N_ISO> {
         let n = self.drive.n(t);
-        let (de, da) = self.activation.derivative(y[0], y[1], n);
-        State::<3>::new(de, da, self.muscle.ce_length_rate(self.l_m, y[2], y[1]))
+        let s = [y[0], y[1], y[2], y[3]];
+        let d = self.activation.derivative(&s, n);
+        let rate = self
+            .muscle
+            .ce_length_rate(self.l_m, y[LC], y[activation::A]);
+        State::<N_ISO>::new(d[0], d[1], d[2], d[3], rate)
     }
 }

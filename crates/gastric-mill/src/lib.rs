@@ -9,7 +9,9 @@
 //! * [`chewing`]: per-cycle chewing metrics and the cycle classifier.
 //! * [`quasistatic`]: the direct equilibrium solve that measures the flow's lag.
 //! * [`figures`]: SVG figures (the seed's Figure 5 and more).
-//! * [`isometric`]: the single-muscle isometric experiment of section 2.
+//! * [`isometric`]: the single-muscle isometric experiment of section 2, and
+//!   protocols of repeated trains and burst grids.
+//! * [`modulator`]: neuromodulators acting on the muscles.
 //! * [`limits`]: the work a command may start, checked before it starts.
 //! * [`scaling`]: gm1's parameters applied to the other muscles.
 //! * [`config`], [`geometry`]: reading TOML with errors that name the file,
@@ -27,8 +29,10 @@ pub mod geometry;
 pub mod isometric;
 pub mod limits;
 pub mod model;
+pub mod modulator;
 pub mod overrides;
 pub mod pattern;
+pub mod protocol;
 pub mod quasistatic;
 pub mod robustness;
 pub mod runs;

@@ -5,7 +5,7 @@
 //! and a command-line flag to raise it.
 
 use crate::ModelError;
-use crate::model::{IntegratorKind, MillModel, Observation};
+use crate::model::{IntegratorKind, MillModel, MillState, Observation};
 
 /// The limits in force. Defaults: [`Limits::default`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -230,7 +230,7 @@ impl Limits {
 /// The width of a trajectory row at rest, plus a margin for longer numbers.
 fn row_bytes(model: &MillModel) -> usize {
     let mut row = String::new();
-    let y = model.rest_state().unwrap_or_default();
+    let y = model.rest_state().unwrap_or_else(|_| MillState::zeros());
     model
         .observe(0.123_456_789, &y, &[0.5; 7])
         .write_row(&mut row);

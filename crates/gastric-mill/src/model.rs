@@ -1,8 +1,10 @@
 //! The gastric mill model: the seed's 17th-order system (Theta and seven CE
 //! lengths) plus the activation states, as one ODE system.
 //!
-//! State layout (31 components): `Theta` (10, eq. 5) | CE lengths `l_c` of the
-//! seven muscles (7) | activations `a` (7) | electrical activities `e` (7).
+//! State layout (45 components): `Theta` (10, eq. 5) | CE lengths `l_c` of the
+//! seven muscles (7) | activations `a` (7) | electrical activities `e` (7) |
+//! facilitation states `f` (7) | augmentation states `x` (7) (the last two
+//! stay 0 in the seed's eq. 4; see the `activation` crate).
 //! The activation states are integrated in the same system: they do not
 //! depend on the mechanics, but one system keeps a single time grid, a single
 //! error control and exact, simultaneous output. The order puts the
@@ -12,7 +14,7 @@
 use crate::ModelError;
 use crate::config::{invalid, parse_toml};
 use crate::scaling;
-use activation::{Activation, ActivationParams, Drive, DriveParams};
+use activation::{Activation, ActivationParams, ActivationPatch, Drive, DriveParams, Modulation};
 use integrator::{
     AnyMethod, DormandPrince54, Linearization, OdeSystem, Rk4, Rosenbrock, RosenbrockScheme, State,
     Structure,
@@ -33,13 +35,17 @@ pub const N_MUSCLES: usize = 7;
 /// Number of connective tissues.
 pub const N_TISSUES: usize = 3;
 /// Dimension of the state.
-pub const N_STATE: usize = 31;
+pub const N_STATE: usize = 45;
 /// Offsets of the blocks of the state.
 pub const LC: usize = 10;
 /// Offset of the activations.
 pub const A: usize = 17;
 /// Offset of the electrical activities.
 pub const E: usize = 24;
+/// Offset of the facilitation states.
+pub const F: usize = 31;
+/// Offset of the augmentation states.
+pub const X: usize = 38;
 /// Muscle names, in state order.
 pub const MUSCLES: [&str; N_MUSCLES] = [P[0], P[1], P[2], P[3], P[4], P[5], P[6]];
 /// Tissue names.
@@ -138,8 +144,11 @@ pub struct ModelConfig {
     pub muscles: String,
     /// Spike trains to drive.
     pub drive: DriveParams,
-    /// Eq. (4), the same for every muscle.
+    /// Eq. (4): the common parameters of every muscle.
     pub activation: ActivationParams,
+    /// Per-muscle changes of `activation` (default none: the seed's one set).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub muscle_activation: BTreeMap<String, ActivationPatch>,
     /// The connective tissues.
     pub tissues: BTreeMap<String, TissueConfig>,
     /// Neuron type -> the muscles it drives.
@@ -172,7 +181,8 @@ pub struct MillModel {
     muscles: [HillMuscle; N_MUSCLES],
     muscle_params: [HillParams; N_MUSCLES],
     tissues: [ConnectiveTissue; N_TISSUES],
-    activation: Activation,
+    activation: [Activation; N_MUSCLES],
+    activation_params: [ActivationParams; N_MUSCLES],
     drive: DriveParams,
     /// Index into [`NEURONS`] of each muscle's motor neuron, if any.
     innervation: [Option<usize>; N_MUSCLES],
@@ -343,7 +353,32 @@ impl MillModel {
             file: file.to_owned(),
             source,
         };
-        let activation = cfg.activation.build().map_err(act_err)?;
+        if let Some(unknown) = cfg
+            .muscle_activation
+            .keys()
+            .find(|k| !MUSCLES.contains(&k.as_str()))
+        {
+            return Err(invalid(
+                file,
+                &format!("muscle_activation.{unknown}"),
+                "(table)",
+                &format!("unknown muscle (expected {})", MUSCLES.join(", ")),
+            ));
+        }
+        let activation_params: [ActivationParams; N_MUSCLES] = std::array::from_fn(|i| {
+            cfg.muscle_activation
+                .get(MUSCLES[i])
+                .map_or(cfg.activation, |p| cfg.activation.patched(p))
+        });
+        let activation =
+            build_activations(&activation_params, |i, source| ModelError::Activation {
+                file: if cfg.muscle_activation.contains_key(MUSCLES[i]) {
+                    format!("{file} [muscle_activation.{}]", MUSCLES[i])
+                } else {
+                    file.to_owned()
+                },
+                source,
+            })?;
         cfg.drive.validate().map_err(act_err)?;
         let load = ExternalLoad::new(cfg.load).map_err(|source| ModelError::Geometry {
             file: file.to_owned(),
@@ -382,6 +417,7 @@ impl MillModel {
             muscle_params,
             tissues,
             activation,
+            activation_params,
             drive: cfg.drive,
             innervation,
             load,
@@ -406,6 +442,38 @@ impl MillModel {
     /// The muscle parameter sets, in [`MUSCLES`] order.
     pub fn muscle_params(&self) -> &[HillParams; N_MUSCLES] {
         &self.muscle_params
+    }
+
+    /// The neuromuscular transform of each muscle, in [`MUSCLES`] order.
+    pub fn activations(&self) -> &[Activation; N_MUSCLES] {
+        &self.activation
+    }
+
+    /// The parameters of each muscle's transform, in [`MUSCLES`] order.
+    pub fn activation_params(&self) -> &[ActivationParams; N_MUSCLES] {
+        &self.activation_params
+    }
+
+    /// This model with a modulator acting on its muscles: `action[i]` scales
+    /// muscle `i`'s transform ([`Modulation`]). The hash changes with it.
+    pub fn modulated(
+        &self,
+        name: &str,
+        action: &[Modulation; N_MUSCLES],
+    ) -> Result<Self, ModelError> {
+        let params: [ActivationParams; N_MUSCLES] =
+            std::array::from_fn(|i| self.activation_params[i].modulated(&action[i]));
+        let activation = build_activations(&params, |i, source| ModelError::Activation {
+            file: format!("{name} [muscles.{}]", MUSCLES[i]),
+            source,
+        })?;
+        let text = format!("{action:?}");
+        Ok(Self {
+            activation,
+            activation_params: params,
+            hash: fnv1a(&[&self.hash.to_string(), name, &text]),
+            ..self.clone()
+        })
     }
 
     /// Spike-to-drive settings.
@@ -790,9 +858,12 @@ impl MillModel {
             f[i] = st.tension;
             dy[LC + i] = -st.shortening_speed;
             let drive = self.innervation[i].map_or(0.0, |k| n[k]);
-            let (de, da) = self.activation.derivative(y[E + i], y[A + i], drive);
-            dy[E + i] = de;
-            dy[A + i] = da;
+            let s = [y[E + i], y[A + i], y[F + i], y[X + i]];
+            let d = self.activation[i].derivative(&s, drive);
+            dy[E + i] = d[activation::E];
+            dy[A + i] = d[activation::A];
+            dy[F + i] = d[activation::F];
+            dy[X + i] = d[activation::X];
         }
         for j in 0..N_TISSUES {
             f[N_MUSCLES + j] = self.tissues[j].tension(l[N_MUSCLES + j]);
@@ -864,7 +935,6 @@ impl MillModel {
         let mut k = Lengths::zeros();
         let paths = self.skeleton.paths();
         let mobility = self.skeleton.flow(&Config::repeat(1.0));
-        let inv_tau_a = 1.0 / self.activation.tau_a();
         for (i, d) in partials.iter().enumerate() {
             k[i] = paths[i].multiplicity * d.tension_dl;
             for c in 0..DOF {
@@ -874,7 +944,7 @@ impl MillModel {
             }
             w[LC + i + N * (LC + i)] = -d.speed_dlc;
             w[LC + i + N * (A + i)] = -d.speed_da;
-            w[A + i + N * (A + i)] = -inv_tau_a;
+            w[A + i + N * (A + i)] = -(1.0 / self.activation[i].tau_a());
         }
         for t in 0..N_TISSUES {
             let i = N_MUSCLES + t;
@@ -893,6 +963,18 @@ impl MillModel {
             }
         }
     }
+}
+
+/// Builds every muscle's transform; `err(i, e)` names the failing one.
+fn build_activations(
+    params: &[ActivationParams; N_MUSCLES],
+    err: impl Fn(usize, activation::ActivationError) -> ModelError,
+) -> Result<[Activation; N_MUSCLES], ModelError> {
+    let mut out = [params[0].build().map_err(|e| err(0, e))?; N_MUSCLES];
+    for (i, p) in params.iter().enumerate().skip(1) {
+        out[i] = p.build().map_err(|e| err(i, e))?;
+    }
+    Ok(out)
 }
 
 /// FNV-1a over several texts (a content hash for run records; not cryptographic).

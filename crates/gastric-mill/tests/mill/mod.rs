@@ -671,3 +671,78 @@ fn the_closed_share_of_an_interval_follows_the_crossing() {
     assert!((closed_share(3.0, 5.0, 4.5) - 0.75).abs() < 1e-15);
     assert_eq!(closed_share(4.0, 4.0, 4.0), 1.0);
 }
+
+#[test]
+fn per_muscle_activation_changes_only_its_muscle_and_unknown_muscles_are_named() {
+    let shipped = shipped_model().unwrap();
+    let m = edited_model("default.toml", |t| {
+        format!("{t}\n[muscle_activation.gm4]\nfacilitation = 1.0\naugmentation = {{ gain = 2.0, tau = 6.0, half_drive = 0.05 }}\n")
+    })
+    .unwrap();
+    let gm4 = gastric_mill::model::MUSCLES
+        .iter()
+        .position(|n| *n == "gm4")
+        .unwrap();
+    for (i, (a, b)) in shipped
+        .activation_params()
+        .iter()
+        .zip(m.activation_params())
+        .enumerate()
+    {
+        assert_eq!(a == b, i != gm4, "muscle {i}");
+    }
+    assert_eq!(m.activation_params()[gm4].facilitation, 1.0);
+    // The augmentation state of gm4 moves under drive, the others' stay at 0.
+    let y = m.rest_state().unwrap();
+    let (dy, _) = m.derivative(&y, &[1.0; 7]);
+    for i in 0..7 {
+        let dx = dy[gastric_mill::model::X + i];
+        assert_eq!(dx != 0.0, i == gm4, "muscle {i}: dx/dt = {dx}");
+    }
+    let e = edited_model("default.toml", |t| {
+        format!("{t}\n[muscle_activation.gm5]\ngain = 2.0\n")
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("muscle_activation.gm5") && e.contains("unknown muscle"),
+        "{e}"
+    );
+    let e = edited_model("default.toml", |t| {
+        format!("{t}\n[muscle_activation.gm4]\ntau_a = -1.0\n")
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("[muscle_activation.gm4]") && e.contains("tau_a"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_modulator_scales_the_transform_of_the_muscles_it_names() {
+    use gastric_mill::modulator::Modulator;
+    let shipped = shipped_model().unwrap();
+    let m = Modulator::resolve("proctolin", |_| unreachable!()).unwrap();
+    assert_eq!(m.config.pattern.as_deref(), Some("proctolin"));
+    let modulated = m.apply(&shipped).unwrap();
+    assert_ne!(modulated.hash(), shipped.hash());
+    for (a, b) in shipped
+        .activation_params()
+        .iter()
+        .zip(modulated.activation_params())
+    {
+        assert_eq!(b.gain, 1.5 * a.gain);
+        assert_eq!(b.facilitation, 0.85 * a.facilitation);
+        assert_eq!(b.tau_a, a.tau_a);
+    }
+    let bad = gastric_mill::model::Source {
+        name: "bad.toml".into(),
+        text: "name = \"x\"\nnote = \"n\"\n[muscles.all]\ntau_a = 0.0\n".into(),
+    };
+    let e = Modulator::load(&bad).unwrap_err().to_string();
+    assert!(
+        e.contains("bad.toml") && e.contains("muscles.all.tau_a"),
+        "{e}"
+    );
+}
