@@ -658,6 +658,11 @@ fn a_modulator_on_the_muscles_changes_the_run_and_names_its_folder() {
     let plain = json(&dir.join("out/spontaneous/run.json"));
     let moved = json(&dir.join("out/spontaneous+proctolin-on-muscles/run.json"));
     assert_ne!(plain["model_hash"], moved["model_hash"]);
+    assert!(plain.get("muscle_modulators").is_none());
+    assert_eq!(
+        moved["muscle_modulators"][0],
+        "configs/modulators/proctolin.toml (shipped)"
+    );
     let peak = |d: &str| {
         let csv = std::fs::read_to_string(dir.join(format!("out/{d}/trajectory.csv"))).unwrap();
         let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();

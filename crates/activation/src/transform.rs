@@ -316,24 +316,6 @@ impl Activation {
     pub fn tau_e(&self) -> f64 {
         1.0 / self.inv_tau_e
     }
-
-    /// The longest time constant of the transform, s: how long it remembers.
-    pub fn memory(&self) -> f64 {
-        let slowest = self
-            .inv_tau_a
-            .min(self.inv_tau_e)
-            .min(if self.fac_gain > 0.0 {
-                self.inv_tau_f
-            } else {
-                f64::INFINITY
-            })
-            .min(if self.aug_gain > 0.0 {
-                self.inv_tau_x
-            } else {
-                f64::INFINITY
-            });
-        1.0 / slowest
-    }
 }
 
 fn non_negative(name: &str, value: f64) -> Result<(), ActivationError> {

@@ -326,7 +326,6 @@ fn the_seed_is_the_default_and_its_extra_states_stay_at_rest() {
         assert_eq!(d[1], (0.3 - 0.2) * (1.0 / 0.2));
         assert_eq!((d[2], d[3]), (0.0, 0.0));
     }
-    assert_eq!(seed.memory(), 0.2);
 }
 
 #[test]

@@ -183,6 +183,8 @@ pub struct MillModel {
     tissues: [ConnectiveTissue; N_TISSUES],
     activation: [Activation; N_MUSCLES],
     activation_params: [ActivationParams; N_MUSCLES],
+    /// The modulators acting on the muscles (their files), in order applied.
+    modulators: Vec<String>,
     drive: DriveParams,
     /// Index into [`NEURONS`] of each muscle's motor neuron, if any.
     innervation: [Option<usize>; N_MUSCLES],
@@ -418,6 +420,7 @@ impl MillModel {
             tissues,
             activation,
             activation_params,
+            modulators: Vec::new(),
             drive: cfg.drive,
             innervation,
             load,
@@ -468,12 +471,20 @@ impl MillModel {
             source,
         })?;
         let text = format!("{action:?}");
+        let mut modulators = self.modulators.clone();
+        modulators.push(name.to_owned());
         Ok(Self {
             activation,
             activation_params: params,
+            modulators,
             hash: fnv1a(&[&self.hash.to_string(), name, &text]),
             ..self.clone()
         })
+    }
+
+    /// The modulators acting on the muscles (their files), in order applied.
+    pub fn modulators(&self) -> &[String] {
+        &self.modulators
     }
 
     /// Spike-to-drive settings.

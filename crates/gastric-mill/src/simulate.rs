@@ -512,6 +512,9 @@ pub struct RunRecord {
     pub closed_gap_below_mm: f64,
     /// Every `--set PATH=VALUE` the model and input were changed by.
     pub overrides: Vec<String>,
+    /// The modulator presets acting on the muscles (`--on-muscles`), by file.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub muscle_modulators: Vec<String>,
 }
 
 impl RunRecord {
@@ -544,6 +547,7 @@ impl RunRecord {
             cycles: outcome.cycles.clone(),
             closed_gap_below_mm: model.closed_gap_below(),
             overrides: Vec::new(),
+            muscle_modulators: model.modulators().to_vec(),
         }
     }
 }
