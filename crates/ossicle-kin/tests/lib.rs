@@ -336,3 +336,41 @@ fn food_between_the_cusps_pushes_them_apart() {
         Config::zeros()
     );
 }
+
+#[test]
+fn the_skeleton_drawing_labels_every_path_and_no_two_labels_overlap() {
+    use ossicle_kin::draw::{LabelBox, svg};
+    let skel = shipped();
+    let drawing = svg(&skel, skel.rest(), "test");
+    // Every <text x=".." y=".." ...>label</text> after the title, by panel.
+    let mut panels: [Vec<(LabelBox, String)>; 2] = [Vec::new(), Vec::new()];
+    for piece in drawing.split("<text ").skip(2) {
+        let attr = |name: &str| -> f64 {
+            let at = piece.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
+            piece[at..piece[at..].find('"').unwrap() + at]
+                .parse()
+                .unwrap()
+        };
+        let text = &piece[piece.find('>').unwrap() + 1..piece.find("</text>").unwrap()];
+        let bold = piece[..piece.find('>').unwrap()].contains("bold");
+        let (x, y) = (attr("x"), attr("y"));
+        let b = LabelBox::of_text(x, y, text, bold);
+        panels[usize::from(x > 480.0)].push((b, text.to_owned()));
+    }
+    for (k, labels) in panels.iter().enumerate() {
+        for name in ossicle_kin::PATH_NAMES {
+            assert!(
+                labels.iter().any(|l| l.1 == name),
+                "panel {k}: no label {name}"
+            );
+        }
+        for (i, (a, ta)) in labels.iter().enumerate() {
+            for (b, tb) in &labels[..i] {
+                assert!(
+                    !a.overlaps(b),
+                    "panel {k}: `{ta}` {a:?} overlaps `{tb}` {b:?}"
+                );
+            }
+        }
+    }
+}
