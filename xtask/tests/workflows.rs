@@ -697,3 +697,30 @@ fn a_modulator_on_the_muscles_changes_the_run_and_names_its_folder() {
     let e = text(&bad.stderr);
     assert!(e.contains("bad.toml") && e.contains("muscles.gm5"), "{e}");
 }
+
+#[test]
+fn the_closed_loop_applies_the_network_modulator_and_the_muscle_action_together() {
+    let dir = scratch();
+    let net = format!("{ROOT}/configs/network/gastric.toml");
+    ok(
+        &dir,
+        &[
+            "simulate",
+            "--network",
+            &net,
+            "--modulator",
+            "proctolin",
+            "--on-muscles",
+            "proctolin",
+            "--closed-loop",
+            "--duration",
+            "10",
+            "--no-lag-check",
+        ],
+    );
+    let rec = json(&dir.join("out/gastric-proctolin-closed+proctolin-on-muscles/run.json"));
+    assert_eq!(
+        rec["muscle_modulators"][0],
+        "configs/modulators/proctolin.toml (shipped)"
+    );
+}

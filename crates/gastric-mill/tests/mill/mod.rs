@@ -76,6 +76,17 @@ fn proctolin_rhythm_moves_the_medial_tooth_further_forward_while_the_lateral_tee
     assert!(fb > 1.05 * fa, "proctolin {fb} mm vs spontaneous {fa} mm");
     // And the proctolin cycles are cut-and-grind.
     assert_eq!(b.summary.cut_and_grind, b.summary.cycles, "{:?}", b.summary);
+    // The shipped model is the seed's, unchanged: the values `cargo xtask
+    // simulate` wrote at ebd88e8, before the transform grew beyond eq. 4
+    // (a regression guard; 1e-12 leaves room for another libm only).
+    for (got, was) in [
+        (fa, 1.9537187977260893),
+        (fb, 2.2020590687444335),
+        (a.summary.forward_excursion, 4.241696576865142),
+        (b.summary.gap_closed, 3.06721526794067),
+    ] {
+        assert!((got / was - 1.0).abs() < 1e-12, "{got} against {was}");
+    }
 }
 
 #[test]
