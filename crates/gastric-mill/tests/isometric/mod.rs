@@ -228,6 +228,20 @@ mod protocols {
             let syy: f64 = pts.iter().map(|p| (p.1 - my).powi(2)).sum();
             sxy * sxy / (sxx * syy)
         };
+        // The variants use the shipped proctolin preset's numbers (the file says so).
+        let cfg: ProtocolConfig = parse_toml(
+            "gm4_modulation.toml",
+            include_str!("../../../../configs/isometric/gm4_modulation.toml"),
+        )
+        .unwrap();
+        let preset =
+            gastric_mill::modulator::Modulator::resolve("proctolin", |_| unreachable!()).unwrap();
+        for v in ["seed+proctolin", "gm4+proctolin"] {
+            assert_eq!(
+                cfg.variants[v].modulation, preset.config.muscles["all"],
+                "{v}"
+            );
+        }
         let (gm4, seed) = (curve("gm4"), curve("seed"));
         assert!(r2(&gm4) > 0.999, "gm4: R^2 {}", r2(&gm4));
         assert!(r2(&seed) < 0.97, "seed n^2: R^2 {}", r2(&seed));
