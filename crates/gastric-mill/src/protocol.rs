@@ -44,24 +44,41 @@ pub struct ProtocolConfig {
     pub muscle: HillParams,
     /// What is done to the muscle.
     pub protocol: Protocol,
+    /// Which of the mill's muscles this is (`gm4`): selects a modulator
+    /// preset's action for the variants that name one.
+    #[serde(default)]
+    pub muscle_name: Option<String>,
     /// Model variants run side by side (default: one, `model`).
     #[serde(default)]
-    pub variants: BTreeMap<String, Variant>,
+    pub variants: BTreeMap<String, VariantConfig>,
 }
 
 fn default_dt() -> f64 {
     1e-3
 }
 
-/// A model variant of a protocol: the common transform with these changes.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+/// A model variant of a protocol as read from TOML.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Variant {
+pub struct VariantConfig {
     /// Changed parameters of the transform.
     #[serde(default)]
     pub activation: ActivationPatch,
-    /// A modulator's action on the muscle (default none).
+    /// A modulator's action on the muscle given as factors (default none).
     #[serde(default)]
+    pub modulation: Modulation,
+    /// A shipped modulator preset (configs/modulators) acting on the muscle
+    /// (its action for `muscle_name`), on top of `modulation`.
+    #[serde(default)]
+    pub modulator: Option<String>,
+}
+
+/// A model variant, resolved: the common transform with these changes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Variant {
+    /// Changed parameters of the transform.
+    pub activation: ActivationPatch,
+    /// The modulation: `modulation` times the preset's action.
     pub modulation: Modulation,
 }
 
@@ -172,13 +189,50 @@ struct Plan {
 }
 
 impl ProtocolConfig {
-    /// The variants, `model` alone when none are given.
-    pub fn variant_list(&self) -> Vec<(String, Variant)> {
+    /// The variants, resolved (`model` alone when none are given); errors
+    /// name `file` and the variant's key.
+    pub fn variant_list(&self, file: &str) -> Result<Vec<(String, Variant)>, ModelError> {
         if self.variants.is_empty() {
-            vec![("model".to_owned(), Variant::default())]
-        } else {
-            self.variants.iter().map(|(k, v)| (k.clone(), *v)).collect()
+            return Ok(vec![("model".to_owned(), Variant::default())]);
         }
+        self.variants
+            .iter()
+            .map(|(k, v)| {
+                let mut m = v.modulation;
+                if let Some(name) = &v.modulator {
+                    let key = format!("variants.{k}.modulator");
+                    let preset = crate::modulator::Modulator::resolve(name, |_| {
+                        Err(invalid(file, &key, name, "no such shipped modulator preset"))
+                    })?;
+                    let muscle = self.muscle_name.as_deref().ok_or_else(|| {
+                        invalid(
+                            file,
+                            &key,
+                            name,
+                            "needs `muscle_name` (which muscle this is) to pick the preset's action",
+                        )
+                    })?;
+                    let i = crate::model::MUSCLES
+                        .iter()
+                        .position(|n| *n == muscle)
+                        .ok_or_else(|| invalid(file, "muscle_name", muscle, "unknown muscle"))?;
+                    let a = preset.action[i];
+                    m = Modulation {
+                        gain: m.gain * a.gain,
+                        facilitation: m.facilitation * a.facilitation,
+                        tau_a: m.tau_a * a.tau_a,
+                        tau_e: m.tau_e * a.tau_e,
+                    };
+                }
+                Ok((
+                    k.clone(),
+                    Variant {
+                        activation: v.activation,
+                        modulation: m,
+                    },
+                ))
+            })
+            .collect()
     }
 
     /// The single-run experiment of a variant for a given stimulus and duration.
@@ -221,7 +275,7 @@ impl ProtocolConfig {
             return Err(invalid(file, "rest", self.rest, "must lie in [0, 10000] s"));
         }
         let mut out = Vec::new();
-        let variants = self.variant_list();
+        let variants = self.variant_list(file)?;
         match &self.protocol {
             Protocol::RepeatedTrains {
                 frequencies_hz,
@@ -412,7 +466,7 @@ pub fn run_protocol(
     progress: impl Fn(usize, usize) + Sync,
 ) -> Result<Vec<ProtocolRun>, ModelError> {
     let plan = cfg.plan(file, spikes)?;
-    let variants: BTreeMap<String, Variant> = cfg.variant_list().into_iter().collect();
+    let variants: BTreeMap<String, Variant> = cfg.variant_list(file)?.into_iter().collect();
     let done = std::sync::atomic::AtomicUsize::new(0);
     plan.par_iter()
         .map(|p| {

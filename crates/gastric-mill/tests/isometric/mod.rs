@@ -228,20 +228,27 @@ mod protocols {
             let syy: f64 = pts.iter().map(|p| (p.1 - my).powi(2)).sum();
             sxy * sxy / (sxx * syy)
         };
-        // The variants use the shipped proctolin preset's numbers (the file says so).
-        let cfg: ProtocolConfig = parse_toml(
-            "gm4_modulation.toml",
-            include_str!("../../../../configs/isometric/gm4_modulation.toml"),
-        )
-        .unwrap();
+        // The variants take the shipped proctolin preset's gm4 action.
+        let text = include_str!("../../../../configs/isometric/gm4_modulation.toml");
+        let cfg: ProtocolConfig = parse_toml("gm4_modulation.toml", text).unwrap();
         let preset =
             gastric_mill::modulator::Modulator::resolve("proctolin", |_| unreachable!()).unwrap();
-        for v in ["seed+proctolin", "gm4+proctolin"] {
-            assert_eq!(
-                cfg.variants[v].modulation, preset.config.muscles["all"],
-                "{v}"
-            );
+        let gm4 = gastric_mill::model::MUSCLES
+            .iter()
+            .position(|n| *n == "gm4")
+            .unwrap();
+        for (name, v) in cfg.variant_list("gm4_modulation.toml").unwrap() {
+            if name.ends_with("+proctolin") {
+                assert_eq!(v.modulation, preset.action[gm4], "{name}");
+            }
         }
+        let bad: ProtocolConfig = parse_toml(
+            "p.toml",
+            &text.replacen("modulator = \"proctolin\"", "modulator = \"oxytocin\"", 1),
+        )
+        .unwrap();
+        let e = bad.variant_list("p.toml").unwrap_err().to_string();
+        assert!(e.contains(".modulator") && e.contains("oxytocin"), "{e}");
         let (gm4, seed) = (curve("gm4"), curve("seed"));
         assert!(r2(&gm4) > 0.999, "gm4: R^2 {}", r2(&gm4));
         assert!(r2(&seed) < 0.97, "seed n^2: R^2 {}", r2(&seed));
