@@ -156,7 +156,7 @@ pub fn run(args: &Args) -> Result<()> {
     );
     dir.write("gm1.toml", gm1.as_bytes())?;
     let act = format!(
-        "# Activation time constants FITTED with gm1 (eq. 4), s.\n{}",
+        "# The activation transform FITTED with gm1 (eq. 4 and any extension in the fit; docs/activation.md). Units: s; the rest dimensionless.\n{}",
         toml::to_string(&report.params.activation)?
     );
     dir.write("activation.toml", act.as_bytes())?;
