@@ -1685,6 +1685,39 @@ pub fn protocol_figure(
     };
     let mut panels = Vec::new();
     match protocol {
+        Protocol::RepeatedTrains { trains: 1, .. } => {
+            // A frequency series: the traces at the middle frequency, and the
+            // frequency response of every variant.
+            let mut freqs: Vec<f64> = runs.iter().map(|r| r.frequency_hz).collect();
+            freqs.sort_by(f64::total_cmp);
+            freqs.dedup();
+            let mid = freqs
+                .get(freqs.len().saturating_sub(1) / 2)
+                .copied()
+                .unwrap_or(f64::NAN);
+            panels.push(SeriesPanel {
+                title: format!("force at {mid} Hz"),
+                xlabel: "time (s)",
+                ylabel: "tension (mN)",
+                series: runs
+                    .iter()
+                    .filter(|r| r.frequency_hz == mid)
+                    .map(trace)
+                    .collect(),
+            });
+            panels.push(SeriesPanel {
+                title: "active peak force against train frequency".into(),
+                xlabel: "frequency (Hz)",
+                ylabel: "active peak (mN)",
+                series: curves_by(
+                    runs,
+                    &variants,
+                    |_| 0.0,
+                    |v, _| v.to_owned(),
+                    |r| (r.frequency_hz, r.active_peaks()[0]),
+                ),
+            });
+        }
         Protocol::RepeatedTrains { intervals, .. } => {
             // Traces at the shortest interval and the first frequency, each variant.
             let shortest = intervals.iter().copied().fold(f64::INFINITY, f64::min);
