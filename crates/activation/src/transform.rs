@@ -224,6 +224,16 @@ impl Default for Modulation {
 }
 
 impl Modulation {
+    /// Both modulations at once: the factors multiplied.
+    pub fn and(&self, o: &Modulation) -> Modulation {
+        Modulation {
+            gain: self.gain * o.gain,
+            facilitation: self.facilitation * o.facilitation,
+            tau_a: self.tau_a * o.tau_a,
+            tau_e: self.tau_e * o.tau_e,
+        }
+    }
+
     /// Checks every factor is finite and positive; errors name `prefix.<key>`.
     pub fn validate(&self, prefix: &str) -> Result<(), ActivationError> {
         for (k, v) in [

@@ -216,13 +216,7 @@ impl ProtocolConfig {
                         .iter()
                         .position(|n| *n == muscle)
                         .ok_or_else(|| invalid(file, "muscle_name", muscle, "unknown muscle"))?;
-                    let a = preset.action[i];
-                    m = Modulation {
-                        gain: m.gain * a.gain,
-                        facilitation: m.facilitation * a.facilitation,
-                        tau_a: m.tau_a * a.tau_a,
-                        tau_e: m.tau_e * a.tau_e,
-                    };
+                    m = m.and(&preset.action[i]);
                 }
                 Ok((
                     k.clone(),
