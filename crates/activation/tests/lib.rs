@@ -345,6 +345,11 @@ fn patches_replace_and_modulations_scale() {
         (q.gain, q.tau_a, q.tau_e, q.facilitation),
         (1.5, 0.1, 0.05, 1.0)
     );
+    let both = m.and(&Modulation {
+        gain: 2.0,
+        ..Modulation::default()
+    });
+    assert_eq!((both.gain, both.tau_a, both.facilitation), (3.0, 0.5, 1.0));
     assert!(toml::from_str::<ActivationPatch>("tau = 1.0").is_err());
     let bad = Modulation {
         gain: 0.0,
