@@ -36,7 +36,7 @@ pub fn run(args: &Args) -> Result<()> {
     if report_only {
         return report(&args, &file, &plan);
     }
-    sweep::run(&args)?;
+    sweep::run_plan(&args, &plan)?;
     if args.shard.is_some() {
         println!(
             "shard done; when every shard is, merge them (`cargo xtask sweep merge ... --sweep {}`) \

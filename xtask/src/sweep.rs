@@ -217,6 +217,12 @@ pub fn run(args: &Args) -> Result<()> {
     if args.inputs.len() != 1 {
         bail!("give one sweep file (or `merge` and result files, or `status` and a sweep file)");
     }
+    let plan = load_plan(&args.inputs[0], &args.set, &args.limits.limits())?;
+    run_plan(args, &plan)
+}
+
+/// Runs (or resumes, or shards) the sweep `plan`, loaded from `args`' file.
+pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
     let shard = args
         .shard
         .as_deref()
@@ -232,7 +238,6 @@ pub fn run(args: &Args) -> Result<()> {
         }
     }
     let limits = args.limits.limits();
-    let plan = load_plan(&args.inputs[0], &args.set, &limits)?;
     if args.trajectories && plan.spec.compare.is_some() {
         bail!(
             "--trajectories keeps one trajectory per run; a sweep that compares two patterns \
@@ -254,7 +259,7 @@ pub fn run(args: &Args) -> Result<()> {
                 file.display()
             );
         }
-        let checked = read_checked(&plan, &file, shard)?;
+        let checked = read_checked(plan, &file, shard)?;
         if !checked.invalid.is_empty() || checked.partial_tail {
             eprintln!(
                 "resume: {} valid rows kept; {} invalid rows dropped and rerun{}{}",
@@ -315,7 +320,7 @@ pub fn run(args: &Args) -> Result<()> {
             pool.install(|| {
                 pending.par_iter().for_each_with(tx, |tx, i| {
                     let mut row = if args.trajectories {
-                        run_with_trajectory(&plan, *i, &runs_dir)
+                        run_with_trajectory(plan, *i, &runs_dir)
                     } else {
                         plan.row(*i)
                     };
@@ -348,7 +353,7 @@ pub fn run(args: &Args) -> Result<()> {
     // Finished: rewrite the file in run order (atomically), so that a sweep's
     // results do not depend on the thread count or on interruptions.
     drop(out);
-    let checked = read_checked(&plan, &file, shard)?;
+    let checked = read_checked(plan, &file, shard)?;
     if !checked.invalid.is_empty() || checked.partial_tail {
         bail!(
             "{}: {} rows written by this run are invalid ({}); this is a bug, please report it",
