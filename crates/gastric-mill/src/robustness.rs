@@ -130,16 +130,12 @@ impl Robustness {
             need(&format!("{first}.cycles"))?,
             need(&format!("{second}.cycles"))?,
         ];
-        let class_cols: Vec<[usize; 3]> = [&first, &second]
-            .iter()
-            .map(|l| {
-                Ok::<_, ModelError>([
-                    need(&format!("{l}.cut_and_grind"))?,
-                    need(&format!("{l}.squeeze"))?,
-                    need(&format!("{l}.other"))?,
-                ])
-            })
-            .collect::<Result<_, _>>()?;
+        let mut class_cols = [[0usize; 3]; 2];
+        for (cols, l) in class_cols.iter_mut().zip([&first, &second]) {
+            for (k, class) in cols.iter_mut().zip(CLASSES) {
+                *k = need(&format!("{l}.{class}"))?;
+            }
+        }
         let (effect, relative, holds) = (need("effect")?, need("relative_effect")?, need("holds")?);
         let mut out = Self {
             name: spec.name.clone(),
@@ -213,20 +209,12 @@ impl Robustness {
     /// The fraction of decided samples in which the claim holds, and its
     /// 95 % Wilson interval.
     pub fn fraction(&self) -> (f64, [f64; 2]) {
-        let (k, n) = (self.holding(), self.decided.len());
-        (
-            k as f64 / n.max(1) as f64,
-            gsa::wilson(k, n, 1.959_963_984_540_054),
-        )
+        share(self.holding(), self.decided.len())
     }
 
     /// The same over every sample, undecided ones counted as not holding.
     pub fn fraction_of_all(&self) -> (f64, [f64; 2]) {
-        let (k, n) = (self.holding(), self.samples);
-        (
-            k as f64 / n.max(1) as f64,
-            gsa::wilson(k, n, 1.959_963_984_540_054),
-        )
+        share(self.holding(), self.samples)
     }
 
     /// Minimum, quartiles and maximum of the relative effect over the decided samples.
@@ -374,41 +362,40 @@ impl Robustness {
             let _ = writeln!(s, "| {l} | {} | {} | {} |", pct(c[0]), pct(c[1]), pct(c[2]));
         }
         s.push('\n');
+        let order = self.ranked();
         for an in &self.indices {
-            {
-                let what = match an.metric.as_str() {
-                    "holds" => "whether the claim holds (1 or 0)",
-                    _ => "the relative effect",
-                };
-                let _ = writeln!(
-                    s,
-                    "What decides {what}: {} runs, the {top} most influential parameters:\n",
-                    an.runs_used
-                );
-                let entries = an.entries();
-                let _ = write!(s, "| parameter |");
-                for (name, _) in &entries {
-                    let _ = write!(s, " {name} |");
-                }
-                let _ = write!(s, "\n|---|");
-                for _ in &entries {
-                    s.push_str("---|");
-                }
-                s.push('\n');
-                for &i in self.ranked().iter().take(top) {
-                    let _ = write!(s, "| `{}` |", self.parameters[i]);
-                    for (_, vals) in &entries {
-                        let (v, c) = vals[i];
-                        if c[0] == c[1] {
-                            let _ = write!(s, " {v:.3} |");
-                        } else {
-                            let _ = write!(s, " {v:.3} [{:.3}, {:.3}] |", c[0], c[1]);
-                        }
+            let what = match an.metric.as_str() {
+                "holds" => "whether the claim holds (1 or 0)",
+                _ => "the relative effect",
+            };
+            let _ = writeln!(
+                s,
+                "What decides {what}: {} runs, the {top} most influential parameters:\n",
+                an.runs_used
+            );
+            let entries = an.entries();
+            let _ = write!(s, "| parameter |");
+            for (name, _) in &entries {
+                let _ = write!(s, " {name} |");
+            }
+            let _ = write!(s, "\n|---|");
+            for _ in &entries {
+                s.push_str("---|");
+            }
+            s.push('\n');
+            for &i in order.iter().take(top) {
+                let _ = write!(s, "| `{}` |", self.parameters[i]);
+                for (_, vals) in &entries {
+                    let (v, c) = vals[i];
+                    if c[0] == c[1] {
+                        let _ = write!(s, " {v:.3} |");
+                    } else {
+                        let _ = write!(s, " {v:.3} [{:.3}, {:.3}] |", c[0], c[1]);
                     }
-                    s.push('\n');
                 }
                 s.push('\n');
             }
+            s.push('\n');
         }
         if let Some(note) = &self.indices_note {
             let _ = writeln!(s, "Not analysed: {note}\n");
@@ -429,6 +416,14 @@ impl Robustness {
         }
         s
     }
+}
+
+/// `k` of `n` as a fraction, with its 95 % Wilson interval.
+fn share(k: usize, n: usize) -> (f64, [f64; 2]) {
+    (
+        k as f64 / n.max(1) as f64,
+        gsa::wilson(k, n, 1.959_963_984_540_054),
+    )
 }
 
 /// Four significant digits.

@@ -672,24 +672,23 @@ impl SweepSpec {
     /// numbers run).
     pub fn resolved(&self, base: &BaseConfigs) -> Result<SweepSpec, ModelError> {
         let mut out = self.clone();
-        for p in &mut out.parameters {
+        let values = base_values(self, base)?;
+        for (p, &v) in out.parameters.iter_mut().zip(&values) {
             let (factor, shift) = (p.factor.take(), p.shift.take());
             if factor.is_none() && shift.is_none() {
                 continue;
             }
-            let (head, rest) = split(&p.path);
-            let src = base.file(head).ok_or_else(|| {
-                invalid("sweep", &p.path, "", "no such config file in this sweep")
-            })?;
-            let v = get_value(&src.name, &src.text, rest)?;
             let [a, b] = match (factor, shift) {
                 (Some(f), _) => f.map(|f| round12(v * f)),
                 (_, Some(s)) => s.map(|s| round12(v + s)),
                 _ => [v, v],
             };
             if !(a.is_finite() && b.is_finite() && a != b) {
+                let file = base
+                    .file(split(&p.path).0)
+                    .map_or("sweep", |f| f.name.as_str());
                 return Err(invalid(
-                    &src.name,
+                    file,
                     &p.path,
                     v,
                     "a `factor` or `shift` range needs a finite base value (a `factor` one that is not 0)",
