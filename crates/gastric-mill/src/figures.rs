@@ -1118,7 +1118,7 @@ pub fn sweep_plot(
             ya: &ya,
         };
         polyline(&mut out, &frame, &xs, &ys, COLORS[0], false);
-        dots(&mut out, &frame, &xs, &ys);
+        dots(&mut out, &frame, &xs, &ys, COLORS[0]);
     } else {
         let ph = 200.0;
         let h = 50.0 + np as f64 * (ph + 50.0);
@@ -1143,6 +1143,7 @@ pub fn sweep_plot(
                 },
                 &xs,
                 &ys,
+                COLORS[0],
             );
         }
     }
@@ -1150,14 +1151,16 @@ pub fn sweep_plot(
     Ok(out)
 }
 
-fn dots(out: &mut String, f: &Frame, xs: &[f64], ys: &[f64]) {
+fn dots(out: &mut String, f: &Frame, xs: &[f64], ys: &[f64], color: &str) {
     for (x, y) in xs.iter().zip(ys) {
+        if !(x.is_finite() && y.is_finite()) {
+            continue;
+        }
         let _ = writeln!(
             out,
-            r#"<circle class="point" cx="{:.1}" cy="{:.1}" r="2.5" fill="{}" fill-opacity="0.7"/>"#,
+            r#"<circle class="point" cx="{:.1}" cy="{:.1}" r="2.5" fill="{color}" fill-opacity="0.7"/>"#,
             map(*x, f.xa, f.p.x, f.p.x + f.p.w),
             map(*y, f.ya, f.p.y + f.p.h, f.p.y),
-            COLORS[0]
         );
     }
 }
@@ -1616,16 +1619,7 @@ fn series_panels(title: &str, panels: &[SeriesPanel]) -> String {
             let dash = i >= COLORS.len();
             polyline(&mut out, &frame, xs, ys, color, dash);
             if xs.len() <= 60 {
-                for (x, y) in xs.iter().zip(ys) {
-                    if x.is_finite() && y.is_finite() {
-                        let _ = writeln!(
-                            out,
-                            r#"<circle cx="{:.1}" cy="{:.1}" r="2.5" fill="{color}"/>"#,
-                            map(*x, &xa, p.x, p.x + p.w),
-                            map(*y, &ya, p.y + p.h, p.y)
-                        );
-                    }
-                }
+                dots(&mut out, &frame, xs, ys, color);
             }
             items.push((label.clone(), color, dash));
         }
