@@ -89,16 +89,6 @@ impl DormandPrince54 {
         self.ctl.atol
     }
 
-    fn err_norm<const N: usize>(
-        &self,
-        controlled: usize,
-        y: &State<N>,
-        y_new: &State<N>,
-        err: &State<N>,
-    ) -> f64 {
-        self.ctl.norm(controlled, y, y_new, err)
-    }
-
     /// Hairer's initial step estimate (HNW I, II.4).
     fn initial_step<const N: usize, S: OdeSystem<N>>(
         &self,
@@ -113,8 +103,8 @@ impl DormandPrince54 {
         // The norm of the error control (over the controlled components), so
         // that states the system leaves uncontrolled do not set the first step.
         let c = sys.controlled();
-        let d0 = self.err_norm(c, y0, y0, y0);
-        let d1 = self.err_norm(c, y0, y0, f0);
+        let d0 = self.ctl.norm(c, y0, y0, y0);
+        let d1 = self.ctl.norm(c, y0, y0, f0);
         let h0 = if d0 < 1e-5 || d1 < 1e-5 {
             1e-6
         } else {
@@ -124,7 +114,7 @@ impl DormandPrince54 {
         let y1 = y0 + f0 * h0;
         let f1 = sys.rhs(t0 + h0, &y1);
         stats.rhs_evals += 1;
-        let d2 = self.err_norm(c, y0, &zero, &(f1 - f0)) / h0;
+        let d2 = self.ctl.norm(c, y0, &zero, &(f1 - f0)) / h0;
         let dmax = d1.max(d2);
         let h1 = if dmax <= 1e-15 {
             (h0 * 1e-3).max(1e-6)
