@@ -217,12 +217,14 @@ pub fn run(args: &Args) -> Result<()> {
     if args.inputs.len() != 1 {
         bail!("give one sweep file (or `merge` and result files, or `status` and a sweep file)");
     }
+    // The flags are checked before the sweep file is read.
+    checked_shard(args)?;
     let plan = load_plan(&args.inputs[0], &args.set, &args.limits.limits())?;
     run_plan(args, &plan)
 }
 
-/// Runs (or resumes, or shards) the sweep `plan`, loaded from `args`' file.
-pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
+/// The `--shard` slice, after checking it and `--plot`.
+fn checked_shard(args: &Args) -> Result<(usize, usize)> {
     let shard = args
         .shard
         .as_deref()
@@ -237,6 +239,12 @@ pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
             );
         }
     }
+    Ok(shard)
+}
+
+/// Runs (or resumes, or shards) the sweep `plan`, loaded from `args`' file.
+pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
+    let shard = checked_shard(args)?;
     let limits = args.limits.limits();
     if args.trajectories && plan.spec.compare.is_some() {
         bail!(
