@@ -31,7 +31,20 @@ struct Folder {
     spikes: Option<SpikeTable>,
 }
 
-fn read_folder(dir: &Path) -> Result<Folder> {
+/// The parts of a run folder every reader needs: its name, its run.json and
+/// its spikes.csv (if the run had spike trains).
+pub struct RunFiles {
+    /// The folder's name.
+    pub name: String,
+    /// run.json.
+    pub record: SavedRecord,
+    /// spikes.csv.
+    pub spikes: Option<SpikeTable>,
+}
+
+/// Reads a run folder's run.json and spikes.csv; a folder without run.json
+/// is named as not a run folder.
+pub fn read_run_files(dir: &Path) -> Result<RunFiles> {
     let json = dir.join("run.json");
     if !json.exists() {
         bail!(
@@ -40,8 +53,6 @@ fn read_folder(dir: &Path) -> Result<Folder> {
         );
     }
     let record = parse_record(&json.display().to_string(), &read_text(&json)?)?;
-    let csv = dir.join("trajectory.csv");
-    let trace = trace_from_csv(&csv.display().to_string(), &read_text(&csv)?)?;
     let spikes_file = dir.join("spikes.csv");
     let spikes = if spikes_file.exists() {
         let name = spikes_file.display().to_string();
@@ -55,6 +66,21 @@ fn read_folder(dir: &Path) -> Result<Folder> {
     let name = dir.file_name().map_or(dir.display().to_string(), |n| {
         n.to_string_lossy().into_owned()
     });
+    Ok(RunFiles {
+        name,
+        record,
+        spikes,
+    })
+}
+
+fn read_folder(dir: &Path) -> Result<Folder> {
+    let RunFiles {
+        name,
+        record,
+        spikes,
+    } = read_run_files(dir)?;
+    let csv = dir.join("trajectory.csv");
+    let trace = trace_from_csv(&csv.display().to_string(), &read_text(&csv)?)?;
     Ok(Folder {
         name,
         record,

@@ -13,6 +13,7 @@ mod scale;
 mod simulate;
 mod sweep;
 mod test;
+mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -51,6 +52,8 @@ enum Command {
     MakeFixtures(fixtures::Args),
     /// Scale the gm1 parameter set to every muscle by relative length and thickness.
     ScaleMuscles(scale::Args),
+    /// The animated 3-D view of runs (view.html; side by side for several), and PNG/GIF pictures of it.
+    View(view::Args),
     /// Run every test of the project, installing what the tests need where it can.
     Test(test::Args),
 }
@@ -68,6 +71,7 @@ fn main() -> std::process::ExitCode {
         Command::ScaleMuscles(args) => scale::run(&args),
         Command::MakeFixtures(args) => fixtures::run(&args),
         Command::FitGm1(args) => fit::run(&args),
+        Command::View(args) => view::run(&args),
         Command::Test(args) => test::run(&args),
     };
     match result {

@@ -14,6 +14,7 @@ use gastric_mill::pattern::{BurstPattern, detect_cycles, drives};
 use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run};
 use gastric_mill::stg_network::Network;
 use gastric_mill::{activation::SpikeTable, activation::spikes, figures};
+use mill_view::Frame;
 use std::io::{IsTerminal, Write};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -135,9 +136,10 @@ struct Job {
     overrides: Vec<String>,
 }
 
-/// The model of `--model` (or the shipped one) with `set` applied.
-fn load_model(args: &Args, set: &Overrides) -> Result<MillModel> {
-    let model = match &args.model {
+/// The model file `model` (or the shipped one) with `set` applied, before
+/// any command-line solver option.
+pub fn load_model_at(model: Option<&Path>, set: &Overrides) -> Result<MillModel> {
+    Ok(match model {
         None => {
             let resolve = |key: &str, name: &str| set.apply(key, &shipped_file(name)?);
             MillModel::load(
@@ -173,7 +175,12 @@ fn load_model(args: &Args, set: &Overrides) -> Result<MillModel> {
                 set.apply(key, &file)
             })?
         }
-    };
+    })
+}
+
+/// The model of `--model` (or the shipped one) with `set` applied.
+fn load_model(args: &Args, set: &Overrides) -> Result<MillModel> {
+    let model = load_model_at(args.model.as_deref(), set)?;
     let mut solver = *model.solver();
     if let Some(i) = args.integrator {
         solver.integrator = match i {
@@ -609,8 +616,11 @@ fn finish(
     let _lock = OutLock::folder(&args.out)?;
     let mut results = Vec::new();
     let mut failed = None;
+    let mut records = Vec::new();
     for job in jobs {
-        let outcome = simulate_one(&models[job.model], job, args)?;
+        let done = simulate_one(&models[job.model], job, args)?;
+        let outcome = done.outcome;
+        records.push((done.frames, done.info));
         if let Some(d) = &outcome.divergence {
             failed.get_or_insert(format!(
                 "{}: stopped at t = {} s: {}",
@@ -628,6 +638,18 @@ fn finish(
             .out
             .join(format!("compare-{}-{}.svg", ra.name, rb.name));
         crate::output::write_atomic(&path, svg.as_bytes())?;
+        println!("wrote {}", path.display());
+        let page = mill_view::page(
+            &format!("{} and {}", ra.name, rb.name),
+            &[
+                view_run(&models[ja.model], ja, oa, &records[a].0, &records[a].1),
+                view_run(&models[jb.model], jb, ob, &records[b].0, &records[b].1),
+            ],
+        )?;
+        let path = args
+            .out
+            .join(format!("compare-{}-{}.html", ra.name, rb.name));
+        crate::output::write_atomic(&path, page.as_bytes())?;
         println!("wrote {}", path.display());
     }
     let rows: Vec<(&str, &RunOutcome)> = results
@@ -680,7 +702,15 @@ fn spikes_of(input: &Input) -> Option<&SpikeTable> {
     }
 }
 
-fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<RunOutcome> {
+/// A finished run: its outcome and the frames of its view.
+struct Finished {
+    outcome: RunOutcome,
+    frames: Vec<Frame>,
+    /// The line under its name in a view.
+    info: String,
+}
+
+fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<Finished> {
     let input = &job.input;
     let dir = AtomicDir::new(&args.out.join(&input.name))?;
     let csv_path = dir.path().join("trajectory.csv");
@@ -698,7 +728,18 @@ fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<RunOutcome>
         lag_every: if args.no_lag_check { None } else { Some(0.1) },
         trace: true,
     };
+    let stride = mill_view::stride(model.solver().output_step, input.duration);
+    let mut frames: Vec<Frame> = Vec::new();
+    let mut rows = 0usize;
+    let mut last = None;
     let sink = |o: &Observation| {
+        if rows % stride == 0 {
+            frames.push(Frame::of(o));
+            last = None;
+        } else {
+            last = Some(Frame::of(o));
+        }
+        rows += 1;
         row.clear();
         o.write_row(&mut row);
         row.push('\n');
@@ -748,6 +789,7 @@ fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<RunOutcome>
         }
     };
     let wall = started.elapsed().as_secs_f64();
+    frames.extend(last);
     if let Some(e) = io_error {
         return Err(e).with_context(|| format!("cannot write {}", csv_path.display()));
     }
@@ -782,6 +824,19 @@ fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<RunOutcome>
         "cusp-paths.svg",
         figures::cusp_paths(&[(&input.name, &outcome.trace)]).as_bytes(),
     )?;
+    let info = crate::view::info(
+        &record.input,
+        &record.integrator,
+        &record.model_hash,
+        &record.overrides,
+        &record.muscle_modulators,
+        record.complete,
+    );
+    let view = view_run(model, job, &outcome, &frames, &info);
+    dir.write(
+        "view.html",
+        mill_view::page(&input.name, &[view])?.as_bytes(),
+    )?;
     let final_dir = dir.commit()?;
     println!(
         "wrote {} ({} steps, {} RHS evaluations, {:.3} s wall{})",
@@ -795,7 +850,31 @@ fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<RunOutcome>
             ""
         }
     );
-    Ok(outcome)
+    Ok(Finished {
+        outcome,
+        frames,
+        info,
+    })
+}
+
+/// A run of a view page.
+fn view_run<'a>(
+    model: &'a MillModel,
+    job: &'a Job,
+    outcome: &'a RunOutcome,
+    frames: &'a [Frame],
+    info: &'a str,
+) -> mill_view::Run<'a> {
+    mill_view::Run {
+        name: &job.input.name,
+        info,
+        skeleton: model.skeleton(),
+        load: model.external_load().config(),
+        frames,
+        spikes: spikes_of(&job.input),
+        cycles: &outcome.cycles,
+        closed_below: model.closed_gap_below(),
+    }
 }
 
 fn print_summary(results: &[(&str, &RunOutcome)]) {

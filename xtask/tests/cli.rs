@@ -21,6 +21,7 @@ fn simulate_with_no_arguments_writes_both_presets_the_comparison_and_the_summary
         "{stdout}"
     );
     assert!(dir.join("out/compare-spontaneous-proctolin.svg").is_file());
+    assert!(dir.join("out/compare-spontaneous-proctolin.html").is_file());
     for run in ["spontaneous", "proctolin"] {
         for f in [
             "trajectory.csv",
@@ -28,6 +29,7 @@ fn simulate_with_no_arguments_writes_both_presets_the_comparison_and_the_summary
             "figure5.svg",
             "cusp-paths.svg",
             "spikes.csv",
+            "view.html",
         ] {
             assert!(dir.join("out").join(run).join(f).is_file(), "{run}/{f}");
         }

@@ -1044,10 +1044,13 @@ mod generated {
                 path,
                 args
             );
+            // A view.html's frames are base64, which can spell "NaN" by chance;
+            // mill-view refuses non-finite values before encoding (its tests).
+            let page = path.extension().is_some_and(|e| e == "html");
             if path.starts_with(dir.join("out")) {
                 let t = String::from_utf8_lossy(&after[path]);
                 prop_assert!(
-                    !t.contains("NaN") && !t.contains("inf,"),
+                    page || !t.contains("NaN") && !t.contains("inf,"),
                     "{:?} has NaN ({:?})",
                     path,
                     args

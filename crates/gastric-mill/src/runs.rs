@@ -39,6 +39,9 @@ pub struct SavedRecord {
     /// `--set` overrides.
     #[serde(default)]
     pub overrides: Vec<String>,
+    /// Modulators acting on the muscles (absent: none).
+    #[serde(default)]
+    pub muscle_modulators: Vec<String>,
 }
 
 /// Parses a run.json text (`file` names it in errors).

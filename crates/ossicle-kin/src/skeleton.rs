@@ -198,6 +198,12 @@ impl Skeleton {
         self.mobility
     }
 
+    /// The cusp tips in their bodies' coordinates: the medial (on P3) and
+    /// the left lateral (on P4).
+    pub fn cusp_points(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (self.cusp_medial, self.cusp_lateral)
+    }
+
     /// Drawing outline of a body, in its own coordinates.
     pub fn outline(&self, body: Body) -> &[Vector3<f64>] {
         &self.outlines[body.index()]

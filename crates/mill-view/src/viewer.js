@@ -1,0 +1,665 @@
+// gastric-mill's 3-D view: a canvas renderer written for this scene (five
+// rigid pieces, ten paths, three cusps), no library. The data are in the
+// page (#gm-data): per run, frame times (f64) and per frame the world 3x4
+// transform of P1..P5 (origin, rotation row by row), the ten path tensions
+// and the seven activations (f32), computed by the model's own kinematics.
+// A pose between two frames is the linear blend of the two transforms, so a
+// point shown at t is the linear interpolation of the point at the two
+// frames around t: trajectory.csv interpolated between its rows.
+// Typed arrays read the bytes in the machine's order: little-endian on
+// every platform a browser runs on today.
+(function () {
+  'use strict';
+  const DATA = JSON.parse(document.getElementById('gm-data').textContent);
+  const DEG = Math.PI / 180;
+  const NEURONS = ['GM', 'DG', 'LG', 'MG', 'LPG', 'AM', 'Int1'];
+  const VIEWS = {
+    dorsal: { az: 90 * DEG, el: 90 * DEG },
+    lateral: { az: 0, el: 0 },
+    frontal: { az: -90 * DEG, el: 0 },
+    oblique: { az: -75 * DEG, el: 35 * DEG },
+  };
+  const BONE = [200, 180, 140];
+  const TRAIL_S = 1.5;
+
+  function decode(b64, Type) {
+    const bin = atob(b64);
+    const bytes = new Uint8Array(bin.length);
+    for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
+    return new Type(bytes.buffer);
+  }
+  const sub = (a, b) => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+  const dot = (a, b) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  const cross = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+  const mirror = (p) => [-p[0], p[1], p[2]];
+  const mid = (a, b) => [(a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2];
+  const dist = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+  const clamp01 = (x) => (x < 0 ? 0 : x > 1 ? 1 : x);
+  const mix = (c0, c1, w) => [0, 1, 2].map((k) => Math.round(c0[k] + (c1[k] - c0[k]) * w));
+  const rgb = (c, a) => (a === undefined ? `rgb(${c[0]},${c[1]},${c[2]})` : `rgba(${c[0]},${c[1]},${c[2]},${a})`);
+  const shade = (c, s) => c.map((v) => Math.round(Math.min(255, v * s)));
+
+  // One run: its frames, the pose at any time, its cusps and traces.
+  class Run {
+    constructor(d) {
+      this.d = d;
+      this.name = d.name;
+      this.t = decode(d.t, Float64Array);
+      this.v = decode(d.data, Float32Array);
+      this.P = d.per_frame;
+      this.n = d.frames;
+      if (this.t.length !== this.n || this.v.length !== this.n * this.P) {
+        throw new Error(`${d.name}: the page's data are truncated`);
+      }
+      this.t0 = this.t[0];
+      this.t1 = this.t[this.n - 1];
+      this.state = new Float64Array(this.P);
+      const nm = d.muscles.length;
+      this.actMax = 0;
+      for (let i = 0; i < this.n; i++) {
+        for (let m = 0; m < nm; m++) this.actMax = Math.max(this.actMax, this.v[i * this.P + this.P - nm + m]);
+      }
+      this.trace = { my: new Float64Array(this.n), mz: new Float64Array(this.n), gap: new Float64Array(this.n) };
+      const s = new Float64Array(this.P);
+      for (let i = 0; i < this.n; i++) {
+        for (let k = 0; k < this.P; k++) s[k] = this.v[i * this.P + k];
+        const c = this.cuspsOf(s);
+        this.trace.my[i] = c.medial[1];
+        this.trace.mz[i] = c.medial[2];
+        this.trace.gap[i] = 2 * c.left[0];
+      }
+      this.shown = this.t0;
+    }
+    // Frame index i and weight w with t between frames i and i + 1.
+    locate(t) {
+      const T = this.t;
+      if (!(t > T[0])) return [0, 0];
+      if (t >= this.t1) return [this.n - 1, 0];
+      let lo = 0, hi = this.n - 1;
+      while (hi - lo > 1) {
+        const m = (lo + hi) >> 1;
+        if (T[m] <= t) lo = m; else hi = m;
+      }
+      return [lo, (t - T[lo]) / (T[lo + 1] - T[lo])];
+    }
+    // The interpolated state at t, into out.
+    stateAt(t, out) {
+      const [i, w] = this.locate(t);
+      const a = i * this.P, v = this.v;
+      if (w === 0) {
+        for (let k = 0; k < this.P; k++) out[k] = v[a + k];
+      } else {
+        const b = a + this.P;
+        for (let k = 0; k < this.P; k++) out[k] = v[a + k] + (v[b + k] - v[a + k]) * w;
+      }
+      return out;
+    }
+    // World position of point p of body b (0: carapace) in state s.
+    point(s, b, p) {
+      if (b === 0) return [p[0], p[1], p[2]];
+      const o = (b - 1) * 12;
+      return [
+        s[o] + s[o + 3] * p[0] + s[o + 4] * p[1] + s[o + 5] * p[2],
+        s[o + 1] + s[o + 6] * p[0] + s[o + 7] * p[1] + s[o + 8] * p[2],
+        s[o + 2] + s[o + 9] * p[0] + s[o + 10] * p[1] + s[o + 11] * p[2],
+      ];
+    }
+    origin(s, b) {
+      const o = (b - 1) * 12;
+      return [s[o], s[o + 1], s[o + 2]];
+    }
+    cuspsOf(s) {
+      const m = this.d.cusp_medial, l = this.d.cusp_lateral;
+      const left = this.point(s, l[0], l[1]);
+      return { medial: this.point(s, m[0], m[1]), left, right: mirror(left) };
+    }
+    cuspsAt(t) {
+      return this.cuspsOf(this.stateAt(t, new Float64Array(this.P)));
+    }
+    tension(s, k) { return s[60 + k]; }
+    activation(s, m) { return s[60 + this.d.paths.length + m]; }
+    cycleAt(t) {
+      const c = this.d.cycles;
+      for (let i = 0; i < c.length; i++) if (t >= c[i].start && t < c[i].end) return [i, c[i]];
+      return [-1, null];
+    }
+    // Every point drawn at a few frames (for the camera's extent).
+    extent(box) {
+      const s = new Float64Array(this.P);
+      const every = Math.max(1, Math.floor(this.n / 60));
+      for (let i = 0; i < this.n; i += every) {
+        for (let k = 0; k < this.P; k++) s[k] = this.v[i * this.P + k];
+        this.d.bodies.forEach((body, j) => body.outline.forEach((p) => {
+          const w = this.point(s, j + 1, p);
+          box.add(w); box.add(mirror(w));
+        }));
+        this.d.paths.forEach((p) => {
+          [p.from, p.to].forEach((e) => { const w = this.point(s, e[0], e[1]); box.add(w); box.add(mirror(w)); });
+        });
+      }
+    }
+  }
+
+  const runs = DATA.runs.map((d) => new Run(d));
+  const T0 = Math.min(...runs.map((r) => r.t0));
+  const T1 = Math.max(...runs.map((r) => r.t1));
+  const dtFrame = runs[0].n > 1 ? (runs[0].t1 - runs[0].t0) / (runs[0].n - 1) : 0.01;
+
+  // The scene's extent, shared by every run (one scale for a comparison).
+  const box = {
+    lo: [Infinity, Infinity, Infinity], hi: [-Infinity, -Infinity, -Infinity],
+    add(p) { for (let k = 0; k < 3; k++) { this.lo[k] = Math.min(this.lo[k], p[k]); this.hi[k] = Math.max(this.hi[k], p[k]); } },
+  };
+  runs.forEach((r) => r.extent(box));
+  const target = mid(box.lo, box.hi);
+  const radius = Math.max(1, 0.5 * dist(box.lo, box.hi));
+
+  const ui = {
+    t: T0, playing: false, speed: 1, colour: 'activation', trails: true, persp: false, loop: true,
+    cam: { az: VIEWS.oblique.az, el: VIEWS.oblique.el, zoom: 1.3 }, dirty: true,
+  };
+
+  function basis(cam) {
+    const ce = Math.cos(cam.el), se = Math.sin(cam.el), ca = Math.cos(cam.az), sa = Math.sin(cam.az);
+    const f = [-ce * ca, -ce * sa, -se];
+    const r = [-sa, ca, 0];
+    return { r, u: cross(r, f), f };
+  }
+
+  // A projection onto a canvas of W x H px.
+  function projector(W, H) {
+    const B = basis(ui.cam);
+    const s = (ui.cam.zoom * 0.46 * Math.min(W, H)) / radius;
+    const D = 3.5 * radius;
+    const cx = W / 2, cy = H / 2;
+    return {
+      B, s, persp: ui.persp,
+      p(w) {
+        const q = sub(w, target);
+        const x = dot(q, B.r), y = dot(q, B.u), z = dot(q, B.f);
+        const k = ui.persp ? (s * D) / (D + z) : s;
+        return [cx + x * k, cy - y * k, z, k];
+      },
+    };
+  }
+
+  // The primitives of one run at state s, drawn far to near.
+  function scene(run, s, pr, t) {
+    const prims = [];
+    const d = run.d;
+    const fog = (z) => 1.08 - 0.28 * clamp01((z + radius) / (2 * radius));
+    d.bodies.forEach((body, j) => {
+      const b = j + 1;
+      const medial = b <= 3;
+      const world = body.outline.map((p) => run.point(s, b, p));
+      const copies = [world];
+      if (!medial || body.outline.some((p) => Math.abs(p[0]) > 1e-9)) copies.push(world.map(mirror));
+      copies.forEach((pts) => {
+        const sp = pts.map((w) => pr.p(w));
+        if (body.closed) {
+          const z = sp.reduce((a, q) => a + q[2], 0) / sp.length;
+          // Newell's normal, for the plate's shading.
+          let n = [0, 0, 0];
+          for (let i = 0; i + 1 < pts.length; i++) {
+            const a = pts[i], c = pts[i + 1];
+            n = [n[0] + (a[1] - c[1]) * (a[2] + c[2]), n[1] + (a[2] - c[2]) * (a[0] + c[0]), n[2] + (a[0] - c[0]) * (a[1] + c[1])];
+          }
+          const nl = Math.hypot(n[0], n[1], n[2]) || 1;
+          const lit = 0.7 + 0.35 * Math.abs(dot(n, pr.B.f) / nl);
+          prims.push({ z, draw(ctx) {
+            ctx.beginPath();
+            sp.forEach((q, i) => (i ? ctx.lineTo(q[0], q[1]) : ctx.moveTo(q[0], q[1])));
+            ctx.closePath();
+            ctx.fillStyle = rgb(shade(BONE, lit * fog(z)), 0.88);
+            ctx.fill();
+          } });
+        }
+        for (let i = 0; i + 1 < sp.length; i++) {
+          const a = sp[i], c = sp[i + 1];
+          const z = (a[2] + c[2]) / 2;
+          prims.push({ z: z - 1e-3, draw(ctx) { tube(ctx, a, c, 0.55 * a[3], BONE, fog(z)); } });
+        }
+      });
+      if (b >= 2) {
+        // The joint at this body's origin (P1-P2, P2-P3, P3-P4, P4-P5).
+        const o = run.origin(s, b);
+        const js = b <= 3 ? [o] : [o, mirror(o)];
+        js.forEach((w) => { const q = pr.p(w); prims.push({ z: q[2] - 2e-3, draw(ctx) { ball(ctx, q, 0.42 * q[3], [90, 90, 90]); } }); });
+      }
+    });
+    d.paths.forEach((path, k) => {
+      const a = run.point(s, path.from[0], path.from[1]);
+      const c = run.point(s, path.to[0], path.to[1]);
+      const ends = path.paired ? [[a, c], [mirror(a), mirror(c)]] : [[a, c]];
+      let colour;
+      if (ui.colour === 'force') {
+        const w = clamp01(run.tension(s, k) / (d.max_tension || 1));
+        colour = path.muscle ? mix([246, 221, 216], [150, 20, 20], w) : mix([214, 234, 248], [21, 67, 96], w);
+      } else if (path.muscle) {
+        const m = d.muscles.indexOf(path.name);
+        const w = clamp01(run.activation(s, m) / (run.actMax || 1));
+        colour = mix([240, 200, 195], [160, 16, 16], w);
+      } else {
+        colour = [93, 138, 168];
+      }
+      ends.forEach(([p, q]) => {
+        const sp = pr.p(p), sq = pr.p(q);
+        const z = (sp[2] + sq[2]) / 2;
+        prims.push({ z, draw(ctx) {
+          ctx.strokeStyle = rgb(colour);
+          ctx.lineWidth = Math.max(1.5, (path.muscle ? 0.5 : 0.28) * sp[3]);
+          ctx.setLineDash(path.muscle ? [] : [0.6 * sp[3], 0.4 * sp[3]]);
+          ctx.lineCap = 'round';
+          ctx.beginPath(); ctx.moveTo(sp[0], sp[1]); ctx.lineTo(sq[0], sq[1]); ctx.stroke();
+          ctx.setLineDash([]);
+        } });
+      });
+      [path.from, path.to].forEach((e) => {
+        if (e[0] !== 0) return;
+        [e[1], mirror(e[1])].forEach((w) => {
+          const q = pr.p(w);
+          prims.push({ z: q[2], draw(ctx) {
+            const h = Math.max(2, 0.3 * q[3]);
+            ctx.fillStyle = '#555'; ctx.fillRect(q[0] - h, q[1] - h, 2 * h, 2 * h);
+          } });
+        });
+      });
+    });
+    const cusps = run.cuspsOf(s);
+    if (d.food_diameter) {
+      [cusps.left, cusps.right].forEach((l) => {
+        const gap = dist(cusps.medial, l);
+        const q = pr.p(mid(cusps.medial, l));
+        const squeezed = gap < d.food_diameter;
+        prims.push({ z: q[2], draw(ctx) {
+          ball(ctx, q, 0.5 * Math.min(gap, d.food_diameter) * q[3], squeezed ? [214, 120, 60] : [235, 160, 100], 0.85);
+        } });
+      });
+    }
+    if (ui.trails) {
+      const step = Math.max(dtFrame, 0.02);
+      const keys = [['medial', [20, 20, 20]], ['left', [125, 60, 152]], ['right', [125, 60, 152]]];
+      let prev = null;
+      for (let tt = t - TRAIL_S; tt <= t + 1e-9; tt += step) {
+        if (tt < run.t0) continue;
+        const c = run.cuspsAt(Math.min(tt, t));
+        const sc = keys.map(([k]) => pr.p(c[k]));
+        if (prev) {
+          const age = clamp01((t - tt) / TRAIL_S);
+          keys.forEach(([, col], i) => {
+            const a = prev[i], b = sc[i];
+            prims.push({ z: (a[2] + b[2]) / 2, draw(ctx) {
+              ctx.strokeStyle = rgb(col, 0.75 * (1 - age));
+              ctx.lineWidth = Math.max(1.2, 0.18 * b[3]);
+              ctx.beginPath(); ctx.moveTo(a[0], a[1]); ctx.lineTo(b[0], b[1]); ctx.stroke();
+            } });
+          });
+        }
+        prev = sc;
+      }
+    }
+    [[cusps.medial, [15, 15, 15]], [cusps.left, [110, 45, 140]], [cusps.right, [110, 45, 140]]].forEach(([w, col]) => {
+      const q = pr.p(w);
+      prims.push({ z: q[2] - 0.05, draw(ctx) { ball(ctx, q, 0.45 * q[3], col); } });
+    });
+    prims.sort((a, b) => b.z - a.z);
+    return prims;
+  }
+
+  // A rod from a to c: a dark body and a light ridge, for a solid look.
+  function tube(ctx, a, c, w, col, lit) {
+    ctx.lineCap = 'round';
+    ctx.strokeStyle = rgb(shade(col, 0.62 * lit));
+    ctx.lineWidth = Math.max(2, w);
+    ctx.beginPath(); ctx.moveTo(a[0], a[1]); ctx.lineTo(c[0], c[1]); ctx.stroke();
+    ctx.strokeStyle = rgb(shade(col, 1.12 * lit));
+    ctx.lineWidth = Math.max(1, 0.45 * w);
+    const o = -0.15 * w;
+    ctx.beginPath(); ctx.moveTo(a[0] + o, a[1] + o); ctx.lineTo(c[0] + o, c[1] + o); ctx.stroke();
+  }
+
+  function ball(ctx, q, r, col, alpha) {
+    r = Math.max(2, r);
+    const g = ctx.createRadialGradient(q[0] - 0.35 * r, q[1] - 0.35 * r, 0.1 * r, q[0], q[1], r);
+    g.addColorStop(0, rgb(shade(col, 1.9), alpha));
+    g.addColorStop(1, rgb(col, alpha));
+    ctx.fillStyle = g;
+    ctx.beginPath(); ctx.arc(q[0], q[1], r, 0, 2 * Math.PI); ctx.fill();
+  }
+
+  // The scene of one run at time t, with its scale bar, axes, legend and cycle.
+  function drawScene(run, ctx, W, H, t, font) {
+    const s = run.stateAt(t, run.state);
+    const pr = projector(W, H);
+    ctx.fillStyle = '#ffffff';
+    ctx.fillRect(0, 0, W, H);
+    scene(run, s, pr, t).forEach((p) => p.draw(ctx));
+    ctx.font = `bold ${font}px sans-serif`;
+    ctx.fillStyle = '#222';
+    ctx.textBaseline = 'top';
+    ctx.textAlign = 'left';
+    ctx.fillText(run.name, 8, 6);
+    ctx.textAlign = 'right';
+    ctx.fillText(`t = ${t.toFixed(3)} s`, W - 8, 6);
+    ctx.font = `${Math.round(0.85 * font)}px sans-serif`;
+    ctx.textAlign = 'left';
+    // Colour legend.
+    const lg = ui.colour === 'force'
+      ? [`force 0 \u2013 ${run.d.max_tension.toFixed(0)} mN`, [246, 221, 216], [150, 20, 20]]
+      : [`activation 0 \u2013 ${run.actMax.toFixed(2)}`, [240, 200, 195], [160, 16, 16]];
+    const gy = 8 + 1.4 * font;
+    const grad = ctx.createLinearGradient(8, 0, 68, 0);
+    grad.addColorStop(0, rgb(lg[1])); grad.addColorStop(1, rgb(lg[2]));
+    ctx.fillStyle = grad; ctx.fillRect(8, gy, 60, 0.7 * font);
+    ctx.fillStyle = '#333'; ctx.fillText(lg[0] + (ui.colour === 'force' ? ' (tissues blue)' : '; tissues blue, dashed'), 74, gy - 0.1 * font);
+    const [ci, cyc] = run.cycleAt(t);
+    ctx.fillText(cyc ? `cycle ${ci + 1} of ${run.d.cycles.length} (${cyc.start.toFixed(1)}\u2013${cyc.end.toFixed(1)} s): ${cyc.class}` : 'no cycle', 8, gy + 1.2 * font);
+    // Scale bar (exact in the orthographic view; at the centre's depth in perspective).
+    let L = 1;
+    for (const c of [1, 2, 5, 10, 20]) if (c * pr.s <= 0.3 * W) L = c;
+    const x0 = 10, y0 = H - 12;
+    ctx.strokeStyle = '#000'; ctx.lineWidth = 2; ctx.setLineDash([]);
+    ctx.beginPath(); ctx.moveTo(x0, y0); ctx.lineTo(x0 + L * pr.s, y0); ctx.stroke();
+    ctx.textBaseline = 'bottom';
+    ctx.fillStyle = '#000';
+    ctx.fillText(`${L} mm${ui.persp ? ' (at the centre)' : ''}`, x0, y0 - 3);
+    // Axes.
+    const ax = W - 0.09 * Math.min(W, H) - 30, ay = H - 0.09 * Math.min(W, H) - 12, al = 0.07 * Math.min(W, H);
+    [[[1, 0, 0], 'x left'], [[0, 1, 0], 'y back'], [[0, 0, 1], 'z up']].forEach(([e, label]) => {
+      const dx = dot(e, pr.B.r) * al, dy = -dot(e, pr.B.u) * al;
+      // An axis along the line of sight has no direction on screen: no label.
+      if (Math.hypot(dx, dy) < 0.25 * al) return;
+      ctx.strokeStyle = '#666'; ctx.lineWidth = 1.5;
+      ctx.beginPath(); ctx.moveTo(ax, ay); ctx.lineTo(ax + dx, ay + dy); ctx.stroke();
+      ctx.fillStyle = '#444'; ctx.textBaseline = 'middle';
+      ctx.fillText(label, ax + 1.15 * dx + (dx < 0 ? -4 * label.length : 2), ay + 1.15 * dy);
+    });
+    return s;
+  }
+
+  // The motor raster and the cusp traces of a run over [T0, T1], drawn once.
+  function panelBackground(run, W, H, font) {
+    const c = document.createElement('canvas');
+    c.width = W; c.height = H;
+    const ctx = c.getContext('2d');
+    ctx.fillStyle = '#fff'; ctx.fillRect(0, 0, W, H);
+    const left = 6.5 * font, right = W - 6;
+    const X = (t) => left + ((t - T0) / (T1 - T0 || 1)) * (right - left);
+    ctx.font = `${Math.round(0.78 * font)}px sans-serif`;
+    ctx.textBaseline = 'middle';
+    // Raster: one band per neuron type, its cells as rows within it.
+    const types = NEURONS.filter((n) => run.d.spikes.some((tr) => tr.neuron === n))
+      .concat([...new Set(run.d.spikes.map((tr) => tr.neuron))].filter((n) => !NEURONS.includes(n)));
+    const rasterH = types.length ? 0.45 * H : 0;
+    const typeH = types.length ? rasterH / types.length : 0;
+    types.forEach((n, i) => {
+      const cells = run.d.spikes.filter((tr) => tr.neuron === n);
+      const rowH = typeH / cells.length;
+      ctx.fillStyle = '#222';
+      cells.forEach((tr, j) => {
+        const y = i * typeH + j * rowH;
+        for (const t of tr.t) ctx.fillRect(Math.round(X(t)), y + 0.15 * rowH, 1, Math.max(1, 0.7 * rowH));
+      });
+      ctx.fillStyle = '#333';
+      ctx.fillText(n, 4, i * typeH + 0.5 * typeH);
+    });
+    // Three traces in bands: medial y, medial z, lateral gap.
+    const series = [['medial y', run.trace.my], ['medial z', run.trace.mz], ['gap', run.trace.gap]];
+    const bandH = (H - rasterH - 4) / 3;
+    series.forEach(([label, v], k) => {
+      const top = rasterH + 4 + k * bandH;
+      let lo = Infinity, hi = -Infinity;
+      for (const x of v) { lo = Math.min(lo, x); hi = Math.max(hi, x); }
+      if (k === 2) { lo = Math.min(lo, run.d.closed_below); hi = Math.max(hi, run.d.closed_below); }
+      const span = hi - lo || 1;
+      const Y = (x) => top + bandH - 3 - ((x - lo) / span) * (bandH - 6);
+      ctx.fillStyle = '#333';
+      ctx.fillText(label, 4, top + 0.3 * bandH);
+      // The trace's span, where the band has room for a second line.
+      if (bandH > 2.2 * font) {
+        ctx.fillStyle = '#777';
+        ctx.fillText(`${span.toFixed(2)} mm`, 4, top + 0.3 * bandH + 0.9 * font);
+      }
+      if (k === 2) {
+        ctx.strokeStyle = '#bbb'; ctx.setLineDash([4, 3]); ctx.lineWidth = 1;
+        ctx.beginPath(); ctx.moveTo(left, Y(run.d.closed_below)); ctx.lineTo(right, Y(run.d.closed_below)); ctx.stroke();
+        ctx.setLineDash([]);
+      }
+      ctx.strokeStyle = ['#1a5276', '#117a65', '#7d3c98'][k]; ctx.lineWidth = 1.2;
+      ctx.beginPath();
+      const every = Math.max(1, Math.floor(run.n / (2 * (right - left))));
+      for (let i = 0; i < run.n; i += every) {
+        const x = X(run.t[i]), y = Y(v[i]);
+        if (i === 0) ctx.moveTo(x, y); else ctx.lineTo(x, y);
+      }
+      ctx.stroke();
+    });
+    return { canvas: c, X, W, H };
+  }
+
+  function drawPanel(run, ctx, bg, t) {
+    ctx.drawImage(bg.canvas, 0, 0);
+    const [, cyc] = run.cycleAt(t);
+    if (cyc) {
+      ctx.fillStyle = 'rgba(52, 152, 219, 0.12)';
+      ctx.fillRect(bg.X(cyc.start), 0, bg.X(cyc.end) - bg.X(cyc.start), bg.H);
+    }
+    const x = bg.X(t);
+    ctx.strokeStyle = '#c0392b'; ctx.lineWidth = 1.5;
+    ctx.beginPath(); ctx.moveTo(x, 0); ctx.lineTo(x, bg.H); ctx.stroke();
+  }
+
+  // ---- the page ----
+  const $ = (id) => document.getElementById(id);
+  const main = $('gm-runs');
+  const views = runs.map((run) => {
+    const el = document.createElement('section');
+    el.className = 'run';
+    el.innerHTML = '<h2></h2><p class="info"></p><canvas class="scene"></canvas><canvas class="panel"></canvas><p class="cycle"></p>';
+    el.querySelector('h2').textContent = run.name;
+    el.querySelector('.info').textContent = run.d.info;
+    main.appendChild(el);
+    return { run, el, scene: el.querySelector('canvas.scene'), panel: el.querySelector('canvas.panel'), cycle: el.querySelector('.cycle'), bg: null };
+  });
+
+  const stats = { draws: [], intervals: [], last: null };
+  function fit(canvas) {
+    const dpr = window.devicePixelRatio || 1;
+    const w = Math.max(16, Math.round(canvas.clientWidth * dpr)), h = Math.max(16, Math.round(canvas.clientHeight * dpr));
+    if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; return true; }
+    return false;
+  }
+  function shownTime(run) { return Math.min(Math.max(ui.t, run.t0), run.t1); }
+  function drawAll() {
+    const start = performance.now();
+    const dpr = window.devicePixelRatio || 1;
+    views.forEach((v) => {
+      fit(v.scene);
+      if (fit(v.panel) || !v.bg) v.bg = panelBackground(v.run, v.panel.width, v.panel.height, 12 * dpr);
+      const t = shownTime(v.run);
+      v.run.shown = t;
+      drawScene(v.run, v.scene.getContext('2d'), v.scene.width, v.scene.height, t, 13 * dpr);
+      drawPanel(v.run, v.panel.getContext('2d'), v.bg, t);
+      const [ci, cyc] = v.run.cycleAt(t);
+      v.cycle.textContent = cyc ? `cycle ${ci + 1} of ${v.run.d.cycles.length}: ${cyc.class}` : 'no cycle at this time';
+    });
+    $('gm-time').textContent = `t = ${ui.t.toFixed(3)} s`;
+    $('gm-scrub').value = String(ui.t);
+    $('gm-play').innerHTML = ui.playing ? '&#10074;&#10074; pause' : '&#9654; play';
+    return performance.now() - start;
+  }
+
+  function setTime(t) { ui.t = Math.min(Math.max(Number(t), T0), T1); ui.dirty = true; }
+  function play() { if (ui.t >= T1) ui.t = T0; ui.playing = true; stats.last = null; ui.dirty = true; }
+  function pause() { ui.playing = false; ui.dirty = true; }
+  function step(dir, big) {
+    pause();
+    if (big) { setTime(ui.t + dir); return; }
+    const T = runs[0].t;
+    const [i, w] = runs[0].locate(ui.t);
+    const j = dir > 0 ? i + 1 : w > 0 ? i : i - 1;
+    setTime(T[Math.min(Math.max(j, 0), runs[0].n - 1)]);
+  }
+  function setView(name) { const v = VIEWS[name]; if (v) { ui.cam.az = v.az; ui.cam.el = v.el; ui.dirty = true; } }
+
+  function tick(now) {
+    if (ui.playing) {
+      if (stats.last !== null) {
+        const dt = now - stats.last;
+        stats.intervals.push(dt);
+        ui.t += (dt / 1000) * ui.speed;
+        if (ui.t >= T1) { if (ui.loop) ui.t = T0; else { ui.t = T1; ui.playing = false; } }
+      }
+      stats.last = now;
+      ui.dirty = true;
+    }
+    if (ui.dirty) {
+      ui.dirty = false;
+      const ms = drawAll();
+      if (ui.playing) stats.draws.push(ms);
+      if (stats.draws.length > 2000) { stats.draws.splice(0, 1000); stats.intervals.splice(0, 1000); }
+    }
+    requestAnimationFrame(tick);
+  }
+
+  function summary(a) {
+    if (!a.length) return { n: 0, mean: null, p95: null, max: null };
+    const s = a.slice().sort((x, y) => x - y);
+    return { n: a.length, mean: s.reduce((x, y) => x + y, 0) / s.length, p95: s[Math.min(s.length - 1, Math.floor(0.95 * s.length))], max: s[s.length - 1] };
+  }
+
+  function wire() {
+    const scrub = $('gm-scrub');
+    scrub.min = String(T0); scrub.max = String(T1);
+    scrub.addEventListener('input', () => { pause(); setTime(scrub.value); drawAll(); ui.dirty = false; });
+    $('gm-play').addEventListener('click', () => (ui.playing ? pause() : play()));
+    $('gm-back').addEventListener('click', () => step(-1, false));
+    $('gm-fwd').addEventListener('click', () => step(1, false));
+    $('gm-speed').addEventListener('change', (e) => { ui.speed = Number(e.target.value); });
+    $('gm-colour').addEventListener('change', (e) => { ui.colour = e.target.value; ui.dirty = true; });
+    $('gm-trails').addEventListener('change', (e) => { ui.trails = e.target.checked; ui.dirty = true; });
+    $('gm-persp').addEventListener('change', (e) => { ui.persp = e.target.checked; ui.dirty = true; });
+    $('gm-loop').addEventListener('change', (e) => { ui.loop = e.target.checked; });
+    document.querySelectorAll('button').forEach((b) => b.addEventListener('mousedown', (e) => e.preventDefault()));
+    document.querySelectorAll('[data-view]').forEach((b) => b.addEventListener('click', () => setView(b.dataset.view)));
+    const speeds = [0.25, 0.5, 1, 2, 4, 8];
+    const setSpeed = (x) => { ui.speed = x; $('gm-speed').value = String(x); };
+    document.addEventListener('keydown', (e) => {
+      if (e.target && e.target.tagName === 'SELECT') return;
+      const k = e.key;
+      let handled = true;
+      if (k === ' ') ui.playing ? pause() : play();
+      else if (k === 'ArrowRight') step(1, e.shiftKey);
+      else if (k === 'ArrowLeft') step(-1, e.shiftKey);
+      else if (k === 'Home') { pause(); setTime(T0); }
+      else if (k === 'End') { pause(); setTime(T1); }
+      else if (k === ']') setSpeed(speeds[Math.min(speeds.length - 1, speeds.indexOf(ui.speed) + 1)]);
+      else if (k === '[') setSpeed(speeds[Math.max(0, speeds.indexOf(ui.speed) - 1)]);
+      else if (k === '1') setView('dorsal');
+      else if (k === '2') setView('lateral');
+      else if (k === '3') setView('frontal');
+      else if (k === 'c') { ui.colour = ui.colour === 'force' ? 'activation' : 'force'; $('gm-colour').value = ui.colour; ui.dirty = true; }
+      else if (k === 'p') { ui.persp = !ui.persp; $('gm-persp').checked = ui.persp; ui.dirty = true; }
+      else handled = false;
+      if (handled) e.preventDefault();
+    });
+    views.forEach((v) => {
+      let drag = null;
+      v.scene.addEventListener('pointerdown', (e) => { drag = [e.clientX, e.clientY]; v.scene.setPointerCapture(e.pointerId); });
+      v.scene.addEventListener('pointerup', () => { drag = null; });
+      v.scene.addEventListener('pointermove', (e) => {
+        if (!drag) return;
+        ui.cam.az -= (e.clientX - drag[0]) * 0.01;
+        ui.cam.el = Math.max(-Math.PI / 2, Math.min(Math.PI / 2, ui.cam.el + (e.clientY - drag[1]) * 0.01));
+        drag = [e.clientX, e.clientY];
+        ui.dirty = true;
+      });
+      v.scene.addEventListener('wheel', (e) => {
+        e.preventDefault();
+        ui.cam.zoom = Math.max(0.2, Math.min(8, ui.cam.zoom * Math.exp(-e.deltaY * 0.001)));
+        ui.dirty = true;
+      }, { passive: false });
+    });
+    window.addEventListener('resize', () => { ui.dirty = true; });
+  }
+
+  // For tests and scripts: the current time and cusp positions, and control.
+  window.gastricMill = {
+    version: DATA.version,
+    runs: runs.map((r) => r.name),
+    time: () => ui.t,
+    times: () => runs.map((r) => r.shown),
+    span: () => [T0, T1],
+    setTime: (t) => { pause(); setTime(t); drawAll(); ui.dirty = false; return ui.t; },
+    play, pause,
+    playing: () => ui.playing,
+    setSpeed: (x) => { ui.speed = Number(x); $('gm-speed').value = String(x); },
+    speed: () => ui.speed,
+    view: setView,
+    cusps: (i) => runs[i || 0].cuspsAt(runs[i || 0].shown),
+    cuspsAt: (i, t) => runs[i].cuspsAt(t),
+    frameTimes: (i) => Array.from(runs[i || 0].t),
+    stats: () => ({ drawMs: summary(stats.draws), intervalMs: summary(stats.intervals), pixels: views.map((v) => [v.scene.width, v.scene.height]) }),
+    resetStats: () => { stats.draws.length = 0; stats.intervals.length = 0; stats.last = null; },
+    ready: false,
+  };
+
+  // Capture mode (#capture=T0,T1,FPS,W,H): draw the frames as PNG data URLs
+  // into #gm-capture, for `cargo xtask view --png/--gif` (read by --dump-dom).
+  function capture(spec) {
+    const out = $('gm-capture');
+    const lines = [];
+    try {
+      const [a, b, fps, w, h] = spec.split(',').map(Number);
+      if (![a, b, fps, w, h].every(Number.isFinite) || b < a || fps <= 0 || w < 16 || h < 16) {
+        throw new Error(`bad capture request \`${spec}\``);
+      }
+      if (a > T1 + 1e-9) throw new Error(`the capture starts at ${a} s, after the run's end at ${T1} s`);
+      const ph = Math.round(0.3 * h);
+      const font = Math.max(11, Math.round(h / 34));
+      const comp = document.createElement('canvas');
+      comp.width = w * runs.length; comp.height = h + ph;
+      const cc = comp.getContext('2d');
+      const sc = document.createElement('canvas'); sc.width = w; sc.height = h;
+      const bgs = runs.map((r) => panelBackground(r, w, ph, font));
+      const pc = document.createElement('canvas'); pc.width = w; pc.height = ph;
+      const n = Math.floor((b - a) * fps + 1e-9) + 1;
+      for (let i = 0; i < n; i++) {
+        const t = a + i / fps;
+        runs.forEach((r, k) => {
+          const tt = Math.min(Math.max(t, r.t0), r.t1);
+          drawScene(r, sc.getContext('2d'), w, h, tt, font);
+          drawPanel(r, pc.getContext('2d'), bgs[k], tt);
+          cc.drawImage(sc, k * w, 0);
+          cc.drawImage(pc, k * w, h);
+          cc.strokeStyle = '#ccc'; cc.lineWidth = 1;
+          cc.strokeRect(k * w + 0.5, 0.5, w - 1, h + ph - 1);
+        });
+        lines.push(comp.toDataURL('image/png'));
+      }
+    } catch (e) {
+      lines.push(`capture-error: ${e.message}`);
+    }
+    lines.push('capture-done');
+    out.textContent = lines.join('\n');
+  }
+
+  const hash = decodeURIComponent(location.hash || '');
+  const params = new URLSearchParams(hash.replace(/^#/, ''));
+  if (params.has('view')) setView(params.get('view'));
+  if (params.has('cam')) {
+    const [az, el] = params.get('cam').split(',').map(Number);
+    if (Number.isFinite(az) && Number.isFinite(el)) { ui.cam.az = az * DEG; ui.cam.el = Math.max(-90, Math.min(90, el)) * DEG; }
+  }
+  if (params.get('colour') === 'force') { ui.colour = 'force'; $('gm-colour').value = 'force'; }
+  if (params.has('capture')) {
+    capture(params.get('capture'));
+  } else {
+    if (params.has('t')) setTime(params.get('t'));
+    wire();
+    drawAll();
+    ui.dirty = false;
+    requestAnimationFrame(tick);
+  }
+  window.gastricMill.ready = true;
+})();
