@@ -620,7 +620,7 @@ fn finish(
     for job in jobs {
         let done = simulate_one(&models[job.model], job, args)?;
         let outcome = done.outcome;
-        records.push((done.frames, done.info));
+        records.push((done.frames, done.info, done.rates));
         if let Some(d) = &outcome.divergence {
             failed.get_or_insert(format!(
                 "{}: stopped at t = {} s: {}",
@@ -639,12 +639,14 @@ fn finish(
             .join(format!("compare-{}-{}.svg", ra.name, rb.name));
         crate::output::write_atomic(&path, svg.as_bytes())?;
         println!("wrote {}", path.display());
+        let view_of = |k: usize| {
+            let (j, o) = &results[k];
+            let (frames, info, rates) = &records[k];
+            view_run(&models[j.model], j, o, frames, info, rates.as_ref())
+        };
         let page = mill_view::page(
             &format!("{} and {}", ra.name, rb.name),
-            &[
-                view_run(&models[ja.model], ja, oa, &records[a].0, &records[a].1),
-                view_run(&models[jb.model], jb, ob, &records[b].0, &records[b].1),
-            ],
+            &[view_of(a), view_of(b)],
         )?;
         let path = args
             .out
@@ -708,6 +710,8 @@ struct Finished {
     frames: Vec<Frame>,
     /// The line under its name in a view.
     info: String,
+    /// Its network's rates, when a network drove it.
+    rates: Option<mill_view::Rates>,
 }
 
 fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<Finished> {
@@ -767,6 +771,7 @@ fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<Finished> {
             }
         }
     };
+    let mut rates = None;
     let (outcome, figure, extra) = match &input.drive {
         DriveSource::Spikes { table, cycles } => {
             let drives = drives(table, model.drive_params(), &input.source_name)?;
@@ -785,6 +790,14 @@ fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<Finished> {
                 run_loop_multirate(model, net, *closed, &opts, sink, progress)?
             };
             let fig = figures::network_figure(&input.name, &net_trace, &outcome.trace);
+            rates = Some(mill_view::Rates {
+                t: net_trace.t.clone(),
+                types: gastric_mill::stg_network::TYPES
+                    .iter()
+                    .zip(&net_trace.rates)
+                    .map(|((n, _), v)| (n.to_string(), v.clone()))
+                    .collect(),
+            });
             (outcome, fig, ("network.csv", net_trace.to_csv()))
         }
     };
@@ -832,7 +845,7 @@ fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<Finished> {
         &record.muscle_modulators,
         record.complete,
     );
-    let view = view_run(model, job, &outcome, &frames, &info);
+    let view = view_run(model, job, &outcome, &frames, &info, rates.as_ref());
     dir.write(
         "view.html",
         mill_view::page(&input.name, &[view])?.as_bytes(),
@@ -854,6 +867,7 @@ fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<Finished> {
         outcome,
         frames,
         info,
+        rates,
     })
 }
 
@@ -864,6 +878,7 @@ fn view_run<'a>(
     outcome: &'a RunOutcome,
     frames: &'a [Frame],
     info: &'a str,
+    rates: Option<&'a mill_view::Rates>,
 ) -> mill_view::Run<'a> {
     mill_view::Run {
         name: &job.input.name,
@@ -872,6 +887,7 @@ fn view_run<'a>(
         load: model.external_load().config(),
         frames,
         spikes: spikes_of(&job.input),
+        rates,
         cycles: &outcome.cycles,
         closed_below: model.closed_gap_below(),
     }

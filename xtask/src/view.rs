@@ -82,6 +82,7 @@ struct Folder {
     model: MillModel,
     frames: Vec<Frame>,
     spikes: Option<SpikeTable>,
+    rates: Option<mill_view::Rates>,
     info: String,
 }
 
@@ -124,6 +125,15 @@ fn read_folder(dir: &Path, model_file: Option<&Path>) -> Result<Folder> {
             model_file.map_or("the shipped model".to_owned(), |p| p.display().to_string())
         );
     }
+    let net = dir.join("network.csv");
+    let rates = if net.exists() {
+        Some(mill_view::Rates::from_csv(
+            &net.display().to_string(),
+            &read_text(&net)?,
+        )?)
+    } else {
+        None
+    };
     let r = &record;
     let info = info(
         &r.input,
@@ -140,6 +150,7 @@ fn read_folder(dir: &Path, model_file: Option<&Path>) -> Result<Folder> {
         model,
         frames,
         spikes,
+        rates,
         info,
     })
 }
@@ -188,6 +199,7 @@ fn view_run(f: &Folder) -> mill_view::Run<'_> {
         load: f.model.external_load().config(),
         frames: &f.frames,
         spikes: f.spikes.as_ref(),
+        rates: f.rates.as_ref(),
         cycles: &f.record.cycles,
         closed_below: f
             .record

@@ -184,7 +184,7 @@ fn bad_view_requests_are_refused_before_anything_is_written() {
     fails(
         &dir,
         &["view", "out/proctolin"],
-        &["trajectory.csv:51", "is not a number"],
+        &["trajectory.csv:51", "is not a finite number"],
     );
     assert_eq!(std::fs::read(&page).unwrap(), before);
 }
@@ -249,4 +249,35 @@ fn pictures_are_rendered_from_the_page_by_a_headless_browser() {
     let gif = std::fs::read(dir.join("anim.gif")).unwrap();
     assert_eq!(&gif[..6], b"GIF89a");
     assert_eq!(u16::from_le_bytes([gif[6], gif[7]]), 320);
+}
+
+#[test]
+fn network_runs_show_their_rates_and_redraw_the_same() {
+    let dir = scratch();
+    let net = format!("{}/configs/network/gastric.toml", common::ROOT);
+    ok(
+        &dir,
+        &[
+            "simulate",
+            "--network",
+            &net,
+            "--duration",
+            "8",
+            "--no-lag-check",
+        ],
+    );
+    assert!(
+        dir.join("out/compare-gastric-open-gastric-closed.html")
+            .is_file()
+    );
+    let page = dir.join("out/gastric-closed/view.html");
+    let written = std::fs::read(&page).unwrap();
+    let html = text(&written);
+    // No spike trains: the network's rates stand in for the raster.
+    assert!(
+        html.contains("\"spikes\":[]") && html.contains("\"rates\":{\"t\":["),
+        "no rates"
+    );
+    ok(&dir, &["view", "out/gastric-closed"]);
+    assert_eq!(std::fs::read(&page).unwrap(), written);
 }

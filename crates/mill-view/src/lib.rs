@@ -157,6 +157,29 @@ pub fn stride(output_step: f64, duration: f64) -> usize {
     by_rate.max(rows.div_ceil(MAX_FRAMES)).max(1)
 }
 
+/// Field `i` of a CSV row as a number; the error names the file and line,
+/// the column and the text.
+fn field(
+    file: &str,
+    line_no: usize,
+    header: &[&str],
+    fields: &[&str],
+    i: usize,
+) -> Result<f64, ViewError> {
+    fields
+        .get(i)
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| ViewError::Csv {
+            file: format!("{file}:{}", line_no + 1),
+            what: format!(
+                "column `{}`: `{}` is not a finite number",
+                header.get(i).copied().unwrap_or("?"),
+                fields.get(i).copied().unwrap_or("")
+            ),
+        })
+}
+
 /// The frames of a trajectory.csv text (every `stride`-th row, and the last):
 /// `t`, `Theta` and each path's `_force` and muscle's `_activation` column;
 /// errors name the file, the line and the column.
@@ -205,18 +228,7 @@ pub fn frames_from_csv(file: &str, text: &str, stride: usize) -> Result<Vec<Fram
             continue;
         }
         let f: Vec<&str> = line.split(',').collect();
-        let num = |i: usize| -> Result<f64, ViewError> {
-            f.get(i)
-                .and_then(|v| v.trim().parse::<f64>().ok())
-                .ok_or_else(|| ViewError::Csv {
-                    file: format!("{file}:{}", line_no + 1),
-                    what: format!(
-                        "column `{}`: `{}` is not a number",
-                        header.get(i).copied().unwrap_or("?"),
-                        f.get(i).copied().unwrap_or("")
-                    ),
-                })
-        };
+        let num = |i: usize| field(file, *line_no, &header, &f, i);
         let mut frame = Frame {
             t: num(t)?,
             theta: Config::zeros(),
@@ -241,6 +253,52 @@ pub fn frames_from_csv(file: &str, text: &str, stride: usize) -> Result<Vec<Fram
     Ok(frames)
 }
 
+/// The firing rates of a network-driven run (network.csv's `rate_` columns):
+/// drawn in place of the raster, which such a run does not have.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Rates {
+    /// Time, s.
+    pub t: Vec<f64>,
+    /// Each neuron type and its mean rate, Hz, at those times.
+    pub types: Vec<(String, Vec<f64>)>,
+}
+
+impl Rates {
+    /// The `t` and `rate_X` columns of a network.csv text; errors name the
+    /// file and line.
+    pub fn from_csv(file: &str, text: &str) -> Result<Self, ViewError> {
+        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.is_empty());
+        let header: Vec<&str> = lines.next().map_or(vec![], |(_, h)| h.split(',').collect());
+        if header.first() != Some(&"t") {
+            return Err(ViewError::Csv {
+                file: file.to_owned(),
+                what: "header: the first column must be `t`".into(),
+            });
+        }
+        let cols: Vec<(usize, &str)> = header
+            .iter()
+            .enumerate()
+            .filter_map(|(i, c)| c.strip_prefix("rate_").map(|n| (i, n)))
+            .collect();
+        let mut out = Rates {
+            t: Vec::new(),
+            types: cols
+                .iter()
+                .map(|(_, n)| (n.to_string(), Vec::new()))
+                .collect(),
+        };
+        for (line_no, line) in lines {
+            let f: Vec<&str> = line.split(',').collect();
+            let num = |i: usize| field(file, line_no, &header, &f, i);
+            out.t.push(num(0)?);
+            for (k, (i, _)) in cols.iter().enumerate() {
+                out.types[k].1.push(num(*i)?);
+            }
+        }
+        Ok(out)
+    }
+}
+
 /// One run of a page.
 #[derive(Debug, Clone, Copy)]
 pub struct Run<'a> {
@@ -256,6 +314,8 @@ pub struct Run<'a> {
     pub frames: &'a [Frame],
     /// Its motor input, when it has spike trains.
     pub spikes: Option<&'a SpikeTable>,
+    /// Its network's firing rates, when a network drove it.
+    pub rates: Option<&'a Rates>,
     /// Its cycles and their classes.
     pub cycles: &'a [CycleMetrics],
     /// The gap below which the teeth count as closed, mm.
@@ -287,6 +347,12 @@ struct TrainData<'a> {
 }
 
 #[derive(Serialize)]
+struct RatesData<'a> {
+    t: Vec<f64>,
+    types: Vec<(&'a str, Vec<f64>)>,
+}
+
+#[derive(Serialize)]
 struct CycleData {
     start: f64,
     end: f64,
@@ -311,6 +377,7 @@ struct RunData<'a> {
     food_diameter: Option<f64>,
     max_tension: f64,
     spikes: Vec<TrainData<'a>>,
+    rates: Option<RatesData<'a>>,
     cycles: Vec<CycleData>,
     closed_below: f64,
 }
@@ -437,12 +504,25 @@ fn run_data<'a>(run: &Run<'a>) -> Result<RunData<'a>, ViewError> {
         food_diameter,
         max_tension,
         spikes,
+        rates: run.rates.map(|r| RatesData {
+            t: r.t.iter().map(|&t| round(t)).collect(),
+            types: r
+                .types
+                .iter()
+                .map(|(n, v)| {
+                    (
+                        n.as_str(),
+                        v.iter().map(|&x| (x * 100.0).round() / 100.0).collect(),
+                    )
+                })
+                .collect(),
+        }),
         cycles: run
             .cycles
             .iter()
             .map(|c| CycleData {
-                start: c.start,
-                end: c.end,
+                start: round(c.start),
+                end: round(c.end),
                 class: c.class.name(),
             })
             .collect(),

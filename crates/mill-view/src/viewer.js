@@ -390,8 +390,7 @@
     // Raster: one band per neuron type, its cells as rows within it.
     const types = NEURONS.filter((n) => run.d.spikes.some((tr) => tr.neuron === n))
       .concat([...new Set(run.d.spikes.map((tr) => tr.neuron))].filter((n) => !NEURONS.includes(n)));
-    const rasterH = types.length ? 0.45 * H : 0;
-    const typeH = types.length ? rasterH / types.length : 0;
+    const typeH = types.length ? (0.45 * H) / types.length : 0;
     types.forEach((n, i) => {
       const cells = run.d.spikes.filter((tr) => tr.neuron === n);
       const rowH = typeH / cells.length;
@@ -403,6 +402,24 @@
       ctx.fillStyle = '#333';
       ctx.fillText(n, 4, i * typeH + 0.5 * typeH);
     });
+    // A network-driven run: each type's rate as a grey band (black: the largest).
+    if (!types.length && run.d.rates && run.d.rates.types.length) {
+      const R = run.d.rates;
+      const h = (0.45 * H) / R.types.length;
+      const top = Math.max(1e-9, ...R.types.map(([, v]) => Math.max(...v)));
+      R.types.forEach(([n, v], i) => {
+        for (let k = 0; k + 1 < R.t.length; k++) {
+          const g = Math.round(255 * (1 - clamp01(v[k] / top)));
+          if (g > 250) continue;
+          ctx.fillStyle = `rgb(${g},${g},${g})`;
+          const x0 = X(R.t[k]);
+          ctx.fillRect(x0, i * h + 0.1 * h, Math.max(1, X(R.t[k + 1]) - x0), 0.8 * h);
+        }
+        ctx.fillStyle = '#333';
+        ctx.fillText(n, 4, i * h + 0.5 * h);
+      });
+    }
+    const rasterH = types.length || (run.d.rates && run.d.rates.types.length) ? 0.45 * H : 0;
     // Three traces in bands: medial y, medial z, lateral gap.
     const series = [['medial y', run.trace.my], ['medial z', run.trace.mz], ['gap', run.trace.gap]];
     const bandH = (H - rasterH - 4) / 3;

@@ -30,6 +30,7 @@ fn run<'a>(skel: &'a Skeleton, frames: &'a [Frame]) -> Run<'a> {
         load: LoadConfig::None,
         frames,
         spikes: None,
+        rates: None,
         cycles: &[],
         closed_below: 1.0,
     }
@@ -204,4 +205,25 @@ fn frames_are_rows_up_to_100_per_second_and_30000_in_all() {
     // An hour at 10 ms: 360 001 rows, every 13th.
     assert_eq!(stride(0.01, 3600.0), 13);
     assert!(3600.0 / 0.01 / 13.0 <= mill_view::MAX_FRAMES as f64);
+}
+
+#[test]
+fn network_rates_are_read_from_network_csv_and_bad_rows_named() {
+    let text = "t,rate_GM,rate_LG,v_GM1\n0.0,1.5,0.0,-60\n0.5,2.5,10.0,-55\n";
+    let r = mill_view::Rates::from_csv("network.csv", text).unwrap();
+    assert_eq!(r.t, vec![0.0, 0.5]);
+    assert_eq!(
+        r.types,
+        vec![
+            ("GM".to_owned(), vec![1.5, 2.5]),
+            ("LG".to_owned(), vec![0.0, 10.0])
+        ]
+    );
+    let e = mill_view::Rates::from_csv("network.csv", "t,rate_GM\n0.0,NaN\n").unwrap_err();
+    assert!(
+        e.to_string().contains("network.csv:2: column `rate_GM`"),
+        "{e}"
+    );
+    let e = mill_view::Rates::from_csv("network.csv", "time,rate_GM\n").unwrap_err();
+    assert!(e.to_string().contains("first column must be `t`"), "{e}");
 }
