@@ -4,13 +4,13 @@ use crate::limits::LimitArgs;
 use crate::output::{AtomicDir, OutLock, read_text};
 use anyhow::{Context, Result, bail};
 use gastric_mill::closed_loop::{run_loop, run_loop_multirate};
-use gastric_mill::config::{check_name, parse_toml};
+use gastric_mill::config::check_name;
 use gastric_mill::figures::CompareRun;
-use gastric_mill::geometry::{shipped_file, shipped_pattern};
+use gastric_mill::geometry::shipped_pattern;
 use gastric_mill::limits::Limits;
 use gastric_mill::model::{IntegratorKind, MillModel, Observation, Source, fnv1a};
 use gastric_mill::overrides::Overrides;
-use gastric_mill::pattern::{BurstPattern, detect_cycles, drives};
+use gastric_mill::pattern::drives;
 use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run};
 use gastric_mill::stg_network::Network;
 use gastric_mill::{activation::SpikeTable, activation::spikes, figures};
@@ -139,43 +139,7 @@ struct Job {
 /// The model file `model` (or the shipped one) with `set` applied, before
 /// any command-line solver option.
 pub fn load_model_at(model: Option<&Path>, set: &Overrides) -> Result<MillModel> {
-    Ok(match model {
-        None => {
-            let resolve = |key: &str, name: &str| set.apply(key, &shipped_file(name)?);
-            MillModel::load(
-                &set.apply("model", &shipped_file("default.toml")?)?,
-                resolve,
-            )?
-        }
-        Some(path) => {
-            let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-            let src = set.apply(
-                "model",
-                &Source {
-                    name: path.display().to_string(),
-                    text: read_text(path)?,
-                },
-            )?;
-            MillModel::load(&src, |key, rel| {
-                let p = dir.join(rel);
-                let file = match read_text(&p) {
-                    Ok(text) => Source {
-                        name: p.display().to_string(),
-                        text,
-                    },
-                    Err(_) => {
-                        return Err(gastric_mill::ModelError::Invalid {
-                            file: src.name.clone(),
-                            key: "geometry/muscles".into(),
-                            value: rel.into(),
-                            rule: format!("cannot read {}", p.display()),
-                        });
-                    }
-                };
-                set.apply(key, &file)
-            })?
-        }
-    })
+    Ok(gastric_mill::geometry::load_model(model, set)?)
 }
 
 /// The model of `--model` (or the shipped one) with `set` applied.
@@ -228,24 +192,25 @@ fn load_pattern(
         },
     };
     let src = set.apply("pattern", &src)?;
-    let pattern: BurstPattern = parse_toml(&src.name, &src.text)?;
-    pattern.validate(&src.name)?;
-    let duration = duration.unwrap_or(5.0 * pattern.period);
-    check_duration(duration, limits, &format!("5 periods of {}", src.name))?;
-    // Before generating anything: a period of 1e-9 s or a duration of 1e12 s
-    // must not fill the memory with spikes.
-    pattern.check_limits(&src.name, duration, limits)?;
-    Ok(Input {
-        name: pattern.name.clone(),
-        source_name: src.name.clone(),
-        hash: fnv1a(&[&src.text, &duration.to_string()]),
+    Ok(spike_input(
+        gastric_mill::input::from_pattern(&src, duration, limits, "--duration")?,
+        spec,
+    ))
+}
+
+/// A resolved spike input as a run's input (`spec`: what it was loaded from).
+fn spike_input(i: gastric_mill::input::SpikeInput, spec: &str) -> Input {
+    Input {
+        name: i.name,
+        source_name: i.source_name,
+        hash: i.hash,
         drive: DriveSource::Spikes {
-            table: pattern.generate(duration),
-            cycles: pattern.cycle_starts(duration),
+            table: i.table,
+            cycles: i.cycles,
         },
-        duration,
+        duration: i.duration,
         spec: spec.to_owned(),
-    })
+    }
 }
 
 /// The simulated time must be finite, positive and within the limit; the
@@ -263,35 +228,17 @@ fn load_spikes(path: &Path, duration: Option<f64>, limits: &Limits) -> Result<In
     if let Ok(meta) = std::fs::metadata(path) {
         limits.check_spike_file(&name, meta.len())?;
     }
-    let text = read_text(path)?;
-    limits.check_spikes(&name, text.lines().count().saturating_sub(1) as f64)?;
-    let table = gastric_mill::pattern::parse_spikes(&name, &text)?;
+    let src = Source {
+        name: name.clone(),
+        text: read_text(path)?,
+    };
     let stem = path
         .file_stem()
         .map_or("spikes".into(), |s| s.to_string_lossy().into_owned());
-    check_name(
+    Ok(spike_input(
+        gastric_mill::input::from_spike_csv(&src, &stem, duration, limits, "--duration")?,
         &name,
-        "(the file name, which names the output folder)",
-        &stem,
-    )?;
-    let last = table.last_time().unwrap_or(0.0);
-    let duration = duration.unwrap_or(last + 2.0);
-    check_duration(
-        duration,
-        limits,
-        &format!("the last spike of {name} (t = {last} s) + 2 s"),
-    )?;
-    Ok(Input {
-        name: stem,
-        source_name: name.clone(),
-        hash: fnv1a(&[&text]),
-        drive: DriveSource::Spikes {
-            cycles: detect_cycles(&table, 1.0),
-            table,
-        },
-        duration,
-        spec: name,
-    })
+    ))
 }
 
 /// A motor input given as `--pattern`, `--compare` or a preset: a spike CSV

@@ -58,6 +58,52 @@ pub fn shipped_model() -> Result<crate::model::MillModel, ModelError> {
     crate::model::MillModel::load(&shipped_file("default.toml")?, |_, name| shipped_file(name))
 }
 
+/// A file's text as a [`crate::model::Source`] named by its path; an error
+/// names the file and why it cannot be read.
+pub fn read_source(path: &std::path::Path) -> Result<crate::model::Source, ModelError> {
+    let name = path.display().to_string();
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok(crate::model::Source { name, text }),
+        Err(e) => Err(ModelError::Parse {
+            file: name,
+            message: format!("cannot read it: {e}"),
+        }),
+    }
+}
+
+/// The model of the file `path` (its geometry and muscles files relative to
+/// it), or the shipped model when `None`, with `set` applied to the model,
+/// geometry and muscles files.
+pub fn load_model(
+    path: Option<&std::path::Path>,
+    set: &crate::overrides::Overrides,
+) -> Result<crate::model::MillModel, ModelError> {
+    use crate::model::MillModel;
+    match path {
+        None => MillModel::load(
+            &set.apply("model", &shipped_file("default.toml")?)?,
+            |key, name| set.apply(key, &shipped_file(name)?),
+        ),
+        Some(path) => {
+            let dir = path
+                .parent()
+                .map(std::path::Path::to_path_buf)
+                .unwrap_or_default();
+            let src = set.apply("model", &read_source(path)?)?;
+            MillModel::load(&src, |key, rel| {
+                let p = dir.join(rel);
+                let file = read_source(&p).map_err(|_| ModelError::Invalid {
+                    file: src.name.clone(),
+                    key: "geometry/muscles".into(),
+                    value: rel.into(),
+                    rule: format!("cannot read {}", p.display()),
+                })?;
+                set.apply(key, &file)
+            })
+        }
+    }
+}
+
 /// The shipped geometry, validated.
 pub fn shipped_geometry() -> Result<Skeleton, ModelError> {
     load_geometry("configs/model/geometry.toml", SHIPPED_GEOMETRY)

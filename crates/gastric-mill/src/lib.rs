@@ -4,7 +4,8 @@
 //! (eqs. 5-7) and [`integrator`] (section 4's RK4 and an adaptive method).
 //!
 //! * [`model`]: the full model, its TOML config and the ODE system (eq. 8).
-//! * [`pattern`]: motor input: burst patterns and spike tables.
+//! * [`pattern`]: motor input: burst patterns and spike tables; [`input`]:
+//!   an input resolved to spike trains within the limits.
 //! * [`simulate`]: one run: streaming output, divergence detection, analysis.
 //! * [`chewing`]: per-cycle chewing metrics and the cycle classifier.
 //! * [`quasistatic`]: the direct equilibrium solve that measures the flow's lag.
@@ -26,6 +27,7 @@ mod error;
 pub mod figures;
 pub mod fit;
 pub mod geometry;
+pub mod input;
 pub mod isometric;
 pub mod limits;
 pub mod model;
