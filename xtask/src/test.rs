@@ -2,10 +2,12 @@
 //! installed first where this machine allows it (as root, from Debian's
 //! packages): slurm-wlm and munge for the SLURM test, chromium and
 //! chromium-driver for the browser tests. Then `cargo test --workspace
-//! --locked`, then the browser tests of the 3-D view (tests/browser: Node's
-//! test runner driving Debian's Chromium through playwright-core, installed
-//! by `npm ci` from the lock file) on runs this binary writes first. Tests
-//! whose tools are missing say that they were skipped.
+//! --locked`; then, on the default runs of `cargo xtask simulate` written
+//! first, the Python package's tests (its wheel built by maturin into a
+//! virtual environment under target/, pytest) and the browser tests of the 3-D
+//! view (tests/browser: Node's test runner driving Debian's Chromium through
+//! playwright-core, installed by `npm ci` from the lock file). Tests whose
+//! tools are missing say that they were skipped.
 
 use anyhow::{Context, Result, bail};
 use std::path::Path;
@@ -19,6 +21,9 @@ pub struct Args {
     /// Skip the browser tests.
     #[arg(long)]
     no_browser: bool,
+    /// Skip the Python package's tests.
+    #[arg(long)]
+    no_python: bool,
     /// Arguments passed on to `cargo test` (after `--`).
     #[arg(last = true)]
     cargo_args: Vec<String>,
@@ -102,21 +107,158 @@ pub fn run(args: &Args) -> Result<()> {
     if !status.success() {
         bail!("cargo test failed ({status})");
     }
-    if args.no_browser {
-        println!("browser tests: not run (--no-browser)");
-        return Ok(());
-    }
-    browser_tests(args.no_install)
-}
-
-/// The browser tests of tests/browser, on the default runs written into
-/// target/browser-test by this binary; skipped, with the reason, where Node,
-/// npm or Chromium is missing.
-fn browser_tests(no_install: bool) -> Result<()> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .context("the workspace folder")?
         .to_path_buf();
+    let runs = cli_runs(&root)?;
+    let python = if args.no_python {
+        println!("python tests: not run (--no-python)");
+        Ok(())
+    } else {
+        python_tests(&root, &runs, args.no_install)
+    };
+    let browser = if args.no_browser {
+        println!("browser tests: not run (--no-browser)");
+        Ok(())
+    } else {
+        browser_tests(&root, &runs, args.no_install)
+    };
+    python.and(browser)
+}
+
+/// The default runs of `cargo xtask simulate --no-lag-check`, as a user
+/// runs it (built if it is not), in target/test-runs: what the Python and
+/// browser tests compare with.
+fn cli_runs(root: &Path) -> Result<std::path::PathBuf> {
+    let runs = root.join("target/test-runs");
+    if runs.exists() {
+        std::fs::remove_dir_all(&runs)
+            .with_context(|| format!("cannot clear {}", runs.display()))?;
+    }
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = Command::new(cargo)
+        .args([
+            "run",
+            "--release",
+            "--quiet",
+            "--locked",
+            "-p",
+            "xtask",
+            "--",
+        ])
+        .args(["simulate", "--no-lag-check", "--out"])
+        .arg(&runs)
+        .current_dir(root)
+        .output()
+        .context("cannot run simulate for the Python and browser tests")?;
+    if !out.status.success() {
+        bail!(
+            "simulate for the Python and browser tests failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    Ok(runs)
+}
+
+/// The Python package's tests: its wheel built by maturin into a virtual
+/// environment under target/ (made with this machine's python3; maturin,
+/// numpy and pytest from PyPI, pinned in requirements-test.txt), installed
+/// there, and pytest run on crates/gastric-mill-py/tests.
+fn python_tests(root: &Path, runs: &Path, no_install: bool) -> Result<()> {
+    let ok = |c: &mut Command| c.output().is_ok_and(|o| o.status.success());
+    if !ok(Command::new("python3").arg("--version")) {
+        println!("python tests: SKIPPED (no python3)");
+        return Ok(());
+    }
+    let venv = root.join("target/python-venv");
+    let bin = venv.join("bin");
+    let crate_dir = root.join("crates/gastric-mill-py");
+    if !bin.join("maturin").exists() || !bin.join("pytest").exists() {
+        if no_install {
+            println!(
+                "python tests: SKIPPED (--no-install, and target/python-venv has no maturin and pytest)"
+            );
+            return Ok(());
+        }
+        eprintln!(
+            "cargo xtask test: a virtual environment in target/python-venv (maturin, numpy, pytest from PyPI)"
+        );
+        let made = ok(Command::new("python3").args(["-m", "venv"]).arg(&venv))
+            && ok(Command::new(bin.join("pip"))
+                .args(["install", "-q", "--disable-pip-version-check", "-r"])
+                .arg(crate_dir.join("requirements-test.txt")));
+        if !made {
+            bail!(
+                "cannot make the Python test environment in {}",
+                venv.display()
+            );
+        }
+    }
+    let wheels = root.join("target/wheels");
+    let _ = std::fs::remove_dir_all(&wheels);
+    let built = Command::new(bin.join("maturin"))
+        .args(["build", "--release", "--locked", "--quiet", "-m"])
+        .arg(crate_dir.join("Cargo.toml"))
+        .arg("--out")
+        .arg(&wheels)
+        .status()
+        .is_ok_and(|s| s.success());
+    let wheel = std::fs::read_dir(&wheels).ok().and_then(|d| {
+        d.filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .find(|p| p.extension().is_some_and(|x| x == "whl"))
+    });
+    let Some(wheel) = wheel.filter(|_| built) else {
+        bail!("maturin could not build the wheel of crates/gastric-mill-py");
+    };
+    if !ok(Command::new(bin.join("pip"))
+        .args([
+            "install",
+            "-q",
+            "--disable-pip-version-check",
+            "--force-reinstall",
+            "--no-deps",
+        ])
+        .arg(&wheel))
+    {
+        bail!("cannot install {}", wheel.display());
+    }
+    let mut cmd = Command::new(bin.join("python"));
+    cmd.args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
+        .arg(crate_dir.join("tests"))
+        .env("GM_RUNS", runs);
+    let mut counts = [0u64; 2];
+    let status = echo(&mut cmd, "pytest", |line| {
+        for (k, word) in ["passed", "failed"].iter().enumerate() {
+            // The summary line: "19 passed, 1 failed in 4.32s".
+            let Some((head, _)) = line.rsplit_once(" in ") else {
+                continue;
+            };
+            counts[k] += head
+                .split(',')
+                .filter_map(|part| part.trim().strip_suffix(word))
+                .filter_map(|n| n.trim().rsplit(' ').next()?.parse::<u64>().ok())
+                .sum::<u64>();
+        }
+    })?;
+    println!(
+        "python tests: {} passed, {} failed ({})",
+        counts[0],
+        counts[1],
+        wheel
+            .file_name()
+            .map_or(String::new(), |n| n.to_string_lossy().into_owned())
+    );
+    if !status.success() || counts[1] > 0 {
+        bail!("python tests failed ({status})");
+    }
+    Ok(())
+}
+
+/// The browser tests of tests/browser, on the default runs in `runs`; skipped, with the reason, where Node,
+/// npm or Chromium is missing.
+fn browser_tests(root: &Path, runs: &Path, no_install: bool) -> Result<()> {
     let dir = root.join("tests/browser");
     let chromium = std::env::var("GM_BROWSER").unwrap_or_else(|_| "/usr/bin/chromium".into());
     let have = |prog: &str| {
@@ -158,39 +300,11 @@ fn browser_tests(no_install: bool) -> Result<()> {
         }
     }
     let work = root.join("target/browser-test");
-    let runs = work.join("runs");
-    if runs.exists() {
-        std::fs::remove_dir_all(&runs)
-            .with_context(|| format!("cannot clear {}", runs.display()))?;
-    }
-    // `cargo xtask simulate`, as a user runs it (and built if it is not).
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let out = Command::new(cargo)
-        .args([
-            "run",
-            "--release",
-            "--quiet",
-            "--locked",
-            "-p",
-            "xtask",
-            "--",
-        ])
-        .args(["simulate", "--no-lag-check", "--out"])
-        .arg(&runs)
-        .current_dir(&root)
-        .output()
-        .context("cannot run simulate for the browser tests")?;
-    if !out.status.success() {
-        bail!(
-            "simulate for the browser tests failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
     let artifacts = work.join("artifacts");
     let mut cmd = Command::new("node");
     cmd.args(["--test", "--test-reporter=tap"])
         .current_dir(&dir)
-        .env("GM_RUNS", &runs)
+        .env("GM_RUNS", runs)
         .env("GM_ARTIFACTS", &artifacts)
         .env("GM_BROWSER", &chromium);
     let mut counts = [0u64; 2];

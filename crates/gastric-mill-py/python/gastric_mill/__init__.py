@@ -1,0 +1,233 @@
+"""gastric-mill from Python: the lobster gastric mill model of Doya, Boyle &
+Selverston (1993), from a motor pattern to the chewing it produces.
+
+    import gastric_mill as gm
+    run = gm.Model().run("proctolin")          # a preset, a pattern TOML, a spike CSV,
+    run.t, run.cusps                            # or {"GM": times, "LG": [cell1, cell2]}
+    run.summary["forward_while_closed"]
+
+Results are NumPy arrays (time, Theta, cusps, path lengths and forces, CE
+lengths, activations), the summary and cycles plain dicts, the same numbers
+as `cargo xtask simulate` writes (bit for bit, for the same input). Units:
+mm, s, mN. Errors are ValueError subclasses carrying the library's
+file/key/rule messages. The GIL is released during a run; Ctrl-C stops it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, Callable, Dict, Mapping, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _core
+from ._core import (
+    CUSPS,
+    MUSCLES,
+    PATHS,
+    THETA,
+    ConfigError,
+    GastricMillError,
+    InputError,
+    LimitError,
+    RunError,
+)
+
+__version__ = _core.__version__
+__all__ = [
+    "Model",
+    "Run",
+    "GastricMillError",
+    "ConfigError",
+    "InputError",
+    "LimitError",
+    "RunError",
+    "THETA",
+    "PATHS",
+    "MUSCLES",
+    "CUSPS",
+]
+
+SpikeTimes = Union[Sequence[float], np.ndarray]
+SpikeInput = Mapping[str, Union[SpikeTimes, Sequence[SpikeTimes], Mapping[str, SpikeTimes]]]
+
+
+def _toml_value(v: Any) -> str:
+    """A Python value as the TOML text of an override."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float, np.integer, np.floating)):
+        x = float(v)
+        if not math.isfinite(x):
+            raise ConfigError(f"override value {v!r}: must be a finite number")
+        return repr(int(v)) if isinstance(v, (int, np.integer)) else repr(x)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise ConfigError(f"override value {v!r}: expected a number, a string, a bool or a list")
+
+
+def _overrides(set: Union[None, Mapping[str, Any], Sequence[str]]) -> list:
+    """`{"muscles.gm1.v0": 5.06}` or `["muscles.gm1.v0=5.06"]` as PATH=VALUE texts."""
+    if set is None:
+        return []
+    if isinstance(set, Mapping):
+        return [f"{k}={_toml_value(v)}" for k, v in set.items()]
+    if isinstance(set, str):
+        return [set]
+    return [str(s) for s in set]
+
+
+def _progress(progress: Union[None, bool, Callable[[float], Any]], name: str):
+    """A callback of the run's fraction done: the given one, a tqdm bar for
+    `True` (when tqdm is installed), or none."""
+    if progress is None or progress is False:
+        return None, None
+    if progress is True:
+        try:
+            from tqdm.auto import tqdm
+        except ImportError:
+            return None, None
+        bar = tqdm(total=100, desc=name, unit="%")
+
+        def update(f: float) -> None:
+            bar.n = round(100 * f, 1)
+            bar.refresh()
+
+        return update, bar
+    if not callable(progress):
+        raise ConfigError("progress: expected a callable of the fraction done, True or None")
+    return progress, None
+
+
+def _spike_table(spikes: SpikeInput) -> Dict[str, Dict[str, list]]:
+    """Neuron type -> cell -> times, from an array (one cell), a list of
+    arrays (cells 1, 2, ...) or a dict of cells."""
+    out: Dict[str, Dict[str, list]] = {}
+    for neuron, v in spikes.items():
+        if isinstance(v, Mapping):
+            cells = {str(c): t for c, t in v.items()}
+        else:
+            arr = v if isinstance(v, np.ndarray) else None
+            nested = arr is None and len(v) > 0 and not np.isscalar(v[0])
+            if arr is not None and arr.ndim == 2:
+                nested, v = True, list(arr)
+            cells = {str(i + 1): t for i, t in enumerate(v)} if nested else {"1": v}
+        out[str(neuron)] = {
+            c: [float(x) for x in np.asarray(t, dtype=float).ravel()] for c, t in cells.items()
+        }
+    return out
+
+
+class Run:
+    """One run: arrays row by row (one row per output step), the summary
+    and cycles of the chewing analysis, and the record `simulate` writes as
+    run.json."""
+
+    def __init__(self, raw: dict):
+        self.name: str = raw["name"]
+        self.t: np.ndarray = raw["t"]
+        self.theta: np.ndarray = raw["theta"]
+        self.cusps: np.ndarray = raw["cusps"]
+        self.length: np.ndarray = raw["length"]
+        self.force: np.ndarray = raw["force"]
+        self.ce_length: np.ndarray = raw["ce_length"]
+        self.activation: np.ndarray = raw["activation"]
+        self.record: dict = json.loads(raw["record_json"])
+        self.spikes_csv: str = raw["spikes_csv"]
+
+    @property
+    def summary(self) -> Optional[dict]:
+        """Means over the steady cycles (None: no steady cycle, no metrics)."""
+        return self.record.get("summary")
+
+    @property
+    def cycles(self) -> list:
+        """Every cycle's metrics and class."""
+        return self.record.get("cycles", [])
+
+    def columns(self) -> Dict[str, np.ndarray]:
+        """The columns of trajectory.csv, by the same names."""
+        cols: Dict[str, np.ndarray] = {"t": self.t}
+        cols.update({n: self.theta[:, i] for i, n in enumerate(THETA)})
+        cols.update({n: self.cusps[:, i] for i, n in enumerate(CUSPS)})
+        for i, m in enumerate(MUSCLES):
+            cols[f"{m}_length"] = self.length[:, i]
+            cols[f"{m}_ce_length"] = self.ce_length[:, i]
+            cols[f"{m}_force"] = self.force[:, i]
+            cols[f"{m}_activation"] = self.activation[:, i]
+        for j, p in enumerate(PATHS[len(MUSCLES):]):
+            k = len(MUSCLES) + j
+            cols[f"{p}_length"] = self.length[:, k]
+            cols[f"{p}_force"] = self.force[:, k]
+        return cols
+
+    def to_pandas(self):
+        """The trajectory as a pandas DataFrame (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.columns())
+
+    def __repr__(self) -> str:
+        s = self.summary
+        tail = f", forward while closed {s['forward_while_closed']:.3f} mm" if s else ", no steady cycle"
+        return f"<Run {self.name}: {len(self.t)} rows to t = {self.t[-1]:.3f} s{tail}>"
+
+
+class Model:
+    """The gastric mill model: `Model()` is the shipped one; `Model(path)` a
+    model file with its geometry and muscles; `set` changes numbers by the
+    sweeps' config paths, e.g. `{"muscles.gm1.v0": 5.06}`."""
+
+    def __init__(self, path: Union[None, str, Path] = None, set=None):
+        self._m = _core.Model(None if path is None else str(path), _overrides(set))
+
+    @property
+    def hash(self) -> str:
+        """The model's hash, as in run.json."""
+        return self._m.hash
+
+    @property
+    def overrides(self) -> list:
+        return list(self._m.overrides)
+
+    def run(
+        self,
+        input: Union[str, Path, SpikeInput],
+        *,
+        duration: Optional[float] = None,
+        integrator: Optional[str] = None,
+        lag_check: bool = True,
+        set=None,
+        name: str = "spikes",
+        progress: Union[None, bool, Callable[[float], Any]] = None,
+    ) -> Run:
+        """Runs a motor input: a preset name (`"spontaneous"`, `"proctolin"`), a
+        burst-pattern TOML file, a spike CSV (`.csv`), or spike times per neuron
+        type (`{"GM": times}`, `{"GM": [cell1, cell2]}`, `{"GM": {"a": times}}`).
+        `duration` in s (default: 5 periods of a pattern, the last spike + 2 s);
+        `integrator` "rk4", "adaptive" or "rosenbrock" (default: the model's);
+        `set` changes a pattern's numbers (`{"pattern.period": 9}`); `progress` a
+        callable of the fraction done, or True for a tqdm bar."""
+        label = name if isinstance(input, Mapping) else Path(str(input)).stem
+        cb, bar = _progress(progress, label)
+        try:
+            if isinstance(input, Mapping):
+                raw = self._m.run_spike_table(
+                    _spike_table(input), name, duration, integrator, lag_check, cb
+                )
+            elif str(input).lower().endswith(".csv"):
+                if set:
+                    raise ConfigError(f"set: {input} is a spike file, which has no pattern numbers to set")
+                raw = self._m.run_spike_csv(str(input), duration, integrator, lag_check, cb)
+            else:
+                raw = self._m.run_pattern(
+                    str(input), duration, integrator, lag_check, _overrides(set), cb
+                )
+        finally:
+            if bar is not None:
+                bar.close()
+        return Run(raw)

@@ -1,0 +1,51 @@
+# Type stubs of the extension module gastric_mill._core (crates/gastric-mill-py/src/py.rs).
+from typing import Any, Callable, Dict, List, Optional
+
+import numpy as np
+
+__version__: str
+THETA: List[str]
+PATHS: List[str]
+MUSCLES: List[str]
+CUSPS: List[str]
+
+class GastricMillError(ValueError): ...
+class ConfigError(GastricMillError): ...
+class InputError(GastricMillError): ...
+class LimitError(GastricMillError): ...
+class RunError(GastricMillError): ...
+
+class Model:
+    def __init__(self, path: Optional[str] = None, set: Optional[List[str]] = None) -> None: ...
+    @property
+    def hash(self) -> str: ...
+    @property
+    def muscles(self) -> List[str]: ...
+    @property
+    def overrides(self) -> List[str]: ...
+    def run_pattern(
+        self,
+        pattern: str,
+        duration: Optional[float] = None,
+        integrator: Optional[str] = None,
+        lag_check: bool = True,
+        set: Optional[List[str]] = None,
+        progress: Optional[Callable[[float], Any]] = None,
+    ) -> Dict[str, Any]: ...
+    def run_spike_csv(
+        self,
+        path: str,
+        duration: Optional[float] = None,
+        integrator: Optional[str] = None,
+        lag_check: bool = True,
+        progress: Optional[Callable[[float], Any]] = None,
+    ) -> Dict[str, Any]: ...
+    def run_spike_table(
+        self,
+        spikes: Dict[str, Dict[str, List[float]]],
+        name: str = "spikes",
+        duration: Optional[float] = None,
+        integrator: Optional[str] = None,
+        lag_check: bool = True,
+        progress: Optional[Callable[[float], Any]] = None,
+    ) -> Dict[str, Any]: ...

@@ -1,0 +1,160 @@
+"""The Python package against the command line: the same runs bit for bit,
+inputs of every kind, errors of every class, Ctrl-C, the GIL released.
+
+`cargo xtask test` builds the wheel into target/python-venv, writes the
+command line's default runs (`cargo xtask simulate --no-lag-check`) and sets
+GM_RUNS to their folder."""
+
+import _thread
+import csv
+import os
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gastric_mill as gm
+
+RUNS = Path(os.environ.get("GM_RUNS", ""))
+needs_runs = pytest.mark.skipif(not (RUNS / "proctolin" / "run.json").exists(), reason="GM_RUNS not set (run by cargo xtask test)")
+
+
+def cli_columns(run: str) -> dict:
+    with open(RUNS / run / "trajectory.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    data = np.array([[float(x) for x in r] for r in rows[1:]])
+    return {name: data[:, i] for i, name in enumerate(rows[0])}
+
+
+def cli_record(run: str) -> dict:
+    import json
+
+    return json.loads((RUNS / run / "run.json").read_text())
+
+
+@needs_runs
+@pytest.mark.parametrize("preset", ["spontaneous", "proctolin"])
+def test_presets_are_bit_identical_to_the_command_line(preset):
+    run = gm.Model().run(preset, lag_check=False)
+    want = cli_columns(preset)
+    got = run.columns()
+    assert set(got) == set(want)
+    for name, column in want.items():
+        assert np.array_equal(got[name], column), name
+    rec = cli_record(preset)
+    assert run.record["model_hash"] == rec["model_hash"] == gm.Model().hash
+    assert run.record["input_hash"] == rec["input_hash"]
+    assert run.summary == rec["summary"]
+    assert run.cycles == rec["cycles"]
+
+
+@needs_runs
+def test_spike_times_as_arrays_drive_the_same_trajectory():
+    # The proctolin run's own spikes, as a dict of arrays per cell.
+    cells: dict = {}
+    with open(RUNS / "proctolin" / "spikes.csv", newline="") as f:
+        for row in csv.DictReader(line for line in f if not line.startswith("#")):
+            cells.setdefault(row["neuron"], {}).setdefault(row["cell"], []).append(float(row["time_s"]))
+    spikes = {n: {c: np.array(t) for c, t in cs.items()} for n, cs in cells.items()}
+    run = gm.Model().run(spikes, duration=50.0, lag_check=False, name="proctolin-spikes")
+    want = cli_columns("proctolin")
+    assert run.name == "proctolin-spikes"
+    assert np.array_equal(run.cusps[:, 0], want["medial_y"])
+    assert np.array_equal(run.activation[:, 0], want["gm1_activation"])
+    # The spike CSV itself, through the file path.
+    again = gm.Model().run(RUNS / "proctolin" / "spikes.csv", duration=50.0, lag_check=False)
+    assert np.array_equal(again.theta, run.theta)
+
+
+def test_one_cell_a_list_of_cells_and_named_cells_are_the_same_table():
+    t = np.arange(0.5, 3.0, 0.05)
+    m = gm.Model()
+    a = m.run({"GM": t, "LG": t}, duration=4.0, lag_check=False)
+    b = m.run({"GM": [t], "LG": {"1": list(t)}}, duration=4.0, lag_check=False)
+    assert np.array_equal(a.theta, b.theta)
+    assert a.theta.shape == (401, 10) and a.cusps.shape == (401, 5)
+    assert a.activation.shape == (401, len(gm.MUSCLES)) and a.force.shape == (401, len(gm.PATHS))
+    assert a.activation[:, 0].max() > 0.1
+
+
+def test_overrides_change_the_model_and_are_recorded():
+    base = gm.Model()
+    slow = gm.Model(set={"muscles.gm1.v0": 2.5})
+    assert slow.hash != base.hash and slow.overrides == ["muscles.gm1.v0=2.5"]
+    a = base.run("proctolin", duration=12.0, lag_check=False)
+    b = slow.run("proctolin", duration=12.0, lag_check=False)
+    assert not np.array_equal(a.theta, b.theta)
+    assert b.record["overrides"] == ["muscles.gm1.v0=2.5"]
+    # A pattern's numbers, by the same paths.
+    c = base.run("proctolin", duration=12.0, lag_check=False, set={"pattern.period": 6.0})
+    assert not np.array_equal(a.theta, c.theta)
+
+
+def test_integrators_can_be_chosen():
+    rk4 = gm.Model().run("proctolin", duration=12.0, lag_check=False)
+    ros = gm.Model().run("proctolin", duration=12.0, lag_check=False, integrator="rosenbrock")
+    assert ros.record["integrator"] == "rosenbrock"
+    assert np.abs(ros.cusps - rk4.cusps).max() < 0.05
+
+
+@pytest.mark.parametrize(
+    "make, cls, says",
+    [
+        (lambda: gm.Model(set={"muscles.gm1.v00": 5}), gm.ConfigError, "no key `v00`"),
+        (lambda: gm.Model(set=["nonsense"]), gm.ConfigError, "PATH=VALUE"),
+        (lambda: gm.Model("no/such/model.toml"), gm.ConfigError, "cannot read"),
+        (lambda: gm.Model().run({"XX": [1.0]}), gm.InputError, "unknown neuron type"),
+        (lambda: gm.Model().run({"GM": [2.0, 1.0]}), gm.InputError, "GM"),
+        (lambda: gm.Model().run("no-such-pattern.toml"), gm.InputError, "cannot read"),
+        (lambda: gm.Model().run("proctolin", duration=-1.0), gm.LimitError, "duration="),
+        (lambda: gm.Model().run("proctolin", duration=1e9), gm.LimitError, "more than the limit"),
+        (lambda: gm.Model().run("proctolin", integrator="euler"), gm.ConfigError, "rk4"),
+        (lambda: gm.Model().run("proctolin", set={"pattern.nope": 1}), gm.ConfigError, "nope"),
+    ],
+)
+def test_every_bad_input_class_raises_its_exception_with_the_rule(make, cls, says):
+    with pytest.raises(cls) as e:
+        make()
+    assert isinstance(e.value, ValueError) and isinstance(e.value, gm.GastricMillError)
+    assert says in str(e.value), str(e.value)
+
+
+def test_progress_is_reported_and_ends_at_one():
+    seen = []
+    gm.Model().run("proctolin", duration=50.0, progress=seen.append)
+    assert seen and seen[-1] == 1.0
+    assert all(0.0 <= a <= b <= 1.0 for a, b in zip(seen, seen[1:]))
+
+
+def test_ctrl_c_stops_a_long_run_within_a_second():
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    start = time.monotonic()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        gm.Model().run("proctolin", duration=10_000.0, lag_check=False)
+    stopped = time.monotonic() - start
+    timer.cancel()
+    assert stopped < 0.5 + 1.0, f"stopped after {stopped:.2f} s"
+
+
+def test_the_gil_is_released_during_a_run():
+    ticks = [0]
+    done = threading.Event()
+
+    def count():
+        while not done.is_set():
+            ticks[0] += 1
+
+    th = threading.Thread(target=count)
+    th.start()
+    try:
+        before = ticks[0]
+        gm.Model().run("proctolin", duration=50.0, lag_check=False)
+        during = ticks[0] - before
+    finally:
+        done.set()
+        th.join()
+    # A thread holding no GIL-free time would barely move (switch interval 5 ms).
+    assert during > 100_000, during

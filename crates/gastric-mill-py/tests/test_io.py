@@ -1,0 +1,99 @@
+"""The readers of the lab's files, on small files the tests make themselves:
+a neo Segment in memory, an NWB file written with pynwb, a v7.3 .mat file
+written with h5py; and an NWB file of the proctolin run's own spikes drives
+the command line's trajectory bit for bit."""
+
+import csv
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gastric_mill as gm
+from gastric_mill import io as gio
+
+RUNS = Path(os.environ.get("GM_RUNS", ""))
+
+
+def proctolin_spikes():
+    """The proctolin run's spikes as unit name -> times (GM1..GM4, LG1...)."""
+    units = {}
+    with open(RUNS / "proctolin" / "spikes.csv", newline="") as f:
+        for row in csv.DictReader(line for line in f if not line.startswith("#")):
+            units.setdefault(f"{row['neuron']}{row['cell']}", []).append(float(row["time_s"]))
+    return units
+
+
+def test_neo_spiketrains_map_to_neuron_types_in_seconds():
+    neo = pytest.importorskip("neo")
+    import quantities as pq
+
+    seg = neo.Segment()
+    seg.spiketrains.append(neo.SpikeTrain(np.arange(500, 3000, 50) * pq.ms, t_stop=5 * pq.s, name="LG1"))
+    seg.spiketrains.append(neo.SpikeTrain(np.arange(0.5, 3.0, 0.05) * pq.s, t_stop=5 * pq.s, name="GM_a"))
+    seg.spiketrains.append(neo.SpikeTrain(np.arange(0.52, 3.0, 0.05) * pq.s, t_stop=5 * pq.s, name="GM_b"))
+    seg.spiketrains.append(neo.SpikeTrain([1.0] * pq.s, t_stop=5 * pq.s, name="noise"))
+    table = gio.from_neo(seg, {"LG1": "LG", "GM_a": "GM", "GM_b": "GM", "noise": None})
+    assert set(table) == {"LG", "GM"} and set(table["GM"]) == {"GM_a", "GM_b"}
+    assert table["LG"]["LG1"][0] == pytest.approx(0.5)
+    run = gm.Model().run(table, duration=4.0, lag_check=False)
+    assert run.activation[:, 0].max() > 0.1
+    with pytest.raises(gm.InputError, match=r"units \['noise'\] are not in the mapping"):
+        gio.from_neo(seg, {"LG1": "LG", "GM_a": "GM", "GM_b": "GM"})
+    with pytest.raises(gm.InputError, match="did you mean LG"):
+        gio.from_neo(seg, {"LG1": "lg", "GM_a": "GM", "GM_b": "GM", "noise": None})
+    with pytest.raises(gm.InputError, match=r"names units \['PD'\]"):
+        gio.from_neo(seg, {"LG1": "LG", "GM_a": "GM", "GM_b": "GM", "noise": None, "PD": "GM"})
+
+
+def _write_nwb(path, units):
+    pynwb = pytest.importorskip("pynwb")
+    from datetime import datetime, timezone
+
+    nwb = pynwb.NWBFile(
+        session_description="synthetic spike times for a gastric-mill test",
+        identifier="gastric-mill-test",
+        session_start_time=datetime(2026, 12, 17, tzinfo=timezone.utc),
+    )
+    nwb.add_unit_column(name="unit_name", description="the unit's name in the lab's sorting")
+    for name, times in units.items():
+        nwb.add_unit(spike_times=np.asarray(times), unit_name=name)
+    with pynwb.NWBHDF5IO(str(path), "w") as io:
+        io.write(nwb)
+
+
+@pytest.mark.skipif(not (RUNS / "proctolin" / "spikes.csv").exists(), reason="GM_RUNS not set (run by cargo xtask test)")
+def test_an_nwb_file_of_the_proctolin_spikes_runs_the_proctolin_trajectory(tmp_path):
+    units = proctolin_spikes()
+    path = tmp_path / "proctolin.nwb"
+    _write_nwb(path, units)
+    # The five lines a user writes:
+    mapping = {u: u.rstrip("0123456789") for u in units}
+    spikes = gio.read_nwb(path, mapping)
+    run = gm.Model().run(spikes, duration=50.0, lag_check=False)
+    with open(RUNS / "proctolin" / "trajectory.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    want = np.array([[float(x) for x in r] for r in rows[1:]])
+    assert np.array_equal(run.cusps, want[:, 11:16])
+    with pytest.raises(gm.InputError, match="not in the mapping"):
+        gio.read_nwb(path, {u: n for u, n in list(mapping.items())[1:]})
+
+
+def test_a_v73_mat_file_of_spike_lists(tmp_path):
+    h5py = pytest.importorskip("h5py")
+    path = tmp_path / "spikes.mat"
+    with h5py.File(path, "w") as f:
+        f["LG"] = np.arange(0.5, 3.0, 0.05)[None, :]  # MATLAB's row vector
+        f["GM"] = np.arange(0.5, 3.0, 0.05)[:, None]  # and column vector
+    table = gio.read_mat(path, {"LG": "LG", "GM": "GM"})
+    assert table["LG"]["LG"].shape == (50,) and table["GM"]["GM"].shape == (50,)
+    gm.Model().run(table, duration=4.0, lag_check=False)
+    with h5py.File(path, "a") as f:
+        f.create_group("sorting")
+    with pytest.raises(gm.InputError, match="'sorting' is not a numeric vector"):
+        gio.read_mat(path, {"LG": "LG", "GM": "GM", "sorting": None})
+    bad = tmp_path / "old.mat"
+    bad.write_bytes(b"MATLAB 5.0 MAT-file, not HDF5")
+    with pytest.raises(gm.InputError, match="save it with `save -v7.3`"):
+        gio.read_mat(bad, {})
