@@ -227,7 +227,8 @@ fn python_tests(root: &Path, runs: &Path, no_install: bool) -> Result<()> {
     let mut cmd = Command::new(bin.join("python"));
     cmd.args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
         .arg(crate_dir.join("tests"))
-        .env("GM_RUNS", runs);
+        .env("GM_RUNS", runs)
+        .env("GM_XTASK", root.join("target/release/xtask"));
     let mut counts = [0u64; 2];
     let status = echo(&mut cmd, "pytest", |line| {
         for (k, word) in ["passed", "failed"].iter().enumerate() {

@@ -2,14 +2,15 @@
 
 use gastric_mill::ModelError;
 use gastric_mill::activation::{SpikeTable, spikes::SpikeTrain};
-use gastric_mill::geometry::{load_model, read_source, shipped_pattern};
+use gastric_mill::closed_loop::{LoopSystem, load_network, run_loop_multirate};
+use gastric_mill::geometry::{load_model, read_source, shipped_network_file, shipped_pattern};
 use gastric_mill::input::{SpikeInput, from_pattern, from_spike_csv, from_table};
 use gastric_mill::limits::Limits;
-use gastric_mill::model::{IntegratorKind, MUSCLES, MillModel, Observation};
+use gastric_mill::model::{IntegratorKind, MUSCLES, MillModel, Observation, fnv1a};
 use gastric_mill::ossicle_kin::{PATH_NAMES, math::idx};
 use gastric_mill::overrides::Overrides;
 use gastric_mill::pattern::drives;
-use gastric_mill::simulate::{RunOptions, RunRecord, run};
+use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run};
 use numpy::IntoPyArray;
 use numpy::ndarray::{Array1, Array2};
 use pyo3::create_exception;
@@ -207,18 +208,70 @@ impl PyModel {
         .map_err(input_err)?;
         self.simulate(py, input, integrator, lag_check, progress)
     }
-}
 
-impl PyModel {
-    /// One run with the GIL released: the outputs as arrays, the record as JSON.
-    fn simulate<'py>(
+    /// Runs the mill driven by the network model of the gastric circuit
+    /// (`network`: a network TOML, default the shipped
+    /// configs/network/gastric.toml), open loop (the isolated ganglion) or
+    /// closed (sensory feedback on), with a network modulator preset; 60 s by
+    /// default. Returns the run and the network's rates.
+    #[pyo3(signature = (network = None, closed = true, modulator = None, duration = None, integrator = None, lag_check = true, progress = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn run_network<'py>(
         &self,
         py: Python<'py>,
-        input: SpikeInput,
+        network: Option<std::path::PathBuf>,
+        closed: bool,
+        modulator: Option<&str>,
+        duration: Option<f64>,
         integrator: Option<&str>,
         lag_check: bool,
         progress: Option<Py<PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let (src, stem) = match &network {
+            None => (shipped_network_file(), "gastric".to_owned()),
+            Some(p) => (
+                read_source(p).map_err(input_err)?,
+                p.file_stem()
+                    .map_or("network".into(), |s| s.to_string_lossy().into_owned()),
+            ),
+        };
+        let net = load_network(&src, modulator).map_err(input_err)?;
+        LoopSystem::new(&self.model, &net, true).map_err(input_err)?;
+        let duration = duration.unwrap_or(60.0);
+        Limits::default()
+            .check_duration(duration, "duration=, or by default 60 s for a network")
+            .map_err(py_err)?;
+        let model = self.prepared(integrator, duration)?;
+        let suffix = modulator.map_or(String::new(), |m| format!("-{m}"));
+        let which = if closed { "closed" } else { "open" };
+        // With the figure trace: the network's rates are kept at its points.
+        let opts = RunOptions {
+            trace: true,
+            ..options(duration, lag_check)
+        };
+        let ((outcome, trace), rows, wall) = detached(py, progress.as_ref(), |sink, prog| {
+            run_loop_multirate(&model, &net, closed, &opts, sink, prog)
+        })?;
+        let out = self.results(
+            py,
+            &model,
+            &format!("{stem}{suffix}-{which}"),
+            &format!("{} ({which} loop)", src.name),
+            fnv1a(&[&src.text, &duration.to_string(), &suffix, which]),
+            duration,
+            &outcome,
+            rows,
+            wall,
+        )?;
+        out.set_item("network_csv", trace.to_csv())?;
+        Ok(out)
+    }
+}
+
+impl PyModel {
+    /// The model with the chosen integrator and the step budget, and the
+    /// run's cost checked against the limits.
+    fn prepared(&self, integrator: Option<&str>, duration: f64) -> PyResult<MillModel> {
         let mut solver = *self.model.solver();
         if let Some(i) = integrator {
             solver.integrator = match i {
@@ -238,76 +291,130 @@ impl PyModel {
             .clone()
             .with_solver(solver)
             .with_step_budget(limits.max_steps);
-        limits
-            .check_run(&model, input.duration, true)
-            .map_err(py_err)?;
+        limits.check_run(&model, duration, true).map_err(py_err)?;
+        Ok(model)
+    }
+
+    /// One run of a spike input with the GIL released.
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        input: SpikeInput,
+        integrator: Option<&str>,
+        lag_check: bool,
+        progress: Option<Py<PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let model = self.prepared(integrator, input.duration)?;
         let drive =
             drives(&input.table, model.drive_params(), &input.source_name).map_err(input_err)?;
-        let opts = RunOptions {
-            duration: input.duration,
-            lag_every: lag_check.then_some(0.1),
-            trace: false,
-        };
-        let mut rows = Rows::default();
-        let mut interrupted: Option<PyErr> = None;
-        let mut last_check = Instant::now();
-        // The run's progress (f64 bits), written by its callback, read by the sink.
-        let fraction = AtomicU64::new(0);
-        let started = Instant::now();
-        let outcome = py.detach(|| {
-            let sink = |o: &Observation| {
-                rows.push(o);
-                // Every 0.1 s of wall time: Ctrl-C, and the progress callback.
-                if last_check.elapsed() >= Duration::from_millis(100) {
-                    last_check = Instant::now();
-                    let stop = Python::attach(|py| -> PyResult<()> {
-                        py.check_signals()?;
-                        if let Some(cb) = &progress {
-                            cb.call1(py, (f64::from_bits(fraction.load(Ordering::Relaxed)),))?;
-                        }
-                        Ok(())
-                    });
-                    if let Err(e) = stop {
-                        interrupted = Some(e);
-                        return ControlFlow::Break(());
-                    }
-                }
-                ControlFlow::Continue(())
-            };
-            run(&model, &drive, input.cycles.clone(), &opts, sink, |f| {
-                fraction.store(f.to_bits(), Ordering::Relaxed)
-            })
-        });
-        if let Some(e) = interrupted {
-            return Err(e);
-        }
-        let outcome = outcome.map_err(py_err)?;
-        if let Some(cb) = &progress {
-            cb.call1(py, (1.0,))?;
-        }
-        let wall = started.elapsed().as_secs_f64();
-        let mut record = RunRecord::new(
+        let opts = options(input.duration, lag_check);
+        let (outcome, rows, wall) = detached(py, progress.as_ref(), |sink, prog| {
+            run(&model, &drive, input.cycles.clone(), &opts, sink, prog)
+        })?;
+        let out = self.results(
+            py,
             &model,
+            &input.name,
             &input.source_name,
             input.hash,
             input.duration,
             &outcome,
+            rows,
             wall,
-        );
-        record.overrides = self.overrides.clone();
-        let out = PyDict::new(py);
-        out.set_item("name", &input.name)?;
-        out.set_item(
-            "record_json",
-            serde_json::to_string(&record).map_err(|e| GastricMillError::new_err(e.to_string()))?,
         )?;
         out.set_item(
             "spikes_csv",
             gastric_mill::activation::spikes::to_csv(&input.table),
         )?;
+        Ok(out)
+    }
+
+    /// The arrays and the record of a finished run, as a dict.
+    #[allow(clippy::too_many_arguments)]
+    fn results<'py>(
+        &self,
+        py: Python<'py>,
+        model: &MillModel,
+        name: &str,
+        source_name: &str,
+        hash: u64,
+        duration: f64,
+        outcome: &RunOutcome,
+        rows: Rows,
+        wall: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mut record = RunRecord::new(model, source_name, hash, duration, outcome, wall);
+        record.overrides = self.overrides.clone();
+        let out = PyDict::new(py);
+        out.set_item("name", name)?;
+        out.set_item(
+            "record_json",
+            serde_json::to_string(&record).map_err(|e| GastricMillError::new_err(e.to_string()))?,
+        )?;
+        out.set_item("spikes_csv", "")?;
         rows.into_dict(py, &out)?;
         Ok(out)
     }
+}
+
+/// The run options: `duration`, the lag check every 0.1 s or none, no figure trace.
+fn options(duration: f64, lag_check: bool) -> RunOptions {
+    RunOptions {
+        duration,
+        lag_every: lag_check.then_some(0.1),
+        trace: false,
+    }
+}
+
+/// The sink and progress closures a run needs.
+type Sink<'a> = &'a mut (dyn FnMut(&Observation) -> ControlFlow<()> + Send);
+type Progress<'a> = &'a mut (dyn FnMut(f64) + Send);
+
+/// Runs `f` with the GIL released, giving it a sink that keeps every output
+/// row and, every 0.1 s of wall time, checks for Ctrl-C and calls
+/// `progress`; the result, the rows and the wall time. KeyboardInterrupt
+/// (or the callback's exception) stops the run and is raised.
+fn detached<T: Send>(
+    py: Python<'_>,
+    progress: Option<&Py<PyAny>>,
+    f: impl FnOnce(Sink<'_>, Progress<'_>) -> Result<T, ModelError> + Send,
+) -> PyResult<(T, Rows, f64)> {
+    let mut rows = Rows::default();
+    let mut interrupted: Option<PyErr> = None;
+    let mut last_check = Instant::now();
+    // The run's progress (f64 bits), written by its callback, read by the sink.
+    let fraction = AtomicU64::new(0);
+    let started = Instant::now();
+    let outcome = py.detach(|| {
+        let mut sink = |o: &Observation| {
+            rows.push(o);
+            if last_check.elapsed() >= Duration::from_millis(100) {
+                last_check = Instant::now();
+                let stop = Python::attach(|py| -> PyResult<()> {
+                    py.check_signals()?;
+                    if let Some(cb) = progress {
+                        cb.call1(py, (f64::from_bits(fraction.load(Ordering::Relaxed)),))?;
+                    }
+                    Ok(())
+                });
+                if let Err(e) = stop {
+                    interrupted = Some(e);
+                    return ControlFlow::Break(());
+                }
+            }
+            ControlFlow::Continue(())
+        };
+        let mut prog = |f: f64| fraction.store(f.to_bits(), Ordering::Relaxed);
+        f(&mut sink, &mut prog)
+    });
+    if let Some(e) = interrupted {
+        return Err(e);
+    }
+    let outcome = outcome.map_err(py_err)?;
+    if let Some(cb) = progress {
+        cb.call1(py, (1.0,))?;
+    }
+    Ok((outcome, rows, started.elapsed().as_secs_f64()))
 }
 
 /// The output rows, column by column.

@@ -158,3 +158,31 @@ def test_the_gil_is_released_during_a_run():
         th.join()
     # A thread holding no GIL-free time would barely move (switch interval 5 ms).
     assert during > 100_000, during
+
+
+XTASK = os.environ.get("GM_XTASK", "")
+
+
+@pytest.mark.skipif(not Path(XTASK).is_file(), reason="GM_XTASK not set (run by cargo xtask test)")
+def test_the_closed_loop_is_the_command_lines_bit_for_bit(tmp_path):
+    import subprocess
+
+    subprocess.run(
+        [XTASK, "simulate", "--network", str(Path(__file__).resolve().parents[3] / "configs/network/gastric.toml"),
+         "--modulator", "proctolin", "--duration", "20", "--no-lag-check", "--out", str(tmp_path)],
+        check=True, capture_output=True,
+    )
+    for closed in (False, True):
+        which = "closed" if closed else "open"
+        run = gm.Model().run_network(closed=closed, modulator="proctolin", duration=20.0, lag_check=False)
+        assert run.name == f"gastric-proctolin-{which}"
+        with open(tmp_path / run.name / "trajectory.csv", newline="") as f:
+            rows = list(csv.reader(f))
+        want = np.array([[float(x) for x in r] for r in rows[1:]])
+        assert np.array_equal(run.theta, want[:, 1:11]), which
+        rates = run.rates
+        assert rates["rate_LG"].max() > 1.0 and rates["t"][0] == 0.0
+    open_ = gm.Model().run_network(closed=False, duration=20.0, lag_check=False)
+    assert run.rates is not None and open_.summary != run.summary
+    with pytest.raises(gm.InputError, match="modulator"):
+        gm.Model().run_network(modulator="caffeine", duration=5.0)

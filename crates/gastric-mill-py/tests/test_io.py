@@ -97,3 +97,68 @@ def test_a_v73_mat_file_of_spike_lists(tmp_path):
     bad.write_bytes(b"MATLAB 5.0 MAT-file, not HDF5")
     with pytest.raises(gm.InputError, match="save it with `save -v7.3`"):
         gio.read_mat(bad, {})
+
+
+def test_a_run_written_to_nwb_passes_nwbinspector_and_reads_back(tmp_path):
+    pytest.importorskip("pynwb")
+    inspector = pytest.importorskip("nwbinspector")
+    from datetime import datetime, timezone
+
+    from pynwb.file import Subject
+
+    run = gm.Model().run("proctolin", duration=20.0, lag_check=False)
+    start = datetime(2026, 12, 17, tzinfo=timezone.utc)
+    # The animal of the (here SYNTHETIC) recording that drove the run.
+    animal = Subject(subject_id="lobster-1", species="Panulirus interruptus", sex="F", age="P2Y",
+                     description="SYNTHETIC test subject")
+    path = gio.write_nwb(run, tmp_path / "run.nwb", session_start_time=start, subject=animal)
+    levels = [(m.importance.name, m.check_function_name) for m in inspector.inspect_nwbfile(nwbfile_path=str(path))]
+    bad = [m for m in levels if m[0] in ("ERROR", "PYNWB_VALIDATION", "CRITICAL")]
+    assert bad == [], bad
+    assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name]
+    # Without a subject: only the model's missing age is reported.
+    plain = gio.write_nwb(run, tmp_path / "plain.nwb", session_start_time=start)
+    crit = [m.check_function_name for m in inspector.inspect_nwbfile(nwbfile_path=str(plain))
+            if m.importance.name in ("ERROR", "PYNWB_VALIDATION", "CRITICAL")]
+    assert crit == ["check_subject_age"], crit
+    # The units drive the same run again; the series hold the arrays.
+    names = ["GM1", "GM2", "GM3", "GM4", "LG1", "MG1", "DG1", "LPG1", "LPG2"]
+    again = gm.Model().run(gio.read_nwb(path, {n: n.rstrip("0123456789") for n in names}), duration=20.0, lag_check=False)
+    assert np.array_equal(again.theta, run.theta)
+    from pynwb import NWBHDF5IO
+
+    with NWBHDF5IO(str(path), "r") as io:
+        nwb = io.read()
+        cusps = nwb.processing["behavior"]["cusps"]
+        assert cusps.unit == "mm" and np.array_equal(cusps.data[:], run.cusps)
+        assert nwb.processing["behavior"]["activation"].data.shape == run.activation.shape
+        assert "SYNTHETIC" in nwb.session_description and run.record["model_hash"] in nwb.notes
+
+
+def test_the_example_script_reads_a_neo_file_and_plots_figure5(tmp_path):
+    neo = pytest.importorskip("neo")
+    pytest.importorskip("matplotlib")
+    import subprocess
+    import sys
+
+    import quantities as pq
+
+    block = neo.Block()
+    seg = neo.Segment()
+    block.segments.append(seg)
+    for name, phase in [("LG", 0.0), ("GM 1", 0.0), ("DG", 4.5), ("PD", 2.0)]:
+        times = [k * 9.0 + phase + j * 0.05 for k in range(3) for j in range(40)]
+        seg.spiketrains.append(neo.SpikeTrain(times * pq.s, t_stop=30 * pq.s, name=name))
+    path = tmp_path / "recording.pkl"
+    neo.io.PickleIO(str(path)).write_block(block)
+    out = tmp_path / "fig5.png"
+    script = Path(__file__).resolve().parents[3] / "examples" / "python" / "figure5.py"
+    done = subprocess.run(
+        [sys.executable, str(script), str(path), "--map", "LG=LG", "--map", "GM 1=GM", "--map", "DG=DG",
+         "--map", "PD=", "--out", str(out)],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    assert out.stat().st_size > 20_000 and "wrote" in done.stdout
+    bad = subprocess.run([sys.executable, str(script), str(path), "--map", "LG=LG"], capture_output=True, text=True)
+    assert bad.returncode != 0 and "not in the mapping" in bad.stderr

@@ -138,6 +138,18 @@ class Run:
         self.activation: np.ndarray = raw["activation"]
         self.record: dict = json.loads(raw["record_json"])
         self.spikes_csv: str = raw["spikes_csv"]
+        self.network_csv: str = raw.get("network_csv", "")
+
+    @property
+    def rates(self) -> Optional[Dict[str, np.ndarray]]:
+        """A network-driven run's network.csv columns (`t`, `rate_LG`... Hz,
+        `v_LG`... cell potentials) as arrays; None for a spike-driven run."""
+        if not self.network_csv:
+            return None
+        lines = self.network_csv.strip().splitlines()
+        head = lines[0].split(",")
+        data = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
+        return {h: data[:, i] for i, h in enumerate(head)}
 
     @property
     def summary(self) -> Optional[dict]:
@@ -227,6 +239,35 @@ class Model:
                 raw = self._m.run_pattern(
                     str(input), duration, integrator, lag_check, _overrides(set), cb
                 )
+        finally:
+            if bar is not None:
+                bar.close()
+        return Run(raw)
+
+    def run_network(
+        self,
+        network: Union[None, str, Path] = None,
+        *,
+        closed: bool = True,
+        modulator: Optional[str] = None,
+        duration: Optional[float] = None,
+        integrator: Optional[str] = None,
+        lag_check: bool = True,
+        progress: Union[None, bool, Callable[[float], Any]] = None,
+    ) -> Run:
+        """The closed loop: the mill driven by the network model of the gastric
+        circuit (`network`: a network TOML; default the shipped
+        configs/network/gastric.toml), with sensory feedback (`closed=True`, the
+        intact animal) or without (the isolated ganglion), under a network
+        modulator preset (`modulator="proctolin"`); 60 s by default. The
+        network's rates are in `run.rates`. Same run as `cargo xtask simulate
+        --network FILE [--closed-loop|--open-loop] [--modulator M]`."""
+        which = "closed" if closed else "open"
+        cb, bar = _progress(progress, f"network-{which}")
+        try:
+            raw = self._m.run_network(
+                None if network is None else str(network), closed, modulator, duration, integrator, lag_check, cb
+            )
         finally:
             if bar is not None:
                 bar.close()

@@ -49,3 +49,13 @@ class Model:
         lag_check: bool = True,
         progress: Optional[Callable[[float], Any]] = None,
     ) -> Dict[str, Any]: ...
+    def run_network(
+        self,
+        network: Optional[str] = None,
+        closed: bool = True,
+        modulator: Optional[str] = None,
+        duration: Optional[float] = None,
+        integrator: Optional[str] = None,
+        lag_check: bool = True,
+        progress: Optional[Callable[[float], Any]] = None,
+    ) -> Dict[str, Any]: ...

@@ -126,3 +126,110 @@ def read_mat(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Ta
                 )
             units.append((name, np.asarray(item[()], dtype=float).ravel()))
     return _map(units, mapping, str(path))
+
+
+def _spike_units(spikes_csv: str):
+    """(neuron, cell, times) of a run's spikes.csv text."""
+    import csv
+    import io as _io
+
+    cells: Dict[Tuple[str, str], list] = {}
+    lines = [line for line in spikes_csv.splitlines() if line and not line.startswith("#")]
+    for row in csv.DictReader(_io.StringIO("\n".join(lines))):
+        cells.setdefault((row["neuron"], row.get("cell") or "1"), []).append(float(row["time_s"]))
+    return [(n, c, np.asarray(t)) for (n, c), t in sorted(cells.items())]
+
+
+def write_nwb(
+    run,
+    path: Union[str, Path],
+    session_start_time=None,
+    identifier: Optional[str] = None,
+    subject=None,
+) -> Path:
+    """Writes a run as an NWB file: the motor input's spike trains as units
+    (named NEURON + cell, with their neuron type), and, in a processing
+    module `behavior`, the cusp trajectories (mm), the muscle activations
+    and forces (mN) and Theta as time series at the run's output rate; the
+    model's and input's hashes, the integrator and the overrides in the file's
+    notes (the whole run.json record, as JSON). SYNTHETIC data: the session
+    description says so. `subject`: a `pynwb.file.Subject`, the animal whose
+    recording drove the run; without one the file names the model as its
+    subject, which has no age (nwbinspector then reports that, and nothing
+    else above a suggestion). Written whole or not at all (a temporary file
+    renamed over `path`)."""
+    import json
+    import os
+    import tempfile
+    from datetime import datetime, timezone
+
+    from pynwb import NWBHDF5IO, NWBFile, TimeSeries
+    from pynwb.file import Subject
+    from pynwb.misc import Units
+
+    rec = run.record
+    start = session_start_time or datetime.now(timezone.utc)
+    nwb = NWBFile(
+        session_description=(
+            f"SYNTHETIC: a gastric-mill simulation of the lobster gastric mill (Doya, Boyle & Selverston 1993), "
+            f"input {rec['input']}, integrator {rec['integrator']}, model hash {rec['model_hash']}"
+        ),
+        identifier=identifier or f"gastric-mill-{run.name}-{rec['model_hash']}-{rec['input_hash']}",
+        session_start_time=start,
+        source_script="gastric-mill " + rec.get("version", ""),
+        source_script_file_name="gastric_mill (Python package)",
+        notes=json.dumps(rec),
+        experiment_description="Model output, not a recording: the motor input and the predicted chewing.",
+        keywords=["gastric mill", "stomatogastric", "simulation", "gastric-mill"],
+        subject=subject
+        or Subject(
+            subject_id="gastric-mill-model",
+            species="Panulirus interruptus",
+            sex="U",
+            description="SYNTHETIC: no animal; the model's lobster gastric mill (it has no age)",
+        ),
+    )
+    # The model's input times are exact numbers (generated or read), so
+    # their resolution is that of their storage.
+    nwb.units = Units(name="units", description="the model's motor input", resolution=1e-9)
+    units = _spike_units(run.spikes_csv)
+    if units:
+        nwb.add_unit_column(name="unit_name", description="neuron type and cell of the model's motor input")
+        nwb.add_unit_column(name="neuron_type", description="the gastric motor neuron type (GM, DG, LG, MG, LPG, AM, Int1)")
+        for neuron, cell, times in units:
+            nwb.add_unit(spike_times=times, unit_name=f"{neuron}{cell}", neuron_type=neuron)
+    t = run.t
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    regular = len(t) < 3 or np.allclose(np.diff(t), dt, rtol=1e-9, atol=1e-12)
+    mod = nwb.create_processing_module(name="behavior", description="gastric-mill: the model's predicted chewing")
+    from ._core import CUSPS, MUSCLES, PATHS, THETA
+
+    for name, data, unit, cols in [
+        ("cusps", run.cusps, "mm", CUSPS),
+        ("activation", run.activation, "n.a.", MUSCLES),
+        ("force", run.force, "mN", PATHS),
+        ("theta", run.theta, "mm or rad", THETA),
+    ]:
+        timing = {"rate": 1.0 / dt, "starting_time": float(t[0])} if regular else {"timestamps": t}
+        mod.add(
+            TimeSeries(
+                name=name,
+                data=np.asarray(data),
+                unit=unit,
+                description=f"{name} per row; columns: {', '.join(cols)}",
+                comments="SYNTHETIC (model output)",
+                **timing,
+            )
+        )
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp-", suffix=".nwb", dir=path.parent or ".")
+    os.close(fd)
+    try:
+        with NWBHDF5IO(tmp, "w") as io:
+            io.write(nwb)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+    return path
