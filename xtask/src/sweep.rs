@@ -6,14 +6,9 @@
 use crate::limits::LimitArgs;
 use crate::output::{OutLock, read_text, write_atomic};
 use anyhow::{Context, Result, bail};
-use gastric_mill::config::parse_toml;
-use gastric_mill::geometry::{shipped_network_file, shipped_pattern};
 use gastric_mill::limits::Limits;
-use gastric_mill::model::Source;
-use gastric_mill::overrides::Overrides;
 use gastric_mill::sweep::{
-    BaseConfigs, CheckedResults, InputConfig, PLAN_COLUMN, Plan, SENSITIVITY_METRICS, SweepSpec,
-    sensitivity,
+    BaseConfigs, CheckedResults, PLAN_COLUMN, Plan, SENSITIVITY_METRICS, SweepSpec, sensitivity,
 };
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -87,45 +82,7 @@ pub struct SensitivityArgs {
 
 /// The sweep file and the configs it edits, with `--set` applied to them.
 fn load(sweep: &Path, set: &[String]) -> Result<(SweepSpec, BaseConfigs)> {
-    let name = sweep.display().to_string();
-    let spec: SweepSpec = parse_toml(&name, &read_text(sweep)?)?;
-    spec.validate(&name)?;
-    let beside = |file: &str| -> Result<Source> {
-        let p = sweep.parent().unwrap_or(Path::new(".")).join(file);
-        Ok(Source {
-            name: p.display().to_string(),
-            text: read_text(&p)?,
-        })
-    };
-    let pattern = |p: &str| -> Result<Source> {
-        match shipped_pattern(p) {
-            Some(s) => Ok(s),
-            None => beside(p),
-        }
-    };
-    let input = match (&spec.pattern, &spec.network, &spec.compare) {
-        (Some(p), _, _) => InputConfig::Pattern(pattern(p)?),
-        (None, Some(n), _) if n == "gastric" => InputConfig::Network(shipped_network_file()),
-        (None, Some(n), _) => InputConfig::Network(beside(n)?),
-        (None, None, Some(pair)) => InputConfig::Paired(pattern(&pair[0])?, pattern(&pair[1])?),
-        (None, None, None) => bail!("{name}: a sweep needs `pattern`, `network` or `compare`"),
-    };
-    let mut base = BaseConfigs::shipped_with(input)?;
-    let set = Overrides::parse(set)?;
-    let mut heads = vec!["model", "geometry", "muscles"];
-    if !matches!(base.input, InputConfig::Paired(..)) {
-        heads.push(base.input.head());
-    }
-    set.check_heads("this sweep", &heads)?;
-    base.model = set.apply("model", &base.model)?;
-    base.geometry = set.apply("geometry", &base.geometry)?;
-    base.muscles = set.apply("muscles", &base.muscles)?;
-    base.input = match &base.input {
-        InputConfig::Pattern(s) => InputConfig::Pattern(set.apply("pattern", s)?),
-        InputConfig::Network(s) => InputConfig::Network(set.apply("network", s)?),
-        InputConfig::Paired(a, b) => InputConfig::Paired(a.clone(), b.clone()),
-    };
-    Ok((spec, base))
+    Ok(gastric_mill::sweep::load_sweep(sweep, set)?)
 }
 
 pub(crate) fn load_plan(sweep: &Path, set: &[String], limits: &Limits) -> Result<Plan> {

@@ -11,6 +11,7 @@ use gastric_mill::ossicle_kin::{PATH_NAMES, math::idx};
 use gastric_mill::overrides::Overrides;
 use gastric_mill::pattern::drives;
 use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run};
+use gastric_mill::sweep::{Plan, load_sweep};
 use numpy::IntoPyArray;
 use numpy::ndarray::{Array1, Array2};
 use pyo3::create_exception;
@@ -466,10 +467,155 @@ impl Rows {
     }
 }
 
+/// Runs every run of a sweep file (`cargo xtask sweep`'s rows, in run
+/// order) on all cores with the GIL released; Ctrl-C stops it (runs under
+/// way finish, no new one starts) and raises KeyboardInterrupt.
+#[pyfunction]
+#[pyo3(signature = (path, set = None, threads = None, progress = None))]
+fn sweep<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    set: Option<Vec<String>>,
+    threads: Option<usize>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use rayon::prelude::*;
+    use std::sync::atomic::{AtomicBool, AtomicUsize};
+    let (spec, base) = load_sweep(&path, &set.unwrap_or_default()).map_err(py_err)?;
+    let plan =
+        Plan::new(&path.display().to_string(), spec, base, &Limits::default()).map_err(py_err)?;
+    let n = plan.runs.len();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| RunError::new_err(format!("cannot start the threads: {e}")))?;
+    let cancel = AtomicBool::new(false);
+    let done = AtomicUsize::new(0);
+    let mut interrupted: Option<PyErr> = None;
+    let started = Instant::now();
+    let rows = py.detach(|| {
+        std::thread::scope(|s| {
+            let worker = s.spawn(|| {
+                pool.install(|| {
+                    (0..n)
+                        .into_par_iter()
+                        .map(|i| {
+                            if cancel.load(Ordering::Relaxed) {
+                                return None;
+                            }
+                            let row = plan.row(i);
+                            done.fetch_add(1, Ordering::Relaxed);
+                            Some(row)
+                        })
+                        .collect::<Vec<Option<String>>>()
+                })
+            });
+            // This thread waits: Ctrl-C and progress every 0.1 s.
+            while !worker.is_finished() {
+                std::thread::sleep(Duration::from_millis(100));
+                if interrupted.is_some() {
+                    continue;
+                }
+                let r = Python::attach(|py| -> PyResult<()> {
+                    py.check_signals()?;
+                    if let Some(cb) = &progress {
+                        cb.call1(py, (done.load(Ordering::Relaxed) as f64 / n.max(1) as f64,))?;
+                    }
+                    Ok(())
+                });
+                if let Err(e) = r {
+                    cancel.store(true, Ordering::Relaxed);
+                    interrupted = Some(e);
+                }
+            }
+            worker.join()
+        })
+    });
+    if let Some(e) = interrupted {
+        return Err(e);
+    }
+    let rows =
+        rows.map_err(|_| RunError::new_err("a sweep run panicked (a bug: please report it)"))?;
+    let rows: Vec<String> = rows.into_iter().flatten().collect();
+    if let Some(cb) = &progress {
+        cb.call1(py, (1.0,))?;
+    }
+    let out = PyDict::new(py);
+    out.set_item("name", &plan.spec.name)?;
+    out.set_item("header", plan.header())?;
+    out.set_item("rows", rows)?;
+    out.set_item("fingerprint", &plan.fingerprint)?;
+    out.set_item("wall_time_s", started.elapsed().as_secs_f64())?;
+    Ok(out)
+}
+
+/// Fits the muscle model to isometric gm1 tension traces, as `cargo xtask
+/// fit-gm1`: `data` the folder with manifest.toml and its traces, `config`
+/// the fit file (configs/fit/gm1.toml); `set` changes the experiment's
+/// numbers. The report as fit.json has it, with the warnings and the
+/// problems that make a fit not usable. The GIL is released; `progress` is
+/// called with (start, iteration, cost).
+#[pyfunction]
+#[pyo3(signature = (data, config, set = None, progress = None))]
+fn fit_gm1<'py>(
+    py: Python<'py>,
+    data: std::path::PathBuf,
+    config: std::path::PathBuf,
+    set: Option<Vec<String>>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use gastric_mill::fit::{FitConfig, fit, load_data, warnings};
+    let manifest = read_source(&data.join("manifest.toml")).map_err(input_err)?;
+    let (_, traces) = load_data(&manifest.name, &manifest.text, |f| {
+        read_source(&data.join(f))
+            .map(|s| (s.name, s.text))
+            .map_err(|e| ModelError::Invalid {
+                file: manifest.name.clone(),
+                key: "trace.file".into(),
+                value: f.into(),
+                rule: e.to_string(),
+            })
+    })
+    .map_err(input_err)?;
+    let set = Overrides::parse(&set.unwrap_or_default()).map_err(py_err)?;
+    set.check_heads("fit_gm1", &["experiment"])
+        .map_err(py_err)?;
+    let cfg_src = set
+        .apply("experiment", &read_source(&config).map_err(py_err)?)
+        .map_err(py_err)?;
+    let cfg: FitConfig =
+        gastric_mill::config::parse_toml(&cfg_src.name, &cfg_src.text).map_err(py_err)?;
+    cfg.validate(&cfg_src.name).map_err(py_err)?;
+    let mut last = Instant::now();
+    let report = py
+        .detach(|| {
+            fit(&traces, &cfg, |start, it, cost| {
+                if let Some(cb) = &progress
+                    && last.elapsed() >= Duration::from_millis(100)
+                {
+                    last = Instant::now();
+                    // A failing callback cannot stop the fit: its error is dropped.
+                    let _ = Python::attach(|py| cb.call1(py, (start, it, cost)));
+                }
+            })
+        })
+        .map_err(py_err)?;
+    let out = PyDict::new(py);
+    out.set_item(
+        "report_json",
+        serde_json::to_string(&report).map_err(|e| GastricMillError::new_err(e.to_string()))?,
+    )?;
+    out.set_item("warnings", warnings(&report.estimates))?;
+    out.set_item("problems", report.problems())?;
+    Ok(out)
+}
+
 /// The extension module.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyModel>()?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_gm1, m)?)?;
     let py = m.py();
     m.add("GastricMillError", py.get_type::<GastricMillError>())?;
     m.add("ConfigError", py.get_type::<ConfigError>())?;

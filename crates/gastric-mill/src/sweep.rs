@@ -1145,6 +1145,60 @@ pub struct Plan {
     pub fingerprint: String,
 }
 
+/// A sweep file and the configs it edits: the shipped model, geometry and
+/// muscles, and its input (a preset, or a pattern or network file beside
+/// it; `network = "gastric"` is the shipped network), with `set` applied to
+/// the model files and the input.
+pub fn load_sweep(
+    sweep: &std::path::Path,
+    set: &[String],
+) -> Result<(SweepSpec, BaseConfigs), ModelError> {
+    use crate::geometry::{read_source, shipped_network_file, shipped_pattern};
+    let name = sweep.display().to_string();
+    let spec: SweepSpec = parse_toml(&name, &read_source(sweep)?.text)?;
+    spec.validate(&name)?;
+    let beside = |file: &str| {
+        read_source(
+            &sweep
+                .parent()
+                .unwrap_or(std::path::Path::new("."))
+                .join(file),
+        )
+    };
+    let pattern = |p: &str| match shipped_pattern(p) {
+        Some(s) => Ok(s),
+        None => beside(p),
+    };
+    let input = match (&spec.pattern, &spec.network, &spec.compare) {
+        (Some(p), _, _) => InputConfig::Pattern(pattern(p)?),
+        (None, Some(n), _) if n == "gastric" => InputConfig::Network(shipped_network_file()),
+        (None, Some(n), _) => InputConfig::Network(beside(n)?),
+        (None, None, Some(pair)) => InputConfig::Paired(pattern(&pair[0])?, pattern(&pair[1])?),
+        (None, None, None) => {
+            return Err(ModelError::Parse {
+                file: name,
+                message: "a sweep needs `pattern`, `network` or `compare`".into(),
+            });
+        }
+    };
+    let mut base = BaseConfigs::shipped_with(input)?;
+    let set = Overrides::parse(set)?;
+    let mut heads = vec!["model", "geometry", "muscles"];
+    if !matches!(base.input, InputConfig::Paired(..)) {
+        heads.push(base.input.head());
+    }
+    set.check_heads("this sweep", &heads)?;
+    base.model = set.apply("model", &base.model)?;
+    base.geometry = set.apply("geometry", &base.geometry)?;
+    base.muscles = set.apply("muscles", &base.muscles)?;
+    base.input = match &base.input {
+        InputConfig::Pattern(s) => InputConfig::Pattern(set.apply("pattern", s)?),
+        InputConfig::Network(s) => InputConfig::Network(set.apply("network", s)?),
+        InputConfig::Paired(a, b) => InputConfig::Paired(a.clone(), b.clone()),
+    };
+    Ok((spec, base))
+}
+
 /// An existing results file, read and checked against a [`Plan`].
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct CheckedResults {

@@ -39,6 +39,8 @@ __version__ = _core.__version__
 __all__ = [
     "Model",
     "Run",
+    "sweep",
+    "fit_gm1",
     "GastricMillError",
     "ConfigError",
     "InputError",
@@ -272,3 +274,69 @@ class Model:
             if bar is not None:
                 bar.close()
         return Run(raw)
+
+
+def _column(values: list):
+    """A results column as the narrowest of int, float, bool, str."""
+    for kind in (int, float):
+        try:
+            return np.array([kind(v) for v in values])
+        except ValueError:
+            pass
+    if all(v in ("true", "false") for v in values):
+        return np.array([v == "true" for v in values])
+    return np.array(values, dtype=object)
+
+
+def sweep(
+    path: Union[str, Path],
+    *,
+    set=None,
+    threads: Optional[int] = None,
+    progress: Union[None, bool, Callable[[float], Any]] = None,
+    as_frame: bool = False,
+):
+    """Runs a sweep file (grid, Latin hypercube, Sobol or Morris design;
+    docs/sweep.md) on all cores with the GIL released, and returns its results
+    as a NumPy structured array, one record per run in run order, with the
+    columns of `cargo xtask sweep`'s results file (the same rows, text for
+    text); a pandas DataFrame with `as_frame=True`. `set` changes the base
+    configs (`{"muscles.gm1.v0": 5.06}`); `threads` the number of threads
+    (default: all cores); Ctrl-C stops it (the runs under way finish)."""
+    cb, bar = _progress(progress, Path(str(path)).stem)
+    try:
+        raw = _core.sweep(str(path), _overrides(set), threads, cb)
+    finally:
+        if bar is not None:
+            bar.close()
+    names = raw["header"].split(",")
+    cells = [r.split(",") for r in raw["rows"]]
+    cols = {n: _column([c[i] for c in cells]) for i, n in enumerate(names)}
+    if as_frame:
+        import pandas as pd
+
+        return pd.DataFrame(cols)
+    out = np.empty(len(cells), dtype=[(n, c.dtype) for n, c in cols.items()])
+    for n, c in cols.items():
+        out[n] = c
+    return out
+
+
+def fit_gm1(
+    data: Union[str, Path],
+    config: Union[str, Path],
+    *,
+    set=None,
+    progress: Optional[Callable[[int, int, float], Any]] = None,
+) -> dict:
+    """Fits the muscle model to isometric gm1 tension traces (docs/fit.md), as
+    `cargo xtask fit-gm1 --data DATA --config CONFIG`: `data` a folder with
+    manifest.toml and its trace CSVs, `config` the fit file
+    (configs/fit/gm1.toml). Returns fit.json's report as a dict, with
+    `warnings` and `problems` (a fit with problems is not usable as it is).
+    `progress` is called with (start, iteration, cost)."""
+    raw = _core.fit_gm1(str(data), str(config), _overrides(set), progress)
+    report = json.loads(raw["report_json"])
+    report["warnings"] = list(raw["warnings"])
+    report["problems"] = list(raw["problems"])
+    return report

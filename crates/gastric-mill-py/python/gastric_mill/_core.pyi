@@ -15,6 +15,20 @@ class InputError(GastricMillError): ...
 class LimitError(GastricMillError): ...
 class RunError(GastricMillError): ...
 
+def sweep(
+    path: str,
+    set: Optional[List[str]] = None,
+    threads: Optional[int] = None,
+    progress: Optional[Callable[[float], Any]] = None,
+) -> Dict[str, Any]: ...
+
+def fit_gm1(
+    data: str,
+    config: str,
+    set: Optional[List[str]] = None,
+    progress: Optional[Callable[[int, int, float], Any]] = None,
+) -> Dict[str, Any]: ...
+
 class Model:
     def __init__(self, path: Optional[str] = None, set: Optional[List[str]] = None) -> None: ...
     @property

@@ -1,0 +1,88 @@
+"""Sweeps from Python: the rows of `cargo xtask sweep`, on all cores, as a
+structured array; errors and Ctrl-C as for a run."""
+
+import _thread
+import os
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gastric_mill as gm
+
+XTASK = os.environ.get("GM_XTASK", "")
+
+SWEEP = """name = "tiny"
+pattern = "proctolin"
+duration = {duration}
+design = "lhs"
+samples = {samples}
+seed = 7
+[solver]
+integrator = "rosenbrock"
+dt = 0.001
+rtol = 2e-4
+atol = 2e-4
+h_max = 0.05
+output_step = 0.01
+[[parameter]]
+path = "muscles.gm1.f_max"
+range = [150.0, 250.0]
+source = "assumed (test)"
+[[parameter]]
+path = "pattern.neurons.LG.duty"
+range = [0.3, 0.6]
+source = "assumed (test)"
+"""
+
+
+def write(tmp_path, samples=12, duration=20.0):
+    p = tmp_path / "tiny.toml"
+    p.write_text(SWEEP.format(samples=samples, duration=duration))
+    return p
+
+
+@pytest.mark.skipif(not Path(XTASK).is_file(), reason="GM_XTASK not set (run by cargo xtask test)")
+def test_a_sweep_gives_the_command_lines_rows(tmp_path):
+    path = write(tmp_path)
+    table = gm.sweep(path, progress=lambda f: None)
+    subprocess.run([XTASK, "sweep", str(path), "--out", str(tmp_path / "out")], check=True, capture_output=True)
+    lines = (tmp_path / "out" / "tiny.csv").read_text().strip().splitlines()
+    header, rows = lines[0], sorted(lines[1:], key=lambda r: int(r.split(",")[0]))
+    assert list(table.dtype.names) == header.split(",")
+    assert len(table) == 12 and list(table["run"]) == list(range(12))
+    assert table["complete"].dtype == bool and table["muscles.gm1.f_max"].dtype == float
+    # Every cell, as the results file has it.
+    for rec, line in zip(table, rows):
+        for name, w in zip(header.split(","), line.split(",")):
+            v = rec[name]
+            kind = table.dtype[name].kind
+            got = {"f": lambda: float(w) == v, "i": lambda: int(w) == v, "b": lambda: (w == "true") == v}
+            assert got.get(kind, lambda: str(v) == w)(), (name, w, v)
+    # One thread gives the same rows as all cores.
+    one = gm.sweep(path, threads=1)
+    assert np.array_equal(one["forward_while_closed"], table["forward_while_closed"])
+
+
+def test_sweep_errors_name_the_file(tmp_path):
+    with pytest.raises(gm.ConfigError, match="cannot read"):
+        gm.sweep(tmp_path / "nope.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(SWEEP.format(samples=4, duration=20.0).replace("gm1.f_max", "gm1.nope"))
+    with pytest.raises(gm.ConfigError, match="nope"):
+        gm.sweep(bad)
+
+
+def test_ctrl_c_stops_a_sweep(tmp_path):
+    path = write(tmp_path, samples=400, duration=120.0)
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    start = time.monotonic()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        gm.sweep(path)
+    timer.cancel()
+    # The runs under way finish (each well under a second here).
+    assert time.monotonic() - start < 0.5 + 2.0
