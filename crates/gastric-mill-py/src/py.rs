@@ -610,12 +610,59 @@ fn fit_gm1<'py>(
     Ok(out)
 }
 
+/// One isometric experiment on one muscle (a file with a `[stimulus]`, as
+/// `cargo xtask isometric FILE`): the columns of its tension CSV (`t`, `n`,
+/// `e`, `a`, `l_c`, `tension`) as arrays. Protocols (`[protocol]`) stay with
+/// the command line for now.
+#[pyfunction]
+#[pyo3(signature = (path, set = None))]
+fn isometric<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    set: Option<Vec<String>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use gastric_mill::isometric::{Isometric, IsometricConfig, IsometricSample};
+    let set = Overrides::parse(&set.unwrap_or_default()).map_err(py_err)?;
+    set.check_heads("isometric", &["experiment"])
+        .map_err(py_err)?;
+    let src = set
+        .apply("experiment", &read_source(&path).map_err(py_err)?)
+        .map_err(py_err)?;
+    let doc: toml::Table =
+        gastric_mill::config::parse_toml(&src.name, &src.text).map_err(py_err)?;
+    if doc.contains_key("protocol") {
+        return Err(ConfigError::new_err(format!(
+            "{}: a protocol (`[protocol]`): run it with `cargo xtask isometric`; \
+             gastric_mill.isometric runs single experiments (a `[stimulus]`)",
+            src.name
+        )));
+    }
+    let cfg: IsometricConfig =
+        gastric_mill::config::parse_toml(&src.name, &src.text).map_err(py_err)?;
+    let experiment = Isometric::new(&src.name, &cfg).map_err(py_err)?;
+    let mut cols: [Vec<f64>; 6] = Default::default();
+    py.detach(|| {
+        experiment.run(|s| {
+            for (c, v) in cols.iter_mut().zip(s.values()) {
+                c.push(v);
+            }
+        })
+    })
+    .map_err(py_err)?;
+    let out = PyDict::new(py);
+    for (name, c) in IsometricSample::COLUMNS.iter().zip(cols) {
+        out.set_item(*name, Array1::from_vec(c).into_pyarray(py))?;
+    }
+    Ok(out)
+}
+
 /// The extension module.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyModel>()?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(fit_gm1, m)?)?;
+    m.add_function(wrap_pyfunction!(isometric, m)?)?;
     let py = m.py();
     m.add("GastricMillError", py.get_type::<GastricMillError>())?;
     m.add("ConfigError", py.get_type::<ConfigError>())?;

@@ -186,3 +186,14 @@ def test_the_closed_loop_is_the_command_lines_bit_for_bit(tmp_path):
     assert run.rates is not None and open_.summary != run.summary
     with pytest.raises(gm.InputError, match="modulator"):
         gm.Model().run_network(modulator="caffeine", duration=5.0)
+
+
+def test_dataframes_and_tqdm_when_installed():
+    pd = pytest.importorskip("pandas")
+    run = gm.Model().run("proctolin", duration=12.0, lag_check=False)
+    df = run.to_pandas()
+    assert isinstance(df, pd.DataFrame) and len(df) == len(run.t)
+    assert list(df.columns[:3]) == ["t", "y0", "z0"] and np.array_equal(df["medial_y"].to_numpy(), run.cusps[:, 0])
+    pytest.importorskip("tqdm")
+    again = gm.Model().run("proctolin", duration=12.0, lag_check=False, progress=True)
+    assert np.array_equal(again.theta, run.theta)

@@ -41,6 +41,7 @@ __all__ = [
     "Run",
     "sweep",
     "fit_gm1",
+    "isometric",
     "GastricMillError",
     "ConfigError",
     "InputError",
@@ -340,3 +341,12 @@ def fit_gm1(
     report["warnings"] = list(raw["warnings"])
     report["problems"] = list(raw["problems"])
     return report
+
+
+def isometric(path: Union[str, Path], *, set=None) -> Dict[str, np.ndarray]:
+    """One isometric experiment on one muscle (a file with a `[stimulus]`,
+    docs/fit.md; e.g. configs/isometric/gm1_20hz.toml), as `cargo xtask
+    isometric FILE`: its tension CSV's columns `t` (s), `n`, `e`, `a`, `l_c`
+    (mm), `tension` (mN) as arrays. `set` changes the file's numbers
+    (`{"experiment.stimulus.frequency_hz": 10}`)."""
+    return dict(_core.isometric(str(path), _overrides(set)))
