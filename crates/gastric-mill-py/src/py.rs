@@ -549,6 +549,19 @@ fn sweep<'py>(
     Ok(out)
 }
 
+/// An experiment file (a fit's or an isometric experiment's) with the
+/// `experiment.` overrides of `command` applied.
+fn experiment_file(
+    path: &Path,
+    set: Option<Vec<String>>,
+    command: &str,
+) -> PyResult<gastric_mill::model::Source> {
+    let set = Overrides::parse(&set.unwrap_or_default()).map_err(py_err)?;
+    set.check_heads(command, &["experiment"]).map_err(py_err)?;
+    set.apply("experiment", &read_source(path).map_err(py_err)?)
+        .map_err(py_err)
+}
+
 /// Fits the muscle model to isometric gm1 tension traces, as `cargo xtask
 /// fit-gm1`: `data` the folder with manifest.toml and its traces, `config`
 /// the fit file (configs/fit/gm1.toml); `set` changes the experiment's
@@ -577,12 +590,7 @@ fn fit_gm1<'py>(
             })
     })
     .map_err(input_err)?;
-    let set = Overrides::parse(&set.unwrap_or_default()).map_err(py_err)?;
-    set.check_heads("fit_gm1", &["experiment"])
-        .map_err(py_err)?;
-    let cfg_src = set
-        .apply("experiment", &read_source(&config).map_err(py_err)?)
-        .map_err(py_err)?;
+    let cfg_src = experiment_file(&config, set, "fit_gm1")?;
     let cfg: FitConfig =
         gastric_mill::config::parse_toml(&cfg_src.name, &cfg_src.text).map_err(py_err)?;
     cfg.validate(&cfg_src.name).map_err(py_err)?;
@@ -622,12 +630,7 @@ fn isometric<'py>(
     set: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use gastric_mill::isometric::{Isometric, IsometricConfig, IsometricSample};
-    let set = Overrides::parse(&set.unwrap_or_default()).map_err(py_err)?;
-    set.check_heads("isometric", &["experiment"])
-        .map_err(py_err)?;
-    let src = set
-        .apply("experiment", &read_source(&path).map_err(py_err)?)
-        .map_err(py_err)?;
+    let src = experiment_file(&path, set, "isometric")?;
     let doc: toml::Table =
         gastric_mill::config::parse_toml(&src.name, &src.text).map_err(py_err)?;
     if doc.contains_key("protocol") {
