@@ -136,15 +136,9 @@ struct Job {
     overrides: Vec<String>,
 }
 
-/// The model file `model` (or the shipped one) with `set` applied, before
-/// any command-line solver option.
-pub fn load_model_at(model: Option<&Path>, set: &Overrides) -> Result<MillModel> {
-    Ok(gastric_mill::geometry::load_model(model, set)?)
-}
-
 /// The model of `--model` (or the shipped one) with `set` applied.
 fn load_model(args: &Args, set: &Overrides) -> Result<MillModel> {
-    let model = load_model_at(args.model.as_deref(), set)?;
+    let model = gastric_mill::geometry::load_model(args.model.as_deref(), set)?;
     let mut solver = *model.solver();
     if let Some(i) = args.integrator {
         solver.integrator = match i {

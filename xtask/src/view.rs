@@ -92,29 +92,17 @@ fn read_folder(dir: &Path, model_file: Option<&Path>) -> Result<Folder> {
         record,
         spikes,
     } = crate::compare::read_run_files(dir)?;
-    // The model as the run had it: its file and its --set overrides of the
-    // model, geometry and muscles (the pattern's do not change what is drawn).
-    let set = Overrides::parse(
-        &record
-            .overrides
-            .iter()
-            .filter(|o| {
-                let head = o.split(['.', '=']).next().unwrap_or("");
-                matches!(head, "model" | "geometry" | "muscles")
-            })
-            .cloned()
-            .collect::<Vec<_>>(),
-    )
-    .with_context(|| format!("{}: its overrides", dir.join("run.json").display()))?;
-    let model = crate::simulate::load_model_at(model_file, &set)?;
+    // The model as the run had it: its file and its --set overrides (those
+    // of its input are not applied to a model file).
+    let set = Overrides::parse(&record.overrides)
+        .with_context(|| format!("{}: its overrides", dir.join("run.json").display()))?;
+    let model = gastric_mill::geometry::load_model(model_file, &set)?;
     let csv = dir.join("trajectory.csv");
     let text = read_text(&csv)?;
-    let rows = text
-        .lines()
-        .filter(|l| !l.is_empty())
-        .count()
-        .saturating_sub(1);
-    let stride = mill_view::stride(model.solver().output_step, record_duration(&text, rows));
+    // The frames simulate kept: by the rows' own interval (which --output-step
+    // may have changed) and the run's duration (an incomplete run ends early).
+    let (interval, last) = row_times(&text);
+    let stride = mill_view::stride(interval, record.duration.unwrap_or(last));
     let frames = frames_from_csv(&csv.display().to_string(), &text, stride)?;
     let (off, at) = cusp_mismatch(model.skeleton(), &frames);
     if !(off <= 1e-9) {
@@ -178,17 +166,17 @@ pub fn info(
     s
 }
 
-/// The time span of a trajectory text (its last row's `t`), for the stride.
-fn record_duration(text: &str, rows: usize) -> f64 {
-    if rows == 0 {
-        return 0.0;
+/// The interval between a trajectory text's first two rows and its last
+/// row's time (`t` is the first column), s; 0 where there are too few rows.
+fn row_times(text: &str) -> (f64, f64) {
+    let t = |l: &str| l.split(',').next().and_then(|v| v.parse::<f64>().ok());
+    let mut rows = text.lines().skip(1).filter(|l| !l.is_empty());
+    let (first, second) = (rows.next().and_then(t), rows.next().and_then(t));
+    let last = text.lines().rev().find(|l| !l.is_empty()).and_then(t);
+    match (first, second) {
+        (Some(a), Some(b)) => (b - a, last.unwrap_or(b)),
+        _ => (0.0, first.unwrap_or(0.0)),
     }
-    text.lines()
-        .rev()
-        .find(|l| !l.is_empty())
-        .and_then(|l| l.split(',').next())
-        .and_then(|t| t.parse().ok())
-        .unwrap_or(0.0)
 }
 
 fn view_run(f: &Folder) -> mill_view::Run<'_> {

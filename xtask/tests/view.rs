@@ -43,6 +43,29 @@ fn view_of_a_run_folder_is_the_page_simulate_wrote() {
     // Theta, tensions and activations read back from trajectory.csv (full
     // precision) give the same transforms, so the same bytes.
     assert_eq!(std::fs::read(run.join("view.html")).unwrap(), written);
+    // A run written every 1 ms keeps every 10th row (100 frames per second):
+    // the folder's own interval, not the model's output step, sets that.
+    ok(
+        &dir,
+        &[
+            "simulate",
+            "--pattern",
+            "proctolin",
+            "--duration",
+            "3",
+            "--output-step",
+            "0.001",
+            "--no-lag-check",
+            "--out",
+            "fine",
+        ],
+    );
+    let fine = std::fs::read(dir.join("fine/proctolin/view.html")).unwrap();
+    ok(&dir, &["view", "fine/proctolin"]);
+    assert_eq!(
+        std::fs::read(dir.join("fine/proctolin/view.html")).unwrap(),
+        fine
+    );
     // Two runs: each page, and one side by side.
     ok(&dir, &["view", "out/spontaneous", "out/proctolin"]);
     let pair = std::fs::read_to_string(dir.join("out/view-spontaneous-proctolin.html")).unwrap();

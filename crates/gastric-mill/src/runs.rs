@@ -20,6 +20,9 @@ pub struct SavedRecord {
     pub input_hash: String,
     /// Integrator.
     pub integrator: String,
+    /// Simulated time asked for, s (absent in records of older versions).
+    #[serde(default)]
+    pub duration: Option<f64>,
     /// False when the run stopped early.
     pub complete: bool,
     /// Why it stopped early.

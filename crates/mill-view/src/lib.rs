@@ -469,22 +469,27 @@ fn run_data<'a>(run: &Run<'a>) -> Result<RunData<'a>, ViewError> {
         })
         .collect();
     let round = |t: f64| (t * 1e5).round() / 1e5;
-    let spikes = run
-        .spikes
-        .map(|table| {
-            table
-                .neurons
-                .iter()
-                .flat_map(|(neuron, cells)| {
-                    cells.iter().map(move |(cell, train)| TrainData {
-                        neuron,
-                        cell,
-                        t: train.times().iter().map(|&t| round(t)).collect(),
+    let spikes =
+        run.spikes
+            .map(|table| {
+                table
+                    .neurons
+                    .iter()
+                    .flat_map(|(neuron, cells)| {
+                        // A cell without spikes draws nothing, and spikes.csv
+                        // cannot list it: left out, so that a page redrawn from
+                        // the folder is the same.
+                        cells.iter().filter(|(_, train)| !train.is_empty()).map(
+                            move |(cell, train)| TrainData {
+                                neuron,
+                                cell,
+                                t: train.times().iter().map(|&t| round(t)).collect(),
+                            },
+                        )
                     })
-                })
-                .collect()
-        })
-        .unwrap_or_default();
+                    .collect()
+            })
+            .unwrap_or_default();
     let food_diameter = match run.load {
         LoadConfig::Food { diameter, .. } => Some(diameter),
         _ => None,
