@@ -10,8 +10,39 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// The repository root.
 pub const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
 
-/// A fresh working directory.
-pub fn scratch() -> PathBuf {
+/// A fresh working directory, removed when the test is done with it.
+///
+/// A test that fails keeps its folder for inspection (the path is printed);
+/// one that passes leaves nothing behind, so repeated test runs (and a
+/// property test's hundreds of cases, some writing tens of MB) do not fill
+/// the disk.
+pub struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("kept the failing test's folder {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+/// A new [`Scratch`] folder, unique to this process and call.
+pub fn scratch() -> Scratch {
     static N: AtomicUsize = AtomicUsize::new(0);
     let d = std::env::temp_dir().join(format!(
         "gastric-mill-cli-{}-{}",
@@ -20,7 +51,7 @@ pub fn scratch() -> PathBuf {
     ));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    Scratch(d)
 }
 
 /// Runs `cargo xtask ARGS` (the built binary) in `dir`.
