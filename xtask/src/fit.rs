@@ -1,7 +1,7 @@
 //! `cargo xtask fit-gm1 [--data DIR] [--config F] [--out DIR]`: fit the muscle
 //! model to isometric gm1 tension traces, then scale it to every muscle.
 
-use crate::output::{AtomicDir, read_text};
+use crate::output::{atomic_dir, read_text};
 use anyhow::{Result, bail};
 use gastric_mill::config::parse_toml;
 use gastric_mill::fit::{FitConfig, FitReport, Gm1Fit, load_data};
@@ -123,7 +123,7 @@ pub fn run(args: &Args) -> Result<()> {
     for w in &warnings {
         eprintln!("warning: {w}");
     }
-    let dir = AtomicDir::new(&args.out)?;
+    let dir = atomic_dir(&args.out)?;
     dir.write("report.txt", text.as_bytes())?;
     dir.write(
         "fit.json",

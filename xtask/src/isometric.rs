@@ -2,7 +2,7 @@
 //! (a `[stimulus]`), or a protocol of runs (a `[protocol]`, see
 //! gastric_mill::protocol) written to a folder.
 
-use crate::output::{AtomicDir, OutLock, csv, read_text, write_atomic};
+use crate::output::{atomic_dir, csv, lock_folder, read_text, write_atomic};
 use anyhow::Result;
 use gastric_mill::config::parse_toml;
 use gastric_mill::figures;
@@ -91,8 +91,8 @@ fn run_protocol(args: &Args, file: &str, text: &str) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out/isometric").join(stem(args)));
-    let _lock = OutLock::folder(out.parent().unwrap_or(Path::new(".")))?;
-    let dir = AtomicDir::new(&out)?;
+    let _lock = lock_folder(out.parent().unwrap_or(Path::new(".")))?;
+    let dir = atomic_dir(&out)?;
     let show = std::io::stderr().is_terminal();
     let runs = gastric_mill::protocol::run_protocol(file, &cfg, spikes.as_deref(), |done, all| {
         if show {

@@ -1,24 +1,14 @@
-//! The output discipline of every command, in one place (docs/guarantees.md):
-//!
-//! * a file is written under a unique temporary name beside its target and
-//!   renamed over it when whole ([`write_atomic`]);
-//! * a folder is written as a unique temporary folder beside its target and
-//!   swapped in when whole ([`AtomicDir`]); dropped unfinished, it is removed;
-//! * whatever a command writes into is held under an exclusive lock
-//!   ([`OutLock`], an OS file lock through fs4: released by the kernel when
-//!   the process dies, so a killed run never leaves a stale lock); a second
-//!   writer gets an error naming the folder and the holder;
-//! * temporary files and folders left by killed runs are removed (or, for a
-//!   previous result moved aside, put back) by the next command that takes
-//!   the lock, with a warning.
-//!
-//! Names that come from configs are checked by
-//! [`gastric_mill::config::check_name`] before they reach this module.
+//! The output discipline of every command (docs/guarantees.md): files and
+//! folders written whole or not at all under the writers' lock, from the
+//! `run-folder` crate; here the commands' side of it: who holds the lock
+//! (the command line), and the repairs of killed runs shown as warnings.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
+use run_folder::{AtomicDir, OutLock};
 use std::fs;
-use std::io::{Read, Seek, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+pub use run_folder::write_atomic;
 
 /// Reads a text file, naming it in the error.
 pub fn read_text(path: &Path) -> Result<String> {
@@ -27,254 +17,41 @@ pub fn read_text(path: &Path) -> Result<String> {
 
 /// Creates a folder and its parents, naming it in the error.
 pub fn create_dir(dir: &Path) -> Result<()> {
-    fs::create_dir_all(dir).with_context(|| format!("cannot create the folder {}", dir.display()))
+    Ok(run_folder::atomic::create_dir(dir)?)
 }
 
-/// The folder that holds `path` (`.` for a bare name).
-fn parent_of(path: &Path) -> &Path {
-    path.parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."))
+/// This command, as the lock file names it for a second writer.
+pub fn holder() -> String {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    format!("`cargo xtask {}`", args.join(" "))
 }
 
-fn file_name_of(path: &Path) -> Result<String> {
-    match path.file_name() {
-        Some(n) => Ok(n.to_string_lossy().into_owned()),
-        None => bail!("{} does not name a file or folder", path.display()),
+/// Shows what taking a lock repaired (left by killed runs).
+pub fn warn(notes: &[String]) {
+    for n in notes {
+        eprintln!("warning: {n}");
     }
 }
 
-/// The prefix of the temporary names of `name`'s writers: `.NAME.tmp-PID-`.
-fn temp_prefix(name: &str) -> String {
-    format!(".{name}.tmp-{}-", std::process::id())
+/// Locks `dir/.KEY.lock` for this command (see [`OutLock::acquire`]).
+pub fn lock(dir: &Path, key: &str) -> Result<OutLock> {
+    let l = OutLock::acquire(dir, key, &holder())?;
+    warn(l.notes());
+    Ok(l)
 }
 
-/// Writes `contents` to `path` atomically: a unique temporary file beside
-/// it, synced, then renamed over it. On any error the temporary file is
-/// removed and `path` is as it was.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
-    let dir = parent_of(path);
-    create_dir(dir)?;
-    let name = file_name_of(path)?;
-    let prefix = temp_prefix(&name);
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(&prefix);
-    // tempfile's 0600 is for secrets; results are ordinary files.
-    #[cfg(unix)]
-    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644));
-    let mut tmp = builder
-        .tempfile_in(dir)
-        .with_context(|| format!("cannot create a temporary file in {}", dir.display()))?;
-    tmp.write_all(contents)
-        .and_then(|()| tmp.as_file().sync_all())
-        .with_context(|| format!("cannot write {} (nothing was changed)", path.display()))?;
-    tmp.persist(path)
-        .map_err(|e| e.error)
-        .with_context(|| format!("cannot rename into {}", path.display()))?;
-    Ok(())
+/// Locks the whole folder `dir` for this command.
+pub fn lock_folder(dir: &Path) -> Result<OutLock> {
+    let l = OutLock::folder(dir, &holder())?;
+    warn(l.notes());
+    Ok(l)
 }
 
-/// An exclusive lock on what a command writes: the file `DIR/.KEY.lock`,
-/// locked by the OS (fs4) for as long as this value lives. The lock file
-/// itself stays (removing it would race with the next writer); it holds the
-/// holder's pid and command for the message a second writer gets.
-pub struct OutLock {
-    _file: fs::File,
-}
-
-impl OutLock {
-    /// Takes the lock `dir/.key.lock` (creating `dir`), then cleans what
-    /// killed writers of `key` left in `dir` (see [`clean_stale`]). Fails at
-    /// once, naming the folder and the holder, if another process holds it.
-    pub fn acquire(dir: &Path, key: &str) -> Result<Self> {
-        create_dir(dir)?;
-        let path = dir.join(format!(".{key}.lock"));
-        let mut file = fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(&path)
-            .with_context(|| format!("cannot open the lock file {}", path.display()))?;
-        match fs4::FileExt::try_lock(&file) {
-            Ok(()) => {}
-            Err(fs4::TryLockError::WouldBlock) => {
-                let mut holder = String::new();
-                file.read_to_string(&mut holder).ok();
-                let holder = holder.trim();
-                bail!(
-                    "{} is being written by another gastric-mill command ({}); \
-                     wait for it to finish, or write somewhere else (--out)",
-                    dir.join(key).display(),
-                    if holder.is_empty() {
-                        "holder unknown"
-                    } else {
-                        holder
-                    }
-                );
-            }
-            Err(fs4::TryLockError::Error(e)) => {
-                return Err(e).with_context(|| format!("cannot lock {}", path.display()));
-            }
-        }
-        let args: Vec<String> = std::env::args().skip(1).collect();
-        let me = format!(
-            "pid {}: `cargo xtask {}`",
-            std::process::id(),
-            args.join(" ")
-        );
-        // Best effort: the lock is what protects, this text only informs.
-        let _ = file
-            .set_len(0)
-            .and_then(|()| file.rewind())
-            .and_then(|()| file.write_all(me.as_bytes()));
-        clean_stale(dir, if key == FOLDER_KEY { None } else { Some(key) });
-        Ok(Self { _file: file })
-    }
-
-    /// Locks the whole folder `dir` (commands that write several things into it).
-    pub fn folder(dir: &Path) -> Result<Self> {
-        Self::acquire(dir, FOLDER_KEY)
-    }
-}
-
-/// The lock key of a whole output folder.
-const FOLDER_KEY: &str = "gastric-mill";
-
-/// Under the lock: removes the temporary files and folders (`.NAME.tmp-*`)
-/// of killed writers in `dir` (of `name` only, when given), and puts back a
-/// previous result that a killed commit had moved aside (`.NAME.old-*`)
-/// when nothing replaced it; warns about each on stderr.
-fn clean_stale(dir: &Path, name: Option<&str>) {
-    let Ok(entries) = fs::read_dir(dir) else {
-        return;
-    };
-    for entry in entries.flatten() {
-        let file_name = entry.file_name().to_string_lossy().into_owned();
-        let Some(rest) = file_name.strip_prefix('.') else {
-            continue;
-        };
-        let (target, kind) = if let Some(i) = rest.find(".tmp-") {
-            (&rest[..i], "tmp")
-        } else if let Some(i) = rest.find(".old-") {
-            (&rest[..i], "old")
-        } else {
-            continue;
-        };
-        if name.is_some_and(|n| n != target) || writer_alive(rest) {
-            continue;
-        }
-        let path = entry.path();
-        let target_path = dir.join(target);
-        if kind == "old" && !target_path.exists() {
-            if fs::rename(&path, &target_path).is_ok() {
-                eprintln!(
-                    "warning: put back {}, the previous result that a killed run had moved aside",
-                    target_path.display()
-                );
-            }
-            continue;
-        }
-        let removed = if path.is_dir() {
-            fs::remove_dir_all(&path)
-        } else {
-            fs::remove_file(&path)
-        };
-        if removed.is_ok() {
-            eprintln!(
-                "warning: removed {}, left unfinished by a run that was killed",
-                path.display()
-            );
-        }
-    }
-}
-
-/// Whether the process that made a temporary name (`NAME.tmp-PID-...`)
-/// still runs; where that cannot be told (no /proc), assume it does unless
-/// it is this process.
-fn writer_alive(name: &str) -> bool {
-    let pid = name
-        .split_once(".tmp-")
-        .or_else(|| name.split_once(".old-"))
-        .and_then(|(_, rest)| rest.split('-').next())
-        .and_then(|p| p.parse::<u32>().ok());
-    match pid {
-        Some(p) if p == std::process::id() => false,
-        Some(p) if Path::new("/proc/self").exists() => Path::new(&format!("/proc/{p}")).exists(),
-        _ => true,
-    }
-}
-
-/// An output folder written atomically: files go to a unique hidden
-/// temporary folder beside the target (`.NAME.tmp-PID-RANDOM`), which
-/// replaces the target only on [`AtomicDir::commit`]. Dropped without
-/// commit, the temporary folder is removed and the target is untouched.
-/// Holds the lock `.NAME.lock` beside the target from start to commit.
-pub struct AtomicDir {
-    tmp: tempfile::TempDir,
-    target: PathBuf,
-    _lock: OutLock,
-}
-
-impl AtomicDir {
-    /// Starts writing `target` (its name already checked by the caller).
-    pub fn new(target: &Path) -> Result<Self> {
-        let parent = parent_of(target);
-        let name = file_name_of(target)?;
-        let lock = OutLock::acquire(parent, &name)?;
-        let tmp = tempfile::Builder::new()
-            .prefix(&temp_prefix(&name))
-            .tempdir_in(parent)
-            .with_context(|| format!("cannot create a temporary folder in {}", parent.display()))?;
-        Ok(Self {
-            tmp,
-            target: target.to_path_buf(),
-            _lock: lock,
-        })
-    }
-
-    /// The temporary folder, for streamed files.
-    pub fn path(&self) -> &Path {
-        self.tmp.path()
-    }
-
-    /// Writes one whole file into the folder.
-    pub fn write(&self, name: &str, contents: &[u8]) -> Result<()> {
-        let p = self.path().join(name);
-        fs::write(&p, contents).with_context(|| format!("cannot write {}", p.display()))
-    }
-
-    /// Replaces the target with the finished folder. The previous target is
-    /// moved aside first (`.NAME.old-...`) and removed after; a kill between
-    /// the two renames leaves it there, and the next writer puts it back.
-    pub fn commit(self) -> Result<PathBuf> {
-        // The lock is held until the end of this function.
-        let Self { tmp, target, _lock } = self;
-        let tmp = tmp.keep();
-        let result = (|| -> Result<()> {
-            if target.exists() {
-                let tmp_name = file_name_of(&tmp)?;
-                let old = tmp.with_file_name(tmp_name.replacen(".tmp-", ".old-", 1));
-                fs::rename(&target, &old)
-                    .with_context(|| format!("cannot move aside {}", target.display()))?;
-                if let Err(e) = fs::rename(&tmp, &target) {
-                    // Put the previous result back before reporting.
-                    fs::rename(&old, &target).ok();
-                    return Err(e)
-                        .with_context(|| format!("cannot rename into {}", target.display()));
-                }
-                fs::remove_dir_all(&old).ok();
-            } else {
-                fs::rename(&tmp, &target)
-                    .with_context(|| format!("cannot rename into {}", target.display()))?;
-            }
-            Ok(())
-        })();
-        if result.is_err() {
-            fs::remove_dir_all(&tmp).ok();
-        }
-        result.map(|()| target)
-    }
+/// Starts writing the folder `target` atomically (see [`AtomicDir`]).
+pub fn atomic_dir(target: &Path) -> Result<AtomicDir> {
+    let d = AtomicDir::new(target, &holder())?;
+    warn(d.notes());
+    Ok(d)
 }
 
 /// A CSV text from a header and rows of numbers.

@@ -1,8 +1,8 @@
 //! `cargo xtask simulate`: from a motor pattern to the chewing it produces.
 
 use crate::limits::LimitArgs;
-use crate::output::{AtomicDir, OutLock, read_text};
-use anyhow::{Context, Result, bail};
+use crate::output::read_text;
+use anyhow::{Result, bail};
 use gastric_mill::closed_loop::{run_loop, run_loop_multirate};
 use gastric_mill::config::check_name;
 use gastric_mill::figures::CompareRun;
@@ -13,10 +13,8 @@ use gastric_mill::overrides::Overrides;
 use gastric_mill::pattern::drives;
 use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run};
 use gastric_mill::stg_network::Network;
-use gastric_mill::{activation::SpikeTable, activation::spikes, figures};
-use mill_view::Frame;
-use std::io::{IsTerminal, Write};
-use std::ops::ControlFlow;
+use gastric_mill::{activation::SpikeTable, figures};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -554,14 +552,14 @@ fn finish(
         .iter()
         .map(|m| m.clone().with_step_budget(limits.max_steps))
         .collect();
-    let _lock = OutLock::folder(&args.out)?;
+    let _lock = crate::output::lock_folder(&args.out)?;
     let mut results = Vec::new();
     let mut failed = None;
     let mut records = Vec::new();
     for job in jobs {
         let done = simulate_one(&models[job.model], job, args)?;
         let outcome = done.outcome;
-        records.push((done.frames, done.info, done.rates));
+        records.push(done.folder);
         if let Some(d) = &outcome.divergence {
             failed.get_or_insert(format!(
                 "{}: stopped at t = {} s: {}",
@@ -582,8 +580,7 @@ fn finish(
         println!("wrote {}", path.display());
         let view_of = |k: usize| {
             let (j, o) = &results[k];
-            let (frames, info, rates) = &records[k];
-            view_run(&models[j.model], j, o, frames, info, rates.as_ref())
+            records[k].view(&models[j.model], &j.input.name, o, spikes_of(&j.input))
         };
         let page = mill_view::page(
             &format!("{} and {}", ra.name, rb.name),
@@ -645,27 +642,21 @@ fn spikes_of(input: &Input) -> Option<&SpikeTable> {
     }
 }
 
-/// A finished run: its outcome and the frames of its view.
+/// A finished run: its outcome and its written folder.
 struct Finished {
     outcome: RunOutcome,
-    frames: Vec<Frame>,
-    /// The line under its name in a view.
-    info: String,
-    /// Its network's rates, when a network drove it.
-    rates: Option<mill_view::Rates>,
+    folder: run_folder::Finished,
 }
 
 fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<Finished> {
     let input = &job.input;
-    let dir = AtomicDir::new(&args.out.join(&input.name))?;
-    let csv_path = dir.path().join("trajectory.csv");
-    let file = std::fs::File::create(&csv_path)
-        .with_context(|| format!("cannot create {}", csv_path.display()))?;
-    let mut csv = std::io::BufWriter::new(file);
-    let mut row = Observation::header();
-    row.push('\n');
-    csv.write_all(row.as_bytes())?;
-    let mut io_error = None;
+    let mut writer = run_folder::RunWriter::create(
+        &args.out.join(&input.name),
+        &crate::output::holder(),
+        model.solver().output_step,
+        input.duration,
+    )?;
+    crate::output::warn(writer.notes());
     let show = std::io::stderr().is_terminal();
     let started = Instant::now();
     let opts = RunOptions {
@@ -673,29 +664,7 @@ fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<Finished> {
         lag_every: if args.no_lag_check { None } else { Some(0.1) },
         trace: true,
     };
-    let stride = mill_view::stride(model.solver().output_step, input.duration);
-    let mut frames: Vec<Frame> = Vec::new();
-    let mut rows = 0usize;
-    let mut last = None;
-    let sink = |o: &Observation| {
-        if rows % stride == 0 {
-            frames.push(Frame::of(o));
-            last = None;
-        } else {
-            last = Some(Frame::of(o));
-        }
-        rows += 1;
-        row.clear();
-        o.write_row(&mut row);
-        row.push('\n');
-        match csv.write_all(row.as_bytes()) {
-            Ok(()) => ControlFlow::Continue(()),
-            Err(e) => {
-                io_error = Some(e);
-                ControlFlow::Break(())
-            }
-        }
-    };
+    let sink = |o: &Observation| writer.push(o);
     let progress = |f: f64| {
         if show {
             let width = 40;
@@ -712,43 +681,27 @@ fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<Finished> {
             }
         }
     };
-    let mut rates = None;
-    let (outcome, figure, extra) = match &input.drive {
+    let mut net_trace = gastric_mill::closed_loop::NetTrace::default();
+    let outcome = match &input.drive {
         DriveSource::Spikes { table, cycles } => {
             let drives = drives(table, model.drive_params(), &input.source_name)?;
-            let outcome = run(model, &drives, cycles.clone(), &opts, sink, progress)?;
-            let fig = figures::figure5(&input.name, table, &outcome.trace);
-            (outcome, fig, ("spikes.csv", spikes::to_csv(table)))
+            run(model, &drives, cycles.clone(), &opts, sink, progress)?
         }
         DriveSource::Network {
             net,
             closed,
             monolithic,
         } => {
-            let (outcome, net_trace) = if *monolithic {
+            let (outcome, trace) = if *monolithic {
                 run_loop(model, net, *closed, &opts, sink, progress)?
             } else {
                 run_loop_multirate(model, net, *closed, &opts, sink, progress)?
             };
-            let fig = figures::network_figure(&input.name, &net_trace, &outcome.trace);
-            rates = Some(mill_view::Rates {
-                t: net_trace.t.clone(),
-                types: gastric_mill::stg_network::TYPES
-                    .iter()
-                    .zip(&net_trace.rates)
-                    .map(|((n, _), v)| (n.to_string(), v.clone()))
-                    .collect(),
-            });
-            (outcome, fig, ("network.csv", net_trace.to_csv()))
+            net_trace = trace;
+            outcome
         }
     };
     let wall = started.elapsed().as_secs_f64();
-    frames.extend(last);
-    if let Some(e) = io_error {
-        return Err(e).with_context(|| format!("cannot write {}", csv_path.display()));
-    }
-    csv.flush()?;
-    drop(csv);
     let mut record = RunRecord::new(
         model,
         &input.source_name,
@@ -758,43 +711,14 @@ fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<Finished> {
         wall,
     );
     record.overrides = job.overrides.clone();
-    dir.write(
-        "run.json",
-        serde_json::to_string_pretty(&record)?.as_bytes(),
-    )?;
-    dir.write(extra.0, extra.1.as_bytes())?;
-    dir.write("figure5.svg", figure.as_bytes())?;
-    dir.write(
-        "cycles.svg",
-        figures::cycles(
-            &input.name,
-            &outcome.trace,
-            &outcome.cycles,
-            model.analysis(),
-        )
-        .as_bytes(),
-    )?;
-    dir.write(
-        "cusp-paths.svg",
-        figures::cusp_paths(&[(&input.name, &outcome.trace)]).as_bytes(),
-    )?;
-    let info = crate::view::info(
-        &record.input,
-        &record.integrator,
-        &record.model_hash,
-        &record.overrides,
-        &record.muscle_modulators,
-        record.complete,
-    );
-    let view = view_run(model, job, &outcome, &frames, &info, rates.as_ref());
-    dir.write(
-        "view.html",
-        mill_view::page(&input.name, &[view])?.as_bytes(),
-    )?;
-    let final_dir = dir.commit()?;
+    let drive = match &input.drive {
+        DriveSource::Spikes { table, .. } => run_folder::Drive::Spikes(table),
+        DriveSource::Network { .. } => run_folder::Drive::Network(&net_trace),
+    };
+    let folder = writer.finish(model, &input.name, &record, &outcome, drive)?;
     println!(
         "wrote {} ({} steps, {} RHS evaluations, {:.3} s wall{})",
-        final_dir.display(),
+        folder.path.display(),
         outcome.stats.steps,
         outcome.stats.rhs_evals,
         wall,
@@ -804,34 +728,7 @@ fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<Finished> {
             ""
         }
     );
-    Ok(Finished {
-        outcome,
-        frames,
-        info,
-        rates,
-    })
-}
-
-/// A run of a view page.
-fn view_run<'a>(
-    model: &'a MillModel,
-    job: &'a Job,
-    outcome: &'a RunOutcome,
-    frames: &'a [Frame],
-    info: &'a str,
-    rates: Option<&'a mill_view::Rates>,
-) -> mill_view::Run<'a> {
-    mill_view::Run {
-        name: &job.input.name,
-        info,
-        skeleton: model.skeleton(),
-        load: model.external_load().config(),
-        frames,
-        spikes: spikes_of(&job.input),
-        rates,
-        cycles: &outcome.cycles,
-        closed_below: model.closed_gap_below(),
-    }
+    Ok(Finished { outcome, folder })
 }
 
 fn print_summary(results: &[(&str, &RunOutcome)]) {

@@ -4,7 +4,7 @@
 //! `cargo xtask sensitivity <sweep.toml> [--out DIR]`.
 
 use crate::limits::LimitArgs;
-use crate::output::{OutLock, read_text, write_atomic};
+use crate::output::{lock, lock_folder, read_text, write_atomic};
 use anyhow::{Context, Result, bail};
 use gastric_mill::limits::Limits;
 use gastric_mill::sweep::{
@@ -216,7 +216,7 @@ pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
         .file_name()
         .map_or(String::new(), |n| n.to_string_lossy().into_owned());
     // One writer per results file (shards of one sweep may share a folder).
-    let _lock = OutLock::acquire(&dir, &file_name)?;
+    let _lock = lock(&dir, &file_name)?;
     let done = if file.exists() {
         if !args.resume {
             bail!(
@@ -691,7 +691,7 @@ pub fn run_sensitivity(args: &SensitivityArgs) -> Result<()> {
     // The size of each run (the sweep's own design is not run here, only its
     // parameters at the base values and their neighbours).
     gastric_mill::sweep::check_run_cost(&spec, &base, &Limits::default())?;
-    let _lock = OutLock::folder(&args.out)?;
+    let _lock = lock_folder(&args.out)?;
     let rows = sensitivity(&spec, &base, args.step)?;
     let mut ranked = rows.clone();
     ranked.sort_by(|a, b| b.values[3].abs().total_cmp(&a.values[3].abs()));

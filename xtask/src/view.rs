@@ -3,7 +3,7 @@
 //! of two or more, and, on request, a still (PNG) or an animation (GIF)
 //! rendered from the same page by a headless Chromium or Chrome.
 
-use crate::output::{OutLock, read_text, write_atomic};
+use crate::output::{lock_folder, read_text, write_atomic};
 use anyhow::{Context, Result, bail};
 use gastric_mill::activation::SpikeTable;
 use gastric_mill::model::MillModel;
@@ -123,7 +123,7 @@ fn read_folder(dir: &Path, model_file: Option<&Path>) -> Result<Folder> {
         None
     };
     let r = &record;
-    let info = info(
+    let info = run_folder::info(
         &r.input,
         &r.integrator,
         &r.model_hash,
@@ -141,29 +141,6 @@ fn read_folder(dir: &Path, model_file: Option<&Path>) -> Result<Folder> {
         rates,
         info,
     })
-}
-
-/// The line under a run's name in its view: its input, integrator, model
-/// hash, overrides and muscle modulators, and whether it is complete.
-pub fn info(
-    input: &str,
-    integrator: &str,
-    model_hash: &str,
-    overrides: &[String],
-    modulators: &[String],
-    complete: bool,
-) -> String {
-    let mut s = format!("input {input}; {integrator}; model {model_hash}");
-    if !overrides.is_empty() {
-        s.push_str(&format!("; --set {}", overrides.join(" ")));
-    }
-    if !modulators.is_empty() {
-        s.push_str(&format!("; on the muscles: {}", modulators.join(", ")));
-    }
-    if !complete {
-        s.push_str("; INCOMPLETE (stopped early)");
-    }
-    s
 }
 
 /// The interval between a trajectory text's first two rows and its last
@@ -249,7 +226,7 @@ pub fn run(args: &Args) -> Result<()> {
     let mut pages = Vec::new();
     for f in &folders {
         let parent = f.dir.parent().unwrap_or(Path::new("."));
-        let _lock = OutLock::folder(parent)?;
+        let _lock = lock_folder(parent)?;
         let path = f.dir.join("view.html");
         write_atomic(&path, mill_view::page(&f.name, &[view_run(f)])?.as_bytes())?;
         println!("wrote {}", path.display());
@@ -266,7 +243,7 @@ pub fn run(args: &Args) -> Result<()> {
         });
         let runs: Vec<mill_view::Run> = folders.iter().map(view_run).collect();
         let html = mill_view::page(&names.join(" and "), &runs)?;
-        let _lock = OutLock::folder(path.parent().unwrap_or(Path::new(".")))?;
+        let _lock = lock_folder(path.parent().unwrap_or(Path::new(".")))?;
         write_atomic(&path, html.as_bytes())?;
         println!("wrote {}", path.display());
         path

@@ -2,7 +2,8 @@
 
 use gastric_mill::ModelError;
 use gastric_mill::activation::{SpikeTable, spikes::SpikeTrain};
-use gastric_mill::closed_loop::{LoopSystem, load_network, run_loop_multirate};
+use gastric_mill::closed_loop::{LoopSystem, NetTrace, load_network, run_loop_multirate};
+use gastric_mill::config::check_name;
 use gastric_mill::geometry::{load_model, read_source, shipped_network_file, shipped_pattern};
 use gastric_mill::input::{SpikeInput, from_pattern, from_spike_csv, from_table};
 use gastric_mill::limits::Limits;
@@ -54,6 +55,18 @@ create_exception!(
     GastricMillError,
     "A run that could not be integrated (the solver's settings)."
 );
+
+create_exception!(
+    _core,
+    OutputError,
+    GastricMillError,
+    "An output folder that cannot be written (another writer holds it, no permission, disk full); what was there before is unchanged."
+);
+
+/// The Python exception of an output error.
+fn folder_err(e: run_folder::FolderError) -> PyErr {
+    OutputError::new_err(e.to_string())
+}
 
 /// The Python exception of a library error: same message, class by kind.
 fn py_err(e: ModelError) -> PyErr {
@@ -136,7 +149,8 @@ impl PyModel {
         set: Option<Vec<String>>,
         progress: Option<Py<PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let set = Overrides::parse(&set.unwrap_or_default()).map_err(py_err)?;
+        let texts = set.unwrap_or_default();
+        let set = Overrides::parse(&texts).map_err(py_err)?;
         set.check_heads("run_pattern", &["pattern"])
             .map_err(py_err)?;
         let src = match shipped_pattern(pattern) {
@@ -146,7 +160,7 @@ impl PyModel {
         let src = set.apply("pattern", &src).map_err(py_err)?;
         let input =
             from_pattern(&src, duration, &Limits::default(), "duration=").map_err(input_err)?;
-        self.simulate(py, input, integrator, lag_check, progress)
+        self.simulate(py, input, texts, integrator, lag_check, progress)
     }
 
     /// Runs a spike CSV (columns `neuron`, `time_s`, optional `cell`).
@@ -166,7 +180,7 @@ impl PyModel {
             .map_or("spikes".into(), |s| s.to_string_lossy().into_owned());
         let input = from_spike_csv(&src, &stem, duration, &Limits::default(), "duration=")
             .map_err(input_err)?;
-        self.simulate(py, input, integrator, lag_check, progress)
+        self.simulate(py, input, Vec::new(), integrator, lag_check, progress)
     }
 
     /// Runs spike times given per neuron type and cell: `{"GM": {"1": [..], "2": [..]}, ...}`
@@ -207,7 +221,7 @@ impl PyModel {
             "duration=",
         )
         .map_err(input_err)?;
-        self.simulate(py, input, integrator, lag_check, progress)
+        self.simulate(py, input, Vec::new(), integrator, lag_check, progress)
     }
 
     /// Runs the mill driven by the network model of the gastric circuit
@@ -246,25 +260,27 @@ impl PyModel {
         let suffix = modulator.map_or(String::new(), |m| format!("-{m}"));
         let which = if closed { "closed" } else { "open" };
         // With the figure trace: the network's rates are kept at its points.
-        let opts = RunOptions {
-            trace: true,
-            ..options(duration, lag_check)
-        };
+        let opts = options(duration, lag_check);
         let ((outcome, trace), rows, wall) = detached(py, progress.as_ref(), |sink, prog| {
             run_loop_multirate(&model, &net, closed, &opts, sink, prog)
         })?;
+        let network_csv = trace.to_csv();
         let out = self.results(
             py,
-            &model,
-            &format!("{stem}{suffix}-{which}"),
-            &format!("{} ({which} loop)", src.name),
-            fnv1a(&[&src.text, &duration.to_string(), &suffix, which]),
-            duration,
-            &outcome,
+            model,
+            Run {
+                name: format!("{stem}{suffix}-{which}"),
+                source_name: format!("{} ({which} loop)", src.name),
+                hash: fnv1a(&[&src.text, &duration.to_string(), &suffix, which]),
+                duration,
+                outcome,
+                drive: Driven::Network(Box::new(trace)),
+                overrides: Vec::new(),
+            },
             rows,
             wall,
         )?;
-        out.set_item("network_csv", trace.to_csv())?;
+        out.set_item("network_csv", network_csv)?;
         Ok(out)
     }
 }
@@ -301,6 +317,7 @@ impl PyModel {
         &self,
         py: Python<'py>,
         input: SpikeInput,
+        overrides: Vec<String>,
         integrator: Option<&str>,
         lag_check: bool,
         progress: Option<Py<PyAny>>,
@@ -312,58 +329,144 @@ impl PyModel {
         let (outcome, rows, wall) = detached(py, progress.as_ref(), |sink, prog| {
             run(&model, &drive, input.cycles.clone(), &opts, sink, prog)
         })?;
+        let spikes_csv = gastric_mill::activation::spikes::to_csv(&input.table);
         let out = self.results(
             py,
-            &model,
-            &input.name,
-            &input.source_name,
-            input.hash,
-            input.duration,
-            &outcome,
+            model,
+            Run {
+                name: input.name,
+                source_name: input.source_name,
+                hash: input.hash,
+                duration: input.duration,
+                outcome,
+                drive: Driven::Spikes(input.table),
+                overrides,
+            },
             rows,
             wall,
         )?;
-        out.set_item(
-            "spikes_csv",
-            gastric_mill::activation::spikes::to_csv(&input.table),
-        )?;
+        out.set_item("spikes_csv", spikes_csv)?;
         Ok(out)
     }
 
-    /// The arrays and the record of a finished run, as a dict.
-    #[allow(clippy::too_many_arguments)]
+    /// The arrays and the record of a finished run, as a dict; `data`
+    /// keeps what saving its folder needs.
     fn results<'py>(
         &self,
         py: Python<'py>,
-        model: &MillModel,
-        name: &str,
-        source_name: &str,
-        hash: u64,
-        duration: f64,
-        outcome: &RunOutcome,
+        model: MillModel,
+        mut run: Run,
         rows: Rows,
         wall: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let mut record = RunRecord::new(model, source_name, hash, duration, outcome, wall);
+        let mut record = RunRecord::new(
+            &model,
+            &run.source_name,
+            run.hash,
+            run.duration,
+            &run.outcome,
+            wall,
+        );
         record.overrides = self.overrides.clone();
+        record.overrides.append(&mut run.overrides);
         let out = PyDict::new(py);
-        out.set_item("name", name)?;
+        out.set_item("name", &run.name)?;
         out.set_item(
             "record_json",
             serde_json::to_string(&record).map_err(|e| GastricMillError::new_err(e.to_string()))?,
         )?;
         out.set_item("spikes_csv", "")?;
-        rows.into_dict(py, &out)?;
+        rows.to_dict(py, &out)?;
+        out.set_item(
+            "data",
+            RunData {
+                model,
+                record,
+                run,
+                rows: rows.0,
+            },
+        )?;
         Ok(out)
     }
 }
 
-/// The run options: `duration`, the lag check every 0.1 s or none, no figure trace.
+/// A finished run before it becomes a dict.
+struct Run {
+    name: String,
+    source_name: String,
+    hash: u64,
+    duration: f64,
+    outcome: RunOutcome,
+    drive: Driven,
+    /// The input's overrides (a pattern's `set`), recorded after the model's.
+    overrides: Vec<String>,
+}
+
+/// What drove a run.
+enum Driven {
+    Spikes(SpikeTable),
+    Network(Box<NetTrace>),
+}
+
+/// A run as saving its folder needs it: the model it ran on, its record,
+/// outcome (with the figures' trace), every output row and its drive.
+#[pyclass(name = "RunData", module = "gastric_mill._core", frozen)]
+struct RunData {
+    model: MillModel,
+    record: RunRecord,
+    run: Run,
+    rows: Vec<Observation>,
+}
+
+#[pymethods]
+impl RunData {
+    /// Writes the run folder `out/NAME` as `cargo xtask simulate --out
+    /// out` does (trajectory.csv, run.json, spikes.csv or network.csv, the
+    /// figures, view.html), whole or not at all; the folder and what taking
+    /// its lock repaired.
+    fn save(
+        &self,
+        py: Python<'_>,
+        out: std::path::PathBuf,
+    ) -> PyResult<(std::path::PathBuf, Vec<String>)> {
+        check_name("the run", "folder name", &self.run.name).map_err(py_err)?;
+        py.detach(|| {
+            let mut w = run_folder::RunWriter::create(
+                &out.join(&self.run.name),
+                "Python gastric_mill (Run.save)",
+                self.model.solver().output_step,
+                self.run.duration,
+            )?;
+            let notes = w.notes().to_vec();
+            for o in &self.rows {
+                if w.push(o).is_break() {
+                    break;
+                }
+            }
+            let drive = match &self.run.drive {
+                Driven::Spikes(t) => run_folder::Drive::Spikes(t),
+                Driven::Network(n) => run_folder::Drive::Network(n),
+            };
+            w.finish(
+                &self.model,
+                &self.run.name,
+                &self.record,
+                &self.run.outcome,
+                drive,
+            )
+            .map(|f| (f.path, notes))
+        })
+        .map_err(folder_err)
+    }
+}
+
+/// The run options: `duration`, the lag check every 0.1 s or none, and the
+/// figures' trace (for saving the run's folder).
 fn options(duration: f64, lag_check: bool) -> RunOptions {
     RunOptions {
         duration,
         lag_every: lag_check.then_some(0.1),
-        trace: false,
+        trace: true,
     }
 }
 
@@ -418,51 +521,47 @@ fn detached<T: Send>(
     Ok((outcome, rows, started.elapsed().as_secs_f64()))
 }
 
-/// The output rows, column by column.
+/// The output rows.
 #[derive(Default)]
-struct Rows {
-    n: usize,
-    t: Vec<f64>,
-    theta: Vec<f64>,
-    cusps: Vec<f64>,
-    length: Vec<f64>,
-    force: Vec<f64>,
-    ce: Vec<f64>,
-    activation: Vec<f64>,
-}
+struct Rows(Vec<Observation>);
 
 impl Rows {
     fn push(&mut self, o: &Observation) {
-        self.n += 1;
-        self.t.push(o.t);
-        self.theta.extend(o.theta.iter());
-        self.cusps.extend([
-            o.medial.y,
-            o.medial.z,
-            o.lateral.x,
-            o.lateral.y,
-            o.lateral.z,
-        ]);
-        self.length.extend(o.lengths.iter());
-        self.force.extend(o.tensions.iter());
-        self.ce.extend(o.ce);
-        self.activation.extend(o.activation);
+        self.0.push(*o);
     }
 
-    fn into_dict(self, py: Python<'_>, out: &Bound<'_, PyDict>) -> PyResult<()> {
-        let n = self.n;
-        let shape = |name: &str, data: Vec<f64>, cols: usize| -> PyResult<()> {
+    /// The rows as arrays, column by column.
+    fn to_dict(&self, py: Python<'_>, out: &Bound<'_, PyDict>) -> PyResult<()> {
+        let n = self.0.len();
+        let shape = |name: &str, cols: usize, f: &dyn Fn(&Observation, &mut Vec<f64>)| {
+            let mut data = Vec::with_capacity(n * cols);
+            for o in &self.0 {
+                f(o, &mut data);
+            }
             let a = Array2::from_shape_vec((n, cols), data)
                 .map_err(|e| GastricMillError::new_err(format!("{name}: {e}")))?;
             out.set_item(name, a.into_pyarray(py))
         };
-        out.set_item("t", Array1::from_vec(self.t).into_pyarray(py))?;
-        shape("theta", self.theta, idx::NAMES.len())?;
-        shape("cusps", self.cusps, 5)?;
-        shape("length", self.length, PATH_NAMES.len())?;
-        shape("force", self.force, PATH_NAMES.len())?;
-        shape("ce_length", self.ce, MUSCLES.len())?;
-        shape("activation", self.activation, MUSCLES.len())?;
+        let t: Vec<f64> = self.0.iter().map(|o| o.t).collect();
+        out.set_item("t", Array1::from_vec(t).into_pyarray(py))?;
+        shape("theta", idx::NAMES.len(), &|o, d| d.extend(o.theta.iter()))?;
+        shape("cusps", 5, &|o, d| {
+            d.extend([
+                o.medial.y,
+                o.medial.z,
+                o.lateral.x,
+                o.lateral.y,
+                o.lateral.z,
+            ])
+        })?;
+        shape("length", PATH_NAMES.len(), &|o, d| {
+            d.extend(o.lengths.iter())
+        })?;
+        shape("force", PATH_NAMES.len(), &|o, d| {
+            d.extend(o.tensions.iter())
+        })?;
+        shape("ce_length", MUSCLES.len(), &|o, d| d.extend(o.ce))?;
+        shape("activation", MUSCLES.len(), &|o, d| d.extend(o.activation))?;
         Ok(())
     }
 }
@@ -672,6 +771,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("InputError", py.get_type::<InputError>())?;
     m.add("LimitError", py.get_type::<LimitError>())?;
     m.add("RunError", py.get_type::<RunError>())?;
+    m.add("OutputError", py.get_type::<OutputError>())?;
+    m.add_class::<RunData>()?;
     m.add("THETA", idx::NAMES.to_vec())?;
     m.add("PATHS", PATH_NAMES.to_vec())?;
     m.add("MUSCLES", MUSCLES.to_vec())?;

@@ -167,14 +167,15 @@ XTASK = os.environ.get("GM_XTASK", "")
 def test_the_closed_loop_is_the_command_lines_bit_for_bit(tmp_path):
     import subprocess
 
+    network = str(Path(__file__).resolve().parents[3] / "configs/network/gastric.toml")
     subprocess.run(
-        [XTASK, "simulate", "--network", str(Path(__file__).resolve().parents[3] / "configs/network/gastric.toml"),
+        [XTASK, "simulate", "--network", network,
          "--modulator", "proctolin", "--duration", "20", "--no-lag-check", "--out", str(tmp_path)],
         check=True, capture_output=True,
     )
     for closed in (False, True):
         which = "closed" if closed else "open"
-        run = gm.Model().run_network(closed=closed, modulator="proctolin", duration=20.0, lag_check=False)
+        run = gm.Model().run_network(network, closed=closed, modulator="proctolin", duration=20.0, lag_check=False)
         assert run.name == f"gastric-proctolin-{which}"
         with open(tmp_path / run.name / "trajectory.csv", newline="") as f:
             rows = list(csv.reader(f))
@@ -182,6 +183,10 @@ def test_the_closed_loop_is_the_command_lines_bit_for_bit(tmp_path):
         assert np.array_equal(run.theta, want[:, 1:11]), which
         rates = run.rates
         assert rates["rate_LG"].max() > 1.0 and rates["t"][0] == 0.0
+        # Saved, the folder is the command line's (network.csv, figures, view).
+        saved = run.save(tmp_path / "py")
+        for name in ("trajectory.csv", "network.csv", "figure5.svg", "cycles.svg", "cusp-paths.svg", "view.html"):
+            assert (saved / name).read_bytes() == (tmp_path / run.name / name).read_bytes(), (which, name)
     open_ = gm.Model().run_network(closed=False, duration=20.0, lag_check=False)
     assert run.rates is not None and open_.summary != run.summary
     with pytest.raises(gm.InputError, match="modulator"):
@@ -197,3 +202,41 @@ def test_dataframes_and_tqdm_when_installed():
     pytest.importorskip("tqdm")
     again = gm.Model().run("proctolin", duration=12.0, lag_check=False, progress=True)
     assert np.array_equal(again.theta, run.theta)
+
+
+@needs_runs
+@pytest.mark.parametrize("preset", ["spontaneous", "proctolin"])
+def test_a_saved_run_is_the_folder_the_command_line_writes(preset, tmp_path):
+    import json
+
+    folder = gm.Model().run(preset, lag_check=False).save(tmp_path)
+    assert folder == tmp_path / preset
+    want = RUNS / preset
+    names = sorted(p.name for p in want.iterdir())
+    assert sorted(p.name for p in folder.iterdir()) == names
+    for name in names:
+        if name == "run.json":
+            a, b = json.loads((folder / name).read_text()), json.loads((want / name).read_text())
+            a.pop("wall_time_s"), b.pop("wall_time_s")
+            assert a == b
+        else:
+            assert (folder / name).read_bytes() == (want / name).read_bytes(), name
+    # Saved again over itself: replaced whole, nothing left beside it.
+    gm.Model().run(preset, duration=3.0, lag_check=False).save(tmp_path)
+    assert json.loads((folder / "run.json").read_text())["duration"] == 3.0
+    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == [preset]
+    assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
+
+
+def test_saving_where_nothing_can_be_written_raises_output_error(tmp_path):
+    run = gm.Model().run("proctolin", duration=2.0, lag_check=False)
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    with pytest.raises(gm.OutputError, match="a-file"):
+        run.save(blocker / "out")
+    assert blocker.read_text() == "not a folder"
+    # A name that is not a folder name is refused before anything is written.
+    bad = gm.Model().run({"GM": [0.5, 0.6, 0.7]}, name="../escape", duration=1.0)
+    with pytest.raises(gm.ConfigError, match="folder name"):
+        bad.save(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from pathlib import Path
 from typing import Any, Callable, Dict, Mapping, Optional, Sequence, Union
 
@@ -32,6 +33,7 @@ from ._core import (
     GastricMillError,
     InputError,
     LimitError,
+    OutputError,
     RunError,
 )
 
@@ -46,6 +48,7 @@ __all__ = [
     "ConfigError",
     "InputError",
     "LimitError",
+    "OutputError",
     "RunError",
     "THETA",
     "PATHS",
@@ -142,6 +145,20 @@ class Run:
         self.record: dict = json.loads(raw["record_json"])
         self.spikes_csv: str = raw["spikes_csv"]
         self.network_csv: str = raw.get("network_csv", "")
+        self._data = raw["data"]
+
+    def save(self, out: Union[str, Path] = "out") -> Path:
+        """Writes the run's folder `out/NAME` as `cargo xtask simulate --out
+        out` does: trajectory.csv, run.json, spikes.csv (or network.csv),
+        figure5.svg, cycles.svg, cusp-paths.svg and view.html, the same bytes
+        (run.json's wall time aside). The folder is written whole or not at
+        all: a previous one of that name is replaced only when the new one is
+        complete; another writer at work on it raises OutputError. Returns the
+        folder."""
+        path, notes = self._data.save(str(out))
+        for note in notes:
+            warnings.warn(note, stacklevel=2)
+        return Path(path)
 
     @property
     def rates(self) -> Optional[Dict[str, np.ndarray]]:

@@ -1,0 +1,76 @@
+//! The output folder of a run, written whole or not at all, for the
+//! command line and the Python package alike (docs/guarantees.md):
+//!
+//! * [`atomic`]: a file is written under a unique temporary name beside its
+//!   target and renamed over it when whole; a folder is written as a
+//!   temporary folder and swapped in when whole; whatever is written into is
+//!   held under an OS lock, and what killed writers left is cleaned up.
+//! * [`RunWriter`]: the files of one run (`trajectory.csv` streamed row by
+//!   row, `run.json`, the spikes or the network's rates, the figures and
+//!   `view.html`), so that every front end writes the same folder.
+
+pub mod atomic;
+mod run;
+
+pub use atomic::{AtomicDir, OutLock, write_atomic};
+pub use run::{Drive, Finished, RunWriter, info};
+
+use std::path::PathBuf;
+
+/// What can go wrong writing an output folder.
+#[derive(Debug, thiserror::Error)]
+pub enum FolderError {
+    /// A file-system operation failed.
+    #[error("cannot {action} {}: {cause}", path.display())]
+    Io {
+        /// What was being done ("write", "create the folder", ...).
+        action: &'static str,
+        /// On what.
+        path: PathBuf,
+        /// The OS's reason.
+        cause: std::io::Error,
+    },
+    /// A file could not be written; its previous contents are unchanged.
+    #[error("cannot write {} (nothing was changed): {cause}", path.display())]
+    Unchanged {
+        /// The file.
+        path: PathBuf,
+        /// The OS's reason.
+        cause: std::io::Error,
+    },
+    /// Another writer holds the lock.
+    #[error(
+        "{} is being written by another gastric-mill command ({holder}); \
+         wait for it to finish, or write somewhere else (--out)",
+        path.display()
+    )]
+    Busy {
+        /// What is being written.
+        path: PathBuf,
+        /// The holder's pid and command, as it wrote them.
+        holder: String,
+    },
+    /// A path without a file name (`/`, `..`).
+    #[error("{} does not name a file or folder", path.display())]
+    NoName {
+        /// The path.
+        path: PathBuf,
+    },
+    /// The view page refused the run's frames.
+    #[error(transparent)]
+    View(#[from] mill_view::ViewError),
+    /// The record could not be serialised.
+    #[error("cannot write run.json: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+impl FolderError {
+    /// An I/O error on `path`.
+    pub fn io(action: &'static str, path: impl Into<PathBuf>, cause: std::io::Error) -> Self {
+        Self::Io {
+            action,
+            path: path.into(),
+            cause,
+        }
+    }
+}
