@@ -74,6 +74,7 @@ pub fn run(args: &Args) -> Result<()> {
                 cfg.starts
             );
         }
+        std::ops::ControlFlow::Continue(())
     })?;
     if show {
         eprintln!();

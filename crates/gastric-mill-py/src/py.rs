@@ -74,7 +74,7 @@ fn py_err(e: ModelError) -> PyErr {
     match e {
         ModelError::Limit { .. } => LimitError::new_err(msg),
         ModelError::Activation { .. } => InputError::new_err(msg),
-        ModelError::Integrator { .. } => RunError::new_err(msg),
+        ModelError::Integrator { .. } | ModelError::Stopped { .. } => RunError::new_err(msg),
         ModelError::Parse { .. }
         | ModelError::Invalid { .. }
         | ModelError::Muscle { .. }
@@ -666,7 +666,7 @@ fn experiment_file(
 /// the fit file (configs/fit/gm1.toml); `set` changes the experiment's
 /// numbers. The report as fit.json has it, with the warnings and the
 /// problems that make a fit not usable. The GIL is released; `progress` is
-/// called with (start, iteration, cost).
+/// called with (start, iteration, cost); Ctrl-C stops the fit.
 #[pyfunction]
 #[pyo3(signature = (data, config, set = None, progress = None))]
 fn fit_gm1<'py>(
@@ -676,17 +676,61 @@ fn fit_gm1<'py>(
     set: Option<Vec<String>>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use gastric_mill::fit::{FitConfig, fit, load_data, warnings};
     let manifest = read_source(&data.join("manifest.toml")).map_err(input_err)?;
-    let (_, traces) = load_data(&manifest.name, &manifest.text, |f| {
-        read_source(&data.join(f))
-            .map(|s| (s.name, s.text))
-            .map_err(|e| ModelError::Invalid {
-                file: manifest.name.clone(),
-                key: "trace.file".into(),
+    fit_data(py, &manifest, config, set, progress, |f| {
+        read_source(&data.join(f)).map(|s| (s.name, s.text))
+    })
+}
+
+/// The fit of traces given in memory: a manifest text (`[units]`, one
+/// `[[trace]]` per trace, as manifest.toml) and each trace's CSV text by its
+/// `file` name; `name` names the data in messages. The Python layer builds
+/// both from arrays.
+#[pyfunction]
+#[pyo3(signature = (name, manifest, files, config, set = None, progress = None))]
+fn fit_gm1_traces<'py>(
+    py: Python<'py>,
+    name: String,
+    manifest: String,
+    files: BTreeMap<String, String>,
+    config: std::path::PathBuf,
+    set: Option<Vec<String>>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let manifest = gastric_mill::model::Source {
+        name: name.clone(),
+        text: manifest,
+    };
+    fit_data(py, &manifest, config, set, progress, |f| {
+        files
+            .get(f)
+            .map(|t| (format!("{name}: {f}"), t.clone()))
+            .ok_or_else(|| ModelError::Invalid {
+                file: name.clone(),
+                key: "file".into(),
                 value: f.into(),
-                rule: e.to_string(),
+                rule: "no such trace".into(),
             })
+    })
+}
+
+/// Reads the traces of `manifest` through `read` and fits them.
+fn fit_data<'py>(
+    py: Python<'py>,
+    manifest: &gastric_mill::model::Source,
+    config: std::path::PathBuf,
+    set: Option<Vec<String>>,
+    progress: Option<Py<PyAny>>,
+    read: impl Fn(&str) -> Result<(String, String), ModelError>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use gastric_mill::fit::{FitConfig, fit, load_data, warnings};
+    let (_, traces) = load_data(&manifest.name, &manifest.text, |f| {
+        read(f).map_err(|e| ModelError::Invalid {
+            file: manifest.name.clone(),
+            key: "trace.file".into(),
+            value: f.into(),
+            rule: e.to_string(),
+        })
     })
     .map_err(input_err)?;
     let cfg_src = experiment_file(&config, set, "fit_gm1")?;
@@ -694,19 +738,33 @@ fn fit_gm1<'py>(
         gastric_mill::config::parse_toml(&cfg_src.name, &cfg_src.text).map_err(py_err)?;
     cfg.validate(&cfg_src.name).map_err(py_err)?;
     let mut last = Instant::now();
-    let report = py
-        .detach(|| {
-            fit(&traces, &cfg, |start, it, cost| {
-                if let Some(cb) = &progress
-                    && last.elapsed() >= Duration::from_millis(100)
-                {
-                    last = Instant::now();
-                    // A failing callback cannot stop the fit: its error is dropped.
-                    let _ = Python::attach(|py| cb.call1(py, (start, it, cost)));
+    let mut interrupted: Option<PyErr> = None;
+    let report = py.detach(|| {
+        fit(&traces, &cfg, |start, it, cost| {
+            if last.elapsed() < Duration::from_millis(100) {
+                return ControlFlow::Continue(());
+            }
+            last = Instant::now();
+            let r = Python::attach(|py| -> PyResult<()> {
+                py.check_signals()?;
+                if let Some(cb) = &progress {
+                    cb.call1(py, (start, it, cost))?;
                 }
-            })
+                Ok(())
+            });
+            match r {
+                Ok(()) => ControlFlow::Continue(()),
+                Err(e) => {
+                    interrupted = Some(e);
+                    ControlFlow::Break(())
+                }
+            }
         })
-        .map_err(py_err)?;
+    });
+    if let Some(e) = interrupted {
+        return Err(e);
+    }
+    let report = report.map_err(py_err)?;
     let out = PyDict::new(py);
     out.set_item(
         "report_json",
@@ -764,6 +822,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyModel>()?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(fit_gm1, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_gm1_traces, m)?)?;
     m.add_function(wrap_pyfunction!(isometric, m)?)?;
     let py = m.py();
     m.add("GastricMillError", py.get_type::<GastricMillError>())?;

@@ -48,3 +48,73 @@ def test_an_isometric_experiment_is_the_command_lines_csv(tmp_path):
         assert np.array_equal(cols[name], want[:, i]), name
     with pytest.raises(gm.ConfigError, match="protocol"):
         gm.isometric(ROOT / "configs" / "isometric" / "stein2006.toml")
+
+
+def _fixture_traces():
+    """The synthetic gm1 fixtures as arrays, read with the csv module."""
+    import csv
+
+    import tomllib
+
+    root = ROOT / "fixtures" / "gm1"
+    manifest = tomllib.loads((root / "manifest.toml").read_text())
+    traces = []
+    for e in manifest["trace"]:
+        with open(root / e["file"], newline="") as f:
+            rows = [r for r in csv.reader(line for line in f if not line.startswith("#"))]
+        head, rows = rows[0], rows[1:]
+        t = [float(r[head.index("time")]) for r in rows]
+        tension = [float(r[head.index("tension")]) for r in rows]
+        traces.append({"t": t, "tension": tension, "name": e["file"][:-4],
+                       **{k: e[k] for k in ("muscle_length", "frequency_hz", "train_start", "train_stop")}})
+    return traces
+
+
+QUICK = {"experiment.starts": 1, "experiment.max_iterations": 2}
+
+
+def test_the_fit_on_arrays_is_the_fit_on_the_folder():
+    config = ROOT / "configs" / "fit" / "gm1.toml"
+    folder = gm.fit_gm1(ROOT / "fixtures" / "gm1", config, set=QUICK)
+    arrays = gm.fit_gm1(_fixture_traces(), config, set=QUICK)
+    assert arrays["estimates"] == folder["estimates"]
+    assert arrays["sigma"] == folder["sigma"]
+    # dt instead of t: the same samples.
+    one = _fixture_traces()[:3]
+    for tr in one:
+        tr["dt"] = tr["t"][1] - tr["t"][0]
+        del tr["t"]
+    gm.fit_gm1(one, config, set=QUICK)
+
+
+@pytest.mark.parametrize("change, says", [
+    (lambda tr: tr.update(frequency_hz=-5.0), "trace[0].frequency_hz"),
+    (lambda tr: tr.update(tension=tr["tension"][:-1]), "'t' has"),
+    (lambda tr: tr.update(colour="red"), "unknown key 'colour'"),
+    (lambda tr: tr.pop("train_stop"), "missing 'train_stop'"),
+    (lambda tr: tr["tension"].__setitem__(5, float("nan")), "not a finite number"),
+])
+def test_bad_arrays_are_refused_naming_the_trace_and_the_rule(change, says):
+    import numpy as np
+
+    traces = _fixture_traces()
+    for tr in traces:
+        tr["tension"] = list(np.asarray(tr["tension"]))
+    change(traces[0])
+    with pytest.raises(gm.InputError, match=says.replace("(", r"\(").replace("[", r"\[").replace(".", r"\.")):
+        gm.fit_gm1(traces, ROOT / "configs" / "fit" / "gm1.toml", set=QUICK)
+
+
+def test_ctrl_c_stops_a_fit_within_a_second():
+    import _thread
+    import threading
+    import time
+
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    start = time.monotonic()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        gm.fit_gm1(ROOT / "fixtures" / "gm1", ROOT / "configs" / "fit" / "gm1.toml")
+    stopped = time.monotonic() - start
+    timer.cancel()
+    assert stopped < 0.5 + 1.0, f"stopped after {stopped:.2f} s"

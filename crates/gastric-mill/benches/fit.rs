@@ -6,6 +6,7 @@
 
 use gastric_mill::config::parse_toml;
 use gastric_mill::fit::{FitConfig, fit, load_data};
+use std::ops::ControlFlow;
 
 fn main() {
     divan::main();
@@ -24,5 +25,9 @@ fn fit_gm1_shipped_fixtures(b: divan::Bencher) {
     .unwrap();
     let cfg: FitConfig =
         parse_toml("gm1.toml", include_str!("../../../configs/fit/gm1.toml")).unwrap();
-    b.bench(|| fit(&traces, &cfg, |_, _, _| {}).unwrap().sigma);
+    b.bench(|| {
+        fit(&traces, &cfg, |_, _, _| ControlFlow::Continue(()))
+            .unwrap()
+            .sigma
+    });
 }

@@ -58,6 +58,14 @@ pub enum ModelError {
         /// The rule it broke.
         rule: String,
     },
+    /// Work stopped by its caller (a progress callback), with no result.
+    #[error("{what}: stopped before it finished ({at}); nothing is reported")]
+    Stopped {
+        /// What was stopped ("the fit").
+        what: String,
+        /// Where it was.
+        at: String,
+    },
     /// A run or sweep was refused before it started: it would exceed a
     /// limit (docs/guarantees.md), or its size is not a finite number.
     #[error("refused before starting ({what}): {rule}")]

@@ -20,6 +20,7 @@ use activation::{ActivationParams, DriveParams};
 use muscle_hill::HillParams;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::ops::ControlFlow;
 
 /// Units of a data set.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -1018,11 +1019,12 @@ pub fn warnings(estimates: &[Estimate]) -> Vec<String> {
     out
 }
 
-/// Fits `traces` with the settings `cfg`; `progress(start, iteration, cost)`.
+/// Fits `traces` with the settings `cfg`; `progress(start, iteration, cost)`
+/// after every iteration, which may stop the fit ([`ModelError::Stopped`]).
 pub fn fit(
     traces: &[Trace],
     cfg: &FitConfig,
-    mut progress: impl FnMut(usize, usize, f64),
+    mut progress: impl FnMut(usize, usize, f64) -> ControlFlow<()>,
 ) -> Result<FitReport, ModelError> {
     let err = |e: lsq::LsqError| invalid("fit", "lsq", "", &e.to_string());
     // Callers that did not validate (with the file name) get the same checks.
@@ -1054,6 +1056,12 @@ pub fn fit(
             | Err(lsq::LsqError::Evaluation { iteration: 0, .. }) => {
                 skipped_starts += 1;
                 continue;
+            }
+            Err(lsq::LsqError::Stopped { iteration }) => {
+                return Err(ModelError::Stopped {
+                    what: "the fit".into(),
+                    at: format!("start {}, iteration {iteration}", s + 1),
+                });
             }
             Err(e) => return Err(err(e)),
         };

@@ -26,6 +26,12 @@ pub enum LsqError {
         /// Index of the residual.
         index: usize,
     },
+    /// The observer asked to stop (a cancelled fit): no solution.
+    #[error("stopped by the caller at iteration {iteration}")]
+    Stopped {
+        /// The last iteration made.
+        iteration: usize,
+    },
     /// Sizes do not fit.
     #[error("{what}: expected {expected}, got {got}")]
     Size {
@@ -149,12 +155,13 @@ pub struct Solution {
 }
 
 impl LevenbergMarquardt {
-    /// Minimises from `p0`; `observer` sees every iteration.
+    /// Minimises from `p0`; `observer` sees every iteration and may stop the
+    /// minimisation (`ControlFlow::Break`: [`LsqError::Stopped`]).
     pub fn minimize<P: Problem + ?Sized>(
         &self,
         problem: &P,
         p0: &[f64],
-        mut observer: impl FnMut(&Iteration),
+        mut observer: impl FnMut(&Iteration) -> std::ops::ControlFlow<()>,
     ) -> Result<Solution, LsqError> {
         let (n, m) = (problem.n_params(), problem.n_residuals());
         if p0.len() != n {
@@ -246,12 +253,16 @@ impl LevenbergMarquardt {
                 jac = trial_jac;
                 cost = c;
                 lambda = (lambda / 3.0).max(1e-12);
-                observer(&Iteration {
+                if observer(&Iteration {
                     iteration: it,
                     cost,
                     lambda,
                     accepted,
-                });
+                })
+                .is_break()
+                {
+                    return Err(LsqError::Stopped { iteration: it });
+                }
                 if rel_cost < self.ftol {
                     stop = Stop::Cost;
                     break;
@@ -262,12 +273,16 @@ impl LevenbergMarquardt {
                 }
             } else {
                 lambda *= 4.0;
-                observer(&Iteration {
+                if observer(&Iteration {
                     iteration: it,
                     cost,
                     lambda,
                     accepted,
-                });
+                })
+                .is_break()
+                {
+                    return Err(LsqError::Stopped { iteration: it });
+                }
                 if lambda > 1e12 {
                     stop = Stop::Step;
                     break;

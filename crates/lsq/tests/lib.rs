@@ -46,7 +46,9 @@ impl Problem for Decay {
 #[test]
 fn finds_the_rosenbrock_minimum() {
     let sol = LevenbergMarquardt::default()
-        .minimize(&Rosenbrock, &[-1.2, 1.0], |_| {})
+        .minimize(&Rosenbrock, &[-1.2, 1.0], |_| {
+            std::ops::ControlFlow::Continue(())
+        })
         .unwrap();
     assert!(
         (sol.params[0] - 1.0).abs() < 1e-8 && (sol.params[1] - 1.0).abs() < 1e-8,
@@ -80,7 +82,9 @@ fn linear_model_standard_errors_match_the_closed_form() {
         }
     }
     let sol = LevenbergMarquardt::default()
-        .minimize(&Line(&t, &y), &[0.0, 0.0], |_| {})
+        .minimize(&Line(&t, &y), &[0.0, 0.0], |_| {
+            std::ops::ControlFlow::Continue(())
+        })
         .unwrap();
     let d = diagnose(&sol, 0);
     let n = t.len() as f64;
@@ -119,7 +123,7 @@ fn a_redundant_parameter_shows_as_a_zero_singular_value() {
         .minimize(
             &Product((1..20).map(f64::from).collect()),
             &[1.0, 1.0],
-            |_| {},
+            |_| std::ops::ControlFlow::Continue(()),
         )
         .unwrap();
     assert!((sol.params[0] * sol.params[1] - 6.0).abs() < 1e-8);
@@ -137,7 +141,7 @@ proptest! {
     fn recovers_noise_free_decay_parameters(a in 0.5..5.0f64, b in 0.2..3.0f64) {
         let t: Vec<f64> = (0..40).map(|i| i as f64 * 0.1).collect();
         let y = t.iter().map(|t| a * (-b * t).exp()).collect();
-        let sol = LevenbergMarquardt::default().minimize(&Decay { t, y }, &[1.0, 1.0], |_| {}).unwrap();
+        let sol = LevenbergMarquardt::default().minimize(&Decay { t, y }, &[1.0, 1.0], |_| std::ops::ControlFlow::Continue(())).unwrap();
         prop_assert!((sol.params[0] - a).abs() < 1e-6 * a && (sol.params[1] - b).abs() < 1e-6 * b, "{:?} vs {} {}", sol.params, a, b);
     }
 }

@@ -340,8 +340,60 @@ def sweep(
     return out
 
 
+_TRACE_KEYS = {"tension", "dt", "t", "muscle_length", "frequency_hz", "train_start", "train_stop",
+               "trains", "train_period", "name"}
+
+
+def _traces_manifest(traces: Sequence[Mapping[str, Any]]):
+    """The manifest text and the trace CSV texts of traces given as arrays
+    (s, mN, mm), for the fit; every value is written exactly (repr)."""
+    if isinstance(traces, Mapping) or not isinstance(traces, Sequence) or not traces:
+        raise InputError("traces: expected a non-empty list of dicts, one per trace")
+    lines = [
+        "synthetic = false",
+        'description = "traces given to gastric_mill.fit_gm1 as arrays"',
+        "[units]",
+        'time = "s"',
+        'tension = "mN"',
+        'length = "mm"',
+    ]
+    files: Dict[str, str] = {}
+    for i, tr in enumerate(traces):
+        where = f"trace[{i}]"
+        if not isinstance(tr, Mapping):
+            raise InputError(f"{where}: expected a dict with tension, dt (or t), muscle_length, "
+                             "frequency_hz, train_start, train_stop")
+        unknown = sorted(set(tr) - _TRACE_KEYS)
+        if unknown:
+            raise InputError(f"{where}: unknown key {unknown[0]!r} (expected {', '.join(sorted(_TRACE_KEYS))})")
+        for k in ("tension", "muscle_length", "frequency_hz", "train_start", "train_stop"):
+            if k not in tr:
+                raise InputError(f"{where}: missing {k!r}")
+        tension = np.asarray(tr["tension"], dtype=float).ravel()
+        if "t" in tr and "dt" in tr:
+            raise InputError(f"{where}: give either 't' (sample times) or 'dt' (the interval), not both")
+        if "t" in tr:
+            t = np.asarray(tr["t"], dtype=float).ravel()
+            if t.shape != tension.shape:
+                raise InputError(f"{where}: 't' has {t.size} samples, 'tension' {tension.size}")
+        elif "dt" in tr:
+            t = np.arange(tension.size) * float(tr["dt"])
+        else:
+            raise InputError(f"{where}: missing 'dt' (the sampling interval, s) or 't' (sample times, s)")
+        name = str(tr.get("name", f"trace{i}"))
+        file = f"{i}-{name}.csv"
+        files[file] = "time,tension\n" + "".join(f"{a!r},{b!r}\n" for a, b in zip(t.tolist(), tension.tolist()))
+        lines += ["[[trace]]", f"file = {json.dumps(file)}"]
+        for k in ("muscle_length", "frequency_hz", "train_start", "train_stop", "train_period"):
+            if k in tr:
+                lines.append(f"{k} = {_toml_value(tr[k])}")
+        if "trains" in tr:
+            lines.append(f"trains = {int(tr['trains'])}")
+    return "\n".join(lines) + "\n", files
+
+
 def fit_gm1(
-    data: Union[str, Path],
+    data: Union[str, Path, Sequence[Mapping[str, Any]]],
     config: Union[str, Path],
     *,
     set=None,
@@ -349,11 +401,19 @@ def fit_gm1(
 ) -> dict:
     """Fits the muscle model to isometric gm1 tension traces (docs/fit.md), as
     `cargo xtask fit-gm1 --data DATA --config CONFIG`: `data` a folder with
-    manifest.toml and its trace CSVs, `config` the fit file
+    manifest.toml and its trace CSVs, or the traces as arrays: a list of dicts
+    with `tension` (mN), `dt` (s) or `t` (s, from 0, uniform), `muscle_length`
+    (mm), `frequency_hz`, `train_start` and `train_stop` (s), optionally
+    `trains`, `train_period` (s) and `name`. `config` the fit file
     (configs/fit/gm1.toml). Returns fit.json's report as a dict, with
     `warnings` and `problems` (a fit with problems is not usable as it is).
-    `progress` is called with (start, iteration, cost)."""
-    raw = _core.fit_gm1(str(data), str(config), _overrides(set), progress)
+    `progress` is called with (start, iteration, cost); Ctrl-C stops the fit
+    (KeyboardInterrupt, no report)."""
+    if isinstance(data, (str, Path)):
+        raw = _core.fit_gm1(str(data), str(config), _overrides(set), progress)
+    else:
+        manifest, files = _traces_manifest(data)
+        raw = _core.fit_gm1_traces("the traces given to fit_gm1", manifest, files, str(config), _overrides(set), progress)
     report = json.loads(raw["report_json"])
     report["warnings"] = list(raw["warnings"])
     report["problems"] = list(raw["problems"])

@@ -34,6 +34,14 @@ def fit_gm1(
     progress: Optional[Callable[[int, int, float], Any]] = None,
 ) -> Dict[str, Any]: ...
 
+def fit_gm1_traces(
+    name: str,
+    manifest: str,
+    files: Dict[str, str],
+    config: str,
+    set: Optional[List[str]] = None,
+    progress: Optional[Callable[[int, int, float], Any]] = None,
+) -> Dict[str, Any]: ...
 def isometric(path: str, set: Optional[List[str]] = None) -> Dict[str, np.ndarray]: ...
 
 class Model:

@@ -6,6 +6,7 @@ use gastric_mill::config::parse_toml;
 use gastric_mill::fit::{
     FitConfig, FixtureSpec, Param, ParamSet, Trace, fit, load_data, make_fixtures,
 };
+use std::ops::ControlFlow;
 
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 
@@ -74,7 +75,7 @@ fn noise_free_data_give_back_every_parameter_within_one_percent() {
     // The shipped protocol and fit settings (three starts from the guesses).
     let traces = traces_of(&make_fixtures(&truth(), &s, 1e-3).unwrap());
     let cfg = config();
-    let report = fit(&traces, &cfg, |_, _, _| {}).unwrap();
+    let report = fit(&traces, &cfg, |_, _, _| ControlFlow::Continue(())).unwrap();
     for e in &report.estimates {
         let t = e.param.get(&truth());
         assert!(
@@ -106,7 +107,7 @@ fn shipped_fixtures_intervals_cover_the_truth_and_the_shipped_set_is_their_optim
     cfg.starts = 1;
     cfg.start.muscle = shipped_gm1;
     cfg.start.activation = act;
-    let report = fit(&traces, &cfg, |_, _, _| {}).unwrap();
+    let report = fit(&traces, &cfg, |_, _, _| ControlFlow::Continue(())).unwrap();
     let t = truth();
     for e in &report.estimates {
         let truth_v = e.param.get(&t);
@@ -241,12 +242,32 @@ fn undetermined_fits_are_warned_about() {
     let mut cfg = config();
     cfg.starts = 1;
     cfg.max_iterations = 20;
-    let report = fit(&traces[..2], &cfg, |_, _, _| {}).unwrap();
+    let report = fit(&traces[..2], &cfg, |_, _, _| ControlFlow::Continue(())).unwrap();
     let w = warnings(&report.estimates);
     assert!(
         !w.is_empty() || !report.problems().is_empty(),
         "no warning for a two-trace fit"
     );
+}
+
+#[test]
+fn a_progress_callback_that_breaks_stops_the_fit_with_no_report() {
+    let traces = read_fixtures();
+    let mut cfg = config();
+    cfg.starts = 2;
+    let mut seen = Vec::new();
+    let e = fit(&traces[..2], &cfg, |s, it, _| {
+        seen.push((s, it));
+        if s == 1 && it == 2 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .unwrap_err();
+    assert!(matches!(e, gastric_mill::ModelError::Stopped { .. }), "{e}");
+    assert!(e.to_string().contains("start 2, iteration 2"), "{e}");
+    assert_eq!(seen.last(), Some(&(1, 2)), "nothing after the break");
 }
 
 mod activation_models {
@@ -303,7 +324,7 @@ mod activation_models {
             dt: 1e-3,
             max_iterations: 40,
         };
-        fit(traces, &cfg, |_, _, _| {}).unwrap()
+        fit(traces, &cfg, |_, _, _| ControlFlow::Continue(())).unwrap()
     }
 
     #[test]
