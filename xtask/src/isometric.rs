@@ -9,7 +9,7 @@ use gastric_mill::figures;
 use gastric_mill::isometric::{Isometric, IsometricConfig, IsometricSample};
 use gastric_mill::model::Source;
 use gastric_mill::overrides::Overrides;
-use gastric_mill::protocol::{Protocol, ProtocolConfig, protocol_size};
+use gastric_mill::protocol::{Protocol, ProtocolConfig, check_protocol_size};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
@@ -80,13 +80,7 @@ fn run_protocol(args: &Args, file: &str, text: &str) -> Result<()> {
         }
         _ => None,
     };
-    let (count, seconds) = protocol_size(file, &cfg, spikes.as_deref())?;
-    if seconds > 1e6 {
-        anyhow::bail!(
-            "refused before starting: {file} asks for {count} runs of {seconds:.0} s simulated in all \
-             (more than 10^6 s); fewer frequencies, intervals or trains"
-        );
-    }
+    check_protocol_size(file, &cfg, spikes.as_deref())?;
     let out = args
         .out
         .clone()

@@ -12,7 +12,7 @@ use gastric_mill::ossicle_kin::{PATH_NAMES, math::idx};
 use gastric_mill::overrides::Overrides;
 use gastric_mill::pattern::drives;
 use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run};
-use gastric_mill::sweep::{Plan, load_sweep};
+use gastric_mill::sweep::{Plan, SENSITIVITY_METRICS, load_sweep};
 use numpy::IntoPyArray;
 use numpy::ndarray::{Array1, Array2};
 use pyo3::create_exception;
@@ -568,15 +568,20 @@ impl Rows {
 
 /// Runs every run of a sweep file (`cargo xtask sweep`'s rows, in run
 /// order) on all cores with the GIL released; Ctrl-C stops it (runs under
-/// way finish, no new one starts) and raises KeyboardInterrupt.
+/// way finish, no new one starts) and raises KeyboardInterrupt. With
+/// `analyse` (metric names; empty: the four chewing metrics), also the
+/// indices of `cargo xtask sweep analyse` (Sobol, Morris or PRCC by the
+/// design; `bootstrap` resamples for the intervals) as its CSV's rows.
 #[pyfunction]
-#[pyo3(signature = (path, set = None, threads = None, progress = None))]
+#[pyo3(signature = (path, set = None, threads = None, progress = None, analyse = None, bootstrap = 1000))]
 fn sweep<'py>(
     py: Python<'py>,
     path: std::path::PathBuf,
     set: Option<Vec<String>>,
     threads: Option<usize>,
     progress: Option<Py<PyAny>>,
+    analyse: Option<Vec<String>>,
+    bootstrap: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     use rayon::prelude::*;
     use std::sync::atomic::{AtomicBool, AtomicUsize};
@@ -640,11 +645,65 @@ fn sweep<'py>(
         cb.call1(py, (1.0,))?;
     }
     let out = PyDict::new(py);
+    if let Some(metrics) = analyse {
+        let metrics: Vec<String> = if metrics.is_empty() {
+            SENSITIVITY_METRICS.iter().map(|m| m.to_string()).collect()
+        } else {
+            metrics
+        };
+        let file = path.display().to_string();
+        let by_run: BTreeMap<usize, String> = rows.iter().cloned().enumerate().collect();
+        let lines = py
+            .detach(|| -> Result<Vec<String>, ModelError> {
+                let mut lines = Vec::new();
+                for m in &metrics {
+                    lines.extend(plan.analyse(&file, &by_run, m, bootstrap)?.csv_rows());
+                }
+                Ok(lines)
+            })
+            .map_err(py_err)?;
+        out.set_item(
+            "indices_header",
+            "metric,parameter,index,value,ci_low,ci_high",
+        )?;
+        out.set_item("indices", lines)?;
+    }
     out.set_item("name", &plan.spec.name)?;
     out.set_item("header", plan.header())?;
     out.set_item("rows", rows)?;
     out.set_item("fingerprint", &plan.fingerprint)?;
     out.set_item("wall_time_s", started.elapsed().as_secs_f64())?;
+    Ok(out)
+}
+
+/// Local sensitivities at a sweep file's base point, as `cargo xtask
+/// sensitivity`: for each of its parameters, central differences at
+/// `p (1 +- step)` of the four chewing metrics, normalised as
+/// `(dm/m)/(dp/p)`; the runs go in parallel with the GIL released.
+#[pyfunction]
+#[pyo3(signature = (path, set = None, step = 0.01))]
+fn local_sensitivity<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    set: Option<Vec<String>>,
+    step: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (spec, base) = load_sweep(&path, &set.unwrap_or_default()).map_err(py_err)?;
+    gastric_mill::sweep::check_run_cost(&spec, &base, &Limits::default()).map_err(py_err)?;
+    let rows = py
+        .detach(|| gastric_mill::sweep::sensitivity(&spec, &base, step))
+        .map_err(py_err)?;
+    let out = PyDict::new(py);
+    out.set_item("metrics", SENSITIVITY_METRICS.to_vec())?;
+    out.set_item(
+        "parameter",
+        rows.iter().map(|r| r.path.clone()).collect::<Vec<_>>(),
+    )?;
+    out.set_item("base", rows.iter().map(|r| r.base).collect::<Vec<_>>())?;
+    out.set_item(
+        "values",
+        rows.into_iter().map(|r| r.values).collect::<Vec<_>>(),
+    )?;
     Ok(out)
 }
 
@@ -777,8 +836,8 @@ fn fit_data<'py>(
 
 /// One isometric experiment on one muscle (a file with a `[stimulus]`, as
 /// `cargo xtask isometric FILE`): the columns of its tension CSV (`t`, `n`,
-/// `e`, `a`, `l_c`, `tension`) as arrays. Protocols (`[protocol]`) stay with
-/// the command line for now.
+/// `e`, `a`, `l_c`, `tension`) as arrays. Protocols (`[protocol]`) are
+/// [`isometric_protocol`]'s.
 #[pyfunction]
 #[pyo3(signature = (path, set = None))]
 fn isometric<'py>(
@@ -786,13 +845,13 @@ fn isometric<'py>(
     path: std::path::PathBuf,
     set: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use gastric_mill::isometric::{Isometric, IsometricConfig, IsometricSample};
+    use gastric_mill::isometric::{Isometric, IsometricConfig};
     let src = experiment_file(&path, set, "isometric")?;
     let doc: toml::Table =
         gastric_mill::config::parse_toml(&src.name, &src.text).map_err(py_err)?;
     if doc.contains_key("protocol") {
         return Err(ConfigError::new_err(format!(
-            "{}: a protocol (`[protocol]`): run it with `cargo xtask isometric`; \
+            "{}: a protocol (`[protocol]`): run it with gastric_mill.isometric_protocol; \
              gastric_mill.isometric runs single experiments (a `[stimulus]`)",
             src.name
         )));
@@ -800,18 +859,86 @@ fn isometric<'py>(
     let cfg: IsometricConfig =
         gastric_mill::config::parse_toml(&src.name, &src.text).map_err(py_err)?;
     let experiment = Isometric::new(&src.name, &cfg).map_err(py_err)?;
-    let mut cols: [Vec<f64>; 6] = Default::default();
-    py.detach(|| {
-        experiment.run(|s| {
-            for (c, v) in cols.iter_mut().zip(s.values()) {
-                c.push(v);
-            }
-        })
-    })
-    .map_err(py_err)?;
+    let mut samples = Vec::new();
+    py.detach(|| experiment.run(|s| samples.push(*s)))
+        .map_err(py_err)?;
     let out = PyDict::new(py);
+    sample_columns(py, &out, &samples)?;
+    Ok(out)
+}
+
+/// The columns of isometric rows (`t`, `n`, `e`, `a`, `l_c`, `tension`) as
+/// arrays in `out`.
+fn sample_columns(
+    py: Python<'_>,
+    out: &Bound<'_, PyDict>,
+    samples: &[gastric_mill::isometric::IsometricSample],
+) -> PyResult<()> {
+    use gastric_mill::isometric::IsometricSample;
+    let mut cols: [Vec<f64>; 6] = Default::default();
+    for s in samples {
+        for (c, v) in cols.iter_mut().zip(s.values()) {
+            c.push(v);
+        }
+    }
     for (name, c) in IsometricSample::COLUMNS.iter().zip(cols) {
         out.set_item(*name, Array1::from_vec(c).into_pyarray(py))?;
+    }
+    Ok(())
+}
+
+/// A protocol of isometric runs (a file with a `[protocol]`, as `cargo
+/// xtask isometric FILE`: repeated trains, a burst grid or a replayed spike
+/// train, once per model variant), in parallel with the GIL released; one
+/// dict per run: its variant, label, stimulus numbers, the peak of each
+/// train, and its rows as arrays.
+#[pyfunction]
+#[pyo3(signature = (path, set = None))]
+fn isometric_protocol<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    set: Option<Vec<String>>,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    use gastric_mill::protocol::{Protocol, ProtocolConfig, check_protocol_size, run_protocol};
+    let src = experiment_file(&path, set, "isometric_protocol")?;
+    let cfg: ProtocolConfig =
+        gastric_mill::config::parse_toml(&src.name, &src.text).map_err(py_err)?;
+    let spikes = match &cfg.protocol {
+        Protocol::Replay { file, .. } => Some(
+            read_source(&path.parent().unwrap_or(Path::new("")).join(file))
+                .map_err(input_err)?
+                .text,
+        ),
+        _ => None,
+    };
+    check_protocol_size(&src.name, &cfg, spikes.as_deref()).map_err(py_err)?;
+    let runs = py
+        .detach(|| run_protocol(&src.name, &cfg, spikes.as_deref(), |_, _| {}))
+        .map_err(py_err)?;
+    let mut out = Vec::with_capacity(runs.len());
+    for r in runs {
+        let d = PyDict::new(py);
+        d.set_item("variant", &r.variant)?;
+        d.set_item("label", &r.label)?;
+        d.set_item("frequency_hz", r.frequency_hz)?;
+        d.set_item("interval_s", r.interval)?;
+        d.set_item("spikes", r.spikes)?;
+        d.set_item("passive_mN", r.passive)?;
+        d.set_item("last_over_first", r.last_over_first())?;
+        d.set_item(
+            "onsets_s",
+            Array1::from_vec(r.onsets.clone()).into_pyarray(py),
+        )?;
+        d.set_item(
+            "peaks_mN",
+            Array1::from_vec(r.peaks.clone()).into_pyarray(py),
+        )?;
+        d.set_item(
+            "active_mN",
+            Array1::from_vec(r.active_peaks()).into_pyarray(py),
+        )?;
+        sample_columns(py, &d, &r.samples)?;
+        out.push(d);
     }
     Ok(out)
 }
@@ -821,9 +948,11 @@ fn isometric<'py>(
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyModel>()?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(local_sensitivity, m)?)?;
     m.add_function(wrap_pyfunction!(fit_gm1, m)?)?;
     m.add_function(wrap_pyfunction!(fit_gm1_traces, m)?)?;
     m.add_function(wrap_pyfunction!(isometric, m)?)?;
+    m.add_function(wrap_pyfunction!(isometric_protocol, m)?)?;
     let py = m.py();
     m.add("GastricMillError", py.get_type::<GastricMillError>())?;
     m.add("ConfigError", py.get_type::<ConfigError>())?;

@@ -13,13 +13,17 @@ ROOT = Path(__file__).resolve().parents[3]
 XTASK = os.environ.get("GM_XTASK", "")
 
 
+def xtask(*args) -> None:
+    """Runs the command line (`cargo xtask ARGS`) in the repository."""
+    subprocess.run([XTASK, *map(str, args)], check=True, capture_output=True, cwd=ROOT)
+
+
 @pytest.mark.skipif(not Path(XTASK).is_file(), reason="GM_XTASK not set (run by cargo xtask test)")
 def test_the_fit_is_the_command_lines(tmp_path):
     data, config = ROOT / "fixtures" / "gm1", ROOT / "configs" / "fit" / "gm1.toml"
     calls = []
     report = gm.fit_gm1(data, config, progress=lambda *a: calls.append(a))
-    subprocess.run([XTASK, "fit-gm1", "--data", str(data), "--config", str(config), "--out", str(tmp_path / "fit")],
-                   check=True, capture_output=True, cwd=ROOT)
+    xtask("fit-gm1", "--data", data, "--config", config, "--out", tmp_path / "fit")
     want = json.loads((tmp_path / "fit" / "fit.json").read_text())
     assert {k: v for k, v in report.items() if k not in ("warnings", "problems")} == want
     assert report["problems"] == [] and report["converged"]
@@ -40,14 +44,38 @@ def test_an_isometric_experiment_is_the_command_lines_csv(tmp_path):
     path = ROOT / "configs" / "isometric" / "gm1_20hz.toml"
     cols = gm.isometric(path)
     out = tmp_path / "iso.csv"
-    subprocess.run([XTASK, "isometric", str(path), "--out", str(out)], check=True, capture_output=True, cwd=ROOT)
+    xtask("isometric", path, "--out", out)
     lines = out.read_text().strip().splitlines()
     assert lines[0].split(",") == list(cols)
     want = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
     for i, name in enumerate(cols):
         assert np.array_equal(cols[name], want[:, i]), name
-    with pytest.raises(gm.ConfigError, match="protocol"):
+    with pytest.raises(gm.ConfigError, match="isometric_protocol"):
         gm.isometric(ROOT / "configs" / "isometric" / "stein2006.toml")
+
+
+@pytest.mark.skipif(not Path(XTASK).is_file(), reason="GM_XTASK not set (run by cargo xtask test)")
+def test_a_protocol_is_the_command_lines_peaks_and_traces(tmp_path):
+    import csv
+
+    import numpy as np
+
+    path = ROOT / "configs" / "isometric" / "morris_hooper1997.toml"
+    runs = gm.isometric_protocol(path)
+    out = tmp_path / "p"
+    xtask("isometric", path, "--out", out)
+    with open(out / "peaks.csv", newline="") as f:
+        peaks = list(csv.DictReader(f))
+    got = [(r["variant"], r["label"], k, p, a) for r in runs for k, (p, a) in enumerate(zip(r["peaks_mN"], r["active_mN"]))]
+    assert len(got) == len(peaks) > 0
+    for (variant, label, k, p, a), row in zip(got, peaks):
+        assert (variant, label, str(k + 1)) == (row["variant"], row["run"], row["train"])
+        assert p == float(row["peak_mN"]) and a == float(row["active_mN"])  # bit for bit
+    with open(out / "traces.csv", newline="") as f:
+        first = [row for row in csv.DictReader(f) if row["variant"] == runs[0]["variant"] and row["run"] == runs[0]["label"]]
+    assert np.allclose(runs[0]["tension"], [float(r["tension"]) for r in first], atol=5e-7)  # the CSV's 6 decimals
+    with pytest.raises(gm.LimitError, match="10\\^6"):
+        gm.isometric_protocol(path, set={"experiment.rest": 1e4, "experiment.protocol.spikes": list(range(1, 51))})
 
 
 def _fixture_traces():

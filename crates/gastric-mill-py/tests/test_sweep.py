@@ -86,3 +86,34 @@ def test_ctrl_c_stops_a_sweep(tmp_path):
     timer.cancel()
     # The runs under way finish (each well under a second here).
     assert time.monotonic() - start < 0.5 + 2.0
+
+
+@pytest.mark.skipif(not Path(XTASK).is_file(), reason="GM_XTASK not set (run by cargo xtask test)")
+def test_sensitivity_gives_the_indices_of_sweep_analyse(tmp_path):
+    path = write(tmp_path, samples=16, duration=12.0)
+    results, indices = gm.sensitivity(path, metrics=["forward_while_closed", "gap_closed"])
+    out = tmp_path / "out"
+    for args in (["sweep", str(path)], ["sweep", "analyse", str(path), "--metric", "forward_while_closed",
+                                        "--metric", "gap_closed"]):
+        subprocess.run([XTASK, *args, "--out", str(out)], check=True, capture_output=True)
+    lines = (out / "tiny-indices.csv").read_text().strip().splitlines()
+    assert list(indices.dtype.names) == lines[0].split(",")
+    assert len(indices) == len(lines) - 1 > 0
+    for rec, line in zip(indices, lines[1:]):
+        cells = line.split(",")
+        assert list(rec.tolist())[:3] == cells[:3], line
+        assert list(rec.tolist())[3:] == [float(c) for c in cells[3:]], line  # bit for bit
+    assert len(results) == 16 and set(indices["parameter"]) == {"muscles.gm1.f_max", "pattern.neurons.LG.duty"}
+    with pytest.raises(gm.GastricMillError, match="nope"):
+        gm.sensitivity(path, metrics=["nope"])
+
+
+def test_local_sensitivities_are_the_elasticities_of_each_parameter(tmp_path):
+    path = write(tmp_path, samples=2, duration=12.0)
+    table = gm.local_sensitivity(path, step=0.02)
+    assert list(table["parameter"]) == ["muscles.gm1.f_max", "pattern.neurons.LG.duty"]
+    assert list(table.dtype.names)[2:] == ["forward_excursion", "gap_closed", "closure_phase", "forward_while_closed"]
+    assert np.all(np.isfinite(table["forward_while_closed"]))
+    assert table["base"][1] > 0
+    with pytest.raises(gm.GastricMillError, match="step"):
+        gm.local_sensitivity(path, step=2.0)

@@ -451,6 +451,28 @@ pub fn protocol_size(
     Ok((plan.len(), plan.iter().map(|p| p.duration).sum()))
 }
 
+/// The most simulated time one protocol may ask for, s (docs/guarantees.md).
+pub const MAX_PROTOCOL_SECONDS: f64 = 1e6;
+
+/// [`protocol_size`], refused before any run beyond [`MAX_PROTOCOL_SECONDS`].
+pub fn check_protocol_size(
+    file: &str,
+    cfg: &ProtocolConfig,
+    spikes: Option<&str>,
+) -> Result<(usize, f64), ModelError> {
+    let (count, seconds) = protocol_size(file, cfg, spikes)?;
+    if seconds > MAX_PROTOCOL_SECONDS {
+        return Err(ModelError::Limit {
+            what: "protocol".into(),
+            rule: format!(
+                "{file} asks for {count} runs of {seconds:.0} s simulated in all \
+                 (more than 10^6 s); fewer frequencies, intervals or trains"
+            ),
+        });
+    }
+    Ok((count, seconds))
+}
+
 /// Runs every run of the protocol (in parallel); `spikes` is the replay
 /// file's text; `progress(done, total)` after each run.
 pub fn run_protocol(

@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 import warnings
+from collections import namedtuple
 from pathlib import Path
 from typing import Any, Callable, Dict, Mapping, Optional, Sequence, Union
 
@@ -42,8 +43,12 @@ __all__ = [
     "Model",
     "Run",
     "sweep",
+    "sensitivity",
+    "Sensitivity",
+    "local_sensitivity",
     "fit_gm1",
     "isometric",
+    "isometric_protocol",
     "GastricMillError",
     "ConfigError",
     "InputError",
@@ -306,6 +311,36 @@ def _column(values: list):
     return np.array(values, dtype=object)
 
 
+def _table(header: str, rows: Sequence[str], as_frame: bool):
+    """CSV rows as a structured array (or a DataFrame), each column as the
+    narrowest of int, float, bool and text."""
+    names = header.split(",")
+    cells = [r.split(",") for r in rows]
+    return _records({n: _column([c[i] for c in cells]) for i, n in enumerate(names)}, as_frame)
+
+
+def _records(cols: Dict[str, np.ndarray], as_frame: bool):
+    """Columns of equal length as a structured array (or a DataFrame)."""
+    if as_frame:
+        import pandas as pd
+
+        return pd.DataFrame(cols)
+    n = len(next(iter(cols.values()))) if cols else 0
+    out = np.empty(n, dtype=[(k, c.dtype) for k, c in cols.items()])
+    for k, c in cols.items():
+        out[k] = c
+    return out
+
+
+def _run_sweep(path, set, threads, progress, analyse=None, bootstrap=1000):
+    cb, bar = _progress(progress, Path(str(path)).stem)
+    try:
+        return _core.sweep(str(path), _overrides(set), threads, cb, analyse, bootstrap)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
 def sweep(
     path: Union[str, Path],
     *,
@@ -321,23 +356,53 @@ def sweep(
     text); a pandas DataFrame with `as_frame=True`. `set` changes the base
     configs (`{"muscles.gm1.v0": 5.06}`); `threads` the number of threads
     (default: all cores); Ctrl-C stops it (the runs under way finish)."""
-    cb, bar = _progress(progress, Path(str(path)).stem)
-    try:
-        raw = _core.sweep(str(path), _overrides(set), threads, cb)
-    finally:
-        if bar is not None:
-            bar.close()
-    names = raw["header"].split(",")
-    cells = [r.split(",") for r in raw["rows"]]
-    cols = {n: _column([c[i] for c in cells]) for i, n in enumerate(names)}
-    if as_frame:
-        import pandas as pd
+    raw = _run_sweep(path, set, threads, progress)
+    return _table(raw["header"], raw["rows"], as_frame)
 
-        return pd.DataFrame(cols)
-    out = np.empty(len(cells), dtype=[(n, c.dtype) for n, c in cols.items()])
-    for n, c in cols.items():
-        out[n] = c
-    return out
+
+Sensitivity = namedtuple("Sensitivity", ["results", "indices"])
+Sensitivity.__doc__ = """A sweep's results (one record per run) and its indices (one per
+metric, parameter and index: Sobol S1/ST, Morris mu*/sigma, or PRCC, with
+their intervals)."""
+
+
+def sensitivity(
+    path: Union[str, Path],
+    *,
+    metrics: Optional[Sequence[str]] = None,
+    bootstrap: int = 1000,
+    set=None,
+    threads: Optional[int] = None,
+    progress: Union[None, bool, Callable[[float], Any]] = None,
+    as_frame: bool = False,
+) -> Sensitivity:
+    """Global sensitivity: runs a Sobol, Morris or Latin-hypercube sweep file
+    as `sweep` does and analyses it as `cargo xtask sweep analyse` (Sobol
+    first-order and total indices with bootstrap intervals, Morris mu* and
+    sigma, or partial rank correlations, by the design; docs/sweep.md).
+    `metrics` are results columns (default: forward_excursion, gap_closed,
+    closure_phase, forward_while_closed). Returns `(results, indices)`;
+    `indices` has the columns of indices.csv: metric, parameter, index,
+    value, ci_low, ci_high."""
+    raw = _run_sweep(path, set, threads, progress, list(metrics or []), int(bootstrap))
+    return Sensitivity(
+        _table(raw["header"], raw["rows"], as_frame),
+        _table(raw["indices_header"], raw["indices"], as_frame),
+    )
+
+
+def local_sensitivity(path: Union[str, Path], *, step: float = 0.01, set=None, as_frame: bool = False):
+    """Local sensitivities at a sweep file's base point, as `cargo xtask
+    sensitivity`: for each of its parameters the elasticity (dm/m)/(dp/p) of
+    each chewing metric by central differences at p(1 +- step). One record
+    per parameter: `parameter`, `base`, and one column per metric."""
+    raw = _core.local_sensitivity(str(path), _overrides(set), float(step))
+    cols: Dict[str, Any] = {"parameter": np.array(raw["parameter"], dtype=object),
+                            "base": np.array(raw["base"], dtype=float)}
+    values = np.array(raw["values"], dtype=float).reshape(len(raw["parameter"]), len(raw["metrics"]))
+    for j, m in enumerate(raw["metrics"]):
+        cols[m] = values[:, j]
+    return _records(cols, as_frame)
 
 
 _TRACE_KEYS = {"tension", "dt", "t", "muscle_length", "frequency_hz", "train_start", "train_stop",
@@ -427,3 +492,15 @@ def isometric(path: Union[str, Path], *, set=None) -> Dict[str, np.ndarray]:
     (mm), `tension` (mN) as arrays. `set` changes the file's numbers
     (`{"experiment.stimulus.frequency_hz": 10}`)."""
     return dict(_core.isometric(str(path), _overrides(set)))
+
+
+def isometric_protocol(path: Union[str, Path], *, set=None) -> list:
+    """A protocol of isometric runs (a file with a `[protocol]`,
+    docs/activation.md; e.g. configs/isometric/stein2006.toml), as `cargo
+    xtask isometric FILE`: repeated trains, a burst grid or a replayed spike
+    train, once per model variant, in parallel. One dict per run: `variant`,
+    `label`, `frequency_hz`, `interval_s`, `spikes`, `passive_mN`,
+    `onsets_s`, `peaks_mN` and `active_mN` (per train, arrays),
+    `last_over_first` (augmentation when > 1), and its rows `t`, `n`, `e`,
+    `a`, `l_c`, `tension` as arrays; the numbers of traces.csv and peaks.csv."""
+    return [dict(r) for r in _core.isometric_protocol(str(path), _overrides(set))]
