@@ -782,7 +782,7 @@ fn fit_data<'py>(
     progress: Option<Py<PyAny>>,
     read: impl Fn(&str) -> Result<(String, String), ModelError>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use gastric_mill::fit::{FitConfig, fit, load_data, warnings};
+    use gastric_mill::fit::{FitConfig, fit_until, load_data, warnings};
     let (_, traces) = load_data(&manifest.name, &manifest.text, |f| {
         read(f).map_err(|e| ModelError::Invalid {
             file: manifest.name.clone(),
@@ -796,31 +796,53 @@ fn fit_data<'py>(
     let cfg: FitConfig =
         gastric_mill::config::parse_toml(&cfg_src.name, &cfg_src.text).map_err(py_err)?;
     cfg.validate(&cfg_src.name).map_err(py_err)?;
+    // Ctrl-C is looked for before every evaluation of the residuals (some
+    // 40 ms of work here), at most every 50 ms; progress after iterations.
+    let interrupted: std::sync::Mutex<Option<PyErr>> = std::sync::Mutex::new(None);
+    let last_check = std::sync::Mutex::new(Instant::now());
+    let stop_with = |e: PyErr| {
+        if let Ok(mut slot) = interrupted.lock() {
+            slot.get_or_insert(e);
+        }
+    };
+    let stopped = || interrupted.lock().map_or(true, |slot| slot.is_some());
+    let stop = || {
+        if stopped() {
+            return true;
+        }
+        let due = last_check.lock().is_ok_and(|mut t| {
+            let due = t.elapsed() >= Duration::from_millis(50);
+            if due {
+                *t = Instant::now();
+            }
+            due
+        });
+        if due && let Err(e) = Python::attach(|py| py.check_signals()) {
+            stop_with(e);
+        }
+        stopped()
+    };
     let mut last = Instant::now();
-    let mut interrupted: Option<PyErr> = None;
     let report = py.detach(|| {
-        fit(&traces, &cfg, |start, it, cost| {
-            if last.elapsed() < Duration::from_millis(100) {
-                return ControlFlow::Continue(());
-            }
-            last = Instant::now();
-            let r = Python::attach(|py| -> PyResult<()> {
-                py.check_signals()?;
-                if let Some(cb) = &progress {
-                    cb.call1(py, (start, it, cost))?;
+        fit_until(
+            &traces,
+            &cfg,
+            |start, it, cost| {
+                if let Some(cb) = &progress
+                    && last.elapsed() >= Duration::from_millis(100)
+                {
+                    last = Instant::now();
+                    if let Err(e) = Python::attach(|py| cb.call1(py, (start, it, cost))) {
+                        stop_with(e);
+                        return ControlFlow::Break(());
+                    }
                 }
-                Ok(())
-            });
-            match r {
-                Ok(()) => ControlFlow::Continue(()),
-                Err(e) => {
-                    interrupted = Some(e);
-                    ControlFlow::Break(())
-                }
-            }
-        })
+                ControlFlow::Continue(())
+            },
+            &stop,
+        )
     });
-    if let Some(e) = interrupted {
+    if let Some(e) = interrupted.into_inner().ok().flatten() {
         return Err(e);
     }
     let report = report.map_err(py_err)?;

@@ -514,7 +514,12 @@ pub struct Gm1Fit<'a> {
     base: ParamSet,
     free: Vec<Param>,
     dt: f64,
+    /// Asked before every evaluation of the residuals: true stops the fit.
+    stop: Option<&'a (dyn Fn() -> bool + Sync)>,
 }
+
+/// The message of an evaluation refused because the caller stopped the fit.
+const STOPPED: &str = "stopped by the caller";
 
 impl<'a> Gm1Fit<'a> {
     /// `free` parameters are fitted; the others stay at their values in `base`.
@@ -524,6 +529,17 @@ impl<'a> Gm1Fit<'a> {
             base,
             free,
             dt,
+            stop: None,
+        }
+    }
+
+    /// This fit, stopped at its next evaluation of the residuals once
+    /// `stop()` is true (a finer grain than an iteration: one evaluation
+    /// simulates every trace once).
+    pub fn with_stop(self, stop: &'a (dyn Fn() -> bool + Sync)) -> Self {
+        Self {
+            stop: Some(stop),
+            ..self
         }
     }
 
@@ -636,6 +652,9 @@ impl lsq::Problem for Gm1Fit<'_> {
     }
 
     fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), String> {
+        if self.stop.is_some_and(|stop| stop()) {
+            return Err(STOPPED.into());
+        }
         let s = self.params_at(p);
         let parts: Vec<Result<Vec<f64>, ModelError>> = self
             .traces
@@ -1024,13 +1043,25 @@ pub fn warnings(estimates: &[Estimate]) -> Vec<String> {
 pub fn fit(
     traces: &[Trace],
     cfg: &FitConfig,
+    progress: impl FnMut(usize, usize, f64) -> ControlFlow<()>,
+) -> Result<FitReport, ModelError> {
+    fit_until(traces, cfg, progress, &|| false)
+}
+
+/// [`fit`], also stopped ([`ModelError::Stopped`]) as soon as `stop()` is
+/// true, which is asked before every evaluation of the residuals (for
+/// Ctrl-C: an iteration evaluates them once per free parameter and more).
+pub fn fit_until(
+    traces: &[Trace],
+    cfg: &FitConfig,
     mut progress: impl FnMut(usize, usize, f64) -> ControlFlow<()>,
+    stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<FitReport, ModelError> {
     let err = |e: lsq::LsqError| invalid("fit", "lsq", "", &e.to_string());
     // Callers that did not validate (with the file name) get the same checks.
     cfg.validate("fit config")?;
     let base = cfg.base()?;
-    let problem = Gm1Fit::new(traces, base, cfg.free.clone(), cfg.dt);
+    let problem = Gm1Fit::new(traces, base, cfg.free.clone(), cfg.dt).with_stop(stop);
     let p0 = problem.log_params(&base);
     let mut rng = SplitMix64(cfg.seed);
     let solver = lsq::LevenbergMarquardt {
@@ -1049,20 +1080,22 @@ pub fn fit(
                 .map(|v| v + cfg.spread * (2.0 * rng.uniform() - 1.0))
                 .collect()
         };
+        let stopped = |iteration: usize| ModelError::Stopped {
+            what: "the fit".into(),
+            at: format!("start {}, iteration {iteration}", s + 1),
+        };
         let sol = match solver.minimize(&problem, &start, |it| progress(s, it.iteration, it.cost)) {
             Ok(sol) => sol,
+            Err(lsq::LsqError::Evaluation { iteration, message }) if message == STOPPED => {
+                return Err(stopped(iteration));
+            }
             // A start from which the model cannot even be evaluated is skipped.
             Err(lsq::LsqError::NonFiniteStart { .. })
             | Err(lsq::LsqError::Evaluation { iteration: 0, .. }) => {
                 skipped_starts += 1;
                 continue;
             }
-            Err(lsq::LsqError::Stopped { iteration }) => {
-                return Err(ModelError::Stopped {
-                    what: "the fit".into(),
-                    at: format!("start {}, iteration {iteration}", s + 1),
-                });
-            }
+            Err(lsq::LsqError::Stopped { iteration }) => return Err(stopped(iteration)),
             Err(e) => return Err(err(e)),
         };
         evaluations += sol.evaluations;

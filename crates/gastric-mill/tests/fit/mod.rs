@@ -270,6 +270,36 @@ fn a_progress_callback_that_breaks_stops_the_fit_with_no_report() {
     assert_eq!(seen.last(), Some(&(1, 2)), "nothing after the break");
 }
 
+#[test]
+fn a_stop_asked_between_evaluations_stops_the_fit_within_one() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let traces = read_fixtures();
+    let cfg = config();
+    // Stop at the fifth evaluation of the residuals: inside the first
+    // iteration's Jacobian, before any progress call.
+    let asked = AtomicUsize::new(0);
+    let stop = || asked.fetch_add(1, Ordering::SeqCst) >= 4;
+    let mut iterations = 0;
+    let e = gastric_mill::fit::fit_until(
+        &traces[..2],
+        &cfg,
+        |_, _, _| {
+            iterations += 1;
+            ControlFlow::Continue(())
+        },
+        &stop,
+    )
+    .unwrap_err();
+    assert!(matches!(e, gastric_mill::ModelError::Stopped { .. }), "{e}");
+    assert!(e.to_string().contains("start 1, iteration 0"), "{e}");
+    assert_eq!(iterations, 0);
+    assert_eq!(
+        asked.load(Ordering::SeqCst),
+        5,
+        "nothing asked after the stop"
+    );
+}
+
 mod activation_models {
     use super::*;
     use gastric_mill::activation::Augmentation;
