@@ -8,7 +8,7 @@ use crate::output::{lock, lock_folder, read_text, write_atomic};
 use anyhow::{Context, Result, bail};
 use gastric_mill::limits::Limits;
 use gastric_mill::sweep::{
-    BaseConfigs, CheckedResults, PLAN_COLUMN, Plan, SENSITIVITY_METRICS, SweepSpec, sensitivity,
+    CheckedResults, PLAN_COLUMN, Plan, SENSITIVITY_METRICS, load_sweep, sensitivity,
 };
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -80,13 +80,8 @@ pub struct SensitivityArgs {
     set: Vec<String>,
 }
 
-/// The sweep file and the configs it edits, with `--set` applied to them.
-fn load(sweep: &Path, set: &[String]) -> Result<(SweepSpec, BaseConfigs)> {
-    Ok(gastric_mill::sweep::load_sweep(sweep, set)?)
-}
-
 pub(crate) fn load_plan(sweep: &Path, set: &[String], limits: &Limits) -> Result<Plan> {
-    let (spec, base) = load(sweep, set)?;
+    let (spec, base) = load_sweep(sweep, set)?;
     Ok(Plan::new(&sweep.display().to_string(), spec, base, limits)?)
 }
 
@@ -687,7 +682,7 @@ pub fn run_sensitivity(args: &SensitivityArgs) -> Result<()> {
             args.step
         );
     }
-    let (spec, base) = load(&args.sweep, &args.set)?;
+    let (spec, base) = load_sweep(&args.sweep, &args.set)?;
     // The size of each run (the sweep's own design is not run here, only its
     // parameters at the base values and their neighbours).
     gastric_mill::sweep::check_run_cost(&spec, &base, &Limits::default())?;

@@ -94,7 +94,7 @@ pub fn load_model(
                 let p = dir.join(rel);
                 let file = read_source(&p).map_err(|_| ModelError::Invalid {
                     file: src.name.clone(),
-                    key: "geometry/muscles".into(),
+                    key: key.into(),
                     value: rel.into(),
                     rule: format!("cannot read {}", p.display()),
                 })?;

@@ -85,9 +85,15 @@ pub fn from_spike_csv(
     limits.check_spikes(name, src.text.lines().count().saturating_sub(1) as f64)?;
     let table = parse_spikes(name, &src.text)?;
     check_name(name, "(the file name, which names the output folder)", stem)?;
-    let mut input = from_table(stem, name, table, duration, limits, duration_name)?;
-    input.hash = fnv1a(&[&src.text]);
-    Ok(input)
+    table_input(
+        stem,
+        name,
+        table,
+        fnv1a(&[&src.text]),
+        duration,
+        limits,
+        duration_name,
+    )
 }
 
 /// A spike table built by the caller, named `name` (from `source_name`):
@@ -97,6 +103,28 @@ pub fn from_table(
     name: &str,
     source_name: &str,
     table: SpikeTable,
+    duration: Option<f64>,
+    limits: &Limits,
+    duration_name: &str,
+) -> Result<SpikeInput, ModelError> {
+    let hash = fnv1a(&[&crate::activation::spikes::to_csv(&table)]);
+    table_input(
+        name,
+        source_name,
+        table,
+        hash,
+        duration,
+        limits,
+        duration_name,
+    )
+}
+
+/// [`from_table`] with the input's hash given (a file's: its text's).
+fn table_input(
+    name: &str,
+    source_name: &str,
+    table: SpikeTable,
+    hash: u64,
     duration: Option<f64>,
     limits: &Limits,
     duration_name: &str,
@@ -119,7 +147,7 @@ pub fn from_table(
     Ok(SpikeInput {
         name: name.to_owned(),
         source_name: source_name.to_owned(),
-        hash: fnv1a(&[&crate::activation::spikes::to_csv(&table)]),
+        hash,
         cycles: detect_cycles(&table, 1.0),
         table,
         duration,
