@@ -264,8 +264,7 @@ impl PyModel {
         let ((outcome, trace), rows, wall) = detached(py, progress.as_ref(), |sink, prog| {
             run_loop_multirate(&model, &net, closed, &opts, sink, prog)
         })?;
-        let network_csv = trace.to_csv();
-        let out = self.results(
+        self.results(
             py,
             model,
             Run {
@@ -279,9 +278,7 @@ impl PyModel {
             },
             rows,
             wall,
-        )?;
-        out.set_item("network_csv", network_csv)?;
-        Ok(out)
+        )
     }
 }
 
@@ -329,8 +326,7 @@ impl PyModel {
         let (outcome, rows, wall) = detached(py, progress.as_ref(), |sink, prog| {
             run(&model, &drive, input.cycles.clone(), &opts, sink, prog)
         })?;
-        let spikes_csv = gastric_mill::activation::spikes::to_csv(&input.table);
-        let out = self.results(
+        self.results(
             py,
             model,
             Run {
@@ -344,9 +340,7 @@ impl PyModel {
             },
             rows,
             wall,
-        )?;
-        out.set_item("spikes_csv", spikes_csv)?;
-        Ok(out)
+        )
     }
 
     /// The arrays and the record of a finished run, as a dict; `data`
@@ -375,7 +369,6 @@ impl PyModel {
             "record_json",
             serde_json::to_string(&record).map_err(|e| GastricMillError::new_err(e.to_string()))?,
         )?;
-        out.set_item("spikes_csv", "")?;
         rows.to_dict(py, &out)?;
         out.set_item(
             "data",
@@ -420,6 +413,38 @@ struct RunData {
 
 #[pymethods]
 impl RunData {
+    /// The spike trains that drove the run, by neuron type and cell
+    /// (`{"GM": {"1": times}}`, s); empty for a network-driven run.
+    fn spikes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let out = PyDict::new(py);
+        if let Driven::Spikes(table) = &self.run.drive {
+            for (neuron, cells) in &table.neurons {
+                let d = PyDict::new(py);
+                for (cell, train) in cells {
+                    d.set_item(
+                        cell,
+                        Array1::from_vec(train.times().to_vec()).into_pyarray(py),
+                    )?;
+                }
+                out.set_item(neuron, d)?;
+            }
+        }
+        Ok(out)
+    }
+
+    /// A network-driven run's network.csv columns by name (`t`, `rate_LG`...
+    /// Hz, `v_LG`...) as arrays; None for a spike-driven run.
+    fn rates<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Driven::Network(net) = &self.run.drive else {
+            return Ok(None);
+        };
+        let out = PyDict::new(py);
+        for (name, v) in net.columns() {
+            out.set_item(name, Array1::from_vec(v.to_vec()).into_pyarray(py))?;
+        }
+        Ok(Some(out))
+    }
+
     /// Writes the run folder `out/NAME` as `cargo xtask simulate --out
     /// out` does (trajectory.csv, run.json, spikes.csv or network.csv, the
     /// figures, view.html), whole or not at all; the folder and what taking

@@ -164,24 +164,38 @@ pub struct NetTrace {
 }
 
 impl NetTrace {
-    /// The trace as CSV: `t`, the rate of each type (`rate_LG`, Hz), the
-    /// potential of each cell (`v_LG`, the cell model's units); one row per
+    /// The trace's columns by name: `t`, the rate of each type (`rate_LG`,
+    /// Hz), the potential of each cell (`v_LG`, the cell model's units).
+    pub fn columns(&self) -> Vec<(String, &[f64])> {
+        let mut cols = vec![("t".to_owned(), self.t.as_slice())];
+        cols.extend(
+            TYPES
+                .iter()
+                .zip(&self.rates)
+                .map(|((t, _), v)| (format!("rate_{t}"), v.as_slice())),
+        );
+        cols.extend(
+            stg_network::CELLS
+                .iter()
+                .zip(&self.v)
+                .map(|(c, v)| (format!("v_{c}"), v.as_slice())),
+        );
+        cols
+    }
+
+    /// The trace as CSV, [`NetTrace::columns`] in order; one row per
     /// figure-trace point (every k-th output row, at most
     /// [`crate::simulate::TRACE_POINTS`]).
     pub fn to_csv(&self) -> String {
         use std::fmt::Write;
-        let mut out = String::from("t");
-        for (t, _) in TYPES {
-            let _ = write!(out, ",rate_{t}");
-        }
-        for c in stg_network::CELLS {
-            let _ = write!(out, ",v_{c}");
-        }
+        let cols = self.columns();
+        let names: Vec<&str> = cols.iter().map(|(n, _)| n.as_str()).collect();
+        let mut out = names.join(",");
         out.push('\n');
-        for (k, t) in self.t.iter().enumerate() {
-            let _ = write!(out, "{t:?}");
-            for v in self.rates.iter().chain(self.v.iter()) {
-                let _ = write!(out, ",{:?}", v[k]);
+        for k in 0..self.t.len() {
+            for (j, (_, v)) in cols.iter().enumerate() {
+                let sep = if j == 0 { "" } else { "," };
+                let _ = write!(out, "{sep}{:?}", v[k]);
             }
             out.push('\n');
         }

@@ -148,8 +148,6 @@ class Run:
         self.ce_length: np.ndarray = raw["ce_length"]
         self.activation: np.ndarray = raw["activation"]
         self.record: dict = json.loads(raw["record_json"])
-        self.spikes_csv: str = raw["spikes_csv"]
-        self.network_csv: str = raw.get("network_csv", "")
         self._data = raw["data"]
 
     def save(self, out: Union[str, Path] = "out") -> Path:
@@ -166,15 +164,17 @@ class Run:
         return Path(path)
 
     @property
+    def spikes(self) -> Dict[str, Dict[str, np.ndarray]]:
+        """The spike trains that drove the run, by neuron type and cell
+        (`{"GM": {"1": times}}`, s; spikes.csv's); empty for a network run."""
+        return {n: dict(cells) for n, cells in self._data.spikes().items()}
+
+    @property
     def rates(self) -> Optional[Dict[str, np.ndarray]]:
         """A network-driven run's network.csv columns (`t`, `rate_LG`... Hz,
         `v_LG`... cell potentials) as arrays; None for a spike-driven run."""
-        if not self.network_csv:
-            return None
-        lines = self.network_csv.strip().splitlines()
-        head = lines[0].split(",")
-        data = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
-        return {h: data[:, i] for i, h in enumerate(head)}
+        rates = self._data.rates()
+        return None if rates is None else dict(rates)
 
     @property
     def summary(self) -> Optional[dict]:

@@ -128,16 +128,9 @@ def read_mat(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Ta
     return _map(units, mapping, str(path))
 
 
-def _spike_units(spikes_csv: str):
-    """(neuron, cell, times) of a run's spikes.csv text."""
-    import csv
-    import io as _io
-
-    cells: Dict[Tuple[str, str], list] = {}
-    lines = [line for line in spikes_csv.splitlines() if line and not line.startswith("#")]
-    for row in csv.DictReader(_io.StringIO("\n".join(lines))):
-        cells.setdefault((row["neuron"], row.get("cell") or "1"), []).append(float(row["time_s"]))
-    return [(n, c, np.asarray(t)) for (n, c), t in sorted(cells.items())]
+def _spike_units(run):
+    """(neuron, cell, times) of a run's spike trains, by neuron then cell."""
+    return [(n, c, t) for n, cells in sorted(run.spikes.items()) for c, t in sorted(cells.items())]
 
 
 def write_nwb(
@@ -192,7 +185,7 @@ def write_nwb(
     # The model's input times are exact numbers (generated or read), so
     # their resolution is that of their storage.
     nwb.units = Units(name="units", description="the model's motor input", resolution=1e-9)
-    units = _spike_units(run.spikes_csv)
+    units = _spike_units(run)
     if units:
         nwb.add_unit_column(name="unit_name", description="neuron type and cell of the model's motor input")
         nwb.add_unit_column(name="neuron_type", description="the gastric motor neuron type (GM, DG, LG, MG, LPG, AM, Int1)")
