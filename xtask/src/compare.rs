@@ -80,7 +80,10 @@ fn read_folder(dir: &Path) -> Result<Folder> {
         spikes,
     } = read_run_files(dir)?;
     let csv = dir.join("trajectory.csv");
-    let trace = trace_from_csv(&csv.display().to_string(), &read_text(&csv)?)?;
+    let trace = trace_from_csv(
+        &csv.display().to_string(),
+        &crate::output::read_output(&csv, &Default::default())?,
+    )?;
     Ok(Folder {
         name,
         record,

@@ -38,18 +38,25 @@ pub struct Args {
 
 pub fn run(args: &Args) -> Result<()> {
     let started = Instant::now();
+    // The output is claimed (locked, checked) before any work: a second fit
+    // into it is refused at once, and so is a folder this command did not
+    // write, or one that holds the data or the config.
+    let dir = atomic_dir(
+        &args.out,
+        run_folder::OutputKind::Fit,
+        &[&args.data, &args.config],
+    )?;
     let manifest_path = args.data.join("manifest.toml");
     let manifest_name = manifest_path.display().to_string();
     let (manifest, traces) = load_data(&manifest_name, &read_text(&manifest_path)?, |f| {
         let p = args.data.join(f);
-        let name = p.display().to_string();
-        match std::fs::read_to_string(&p) {
-            Ok(t) => Ok((name, t)),
+        match gastric_mill::geometry::read_source(&p) {
+            Ok(s) => Ok((s.name, s.text)),
             Err(e) => Err(ModelError::Invalid {
                 file: manifest_name.clone(),
                 key: "trace.file".into(),
                 value: f.into(),
-                rule: format!("cannot read {name}: {e}"),
+                rule: format!("{e}"),
             }),
         }
     })?;
@@ -124,7 +131,6 @@ pub fn run(args: &Args) -> Result<()> {
     for w in &warnings {
         eprintln!("warning: {w}");
     }
-    let dir = atomic_dir(&args.out)?;
     dir.write("report.txt", text.as_bytes())?;
     dir.write(
         "fit.json",

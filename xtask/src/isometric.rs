@@ -2,7 +2,7 @@
 //! (a `[stimulus]`), or a protocol of runs (a `[protocol]`, see
 //! gastric_mill::protocol) written to a folder.
 
-use crate::output::{atomic_dir, csv, lock_folder, read_text, write_atomic};
+use crate::output::{csv, lock_folder, read_text, write_atomic};
 use anyhow::Result;
 use gastric_mill::config::parse_toml;
 use gastric_mill::figures;
@@ -85,8 +85,20 @@ fn run_protocol(args: &Args, file: &str, text: &str) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out/isometric").join(stem(args)));
-    let _lock = lock_folder(out.parent().unwrap_or(Path::new(".")))?;
-    let dir = atomic_dir(&out)?;
+    let mut inputs = vec![args.experiment.as_path()];
+    let replay = match &cfg.protocol {
+        Protocol::Replay { file: f, .. } => {
+            Some(args.experiment.parent().unwrap_or(Path::new("")).join(f))
+        }
+        _ => None,
+    };
+    inputs.extend(replay.as_deref());
+    run_folder::check_inputs_outside(&out, &inputs)?;
+    // Refused before anything is created (the lock file); checked again
+    // under the lock.
+    run_folder::check_replaceable(&out, run_folder::OutputKind::Protocol)?;
+    let lock = lock_folder(run_folder::atomic::parent_of(&out))?;
+    let dir = run_folder::AtomicDir::under(&lock, &out, run_folder::OutputKind::Protocol)?;
     let show = std::io::stderr().is_terminal();
     let runs = gastric_mill::protocol::run_protocol(file, &cfg, spikes.as_deref(), |done, all| {
         if show {

@@ -3,16 +3,22 @@
 //! `run-folder` crate; here the commands' side of it: who holds the lock
 //! (the command line), and the repairs of killed runs shown as warnings.
 
-use anyhow::{Context, Result};
-use run_folder::{AtomicDir, OutLock};
-use std::fs;
+use anyhow::Result;
+use run_folder::{AtomicDir, OutLock, OutputKind};
 use std::path::Path;
 
 pub use run_folder::write_atomic;
 
-/// Reads a text file, naming it in the error.
+/// Reads a config, pattern, experiment or trace file, bounded: regular
+/// files only, at most 16 MB (see [`gastric_mill::limits::read_bounded`]).
 pub fn read_text(path: &Path) -> Result<String> {
-    fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
+    Ok(gastric_mill::geometry::read_source(path)?.text)
+}
+
+/// Reads a file the commands wrote (a trajectory, a results file), bounded
+/// by the output limit (see [`gastric_mill::limits::Limits::read_output_file`]).
+pub fn read_output(path: &Path, limits: &gastric_mill::limits::Limits) -> Result<String> {
+    Ok(limits.read_output_file(path)?.text)
 }
 
 /// Creates a folder and its parents, naming it in the error.
@@ -47,9 +53,13 @@ pub fn lock_folder(dir: &Path) -> Result<OutLock> {
     Ok(l)
 }
 
-/// Starts writing the folder `target` atomically (see [`AtomicDir`]).
-pub fn atomic_dir(target: &Path) -> Result<AtomicDir> {
-    let d = AtomicDir::new(target, &holder())?;
+/// Starts writing the folder `target` of `kind` atomically, under the lock
+/// of the folder that holds it (see [`AtomicDir`]), before any work:
+/// refuses a target this command may not replace, or one that holds any of
+/// `inputs`.
+pub fn atomic_dir(target: &Path, kind: OutputKind, inputs: &[&Path]) -> Result<AtomicDir<'static>> {
+    run_folder::check_inputs_outside(target, inputs)?;
+    let d = AtomicDir::new(target, kind, &holder())?;
     warn(d.notes());
     Ok(d)
 }

@@ -216,14 +216,8 @@ fn check_duration(duration: f64, limits: &Limits, default_from: &str) -> Result<
 
 fn load_spikes(path: &Path, duration: Option<f64>, limits: &Limits) -> Result<Input> {
     let name = path.display().to_string();
-    // Refuse a file too large to be within the spike limit before reading it.
-    if let Ok(meta) = std::fs::metadata(path) {
-        limits.check_spike_file(&name, meta.len())?;
-    }
-    let src = Source {
-        name: name.clone(),
-        text: read_text(path)?,
-    };
+    // Refuse a file too large to be within the spike limit while reading it.
+    let src = limits.read_spike_file(path)?;
     let stem = path
         .file_stem()
         .map_or("spikes".into(), |s| s.to_string_lossy().into_owned());
@@ -552,12 +546,22 @@ fn finish(
         .iter()
         .map(|m| m.clone().with_step_budget(limits.max_steps))
         .collect();
-    let _lock = crate::output::lock_folder(&args.out)?;
+    let lock = crate::output::lock_folder(&args.out)?;
+    // Every folder this command would replace is checked before the first
+    // run: only run folders are replaced, and no input lies inside one.
+    let model_input = args.model.as_deref();
+    for job in jobs {
+        let target = args.out.join(&job.input.name);
+        run_folder::check_replaceable(&target, run_folder::OutputKind::Run)?;
+        let spec = Path::new(&job.input.spec);
+        let inputs: Vec<&Path> = [Some(spec), model_input].into_iter().flatten().collect();
+        run_folder::check_inputs_outside(&target, &inputs)?;
+    }
     let mut results = Vec::new();
     let mut failed = None;
     let mut records = Vec::new();
     for job in jobs {
-        let done = simulate_one(&models[job.model], job, args)?;
+        let done = simulate_one(&models[job.model], job, args, &lock)?;
         let outcome = done.outcome;
         records.push(done.folder);
         if let Some(d) = &outcome.divergence {
@@ -648,15 +652,19 @@ struct Finished {
     folder: run_folder::Finished,
 }
 
-fn simulate_one(model: &MillModel, job: &Job, args: &Args) -> Result<Finished> {
+fn simulate_one(
+    model: &MillModel,
+    job: &Job,
+    args: &Args,
+    lock: &run_folder::OutLock,
+) -> Result<Finished> {
     let input = &job.input;
-    let mut writer = run_folder::RunWriter::create(
+    let mut writer = run_folder::RunWriter::create_under(
+        lock,
         &args.out.join(&input.name),
-        &crate::output::holder(),
         model.solver().output_step,
         input.duration,
     )?;
-    crate::output::warn(writer.notes());
     let show = std::io::stderr().is_terminal();
     let started = Instant::now();
     let opts = RunOptions {

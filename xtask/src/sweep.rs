@@ -4,7 +4,7 @@
 //! `cargo xtask sensitivity <sweep.toml> [--out DIR]`.
 
 use crate::limits::LimitArgs;
-use crate::output::{lock, lock_folder, read_text, write_atomic};
+use crate::output::{lock, lock_folder, write_atomic};
 use anyhow::{Context, Result, bail};
 use gastric_mill::limits::Limits;
 use gastric_mill::sweep::{
@@ -132,7 +132,7 @@ fn shard_of(file_name: &str) -> Option<(&str, (usize, usize))> {
 
 /// Reads and checks an existing results file (read only).
 fn read_checked(plan: &Plan, path: &Path, shard: (usize, usize)) -> Result<CheckedResults> {
-    let text = read_text(path)?;
+    let text = crate::output::read_output(path, &Limits::default())?;
     Ok(plan.check_results(&path.display().to_string(), &text, shard)?)
 }
 
@@ -430,7 +430,7 @@ fn merge(args: &Args) -> Result<()> {
     let mut from: BTreeMap<usize, PathBuf> = BTreeMap::new();
     let mut problems: Vec<String> = Vec::new();
     for f in files {
-        let text = read_text(f)?;
+        let text = crate::output::read_output(f, &Limits::default())?;
         let h = text.lines().next().unwrap_or("").to_owned();
         if !h.ends_with(&format!(",{PLAN_COLUMN}")) {
             bail!(

@@ -98,7 +98,7 @@ fn read_folder(dir: &Path, model_file: Option<&Path>) -> Result<Folder> {
         .with_context(|| format!("{}: its overrides", dir.join("run.json").display()))?;
     let model = gastric_mill::geometry::load_model(model_file, &set)?;
     let csv = dir.join("trajectory.csv");
-    let text = read_text(&csv)?;
+    let text = crate::output::read_output(&csv, &Default::default())?;
     // The frames simulate kept: by the rows' own interval (which --output-step
     // may have changed) and the run's duration (an incomplete run ends early).
     let (interval, last) = row_times(&text);

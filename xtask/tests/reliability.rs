@@ -6,56 +6,13 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 mod common;
-use common::{ROOT, replace_line, scratch, text, xtask};
+use common::{
+    ROOT, refused, refused_saying, replace_line, scratch, snapshot, start_long_run, text, xtask,
+};
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-/// Fails unless the command failed with a named error (exit 1, not a panic).
-fn refused(out: &Output) -> String {
-    let err = text(&out.stderr);
-    assert_eq!(
-        out.status.code(),
-        Some(1),
-        "expected a named error (exit 1):\n{err}"
-    );
-    assert!(
-        err.starts_with("error: ") && !err.contains("panicked"),
-        "{err}"
-    );
-    err
-}
-
-/// Fails unless the command failed with a named error saying every one of `says`.
-fn refused_saying(dir: &Path, args: &[&str], says: &[&str]) -> String {
-    let err = refused(&xtask(dir, args));
-    for s in says {
-        assert!(err.contains(s), "{args:?}: expected `{s}` in: {err}");
-    }
-    err
-}
-
-/// Every file under `dir` with its contents (a snapshot to compare).
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else {
-            continue;
-        };
-        for e in entries.flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                out.insert(p.clone(), std::fs::read(&p).unwrap_or_default());
-            }
-        }
-    }
-    out
-}
 
 fn pattern_with_name(name: &str) -> String {
     let p = std::fs::read_to_string(format!("{ROOT}/configs/patterns/proctolin.toml")).unwrap();
@@ -136,34 +93,6 @@ fn a_pattern_name_never_addresses_anything_but_one_folder_inside_out() {
 }
 
 /// Starts `simulate` with a long run into `out` and waits until it holds the lock.
-fn start_long_run(dir: &Path, duration: &str) -> std::process::Child {
-    let child = Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args([
-            "simulate",
-            "--pattern",
-            "proctolin",
-            "--duration",
-            duration,
-            "--no-lag-check",
-        ])
-        .current_dir(dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let lock = dir.join("out/.gastric-mill.lock");
-    let t0 = Instant::now();
-    loop {
-        let holder = std::fs::read_to_string(&lock).unwrap_or_default();
-        if holder.contains(&format!("pid {}", child.id())) || t0.elapsed() > Duration::from_secs(60)
-        {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    child
-}
-
 fn temp_leftovers(dir: &Path) -> Vec<String> {
     std::fs::read_dir(dir)
         .map(|r| {

@@ -66,6 +66,15 @@ pub enum ModelError {
         /// Where it was.
         at: String,
     },
+    /// An input file could not be read: not a regular file (a FIFO, a
+    /// device, a folder), unreadable, or not UTF-8 text.
+    #[error("{file}: {rule}")]
+    Read {
+        /// The file.
+        file: String,
+        /// Why it was not read.
+        rule: String,
+    },
     /// A run or sweep was refused before it started: it would exceed a
     /// limit (docs/guarantees.md), or its size is not a finite number.
     #[error("refused before starting ({what}): {rule}")]

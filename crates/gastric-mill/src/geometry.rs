@@ -58,17 +58,16 @@ pub fn shipped_model() -> Result<crate::model::MillModel, ModelError> {
     crate::model::MillModel::load(&shipped_file("default.toml")?, |_, name| shipped_file(name))
 }
 
-/// A file's text as a [`crate::model::Source`] named by its path; an error
-/// names the file and why it cannot be read.
+/// A config, pattern or trace file's text as a [`crate::model::Source`]
+/// named by its path, read bounded ([`crate::limits::read_bounded`], at
+/// most [`crate::limits::MAX_TEXT_BYTES`]); an error names the file and why
+/// it cannot be read.
 pub fn read_source(path: &std::path::Path) -> Result<crate::model::Source, ModelError> {
-    let name = path.display().to_string();
-    match std::fs::read_to_string(path) {
-        Ok(text) => Ok(crate::model::Source { name, text }),
-        Err(e) => Err(ModelError::Parse {
-            file: name,
-            message: format!("cannot read it: {e}"),
-        }),
-    }
+    crate::limits::read_bounded(
+        path,
+        crate::limits::MAX_TEXT_BYTES,
+        "a config or trace file is never that large: is it the right file?",
+    )
 }
 
 /// The model of the file `path` (its geometry and muscles files relative to

@@ -44,6 +44,91 @@ impl Default for Limits {
 /// take under 32 bytes; 64 leaves room for comments and padding.
 pub const MAX_BYTES_PER_SPIKE: u64 = 64;
 
+/// The most bytes of one config, pattern, model, experiment or trace file
+/// (16 MB: the largest shipped config is under 20 kB, a 10-minute tension
+/// trace at 1 kHz about 15 MB).
+pub const MAX_TEXT_BYTES: u64 = 16_000_000;
+
+/// Reads the text of the input file `path`, bounded: only a regular file
+/// is read (a FIFO, which would block, a device such as /dev/zero, which
+/// never ends, and a folder are refused by name), and at most `max_bytes`
+/// are read, counted while reading (a file's stat size is not trusted).
+/// `raise` says how to read a larger file, for the message. Text that is
+/// not UTF-8 is refused naming the line of the first bad byte.
+pub fn read_bounded(
+    path: &std::path::Path,
+    max_bytes: u64,
+    raise: &str,
+) -> Result<crate::model::Source, ModelError> {
+    let bytes = read_bounded_bytes(path, max_bytes, raise)?;
+    let file = path.display().to_string();
+    match String::from_utf8(bytes) {
+        Ok(text) => Ok(crate::model::Source { name: file, text }),
+        Err(e) => {
+            let at = e.utf8_error().valid_up_to();
+            let line = 1 + e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count();
+            Err(ModelError::Read {
+                file,
+                rule: format!("line {line}: not UTF-8 text (byte {at}); save the file as UTF-8"),
+            })
+        }
+    }
+}
+
+/// The bytes of the input file `path`, bounded as [`read_bounded`] says.
+pub fn read_bounded_bytes(
+    path: &std::path::Path,
+    max_bytes: u64,
+    raise: &str,
+) -> Result<Vec<u8>, ModelError> {
+    use std::io::Read;
+    let file = path.display().to_string();
+    let err = |rule: String| ModelError::Read {
+        file: file.clone(),
+        rule,
+    };
+    let meta = std::fs::metadata(path).map_err(|e| err(format!("cannot read it: {e}")))?;
+    if !meta.is_file() {
+        let ft = meta.file_type();
+        #[cfg(unix)]
+        let kind = {
+            use std::os::unix::fs::FileTypeExt;
+            if ft.is_fifo() {
+                "a FIFO (named pipe)"
+            } else if ft.is_char_device() || ft.is_block_device() {
+                "a device"
+            } else if ft.is_socket() {
+                "a socket"
+            } else if ft.is_dir() {
+                "a folder"
+            } else {
+                "not a regular file"
+            }
+        };
+        #[cfg(not(unix))]
+        let kind = if ft.is_dir() {
+            "a folder"
+        } else {
+            "not a regular file"
+        };
+        return Err(err(format!("is {kind}; only regular files are read")));
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(max_bytes.saturating_add(1)).read_to_end(&mut bytes))
+        .map_err(|e| err(format!("cannot read it: {e}")))?;
+    if bytes.len() as u64 > max_bytes {
+        return Err(refuse(
+            "input",
+            format!(
+                "{file} is larger than {}, the most read of such a file; {raise}",
+                human_bytes(max_bytes as f64)
+            ),
+        ));
+    }
+    Ok(bytes)
+}
+
 /// What a run would cost, estimated before it starts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunEstimate {
@@ -180,6 +265,47 @@ impl Limits {
             ));
         }
         Ok(())
+    }
+
+    /// Reads a spike file, at most as many bytes as the spike limit allows
+    /// (see [`Limits::check_spike_file`]), counted while reading.
+    pub fn read_spike_file(
+        &self,
+        path: &std::path::Path,
+    ) -> Result<crate::model::Source, ModelError> {
+        let allowed = self.max_spikes.saturating_mul(MAX_BYTES_PER_SPIKE);
+        read_bounded(
+            path,
+            allowed,
+            &format!(
+                "{:.3e} spikes (the limit) take at most that at {MAX_BYTES_PER_SPIKE} bytes a row; \
+                 raise --max-spikes if that is meant",
+                self.max_spikes as f64
+            ),
+        )
+        .map_err(|e| match e {
+            ModelError::Limit { rule, .. } => refuse("spikes", rule),
+            e => e,
+        })
+    }
+
+    /// Reads a file the commands wrote (a trajectory, a results file), at
+    /// most the output limit, counted while reading. Bytes that are not
+    /// UTF-8 (a damaged tail) become U+FFFD, so that the rows holding them
+    /// fail their own checks, by line, and the rest is kept.
+    pub fn read_output_file(
+        &self,
+        path: &std::path::Path,
+    ) -> Result<crate::model::Source, ModelError> {
+        let bytes = read_bounded_bytes(
+            path,
+            self.max_output_bytes,
+            "raise --max-output if that is meant",
+        )?;
+        Ok(crate::model::Source {
+            name: path.display().to_string(),
+            text: String::from_utf8_lossy(&bytes).into_owned(),
+        })
     }
 
     /// Checks a number of spikes (`what`: where they come from).

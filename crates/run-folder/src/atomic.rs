@@ -81,6 +81,8 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
 /// holder's pid and command for the message a second writer gets.
 pub struct OutLock {
     _file: fs::File,
+    dir: PathBuf,
+    key: String,
     notes: Vec<String>,
 }
 
@@ -125,7 +127,12 @@ impl OutLock {
             .and_then(|()| file.rewind())
             .and_then(|()| file.write_all(me.as_bytes()));
         let notes = clean_stale(dir, if key == FOLDER_KEY { None } else { Some(key) });
-        Ok(Self { _file: file, notes })
+        Ok(Self {
+            _file: file,
+            dir: dir.to_path_buf(),
+            key: key.to_owned(),
+            notes,
+        })
     }
 
     /// Locks the whole folder `dir` (writers of several things into it).
@@ -137,6 +144,20 @@ impl OutLock {
     /// sentence each, for the caller to show as warnings.
     pub fn notes(&self) -> &[String] {
         &self.notes
+    }
+
+    /// Whether this is the lock of the whole folder `dir`.
+    fn locks_folder(&self, dir: &Path) -> bool {
+        self.key == FOLDER_KEY && same_place(&self.dir, dir)
+    }
+}
+
+/// Whether two paths name the same folder (by canonical path; as given
+/// when either cannot be resolved).
+fn same_place(a: &Path, b: &Path) -> bool {
+    match (fs::canonicalize(a), fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
     }
 }
 
@@ -209,32 +230,284 @@ fn writer_alive(name: &str) -> bool {
     }
 }
 
+/// The kinds of folder this project writes, and so may replace. Each such
+/// folder carries the marker file [`MARKER`] naming its kind and the
+/// version that wrote it; a folder without it (a user's, or one of another
+/// kind) is never replaced (docs/guarantees.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputKind {
+    /// A run folder (`simulate`, Python's `Run.save`).
+    Run,
+    /// A fit folder (`fit-gm1`).
+    Fit,
+    /// An isometric protocol's folder (`isometric` with a `[protocol]`).
+    Protocol,
+}
+
+/// The marker file of a folder this project wrote.
+pub const MARKER: &str = ".gastric-mill-output";
+
+impl OutputKind {
+    /// The kind's name in the marker.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Run => "run",
+            Self::Fit => "fit-gm1",
+            Self::Protocol => "isometric-protocol",
+        }
+    }
+
+    /// What the kind is, for messages.
+    fn what(self) -> &'static str {
+        match self {
+            Self::Run => "run folders (of simulate or Run.save)",
+            Self::Fit => "fit folders (of fit-gm1)",
+            Self::Protocol => "isometric protocol folders (of isometric)",
+        }
+    }
+
+    fn from_name(name: &str) -> Option<Self> {
+        [Self::Run, Self::Fit, Self::Protocol]
+            .into_iter()
+            .find(|k| k.name() == name)
+    }
+
+    /// The files the kind's folders held before the marker existed, and the
+    /// one without which such a folder is not recognised: an unmarked
+    /// folder holding these files and nothing else is an earlier version's
+    /// output of this kind, and may be replaced.
+    fn unmarked_files(self) -> (&'static [&'static str], &'static str) {
+        match self {
+            Self::Run => (
+                &[
+                    "trajectory.csv",
+                    "run.json",
+                    "spikes.csv",
+                    "network.csv",
+                    "figure5.svg",
+                    "cycles.svg",
+                    "cusp-paths.svg",
+                    "view.html",
+                ],
+                "run.json",
+            ),
+            Self::Fit => (
+                &[
+                    "report.txt",
+                    "fit.json",
+                    "fit.svg",
+                    "gm1.toml",
+                    "activation.toml",
+                    "muscles.toml",
+                ],
+                "fit.json",
+            ),
+            Self::Protocol => (
+                &["traces.csv", "peaks.csv", "protocol.svg", "protocol.toml"],
+                "peaks.csv",
+            ),
+        }
+    }
+
+    /// The marker's text.
+    fn marker(self) -> String {
+        format!(
+            "# Written by gastric-mill as its `{}` output. The next command of this kind may\n\
+             # replace this folder whole: to keep it, move it elsewhere.\n\
+             kind = \"{}\"\nversion = \"{}\"\n",
+            self.name(),
+            self.name(),
+            env!("CARGO_PKG_VERSION")
+        )
+    }
+}
+
+/// The kind a marker file names, if it is one.
+fn marker_kind(dir: &Path) -> Option<std::result::Result<OutputKind, String>> {
+    let text = read_small(&dir.join(MARKER))?;
+    let kind = text.lines().find_map(|l| {
+        let (k, v) = l.split_once('=')?;
+        (k.trim() == "kind").then(|| v.trim().trim_matches('"').to_owned())
+    })?;
+    Some(OutputKind::from_name(&kind).ok_or(kind))
+}
+
+/// A small file's text (at most 4 kB, a regular file), or `None`.
+fn read_small(path: &Path) -> Option<String> {
+    let meta = fs::symlink_metadata(path).ok()?;
+    if !meta.is_file() {
+        return None;
+    }
+    let mut text = String::new();
+    fs::File::open(path)
+        .ok()?
+        .take(4096)
+        .read_to_string(&mut text)
+        .ok()?;
+    Some(text)
+}
+
+/// Refuses, before any work, to replace `target` with a folder of `kind`
+/// unless nothing is there, or an empty folder, or a folder this project
+/// wrote as that kind (its marker, or an earlier version's files and
+/// nothing else). A user's file or folder, a link, or another command's
+/// output is named in the error and left alone.
+pub fn check_replaceable(target: &Path, kind: OutputKind) -> Result<()> {
+    let refuse = |found: String| {
+        Err(FolderError::NotOurs {
+            path: target.to_path_buf(),
+            found,
+            kind: kind.what(),
+        })
+    };
+    let meta = match fs::symlink_metadata(target) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(FolderError::io("look at", target, e)),
+        Ok(m) => m,
+    };
+    if meta.file_type().is_symlink() {
+        return refuse("is a link".into());
+    }
+    if !meta.is_dir() {
+        return refuse("is a file".into());
+    }
+    match marker_kind(target) {
+        Some(Ok(k)) if k == kind => return Ok(()),
+        Some(Ok(k)) => return refuse(format!("is another command's output ({})", k.name())),
+        Some(Err(other)) => return refuse(format!("is marked as a `{other}` output")),
+        None => {}
+    }
+    let entries: Vec<(String, bool)> = fs::read_dir(target)
+        .map_err(|e| FolderError::io("read the folder", target, e))?
+        .flatten()
+        .map(|e| {
+            let is_file = e.file_type().is_ok_and(|t| t.is_file());
+            (e.file_name().to_string_lossy().into_owned(), is_file)
+        })
+        .collect();
+    if entries.is_empty() {
+        return Ok(());
+    }
+    let (known, key) = kind.unmarked_files();
+    let foreign: Vec<&str> = entries
+        .iter()
+        .filter(|(n, is_file)| !*is_file || !known.contains(&n.as_str()))
+        .map(|(n, _)| n.as_str())
+        .collect();
+    if foreign.is_empty() && entries.iter().any(|(n, _)| n == key) {
+        return Ok(());
+    }
+    let mut shown: Vec<&str> = if foreign.is_empty() {
+        entries.iter().map(|(n, _)| n.as_str()).collect()
+    } else {
+        foreign
+    };
+    shown.sort_unstable();
+    let more = shown.len().saturating_sub(4);
+    shown.truncate(4);
+    refuse(format!(
+        "is a folder gastric-mill did not write (it holds {}{})",
+        shown.join(", "),
+        if more > 0 {
+            format!(" and {more} more")
+        } else {
+            String::new()
+        }
+    ))
+}
+
+/// Refuses, before any work, an input that lies inside `target`, which
+/// the command would replace (compared by canonical path, so links and
+/// `..` do not hide it).
+pub fn check_inputs_outside(target: &Path, inputs: &[&Path]) -> Result<()> {
+    let Ok(t) = fs::canonicalize(target) else {
+        return Ok(()); // nothing there yet: nothing inside it
+    };
+    for input in inputs {
+        if let Ok(i) = fs::canonicalize(input) {
+            if i.starts_with(&t) {
+                return Err(FolderError::InputInside {
+                    input: input.to_path_buf(),
+                    target: target.to_path_buf(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Who holds the lock of the folder that holds an [`AtomicDir`]'s target.
+enum Held<'a> {
+    Own(OutLock),
+    /// Borrowed for as long as the folder is written.
+    Caller(std::marker::PhantomData<&'a OutLock>),
+}
+
 /// An output folder written atomically: files go to a unique hidden
 /// temporary folder beside the target (`.NAME.tmp-PID-RANDOM`), which
 /// replaces the target only on [`AtomicDir::commit`]. Dropped without
 /// commit, the temporary folder is removed and the target is untouched.
-/// Holds the lock `.NAME.lock` beside the target from start to commit.
-pub struct AtomicDir {
+///
+/// One lock protocol for every writer: whatever is written in a folder is
+/// written under that folder's lock (`.gastric-mill.lock`), taken here or
+/// held by the caller ([`AtomicDir::under`]) from before any work to the
+/// commit. Only a folder of the same [`OutputKind`] is ever replaced
+/// ([`check_replaceable`], at the start and again at the commit).
+pub struct AtomicDir<'a> {
     tmp: tempfile::TempDir,
     target: PathBuf,
-    lock: OutLock,
+    kind: OutputKind,
+    lock: Held<'a>,
 }
 
-impl AtomicDir {
-    /// Starts writing `target` (its name already checked by the caller).
-    pub fn new(target: &Path, holder: &str) -> Result<Self> {
+impl AtomicDir<'static> {
+    /// Starts writing `target` (its name already checked by the caller),
+    /// taking the lock of the folder that holds it.
+    pub fn new(target: &Path, kind: OutputKind, holder: &str) -> Result<Self> {
+        // Refused before anything is created (the lock file); checked
+        // again under the lock.
+        check_replaceable(target, kind)?;
+        let lock = OutLock::folder(parent_of(target), holder)?;
+        Self::start(target, kind, Held::Own(lock))
+    }
+}
+
+impl<'a> AtomicDir<'a> {
+    /// Starts writing `target` under `lock`, the caller's lock of the
+    /// folder that holds it (a command writing several folders there).
+    pub fn under(lock: &'a OutLock, target: &Path, kind: OutputKind) -> Result<Self> {
+        let parent = parent_of(target);
+        if !lock.locks_folder(parent) {
+            return Err(FolderError::WrongLock {
+                path: target.to_path_buf(),
+                held: lock.dir.clone(),
+            });
+        }
+        Self::start(target, kind, Held::Caller(std::marker::PhantomData))
+    }
+
+    fn start(target: &Path, kind: OutputKind, lock: Held<'a>) -> Result<Self> {
         let parent = parent_of(target);
         let name = file_name_of(target)?;
-        let lock = OutLock::acquire(parent, &name, holder)?;
+        check_replaceable(target, kind)?;
         let tmp = tempfile::Builder::new()
             .prefix(&temp_prefix(&name))
             .tempdir_in(parent)
             .map_err(|e| FolderError::io("create a temporary folder in", parent, e))?;
-        Ok(Self {
+        let dir = Self {
             tmp,
             target: target.to_path_buf(),
+            kind,
             lock,
-        })
+        };
+        dir.write(MARKER, kind.marker().as_bytes())?;
+        Ok(dir)
+    }
+
+    /// Refuses any of `inputs` that lies inside the target (see
+    /// [`check_inputs_outside`]); call before any work.
+    pub fn check_inputs(&self, inputs: &[&Path]) -> Result<()> {
+        check_inputs_outside(&self.target, inputs)
     }
 
     /// The temporary folder, for streamed files.
@@ -242,9 +515,13 @@ impl AtomicDir {
         self.tmp.path()
     }
 
-    /// What taking the lock repaired (see [`OutLock::notes`]).
+    /// What taking the lock repaired (see [`OutLock::notes`]); nothing when
+    /// the caller holds the lock.
     pub fn notes(&self) -> &[String] {
-        self.lock.notes()
+        match &self.lock {
+            Held::Own(l) => l.notes(),
+            Held::Caller(_) => &[],
+        }
     }
 
     /// Writes one whole file into the folder.
@@ -253,15 +530,22 @@ impl AtomicDir {
         fs::write(&p, contents).map_err(|e| FolderError::io("write", p, e))
     }
 
-    /// Replaces the target with the finished folder. The previous target is
-    /// moved aside first (`.NAME.old-...`) and removed after; a kill between
-    /// the two renames leaves it there, and the next writer puts it back.
+    /// Replaces the target with the finished folder, if the target is still
+    /// one this kind may replace. The previous target is moved aside first
+    /// (`.NAME.old-...`) and removed after; a kill between the two renames
+    /// leaves it there, and the next writer puts it back.
     pub fn commit(self) -> Result<PathBuf> {
         // The lock is held until the end of this function.
-        let Self { tmp, target, lock } = self;
+        let Self {
+            tmp,
+            target,
+            kind,
+            lock,
+        } = self;
         let tmp = tmp.keep();
         let result = (|| -> Result<()> {
-            if target.exists() {
+            check_replaceable(&target, kind)?;
+            if fs::symlink_metadata(&target).is_ok() {
                 let tmp_name = file_name_of(&tmp)?;
                 let old = tmp.with_file_name(tmp_name.replacen(".tmp-", ".old-", 1));
                 fs::rename(&target, &old).map_err(|e| FolderError::io("move aside", &target, e))?;

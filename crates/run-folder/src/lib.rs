@@ -12,7 +12,9 @@
 pub mod atomic;
 mod run;
 
-pub use atomic::{AtomicDir, OutLock, write_atomic};
+pub use atomic::{
+    AtomicDir, MARKER, OutLock, OutputKind, check_inputs_outside, check_replaceable, write_atomic,
+};
 pub use run::{Drive, Finished, RunWriter, info};
 
 use std::path::PathBuf;
@@ -49,6 +51,45 @@ pub enum FolderError {
         path: PathBuf,
         /// The holder's pid and command, as it wrote them.
         holder: String,
+    },
+    /// The target holds something this command may not replace.
+    #[error(
+        "{} {found}: nothing was changed, since this command replaces only {kind} \
+         that gastric-mill wrote; move it away yourself, or write somewhere else",
+        path.display()
+    )]
+    NotOurs {
+        /// The target.
+        path: PathBuf,
+        /// What is there.
+        found: String,
+        /// What the command writes.
+        kind: &'static str,
+    },
+    /// An input of the command lies inside what it would replace.
+    #[error(
+        "{} is an input of this command and lies inside {}, which the command would \
+         replace: nothing was changed; write somewhere else",
+        input.display(),
+        target.display()
+    )]
+    InputInside {
+        /// The input.
+        input: PathBuf,
+        /// The folder that would be replaced.
+        target: PathBuf,
+    },
+    /// A caller passed the lock of another folder (a bug).
+    #[error(
+        "writing {} needs the lock of the folder that holds it, not of {}",
+        path.display(),
+        held.display()
+    )]
+    WrongLock {
+        /// The target.
+        path: PathBuf,
+        /// The folder whose lock was held.
+        held: PathBuf,
     },
     /// A path without a file name (`/`, `..`).
     #[error("{} does not name a file or folder", path.display())]

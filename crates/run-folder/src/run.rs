@@ -1,7 +1,7 @@
 //! The files of one run, as every front end writes them.
 
 use crate::FolderError;
-use crate::atomic::AtomicDir;
+use crate::atomic::{AtomicDir, OutLock, OutputKind};
 use gastric_mill::activation::{SpikeTable, spikes};
 use gastric_mill::closed_loop::NetTrace;
 use gastric_mill::figures;
@@ -28,8 +28,8 @@ pub enum Drive<'a> {
 /// [`RunWriter::finish`]. Everything goes into a temporary folder that
 /// replaces the target only when whole; dropped unfinished (an error, a
 /// cancelled run), it leaves nothing and the previous folder stays.
-pub struct RunWriter {
-    dir: AtomicDir,
+pub struct RunWriter<'a> {
+    dir: AtomicDir<'a>,
     csv_path: PathBuf,
     csv: BufWriter<File>,
     row: String,
@@ -40,17 +40,42 @@ pub struct RunWriter {
     io_error: Option<std::io::Error>,
 }
 
-impl RunWriter {
+impl RunWriter<'static> {
     /// Starts writing the run folder `target` (for example `out/proctolin`)
     /// of a run of `duration` s with rows every `output_step` s; `holder`
-    /// names the writer for a second one's error. Takes the folder's lock.
+    /// names the writer for a second one's error. Takes the lock of the
+    /// folder that holds it; refuses a target that is not a run folder.
     pub fn create(
         target: &Path,
         holder: &str,
         output_step: f64,
         duration: f64,
     ) -> Result<Self, FolderError> {
-        let dir = AtomicDir::new(target, holder)?;
+        Self::start(
+            AtomicDir::new(target, OutputKind::Run, holder)?,
+            output_step,
+            duration,
+        )
+    }
+}
+
+impl<'a> RunWriter<'a> {
+    /// As [`RunWriter::create`], under `lock`, the caller's lock of the
+    /// folder that holds `target`.
+    pub fn create_under(
+        lock: &'a OutLock,
+        target: &Path,
+        output_step: f64,
+        duration: f64,
+    ) -> Result<Self, FolderError> {
+        Self::start(
+            AtomicDir::under(lock, target, OutputKind::Run)?,
+            output_step,
+            duration,
+        )
+    }
+
+    fn start(dir: AtomicDir<'a>, output_step: f64, duration: f64) -> Result<Self, FolderError> {
         let csv_path = dir.path().join("trajectory.csv");
         let file = File::create(&csv_path).map_err(|e| FolderError::io("create", &csv_path, e))?;
         let mut csv = BufWriter::new(file);

@@ -1,0 +1,214 @@
+//! Users' data first (docs/guarantees.md): no command deletes, moves or
+//! half-reads what it did not write, whatever folder or file it is pointed
+//! at. Each test here failed on the main of 2026-12-17 (45bd0af).
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+mod common;
+use common::{ROOT, refused_saying, scratch, snapshot, start_long_run, xtask};
+
+use std::path::Path;
+
+/// A user's folder: recordings with a subfolder.
+fn user_folder(dir: &Path) -> std::path::PathBuf {
+    let rec = dir.join("recordings");
+    std::fs::create_dir_all(rec.join("day2")).unwrap();
+    for f in std::fs::read_dir(format!("{ROOT}/fixtures/gm1")).unwrap() {
+        let f = f.unwrap().path();
+        std::fs::copy(&f, rec.join(f.file_name().unwrap())).unwrap();
+    }
+    std::fs::write(rec.join("day2/notes.txt"), "the second day's notes").unwrap();
+    rec
+}
+
+#[test]
+fn fit_gm1_never_deletes_its_recordings_or_a_users_folder() {
+    let dir = scratch();
+    let rec = user_folder(&dir);
+    let before = snapshot(&dir);
+    let config = format!("{ROOT}/configs/fit/gm1.toml");
+    let data = rec.display().to_string();
+    // Its own data as --out: the input inside what it would replace.
+    refused_saying(
+        &dir,
+        &[
+            "fit-gm1", "--data", &data, "--config", &config, "--out", &data,
+        ],
+        &["is an input of this command", "nothing was changed"],
+    );
+    // Any folder it did not write, with subfolders.
+    std::fs::create_dir_all(dir.join("mine/sub")).unwrap();
+    std::fs::write(dir.join("mine/sub/a.csv"), "1\n").unwrap();
+    let before_mine = snapshot(&dir);
+    refused_saying(
+        &dir,
+        &[
+            "fit-gm1", "--data", &data, "--config", &config, "--out", "mine",
+        ],
+        &["mine is a folder gastric-mill did not write", "sub"],
+    );
+    assert_eq!(snapshot(&dir), before_mine);
+    assert_eq!(
+        before.iter().filter(|(p, _)| p.starts_with(&rec)).count(),
+        snapshot(&dir)
+            .iter()
+            .filter(|(p, _)| p.starts_with(&rec))
+            .count()
+    );
+}
+
+#[test]
+fn an_isometric_protocol_replaces_only_its_own_folder() {
+    let dir = scratch();
+    let experiment = format!("{ROOT}/configs/isometric/morris_hooper1997.toml");
+    // A user's folder, the experiment's own config folder, a simulate tree.
+    std::fs::create_dir_all(dir.join("mine/sub")).unwrap();
+    std::fs::write(dir.join("mine/sub/x.txt"), "mine").unwrap();
+    let configs = dir.join("configs");
+    std::fs::create_dir_all(&configs).unwrap();
+    std::fs::copy(&experiment, configs.join("e.toml")).unwrap();
+    let out = xtask(
+        &dir,
+        &[
+            "simulate",
+            "--pattern",
+            "proctolin",
+            "--duration",
+            "2",
+            "--no-lag-check",
+        ],
+    );
+    assert!(out.status.success());
+    let before = snapshot(&dir);
+    refused_saying(
+        &dir,
+        &["isometric", &experiment, "--out", "mine"],
+        &["did not write"],
+    );
+    refused_saying(
+        &dir,
+        &["isometric", "configs/e.toml", "--out", "configs"],
+        &["is an input of this command"],
+    );
+    refused_saying(
+        &dir,
+        &["isometric", &experiment, "--out", "out"],
+        &["out is a folder gastric-mill did not write"],
+    );
+    refused_saying(
+        &dir,
+        &["isometric", &experiment, "--out", "out/proctolin"],
+        &["another command's output (run)"],
+    );
+    assert_eq!(snapshot(&dir), before);
+    // Its own folder it replaces, and says so with a marker.
+    for _ in 0..2 {
+        let out = xtask(&dir, &["isometric", &experiment, "--out", "protocol"]);
+        assert!(out.status.success(), "{}", common::text(&out.stderr));
+    }
+    assert!(dir.join("protocol/.gastric-mill-output").exists());
+    assert!(dir.join("protocol/peaks.csv").exists());
+}
+
+#[test]
+fn a_running_simulate_keeps_its_output_while_a_protocol_is_pointed_at_it() {
+    let dir = scratch();
+    let experiment = format!("{ROOT}/configs/isometric/morris_hooper1997.toml");
+    let out = xtask(
+        &dir,
+        &[
+            "simulate",
+            "--pattern",
+            "proctolin",
+            "--duration",
+            "2",
+            "--no-lag-check",
+        ],
+    );
+    assert!(out.status.success());
+    let previous = std::fs::read(dir.join("out/proctolin/trajectory.csv")).unwrap();
+    let mut child = start_long_run(&dir, "300");
+    refused_saying(
+        &dir,
+        &["isometric", &experiment, "--out", "out"],
+        &["did not write"],
+    );
+    assert_eq!(
+        std::fs::read(dir.join("out/proctolin/trajectory.csv")).unwrap(),
+        previous
+    );
+    assert!(
+        child.wait().unwrap().success(),
+        "the running simulate failed"
+    );
+    assert!(dir.join("out/proctolin/run.json").exists());
+}
+
+#[test]
+fn a_users_file_where_a_run_folder_goes_is_neither_moved_nor_deleted() {
+    let dir = scratch();
+    std::fs::create_dir_all(dir.join("out")).unwrap();
+    std::fs::write(dir.join("out/spontaneous"), "my notes").unwrap();
+    for _ in 0..2 {
+        let err = refused_saying(
+            &dir,
+            &["simulate", "--no-lag-check"],
+            &["out/spontaneous is a file"],
+        );
+        assert!(!err.contains("left unfinished"), "{err}");
+    }
+    assert_eq!(
+        std::fs::read_to_string(dir.join("out/spontaneous")).unwrap(),
+        "my notes"
+    );
+    // Nothing was run for the other input either: refused before any work.
+    assert!(!dir.join("out/proctolin").exists());
+    let names: Vec<String> = std::fs::read_dir(dir.join("out"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        names
+            .iter()
+            .all(|n| !n.contains(".old-") && !n.contains(".tmp-")),
+        "{names:?}"
+    );
+}
+
+#[test]
+fn reads_are_bounded_and_only_of_regular_files() {
+    let dir = scratch();
+    let fifo = dir.join("fifo");
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let big = dir.join("big.toml");
+    std::fs::write(&big, vec![b'#'; 17_000_000]).unwrap();
+    let fifo = fifo.display().to_string();
+    for args in [
+        vec!["simulate", "--model", "/dev/zero"],
+        vec!["simulate", "--pattern", "/dev/zero"],
+        vec!["simulate", "--spikes", "/dev/zero"],
+        vec!["isometric", "/dev/zero"],
+        vec!["sweep", "status", "/dev/zero"],
+    ] {
+        refused_saying(&dir, &args, &["/dev/zero: is a device"]);
+    }
+    for args in [
+        vec!["simulate", "--pattern", &fifo],
+        vec!["simulate", "--spikes", &fifo],
+        vec!["isometric", &fifo],
+    ] {
+        refused_saying(&dir, &args, &["is a FIFO"]);
+    }
+    refused_saying(
+        &dir,
+        &["simulate", "--model", "big.toml"],
+        &["larger than 16.0 MB"],
+    );
+    refused_saying(&dir, &["simulate", "--pattern", "."], &["is a folder"]);
+}
