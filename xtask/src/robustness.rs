@@ -55,6 +55,7 @@ fn report(args: &Args, file: &Path, plan: &Plan) -> Result<()> {
     let name = file.display().to_string();
     let dir = sweep::sweep_dir(args);
     let rows = sweep::finished_rows(plan, &dir)?;
+    sweep::all_failed(plan, &dir, rows.values())?;
     let r = Robustness::new(&name, plan, &rows, BOOTSTRAP)?;
     let stem = &plan.spec.name;
     let md = r.markdown(plan, TOP);

@@ -274,13 +274,14 @@ pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
     let show = std::io::stderr().is_terminal();
     let started = Instant::now();
     let (tx, rx) = std::sync::mpsc::channel::<String>();
+    let lost_trajectories = std::sync::atomic::AtomicUsize::new(0);
     let mut written = 0usize;
     std::thread::scope(|s| -> Result<()> {
         s.spawn(|| {
             pool.install(|| {
                 pending.par_iter().for_each_with(tx, |tx, i| {
                     let mut row = if args.trajectories {
-                        run_with_trajectory(plan, *i, &runs_dir)
+                        run_with_trajectory(plan, *i, &runs_dir, &lost_trajectories)
                     } else {
                         plan.row(*i)
                     };
@@ -332,6 +333,15 @@ pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
     if args.trajectories {
         println!("trajectories in {}", runs_dir.display());
     }
+    let lost = lost_trajectories.into_inner();
+    if lost > 0 {
+        bail!(
+            "{lost} of the {written} trajectories could not be written to {} (see the warnings); \
+             the results file is whole",
+            runs_dir.display()
+        );
+    }
+    all_failed(plan, &file, checked.rows.values())?;
     if let Some(metric) = &args.plot {
         let text = results_text(&header, &checked.rows);
         let svg = gastric_mill::figures::sweep_plot(&plan.spec, &text, metric)
@@ -346,7 +356,12 @@ pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
 /// One run's row, its trajectory written to `dir/run-<index>.csv` (whole or
 /// not at all; a trajectory that cannot be written is warned about, and the
 /// row, whose metrics do not depend on it, stands).
-fn run_with_trajectory(plan: &Plan, index: usize, dir: &Path) -> String {
+fn run_with_trajectory(
+    plan: &Plan,
+    index: usize,
+    dir: &Path,
+    lost: &std::sync::atomic::AtomicUsize,
+) -> String {
     let mut text = gastric_mill::model::Observation::header();
     text.push('\n');
     let mut sink = |o: &gastric_mill::model::Observation| {
@@ -360,9 +375,31 @@ fn run_with_trajectory(plan: &Plan, index: usize, dir: &Path) -> String {
         Ok(()) => row,
         Err(e) => {
             eprintln!("warning: run {index}: {e:#}");
+            lost.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             row
         }
     }
+}
+
+/// Fails, naming the first reason, when every row of `rows` (the valid rows
+/// of `plan`, kept in `file`) records a failed run: a sweep in which nothing
+/// ran has no result to report.
+pub(crate) fn all_failed<'r>(
+    plan: &Plan,
+    file: &Path,
+    rows: impl IntoIterator<Item = &'r String> + Clone,
+) -> Result<()> {
+    let n = rows.clone().into_iter().count();
+    let (failed, first) = plan.failures(rows.into_iter().map(String::as_str));
+    if n > 0 && failed == n {
+        bail!(
+            "every one of the {n} runs failed, so there is no result (the rows are kept in {}); \
+             the first: {}",
+            file.display(),
+            first.unwrap_or_default()
+        );
+    }
+    Ok(())
 }
 
 /// The run indices in `0..total` missing from `rows`, as ranges for messages.

@@ -212,3 +212,94 @@ fn reads_are_bounded_and_only_of_regular_files() {
     );
     refused_saying(&dir, &["simulate", "--pattern", "."], &["is a folder"]);
 }
+
+#[test]
+fn a_set_value_is_one_toml_value_and_never_a_swept_one() {
+    let dir = scratch();
+    refused_saying(
+        &dir,
+        &["simulate", "--set", "muscles.gm1.v0=5\n[gm1]\nf_max = 1e9"],
+        &["one TOML value on one line"],
+    );
+    std::fs::write(dir.join("s.toml"), SMALL_SWEEP).unwrap();
+    refused_saying(
+        &dir,
+        &["sweep", "s.toml", "--set", "muscles.gm1.v0=3"],
+        &["muscles.gm1.v0 is swept", "would be ignored"],
+    );
+    assert!(!dir.join("out").exists(), "a refused command wrote");
+}
+
+/// A two-run grid of 5 s runs.
+const SMALL_SWEEP: &str = "name = \"small\"\npattern = \"proctolin\"\nduration = 5.0\n\
+    design = \"grid\"\n[[parameter]]\npath = \"muscles.gm1.v0\"\nvalues = [4.0, 5.0]\n";
+
+#[test]
+fn ranges_are_checked_at_their_bounds_before_the_first_run() {
+    let dir = scratch();
+    for (range, says) in [
+        ("factor = [-2.0, -1.0]", "lowest value of this range"),
+        ("factor = [0.0, 2.0]", "lowest value of this range"),
+        ("values = [5.0, -1.0]", "lowest value of this range"),
+    ] {
+        let text = SMALL_SWEEP.replace("values = [4.0, 5.0]", range);
+        let text = text.replace(
+            "design = \"grid\"",
+            "design = \"lhs\"\nsamples = 4\nseed = 1",
+        );
+        let text = if range.starts_with("values") {
+            SMALL_SWEEP.replace("values = [4.0, 5.0]", range)
+        } else {
+            text
+        };
+        std::fs::write(dir.join("s.toml"), text).unwrap();
+        refused_saying(
+            &dir,
+            &["sweep", "s.toml"],
+            &[says, "v0", "narrow the range"],
+        );
+        assert!(!dir.join("out").exists(), "{range}: a refused sweep wrote");
+    }
+}
+
+#[test]
+fn resume_drops_a_row_whose_complete_and_metrics_disagree() {
+    let dir = scratch();
+    // Runs long enough to have steady cycles, so metrics.
+    std::fs::write(
+        dir.join("s.toml"),
+        SMALL_SWEEP.replace("duration = 5.0", "duration = 20.0"),
+    )
+    .unwrap();
+    let out = xtask(&dir, &["sweep", "s.toml"]);
+    assert!(out.status.success(), "{}", common::text(&out.stderr));
+    let file = dir.join("out/sweeps/small.csv");
+    let whole = std::fs::read_to_string(&file).unwrap();
+    // Row 1 says it did not complete but keeps every metric.
+    let edited: String = whole
+        .lines()
+        .map(|l| {
+            if l.starts_with("1,") {
+                l.replacen(",true,", ",false,", 1)
+            } else {
+                l.to_owned()
+            }
+        })
+        .map(|l| l + "\n")
+        .collect();
+    assert_ne!(edited, whole);
+    assert!(edited.lines().nth(2).unwrap().contains(",false,"));
+    assert!(
+        !edited.lines().nth(2).unwrap().contains(",,,,"),
+        "no metrics to disagree: {edited}"
+    );
+    std::fs::write(&file, &edited).unwrap();
+    let out = xtask(&dir, &["sweep", "s.toml", "--resume"]);
+    let err = common::text(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("complete = false but carries metrics"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), whole);
+}

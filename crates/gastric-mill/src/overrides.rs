@@ -54,10 +54,24 @@ impl Override {
         let path = path.trim();
         check_path(origin, path)?;
         let value = value.trim();
-        let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
-            .ok()
-            .and_then(|mut t| t.remove("v"))
-            .unwrap_or_else(|| toml::Value::String(value.to_owned()));
+        // One value, never a fragment of a file: `5\n[gm1]\nf_max = 1e9`
+        // must not set v0 and drop (or worse, apply) the rest.
+        if value.chars().any(char::is_control) {
+            return Err(invalid(
+                origin,
+                path,
+                value.escape_debug(),
+                "a value is one TOML value on one line (a number, true/false, a string, an \
+                 array); it may not hold line breaks or other control characters",
+            ));
+        }
+        let parsed = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
+            Ok(mut t) if t.len() == 1 => t.remove("v"),
+            _ => None,
+        };
+        // Text that is not a TOML value is a bare string (quotes optional);
+        // a number key then refuses it by its type.
+        let parsed = parsed.unwrap_or_else(|| toml::Value::String(value.to_owned()));
         Ok(Self {
             path: path.to_owned(),
             value: parsed,

@@ -186,6 +186,18 @@ impl Robustness {
                 holds: f.get(holds) == Some(&"true"),
             });
         }
+        if out.decided.is_empty() {
+            return Err(invalid(
+                file,
+                "runs",
+                rows.len(),
+                &format!(
+                    "no sample decides the claim ({} failed to run, {} do not chew under both \
+                     patterns), so there is no fraction to report",
+                    out.failed, out.not_chewing
+                ),
+            ));
+        }
         let d = out.decided.len().max(1) as f64;
         out.classes = class_counts.map(|per| per.map(|c| c as f64 / d));
         let metrics: &[&str] = match spec.design {

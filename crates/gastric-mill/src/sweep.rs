@@ -926,7 +926,9 @@ fn simulate_point(
 /// stopped early, the steps actually taken in either case.
 fn metric_columns(out: &RunOutcome) -> Vec<String> {
     let s = &out.summary;
-    let have = s.cycles > 0;
+    // A run that stopped early has no metrics (docs/guarantees.md): its
+    // cycles before the stop are not a steady rhythm.
+    let have = s.cycles > 0 && out.divergence.is_none();
     let num = |v: f64| {
         if have {
             format!("{v:?}")
@@ -1183,6 +1185,25 @@ pub fn load_sweep(
     };
     let mut base = BaseConfigs::shipped_with(input)?;
     let set = Overrides::parse(set)?;
+    // A --set on a swept or tied path would be overwritten in every run.
+    let covers = |a: &str, b: &str| {
+        a == b || b.starts_with(&format!("{a}.")) || a.starts_with(&format!("{b}."))
+    };
+    for o in &set.0 {
+        let swept = spec.parameters.iter().map(|p| (p.path.as_str(), "swept"));
+        let tied = spec.tie.keys().map(|k| (k.as_str(), "tied"));
+        if let Some((p, how)) = swept.chain(tied).find(|(p, _)| covers(&o.path, p)) {
+            return Err(crate::config::invalid(
+                "--set",
+                &o.path,
+                o.typed.clone().unwrap_or_default(),
+                &format!(
+                    "{name} sweeps this value ({p} is {how}), so --set would be ignored in every \
+                     run; change the sweep file's range instead"
+                ),
+            ));
+        }
+    }
     let mut heads = vec!["model", "geometry", "muscles"];
     if !matches!(base.input, InputConfig::Paired(..)) {
         heads.push(base.input.head());
@@ -1293,6 +1314,51 @@ impl CheckedResults {
     }
 }
 
+/// Refuses, before the first run, a range whose bounds make the model or
+/// the pattern invalid (a `factor = [-2, -1]` of a speed, a `factor = [0,
+/// x]` of a strength): every parameter is set to its lowest and its highest
+/// value, the others at their base values, and the configs are built and
+/// validated as a run would. (Combinations inside the ranges are not tried:
+/// a run that fails there is reported in its row.)
+fn check_bounds(file: &str, spec: &SweepSpec, base: &BaseConfigs) -> Result<(), ModelError> {
+    let at_base = base_values(spec, base)?;
+    for (k, p) in spec.parameters.iter().enumerate() {
+        let (lo, hi) = match (&p.values, p.range) {
+            (Some(v), _) if !v.is_empty() => (
+                v.iter().copied().fold(f64::INFINITY, f64::min),
+                v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            ),
+            (_, Some([a, b])) => (a, b),
+            _ => continue,
+        };
+        for (bound, v) in [("lowest", lo), ("highest", hi)] {
+            let mut values = at_base.clone();
+            values[k] = v;
+            let set = spec.overrides(&values);
+            let checked = point_model(spec, base, &set).and_then(|_| match &base.input {
+                InputConfig::Pattern(src) | InputConfig::Paired(src, _) => {
+                    let input = set.apply("pattern", src)?;
+                    let pattern: BurstPattern = parse_toml(&input.name, &input.text)?;
+                    pattern.validate(&input.name)
+                }
+                InputConfig::Network(_) => Ok(()),
+            });
+            if let Err(e) = checked {
+                return Err(invalid(
+                    file,
+                    &format!("parameter {}", p.path),
+                    v,
+                    &format!(
+                        "is the {bound} value of this range, and no run can be made there \
+                         (the others at their base values): {e}; narrow the range"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 impl Plan {
     /// Checks the sweep's size against `limits` before materialising any
     /// run, then builds the plan; errors name `file`.
@@ -1308,6 +1374,7 @@ impl Plan {
         limits.check_sweep(spec.run_count(), spec.duration, row_bytes)?;
         limits.check_duration(spec.duration, &format!("`duration` of each run in {file}"))?;
         check_run_cost(&spec, &base, limits)?;
+        check_bounds(file, &spec, &base)?;
         let runs = spec.runs();
         let spec_text =
             toml::to_string(&spec).map_err(|e| invalid(file, "", "", &e.to_string()))?;
@@ -1396,7 +1463,56 @@ impl Plan {
             let bare = name.rsplit('.').next().unwrap_or(name);
             check_cell(bare, v).map_err(|kind| Err(format!("{name} = `{v}` is not {kind}")))?;
         }
+        // `complete` and the metrics agree: a run that did not complete has
+        // no metrics and says why; one that did has no error.
+        for group in fields[1 + np..]
+            .chunks(METRICS.len())
+            .take(self.spec.labels().len().max(1))
+        {
+            if group.len() < METRICS.len() {
+                break;
+            }
+            let (complete, error) = (group[0], group[METRICS.len() - 1]);
+            let metrics = &group[2..METRICS.len() - 3];
+            if complete == "false" && metrics.iter().any(|m| !m.is_empty()) {
+                return Err(Err(
+                    "says complete = false but carries metrics (a run that did not complete has none)"
+                        .into(),
+                ));
+            }
+            if complete == "false" && error.is_empty() {
+                return Err(Err("says complete = false but gives no error".into()));
+            }
+            if complete == "true" && !error.is_empty() {
+                return Err(Err("says complete = true but carries an error".into()));
+            }
+        }
         Ok(index)
+    }
+
+    /// Of the valid rows `rows` of this plan, how many record a run that
+    /// failed (did not complete, for either pattern of a pair), and the
+    /// first failure's reason.
+    pub fn failures<'r>(&self, rows: impl IntoIterator<Item = &'r str>) -> (usize, Option<String>) {
+        let np = self.spec.parameters.len();
+        let groups = self.spec.labels().len().max(1);
+        let mut count = 0;
+        let mut first = None;
+        for row in rows {
+            let fields: Vec<&str> = row.split(',').collect();
+            let Some(cells) = fields.get(1 + np..) else {
+                continue;
+            };
+            let failed = cells
+                .chunks(METRICS.len())
+                .take(groups)
+                .find(|g| g.len() == METRICS.len() && g[0] == "false");
+            if let Some(g) = failed {
+                count += 1;
+                first.get_or_insert_with(|| g[METRICS.len() - 1].to_owned());
+            }
+        }
+        (count, first)
     }
 
     /// Reads a results file's text (named `file`) for shard `(i, n)`

@@ -224,6 +224,42 @@ fn the_robustness_report_counts_what_the_rows_say() {
     } else {
         assert!(r.indices_note.as_deref().unwrap_or("").contains("PRCC"));
     }
+    // The failures counted from the rows; a sweep whose every sample
+    // failed is refused, not reported as `median NaN %`.
+    let (failed, _) = plan.failures(rows.values().map(String::as_str));
+    let incomplete = |row: &str| {
+        ["spontaneous.complete", "proctolin.complete"]
+            .iter()
+            .any(|c| column(&h, row, c) == "false")
+    };
+    assert_eq!(failed, rows.values().filter(|r| incomplete(r)).count());
+    let broken: std::collections::BTreeMap<usize, String> = rows
+        .iter()
+        .map(|(i, r)| {
+            let fields: Vec<String> = r.split(',').map(str::to_owned).collect();
+            let names: Vec<&str> = h.split(',').collect();
+            let row: Vec<String> = fields
+                .iter()
+                .zip(&names)
+                .map(|(v, n)| match *n {
+                    "spontaneous.complete" => "false".to_owned(),
+                    "spontaneous.error" => "stopped at t = 1 s: test".to_owned(),
+                    _ => v.clone(),
+                })
+                .collect();
+            (*i, row.join(","))
+        })
+        .collect();
+    let (failed, first) = plan.failures(broken.values().map(String::as_str));
+    assert_eq!(
+        (failed, first.as_deref()),
+        (6, Some("stopped at t = 1 s: test"))
+    );
+    let e = Robustness::new("r.toml", &plan, &broken, 100)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("no sample decides the claim (6 failed"), "{e}");
     let md = r.markdown(&plan, 5);
     assert!(
         md.contains(&format!("holds in {holds} of {}", r.decided.len())),
