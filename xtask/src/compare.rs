@@ -80,10 +80,9 @@ fn read_folder(dir: &Path) -> Result<Folder> {
         spikes,
     } = read_run_files(dir)?;
     let csv = dir.join("trajectory.csv");
-    let trace = trace_from_csv(
-        &csv.display().to_string(),
-        &crate::output::read_output(&csv, &Default::default())?,
-    )?;
+    let text = crate::output::read_output(&csv, &Default::default())?;
+    gastric_mill::runs::check_trajectory(&csv.display().to_string(), &record, &text)?;
+    let trace = trace_from_csv(&csv.display().to_string(), &text)?;
     Ok(Folder {
         name,
         record,

@@ -21,6 +21,12 @@ pub struct LimitArgs {
     /// Most runs in one sweep.
     #[arg(long, default_value_t = Limits::default().max_runs)]
     max_runs: u64,
+    /// Highest stimulation frequency of an isometric rig, Hz.
+    #[arg(long, default_value_t = Limits::default().max_stimulus_hz)]
+    max_stimulus_hz: f64,
+    /// Largest muscle strength f_max of an isometric rig, mN.
+    #[arg(long, default_value_t = Limits::default().max_force_mn)]
+    max_force: f64,
 }
 
 impl LimitArgs {
@@ -32,6 +38,8 @@ impl LimitArgs {
             max_output_bytes: self.max_output,
             max_spikes: self.max_spikes,
             max_runs: self.max_runs,
+            max_stimulus_hz: self.max_stimulus_hz,
+            max_force_mn: self.max_force,
         }
     }
 }

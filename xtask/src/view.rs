@@ -99,6 +99,7 @@ fn read_folder(dir: &Path, model_file: Option<&Path>) -> Result<Folder> {
     let model = gastric_mill::geometry::load_model(model_file, &set)?;
     let csv = dir.join("trajectory.csv");
     let text = crate::output::read_output(&csv, &Default::default())?;
+    gastric_mill::runs::check_trajectory(&csv.display().to_string(), &record, &text)?;
     // The frames simulate kept: by the rows' own interval (which --output-step
     // may have changed) and the run's duration (an incomplete run ends early).
     let (interval, last) = row_times(&text);

@@ -303,3 +303,87 @@ fn resume_drops_a_row_whose_complete_and_metrics_disagree() {
     );
     assert_eq!(std::fs::read_to_string(&file).unwrap(), whole);
 }
+
+#[test]
+fn view_and_compare_refuse_a_trajectory_that_is_not_the_one_recorded() {
+    let dir = scratch();
+    let out = xtask(&dir, &["simulate", "--duration", "4", "--no-lag-check"]);
+    assert!(out.status.success(), "{}", common::text(&out.stderr));
+    let csv = dir.join("out/proctolin/trajectory.csv");
+    let whole = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = whole.lines().collect();
+    // Cut at a row boundary; two rows swapped; one digit edited.
+    let cut: String = lines[..lines.len() / 2]
+        .iter()
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let mut swapped = lines.clone();
+    swapped.swap(10, 11);
+    let swapped: String = swapped.iter().map(|l| format!("{l}\n")).collect();
+    let edited = whole.replacen(lines[20], &lines[20].replacen(',', ",9", 1), 1);
+    for (text, says) in [
+        (cut, "was cut"),
+        (swapped, "out of order"),
+        (edited, "was edited after the run"),
+    ] {
+        std::fs::write(&csv, &text).unwrap();
+        refused_saying(&dir, &["view", "out/proctolin"], &["trajectory.csv", says]);
+        refused_saying(
+            &dir,
+            &["compare", "out/spontaneous", "out/proctolin"],
+            &[says],
+        );
+    }
+    std::fs::write(&csv, &whole).unwrap();
+    let out = xtask(&dir, &["compare", "out/spontaneous", "out/proctolin"]);
+    assert!(out.status.success(), "{}", common::text(&out.stderr));
+}
+
+#[test]
+fn an_isometric_rig_is_physical_and_its_settings_are_never_changed_silently() {
+    let dir = scratch();
+    let experiment = format!("{ROOT}/configs/isometric/gm1_20hz.toml");
+    for (set, says) in [
+        ("experiment.stimulus.frequency_hz=1e7", "--max-stimulus-hz"),
+        ("experiment.muscle.f_max=1e12", "--max-force"),
+        ("experiment.dt=0.5", "must not exceed output_step"),
+    ] {
+        refused_saying(
+            &dir,
+            &["isometric", &experiment, "--set", set, "--out", "a.csv"],
+            &[says],
+        );
+    }
+    let protocol = format!("{ROOT}/configs/isometric/morris_hooper1997.toml");
+    refused_saying(
+        &dir,
+        &[
+            "isometric",
+            &protocol,
+            "--set",
+            "experiment.protocol.frequencies_hz=[20.0, 1e7]",
+            "--out",
+            "p",
+        ],
+        &["--max-stimulus-hz"],
+    );
+    assert!(
+        std::fs::read_dir(&*dir).unwrap().next().is_none(),
+        "a refused rig wrote"
+    );
+    // The limit is the user's to raise.
+    let out = xtask(
+        &dir,
+        &[
+            "isometric",
+            &experiment,
+            "--set",
+            "experiment.stimulus.frequency_hz=1500",
+            "--max-stimulus-hz",
+            "2000",
+            "--out",
+            "a.csv",
+        ],
+    );
+    assert!(out.status.success(), "{}", common::text(&out.stderr));
+}

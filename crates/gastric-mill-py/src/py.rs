@@ -73,7 +73,7 @@ fn py_err(e: ModelError) -> PyErr {
     let msg = e.to_string();
     match e {
         ModelError::Limit { .. } => LimitError::new_err(msg),
-        ModelError::Activation { .. } => InputError::new_err(msg),
+        ModelError::Activation { .. } | ModelError::Read { .. } => InputError::new_err(msg),
         ModelError::Integrator { .. } | ModelError::Stopped { .. } => RunError::new_err(msg),
         ModelError::Parse { .. }
         | ModelError::Invalid { .. }
@@ -905,6 +905,15 @@ fn isometric<'py>(
     }
     let cfg: IsometricConfig =
         gastric_mill::config::parse_toml(&src.name, &src.text).map_err(py_err)?;
+    Limits::default()
+        .check_rig(
+            &src.name,
+            &[cfg.stimulus.frequency_hz],
+            cfg.muscle.f_max,
+            cfg.dt,
+            cfg.output_step,
+        )
+        .map_err(py_err)?;
     let experiment = Isometric::new(&src.name, &cfg).map_err(py_err)?;
     let mut samples = Vec::new();
     py.detach(|| experiment.run(|s| samples.push(*s)))
@@ -958,6 +967,8 @@ fn isometric_protocol<'py>(
         ),
         _ => None,
     };
+    gastric_mill::protocol::check_protocol_rig(&src.name, &cfg, &Limits::default())
+        .map_err(py_err)?;
     check_protocol_size(&src.name, &cfg, spikes.as_deref()).map_err(py_err)?;
     let runs = py
         .detach(|| run_protocol(&src.name, &cfg, spikes.as_deref(), |_, _| {}))

@@ -21,6 +21,11 @@ pub struct Limits {
     pub max_spikes: u64,
     /// Most runs of one sweep (`--max-runs`).
     pub max_runs: u64,
+    /// Highest stimulation frequency of an isometric rig, Hz
+    /// (`--max-stimulus-hz`).
+    pub max_stimulus_hz: f64,
+    /// Largest muscle strength `f_max` of an isometric rig, mN (`--max-force`).
+    pub max_force_mn: f64,
 }
 
 impl Default for Limits {
@@ -35,6 +40,12 @@ impl Default for Limits {
             max_output_bytes: 2_000_000_000,
             max_spikes: 5_000_000,
             max_runs: 1_000_000,
+            // A motor axon's refractory period (about 1 ms) bounds what it
+            // can follow; wire stimulation of these muscles uses 1-100 Hz.
+            max_stimulus_hz: 1000.0,
+            // 100 N: the fits refuse tensions above it as a units mistake
+            // (a lobster's gm1 develops hundreds of mN).
+            max_force_mn: 1e5,
         }
     }
 }
@@ -306,6 +317,58 @@ impl Limits {
             name: path.display().to_string(),
             text: String::from_utf8_lossy(&bytes).into_owned(),
         })
+    }
+
+    /// Checks an isometric rig before any run (`file` names it): every
+    /// stimulation frequency within `--max-stimulus-hz`, the muscle's
+    /// `f_max` within `--max-force`, and the RK4 step `dt` no longer than the
+    /// output interval (a longer one would be run at the output interval:
+    /// a setting the user gave must not be changed silently).
+    pub fn check_rig(
+        &self,
+        file: &str,
+        frequencies_hz: &[f64],
+        f_max: f64,
+        dt: f64,
+        output_step: f64,
+    ) -> Result<(), ModelError> {
+        if let Some(f) = frequencies_hz
+            .iter()
+            .find(|&&f| !(f <= self.max_stimulus_hz))
+        {
+            return Err(refuse(
+                "stimulus",
+                format!(
+                    "{file} stimulates at {f} Hz, above the {} Hz a motor axon or a wire \
+                     electrode can drive a muscle at ({:.3e} spikes a second); raise \
+                     --max-stimulus-hz if that is meant",
+                    self.max_stimulus_hz, f
+                ),
+            ));
+        }
+        if !(f_max <= self.max_force_mn) {
+            return Err(refuse(
+                "force",
+                format!(
+                    "{file}: muscle.f_max = {f_max} mN is above {} mN ({} N): a units mistake? \
+                     raise --max-force if that is meant",
+                    self.max_force_mn,
+                    self.max_force_mn / 1000.0
+                ),
+            ));
+        }
+        if !(dt <= output_step) {
+            return Err(ModelError::Invalid {
+                file: file.to_owned(),
+                key: "dt".into(),
+                value: dt.to_string(),
+                rule: format!(
+                    "must not exceed output_step = {output_step} s (the run would be stepped at \
+                     the output interval instead); make dt smaller or output_step larger"
+                ),
+            });
+        }
+        Ok(())
     }
 
     /// Checks a number of spikes (`what`: where they come from).

@@ -988,6 +988,32 @@ fn build_activations(
     Ok(out)
 }
 
+/// FNV-1a (64 bit) over a stream of bytes, fed as it is written (the
+/// stamp of a trajectory.csv in its run.json).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Fnv1aStream(pub u64);
+
+impl Default for Fnv1aStream {
+    fn default() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1aStream {
+    /// Feeds `bytes`.
+    pub fn update(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= u64::from(b);
+            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+
+    /// The hash as 16 hex digits.
+    pub fn hex(&self) -> String {
+        format!("{:016x}", self.0)
+    }
+}
+
 /// FNV-1a over several texts (a content hash for run records; not cryptographic).
 pub fn fnv1a(parts: &[&str]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;

@@ -473,6 +473,21 @@ pub fn check_protocol_size(
     Ok((count, seconds))
 }
 
+/// Checks the rig of a protocol against `limits` before any train is made
+/// (see [`crate::limits::Limits::check_rig`]).
+pub fn check_protocol_rig(
+    file: &str,
+    cfg: &ProtocolConfig,
+    limits: &crate::limits::Limits,
+) -> Result<(), ModelError> {
+    let frequencies: &[f64] = match &cfg.protocol {
+        Protocol::RepeatedTrains { frequencies_hz, .. }
+        | Protocol::BurstGrid { frequencies_hz, .. } => frequencies_hz,
+        _ => &[],
+    };
+    limits.check_rig(file, frequencies, cfg.muscle.f_max, cfg.dt, cfg.output_step)
+}
+
 /// Runs every run of the protocol (in parallel); `spikes` is the replay
 /// file's text; `progress(done, total)` after each run.
 pub fn run_protocol(

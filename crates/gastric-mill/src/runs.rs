@@ -45,6 +45,82 @@ pub struct SavedRecord {
     /// Modulators acting on the muscles (absent: none).
     #[serde(default)]
     pub muscle_modulators: Vec<String>,
+    /// Time reached, s (absent in records of older versions).
+    #[serde(default)]
+    pub t_end: Option<f64>,
+    /// What trajectory.csv held when it was written (absent in records of
+    /// older versions).
+    #[serde(default)]
+    pub trajectory: Option<TrajectoryStamp>,
+}
+
+/// The stamp of a trajectory.csv in its run.json: its data rows and the
+/// FNV-1a hash of its bytes, so that a reader can tell a file cut, edited or
+/// reordered after the run.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, Deserialize)]
+pub struct TrajectoryStamp {
+    /// Data rows (the header not counted).
+    pub rows: u64,
+    /// FNV-1a (64 bit) of the file's bytes, 16 hex digits.
+    pub fnv1a: String,
+}
+
+/// Checks a trajectory.csv text (`file`) against the run.json it came with:
+/// times strictly increasing, the last row at the time the run reached, and
+/// (records that carry it) the row count and the hash. A file cut at a row
+/// boundary, or with rows shuffled, is refused by name.
+pub fn check_trajectory(file: &str, record: &SavedRecord, text: &str) -> Result<(), ModelError> {
+    let bad = |rule: String| ModelError::Read {
+        file: file.to_owned(),
+        rule,
+    };
+    let mut last: Option<f64> = None;
+    let mut rows = 0u64;
+    for (i, line) in text.lines().enumerate().skip(1) {
+        rows += 1;
+        let t: f64 = line
+            .split(',')
+            .next()
+            .and_then(|v| v.parse().ok())
+            .ok_or_else(|| bad(format!("line {}: no time in the first column", i + 1)))?;
+        if let Some(prev) = last {
+            if !(t > prev) {
+                return Err(bad(format!(
+                    "line {}: t = {t} s does not follow the previous row's {prev} s: rows out of \
+                     order, not as the run wrote them",
+                    i + 1
+                )));
+            }
+        }
+        last = Some(t);
+    }
+    if let Some(stamp) = &record.trajectory {
+        if stamp.rows != rows {
+            return Err(bad(format!(
+                "has {rows} rows, but its run.json recorded {}: the file was cut or extended \
+                 after the run",
+                stamp.rows
+            )));
+        }
+        let mut h = crate::model::Fnv1aStream::default();
+        h.update(text.as_bytes());
+        if h.hex() != stamp.fnv1a {
+            return Err(bad(format!(
+                "its contents are not the ones its run.json recorded (hash {} against {}): the \
+                 file was edited after the run",
+                h.hex(),
+                stamp.fnv1a
+            )));
+        }
+    }
+    if let (Some(t_end), Some(t)) = (record.t_end, last) {
+        if (t - t_end).abs() > 1e-9 * t_end.abs().max(1.0) {
+            return Err(bad(format!(
+                "ends at t = {t} s, but the run reached {t_end} s (run.json): the file was cut"
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Parses a run.json text (`file` names it in errors).

@@ -35,6 +35,7 @@ pub struct RunWriter<'a> {
     row: String,
     stride: usize,
     rows: usize,
+    hash: gastric_mill::model::Fnv1aStream,
     frames: Vec<Frame>,
     last: Option<Frame>,
     io_error: Option<std::io::Error>,
@@ -83,6 +84,8 @@ impl<'a> RunWriter<'a> {
         row.push('\n');
         csv.write_all(row.as_bytes())
             .map_err(|e| FolderError::io("write", &csv_path, e))?;
+        let mut hash = gastric_mill::model::Fnv1aStream::default();
+        hash.update(row.as_bytes());
         Ok(Self {
             dir,
             csv_path,
@@ -90,6 +93,7 @@ impl<'a> RunWriter<'a> {
             row,
             stride: mill_view::stride(output_step, duration),
             rows: 0,
+            hash,
             frames: Vec::new(),
             last: None,
             io_error: None,
@@ -115,6 +119,7 @@ impl<'a> RunWriter<'a> {
         self.row.clear();
         o.write_row(&mut self.row);
         self.row.push('\n');
+        self.hash.update(self.row.as_bytes());
         match self.csv.write_all(self.row.as_bytes()) {
             Ok(()) => ControlFlow::Continue(()),
             Err(e) => {
@@ -143,7 +148,25 @@ impl<'a> RunWriter<'a> {
             .flush()
             .map_err(|e| FolderError::io("write", &self.csv_path, e))?;
         let dir = &self.dir;
-        dir.write("run.json", serde_json::to_string_pretty(record)?.as_bytes())?;
+        // The record, stamped with what trajectory.csv holds, so that
+        // readers can tell a file changed after the run.
+        #[derive(serde::Serialize)]
+        struct Stamped<'r> {
+            #[serde(flatten)]
+            record: &'r RunRecord,
+            trajectory: gastric_mill::runs::TrajectoryStamp,
+        }
+        let stamped = Stamped {
+            record,
+            trajectory: gastric_mill::runs::TrajectoryStamp {
+                rows: self.rows as u64,
+                fnv1a: self.hash.hex(),
+            },
+        };
+        dir.write(
+            "run.json",
+            serde_json::to_string_pretty(&stamped)?.as_bytes(),
+        )?;
         let (figure, rates) = match drive {
             Drive::Spikes(table) => {
                 dir.write("spikes.csv", spikes::to_csv(table).as_bytes())?;
