@@ -256,7 +256,14 @@ fn render_report(r: &FitReport, description: &str, synthetic: bool, wall: f64) -
     let _ = writeln!(s, "  {:<20} {:>28}", "parameter", "worst correlation");
     for (i, p) in id.params.iter().enumerate() {
         let (c, with) = id.worst_correlation[i];
-        let _ = writeln!(s, "  {p:<20} {c:>+13.4} with {with}");
+        if c.is_nan() {
+            let _ = writeln!(
+                s,
+                "  {p:<20} cannot be estimated (it lies in a direction the data do not determine)"
+            );
+        } else {
+            let _ = writeln!(s, "  {p:<20} {c:>+13.4} with {with}");
+        }
     }
     let _ = writeln!(
         s,

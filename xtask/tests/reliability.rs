@@ -322,8 +322,13 @@ fn a_diverged_run_says_why_with_the_steps_it_took() {
          [[parameter]]\npath = \"model.solver.dt\"\nvalues = [0.01]\n",
     )
     .unwrap();
-    let out = xtask(&dir, &["sweep", "s.toml", "--out", "sw"]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
+    // A sweep whose every run failed has no result: it says so and fails,
+    // keeping its rows.
+    let err = refused(&xtask(&dir, &["sweep", "s.toml", "--out", "sw"]));
+    assert!(
+        err.contains("every one of the 1 runs failed") && err.contains("stopped at t ="),
+        "{err}"
+    );
     let csv = std::fs::read_to_string(dir.join("sw/d.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();

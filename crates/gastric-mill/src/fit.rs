@@ -1170,6 +1170,9 @@ pub fn fit_until(
         .collect();
     let worst_correlation = (0..names.len())
         .map(|i| {
+            if fd.correlation[(i, i)].is_nan() {
+                return (f64::NAN, "(cannot be estimated: undetermined)");
+            }
             let (j, c) = (0..names.len())
                 .filter(|j| *j != i)
                 .map(|j| (j, fd.correlation[(i, j)]))

@@ -312,13 +312,60 @@ pub struct Diagnostics {
     pub sigma2: f64,
     /// Standard errors of the parameters (`s^2 (J^T J)^-1`, pseudo-inverse).
     pub std_errors: Vec<f64>,
-    /// Correlation matrix of the estimates.
+    /// Correlation matrix of the estimates, each in [-1, 1]; NaN where a
+    /// parameter lies in a direction the data do not determine.
     pub correlation: DMatrix<f64>,
     /// Singular values of `J` with its columns scaled to unit norm, largest first.
     pub singular_values: Vec<f64>,
     /// The right singular vectors (columns), in the same order.
     pub directions: DMatrix<f64>,
 }
+
+/// The correlation matrix of the estimates from the SVD of the
+/// column-scaled Jacobian (`s`, `v_t`): `V S^-2 V^T` over the directions the
+/// data determine (singular values above [`CORRELATION_RTOL`] of the
+/// largest), which is positive semi-definite by construction, so every
+/// correlation lies in [-1, 1]. A parameter with weight in an undetermined
+/// direction has no correlation that can be estimated: its row and column
+/// are NaN, never a number beyond +-1 read off a near-singular inverse.
+/// (Column scaling does not change correlations.)
+fn correlations(s: &nalgebra::DVector<f64>, v_t: &DMatrix<f64>, n: usize) -> DMatrix<f64> {
+    let s_max = s.iter().copied().fold(0.0f64, f64::max);
+    let kept: Vec<usize> = (0..s.len())
+        .filter(|&k| s_max > 0.0 && s[k] > CORRELATION_RTOL * s_max)
+        .collect();
+    let undetermined: Vec<bool> = (0..n)
+        .map(|i| {
+            let null: f64 = (0..s.len())
+                .filter(|k| !kept.contains(k))
+                .map(|k| v_t[(k, i)].powi(2))
+                .sum();
+            // Fewer singular values than parameters (m < n) leave the rest undetermined.
+            null > 1e-6 || s.len() < n
+        })
+        .collect();
+    let cov = DMatrix::from_fn(n, n, |i, j| {
+        kept.iter()
+            .map(|&k| v_t[(k, i)] * v_t[(k, j)] / (s[k] * s[k]))
+            .sum::<f64>()
+    });
+    DMatrix::from_fn(n, n, |i, j| {
+        if undetermined[i] || undetermined[j] {
+            return f64::NAN;
+        }
+        let d = (cov[(i, i)] * cov[(j, j)]).sqrt();
+        if d > 0.0 {
+            (cov[(i, j)] / d).clamp(-1.0, 1.0)
+        } else {
+            f64::NAN
+        }
+    })
+}
+
+/// Singular values of the column-scaled Jacobian below this fraction of the
+/// largest count as undetermined directions (a condition number of `J^T J`
+/// above 10^16, where double precision has no digits left).
+pub const CORRELATION_RTOL: f64 = 1e-8;
 
 /// Standard errors, correlations and singular values from the Jacobian at a
 /// solution; `extra_dof` counts parameters eliminated outside the problem
@@ -334,10 +381,6 @@ pub fn diagnose(sol: &Solution, extra_dof: usize) -> Diagnostics {
         .unwrap_or_else(|_| DMatrix::zeros(n, n))
         * sigma2;
     let std_errors: Vec<f64> = (0..n).map(|j| cov[(j, j)].max(0.0).sqrt()).collect();
-    let correlation = DMatrix::from_fn(n, n, |i, j| {
-        let d = std_errors[i] * std_errors[j];
-        if d > 0.0 { cov[(i, j)] / d } else { 0.0 }
-    });
     let mut scaled = sol.jacobian.clone();
     for j in 0..n {
         let norm = scaled.column(j).norm();
@@ -350,6 +393,7 @@ pub fn diagnose(sol: &Solution, extra_dof: usize) -> Diagnostics {
     order.sort_by(|a, b| svd.singular_values[*b].total_cmp(&svd.singular_values[*a]));
     let v_t = svd.v_t.unwrap_or_else(|| DMatrix::zeros(n, n));
     let directions = DMatrix::from_fn(n, order.len(), |i, k| v_t[(order[k], i)]);
+    let correlation = correlations(&svd.singular_values, &v_t, n);
     Diagnostics {
         sigma2,
         std_errors,
