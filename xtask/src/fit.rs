@@ -70,8 +70,7 @@ pub fn run(args: &Args) -> Result<()> {
         },
     )?;
     let cfg_name = cfg_src.name.clone();
-    let cfg: FitConfig = parse_toml(&cfg_name, &cfg_src.text)?;
-    cfg.validate(&cfg_name)?;
+    let cfg = FitConfig::parse(&cfg_name, &cfg_src.text)?;
     let show = std::io::stderr().is_terminal();
     let report = gastric_mill::fit::fit(&traces, &cfg, |s, it, cost| {
         if show {

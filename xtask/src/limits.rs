@@ -40,6 +40,7 @@ impl LimitArgs {
             max_runs: self.max_runs,
             max_stimulus_hz: self.max_stimulus_hz,
             max_force_mn: self.max_force,
+            names: gastric_mill::limits::Names::Flags,
         }
     }
 }

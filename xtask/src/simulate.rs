@@ -322,7 +322,26 @@ fn set_suffix(set: &Overrides) -> String {
     }
 }
 
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether Ctrl-C was pressed since [`catch_ctrl_c`].
+fn interrupted() -> bool {
+    INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Ctrl-C (SIGINT) asks the run to stop at its next row, so that
+/// its temporary folder is removed rather than left for the next command; a
+/// second Ctrl-C ends the process at once.
+fn catch_ctrl_c() {
+    let _ = ctrlc::set_handler(|| {
+        if INTERRUPTED.swap(true, std::sync::atomic::Ordering::Relaxed) {
+            std::process::exit(130);
+        }
+    });
+}
+
 pub fn run_cmd(args: &Args) -> Result<()> {
+    catch_ctrl_c();
     let limits = args.limits.limits();
     let set = Overrides::parse(&args.set)?;
     let input_head = if args.network.is_some() {
@@ -672,7 +691,14 @@ fn simulate_one(
         lag_every: if args.no_lag_check { None } else { Some(0.1) },
         trace: true,
     };
-    let sink = |o: &Observation| writer.push(o);
+    // Ctrl-C stops the run at its next output row; the unfinished folder is
+    // then removed (the writer is dropped) and the previous result stays.
+    let sink = |o: &Observation| {
+        if interrupted() {
+            return std::ops::ControlFlow::Break(());
+        }
+        writer.push(o)
+    };
     let progress = |f: f64| {
         if show {
             let width = 40;
@@ -709,6 +735,12 @@ fn simulate_one(
             outcome
         }
     };
+    if interrupted() {
+        bail!(
+            "interrupted (Ctrl-C): nothing was written for {}; a previous result there is kept",
+            input.name
+        );
+    }
     let wall = started.elapsed().as_secs_f64();
     let mut record = RunRecord::new(
         model,

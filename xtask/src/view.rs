@@ -204,6 +204,20 @@ pub fn run(args: &Args) -> Result<()> {
         .iter()
         .map(|d| read_folder(d, args.model.as_deref()))
         .collect::<Result<_>>()?;
+    // Every time asked is checked against every run before anything is
+    // written or a browser started.
+    if let Some((_, c)) = &still {
+        for f in &folders {
+            let end = f.frames.last().map_or(0.0, |fr| fr.t);
+            if !(c.from >= 0.0 && c.from <= end) {
+                bail!(
+                    "--at {} s is outside {} (0 to {end} s); nothing was written",
+                    c.from,
+                    f.dir.display()
+                );
+            }
+        }
+    }
     let animation = match &args.gif {
         None => None,
         Some(p) => {
@@ -302,9 +316,9 @@ fn animation_span(f: &Folder, from: Option<f64>, to: Option<f64>) -> Result<(f64
         None => ((end - 10.0).max(0.0), end),
     };
     let (a, b) = (from.unwrap_or(a), to.unwrap_or(b));
-    if a > end {
+    if !(a >= 0.0 && a <= end && b <= end) {
         bail!(
-            "--from {a} s is after the end of {} ({end} s)",
+            "--from {a} s to --to {b} s is not within {} (0 to {end} s); nothing was written",
             f.dir.display()
         );
     }

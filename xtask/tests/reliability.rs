@@ -224,13 +224,25 @@ fn absurd_sizes_are_refused_before_any_work_with_the_estimate() {
             "{args:?} wrote output"
         );
     }
-    // A period of 1e-9 s: far too many spikes, counted before generating any.
+    // A period of 1 us is no rhythm (it once ran 5 us and claimed a steady
+    // cycle); the shortest allowed one over a day: far too many spikes,
+    // counted before generating any.
     let p = std::fs::read_to_string(format!("{ROOT}/configs/patterns/proctolin.toml")).unwrap();
-    let fast = replace_line(&p, "period", "period = 1e-6");
+    std::fs::write(
+        dir.join("us.toml"),
+        replace_line(&p, "period", "period = 1e-6"),
+    )
+    .unwrap();
+    refused_saying(
+        &dir,
+        &["simulate", "--pattern", "us.toml"],
+        &["period", "must be at least 0.1 s"],
+    );
+    let fast = replace_line(&p, "period", "period = 0.1");
     std::fs::write(dir.join("fast.toml"), fast).unwrap();
     refused_saying(
         &dir,
-        &["simulate", "--pattern", "fast.toml", "--duration", "100"],
+        &["simulate", "--pattern", "fast.toml", "--duration", "80000"],
         &["spikes", "--max-spikes"],
     );
     // A spike at t = 1e9 s makes the default duration absurd.

@@ -387,3 +387,97 @@ fn an_isometric_rig_is_physical_and_its_settings_are_never_changed_silently() {
     );
     assert!(out.status.success(), "{}", common::text(&out.stderr));
 }
+
+#[test]
+fn ctrl_c_stops_simulate_and_leaves_no_temporary_folder() {
+    let dir = scratch();
+    let out = xtask(
+        &dir,
+        &[
+            "simulate",
+            "--pattern",
+            "proctolin",
+            "--duration",
+            "2",
+            "--no-lag-check",
+        ],
+    );
+    assert!(out.status.success());
+    let previous = std::fs::read(dir.join("out/proctolin/trajectory.csv")).unwrap();
+    let child = start_long_run(&dir, "5000");
+    // Its temporary folder exists while it runs.
+    let t0 = std::time::Instant::now();
+    while !std::fs::read_dir(dir.join("out"))
+        .unwrap()
+        .flatten()
+        .any(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+    {
+        assert!(t0.elapsed().as_secs() < 60, "no temporary folder appeared");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let pid = child.id().to_string();
+    assert!(
+        std::process::Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let out = child.wait_with_output().unwrap();
+    assert!(!out.status.success(), "an interrupted run reported success");
+    let names: Vec<String> = std::fs::read_dir(dir.join("out"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        names
+            .iter()
+            .all(|n| !n.contains(".tmp-") && !n.contains(".old-")),
+        "{names:?}"
+    );
+    assert_eq!(
+        std::fs::read(dir.join("out/proctolin/trajectory.csv")).unwrap(),
+        previous
+    );
+}
+
+#[test]
+fn a_second_fit_into_the_same_folder_is_refused_at_once() {
+    let dir = scratch();
+    let config = format!("{ROOT}/configs/fit/gm1.toml");
+    let data = format!("{ROOT}/fixtures/gm1");
+    let mut first = std::process::Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args([
+            "fit-gm1", "--data", &data, "--config", &config, "--out", "fit",
+        ])
+        .current_dir(&*dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let lock = dir.join(".gastric-mill.lock");
+    let t0 = std::time::Instant::now();
+    while !std::fs::read_to_string(&lock)
+        .unwrap_or_default()
+        .contains(&format!("pid {}", first.id()))
+    {
+        assert!(
+            t0.elapsed().as_secs() < 60,
+            "the first fit never took the lock"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    refused_saying(
+        &dir,
+        &[
+            "fit-gm1", "--data", &data, "--config", &config, "--out", "fit",
+        ],
+        &[
+            "is being written by another gastric-mill command",
+            "fit-gm1",
+        ],
+    );
+    assert!(first.wait().unwrap().success());
+    assert!(dir.join("fit/fit.json").exists());
+}

@@ -167,7 +167,21 @@ fn bad_view_requests_are_refused_before_anything_is_written() {
     fails(
         &dir,
         &["view", "out/proctolin", "--gif", "a.gif", "--from", "100"],
-        &["--from 100 s is after the end"],
+        &["--from 100 s to --to", "is not within"],
+    );
+    fails(
+        &dir,
+        &[
+            "view",
+            "out/proctolin",
+            "--png",
+            "a.png",
+            "--at",
+            "1e6",
+            "--browser",
+            "/no/such/browser",
+        ],
+        &["--at 1000000 s is outside", "nothing was written"],
     );
     fails(
         &dir,
@@ -199,7 +213,9 @@ fn bad_view_requests_are_refused_before_anything_is_written() {
     );
     assert_eq!(std::fs::read(&page).unwrap(), before);
     assert!(!dir.join("a.png").exists() && !dir.join("a.gif").exists());
-    // A truncated trajectory names the file and line.
+    // A truncated trajectory names the file and what is wrong: against
+    // its run.json (the rows it recorded), and, for a record of an older
+    // version without that stamp, the line.
     let csv = dir.join("out/proctolin/trajectory.csv");
     let t = std::fs::read_to_string(&csv).unwrap();
     let cut: Vec<&str> = t.lines().take(50).collect();
@@ -207,7 +223,22 @@ fn bad_view_requests_are_refused_before_anything_is_written() {
     fails(
         &dir,
         &["view", "out/proctolin"],
-        &["trajectory.csv:51", "is not a finite number"],
+        &["trajectory.csv", "was cut"],
+    );
+    let json = dir.join("out/proctolin/run.json");
+    let record = std::fs::read_to_string(&json).unwrap();
+    let old: String = record
+        .split("\n  \"trajectory\"")
+        .next()
+        .unwrap()
+        .trim_end_matches(',')
+        .to_owned()
+        + "\n}\n";
+    std::fs::write(&json, old).unwrap();
+    fails(
+        &dir,
+        &["view", "out/proctolin"],
+        &["trajectory.csv", "ends at t = 1 s"],
     );
     assert_eq!(std::fs::read(&page).unwrap(), before);
 }

@@ -91,6 +91,69 @@ fn input_err(e: ModelError) -> PyErr {
     }
 }
 
+/// The run settings `Model.run` takes beside the input (`output_step=`, the
+/// limits `max_duration=`, `max_steps=`, `max_output=`, `max_spikes=`), with
+/// the limits' messages naming these arguments.
+struct Settings {
+    limits: Limits,
+    output_step: Option<f64>,
+}
+
+impl Settings {
+    fn from_py(map: Option<BTreeMap<String, f64>>) -> PyResult<Self> {
+        let mut limits = Limits {
+            names: gastric_mill::limits::Names::Python,
+            ..Limits::default()
+        };
+        let mut output_step = None;
+        for (key, v) in map.unwrap_or_default() {
+            let whole = || -> PyResult<u64> {
+                if v.is_finite() && v >= 1.0 && v.fract() == 0.0 && v < 1.8e19 {
+                    Ok(v as u64)
+                } else {
+                    Err(ConfigError::new_err(format!(
+                        "{key}={v}: must be a whole number of at least 1"
+                    )))
+                }
+            };
+            match key.as_str() {
+                "output_step" | "max_duration" if !(v.is_finite() && v > 0.0) => {
+                    return Err(ConfigError::new_err(format!(
+                        "{key}={v}: must be a positive number of seconds"
+                    )));
+                }
+                "output_step" => output_step = Some(v),
+                "max_duration" => limits.max_duration = v,
+                "max_steps" => limits.max_steps = whole()?,
+                "max_output" => limits.max_output_bytes = whole()?,
+                "max_spikes" => limits.max_spikes = whole()?,
+                other => {
+                    return Err(ConfigError::new_err(format!(
+                        "{other}=: not a run setting (output_step, max_duration, max_steps, \
+                         max_output, max_spikes)"
+                    )));
+                }
+            }
+        }
+        Ok(Self {
+            limits,
+            output_step,
+        })
+    }
+}
+
+/// The default limits, as Python's `max_*=` arguments name them.
+#[pyfunction]
+fn default_limits() -> BTreeMap<&'static str, f64> {
+    let l = Limits::default();
+    BTreeMap::from([
+        ("max_duration", l.max_duration),
+        ("max_steps", l.max_steps as f64),
+        ("max_output", l.max_output_bytes as f64),
+        ("max_spikes", l.max_spikes as f64),
+    ])
+}
+
 /// The gastric mill model: the shipped one, or a model file with its
 /// geometry and muscles, with overrides by the sweeps' config paths.
 #[pyclass(name = "Model", module = "gastric_mill._core", frozen)]
@@ -137,7 +200,7 @@ impl PyModel {
 
     /// Runs a burst pattern: a preset name (`spontaneous`, `proctolin`) or a
     /// pattern TOML file; `set` overrides its numbers (`pattern.period=9`).
-    #[pyo3(signature = (pattern, duration = None, integrator = None, lag_check = true, set = None, progress = None))]
+    #[pyo3(signature = (pattern, duration = None, integrator = None, lag_check = true, set = None, progress = None, settings = None))]
     #[allow(clippy::too_many_arguments)]
     fn run_pattern<'py>(
         &self,
@@ -148,7 +211,9 @@ impl PyModel {
         lag_check: bool,
         set: Option<Vec<String>>,
         progress: Option<Py<PyAny>>,
+        settings: Option<BTreeMap<String, f64>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let settings = Settings::from_py(settings)?;
         let texts = set.unwrap_or_default();
         let set = Overrides::parse(&texts).map_err(py_err)?;
         set.check_heads("run_pattern", &["pattern"])
@@ -159,12 +224,13 @@ impl PyModel {
         };
         let src = set.apply("pattern", &src).map_err(py_err)?;
         let input =
-            from_pattern(&src, duration, &Limits::default(), "duration=").map_err(input_err)?;
-        self.simulate(py, input, texts, integrator, lag_check, progress)
+            from_pattern(&src, duration, &settings.limits, "duration=").map_err(input_err)?;
+        self.simulate(py, input, texts, integrator, lag_check, progress, &settings)
     }
 
     /// Runs a spike CSV (columns `neuron`, `time_s`, optional `cell`).
-    #[pyo3(signature = (path, duration = None, integrator = None, lag_check = true, progress = None))]
+    #[pyo3(signature = (path, duration = None, integrator = None, lag_check = true, progress = None, settings = None))]
+    #[allow(clippy::too_many_arguments)]
     fn run_spike_csv<'py>(
         &self,
         py: Python<'py>,
@@ -173,19 +239,29 @@ impl PyModel {
         integrator: Option<&str>,
         lag_check: bool,
         progress: Option<Py<PyAny>>,
+        settings: Option<BTreeMap<String, f64>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let settings = Settings::from_py(settings)?;
         let src = read_source(&path).map_err(input_err)?;
         let stem = path
             .file_stem()
             .map_or("spikes".into(), |s| s.to_string_lossy().into_owned());
-        let input = from_spike_csv(&src, &stem, duration, &Limits::default(), "duration=")
+        let input = from_spike_csv(&src, &stem, duration, &settings.limits, "duration=")
             .map_err(input_err)?;
-        self.simulate(py, input, Vec::new(), integrator, lag_check, progress)
+        self.simulate(
+            py,
+            input,
+            Vec::new(),
+            integrator,
+            lag_check,
+            progress,
+            &settings,
+        )
     }
 
     /// Runs spike times given per neuron type and cell: `{"GM": {"1": [..], "2": [..]}, ...}`
     /// (the Python layer builds this from arrays); `name` names the run.
-    #[pyo3(signature = (spikes, name = "spikes", duration = None, integrator = None, lag_check = true, progress = None))]
+    #[pyo3(signature = (spikes, name = "spikes", duration = None, integrator = None, lag_check = true, progress = None, settings = None))]
     #[allow(clippy::too_many_arguments)]
     fn run_spike_table<'py>(
         &self,
@@ -196,7 +272,9 @@ impl PyModel {
         integrator: Option<&str>,
         lag_check: bool,
         progress: Option<Py<PyAny>>,
+        settings: Option<BTreeMap<String, f64>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let settings = Settings::from_py(settings)?;
         let mut table = SpikeTable::default();
         for (neuron, cells) in spikes {
             let mut trains = BTreeMap::new();
@@ -217,11 +295,19 @@ impl PyModel {
             "the spike table",
             table,
             duration,
-            &Limits::default(),
+            &settings.limits,
             "duration=",
         )
         .map_err(input_err)?;
-        self.simulate(py, input, Vec::new(), integrator, lag_check, progress)
+        self.simulate(
+            py,
+            input,
+            Vec::new(),
+            integrator,
+            lag_check,
+            progress,
+            &settings,
+        )
     }
 
     /// Runs the mill driven by the network model of the gastric circuit
@@ -229,7 +315,7 @@ impl PyModel {
     /// configs/network/gastric.toml), open loop (the isolated ganglion) or
     /// closed (sensory feedback on), with a network modulator preset; 60 s by
     /// default. Returns the run and the network's rates.
-    #[pyo3(signature = (network = None, closed = true, modulator = None, duration = None, integrator = None, lag_check = true, progress = None))]
+    #[pyo3(signature = (network = None, closed = true, modulator = None, duration = None, integrator = None, lag_check = true, progress = None, settings = None))]
     #[allow(clippy::too_many_arguments)]
     fn run_network<'py>(
         &self,
@@ -241,7 +327,9 @@ impl PyModel {
         integrator: Option<&str>,
         lag_check: bool,
         progress: Option<Py<PyAny>>,
+        settings: Option<BTreeMap<String, f64>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let settings = Settings::from_py(settings)?;
         let (src, stem) = match &network {
             None => (shipped_network_file(), "gastric".to_owned()),
             Some(p) => (
@@ -253,10 +341,11 @@ impl PyModel {
         let net = load_network(&src, modulator).map_err(input_err)?;
         LoopSystem::new(&self.model, &net, true).map_err(input_err)?;
         let duration = duration.unwrap_or(60.0);
-        Limits::default()
+        settings
+            .limits
             .check_duration(duration, "duration=, or by default 60 s for a network")
             .map_err(py_err)?;
-        let model = self.prepared(integrator, duration)?;
+        let model = self.prepared(integrator, duration, &settings)?;
         let suffix = modulator.map_or(String::new(), |m| format!("-{m}"));
         let which = if closed { "closed" } else { "open" };
         // With the figure trace: the network's rates are kept at its points.
@@ -285,8 +374,16 @@ impl PyModel {
 impl PyModel {
     /// The model with the chosen integrator and the step budget, and the
     /// run's cost checked against the limits.
-    fn prepared(&self, integrator: Option<&str>, duration: f64) -> PyResult<MillModel> {
+    fn prepared(
+        &self,
+        integrator: Option<&str>,
+        duration: f64,
+        settings: &Settings,
+    ) -> PyResult<MillModel> {
         let mut solver = *self.model.solver();
+        if let Some(step) = settings.output_step {
+            solver.output_step = step;
+        }
         if let Some(i) = integrator {
             solver.integrator = match i {
                 "rk4" => IntegratorKind::Rk4,
@@ -299,7 +396,7 @@ impl PyModel {
                 }
             };
         }
-        let limits = Limits::default();
+        let limits = settings.limits;
         let model = self
             .model
             .clone()
@@ -310,6 +407,7 @@ impl PyModel {
     }
 
     /// One run of a spike input with the GIL released.
+    #[allow(clippy::too_many_arguments)]
     fn simulate<'py>(
         &self,
         py: Python<'py>,
@@ -318,8 +416,9 @@ impl PyModel {
         integrator: Option<&str>,
         lag_check: bool,
         progress: Option<Py<PyAny>>,
+        settings: &Settings,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let model = self.prepared(integrator, input.duration)?;
+        let model = self.prepared(integrator, input.duration, settings)?;
         let drive =
             drives(&input.table, model.drive_params(), &input.source_name).map_err(input_err)?;
         let opts = options(input.duration, lag_check);
@@ -613,6 +712,18 @@ fn sweep<'py>(
     let (spec, base) = load_sweep(&path, &set.unwrap_or_default()).map_err(py_err)?;
     let plan =
         Plan::new(&path.display().to_string(), spec, base, &Limits::default()).map_err(py_err)?;
+    let metrics: Option<Vec<String>> = analyse.map(|m| {
+        if m.is_empty() {
+            SENSITIVITY_METRICS.iter().map(|m| m.to_string()).collect()
+        } else {
+            m
+        }
+    });
+    // A design or metric that cannot be analysed is refused before any run.
+    for m in metrics.iter().flatten() {
+        plan.analysable(&path.display().to_string(), m)
+            .map_err(py_err)?;
+    }
     let n = plan.runs.len();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
@@ -670,12 +781,7 @@ fn sweep<'py>(
         cb.call1(py, (1.0,))?;
     }
     let out = PyDict::new(py);
-    if let Some(metrics) = analyse {
-        let metrics: Vec<String> = if metrics.is_empty() {
-            SENSITIVITY_METRICS.iter().map(|m| m.to_string()).collect()
-        } else {
-            metrics
-        };
+    if let Some(metrics) = metrics {
         let file = path.display().to_string();
         let by_run: BTreeMap<usize, String> = rows.iter().cloned().enumerate().collect();
         let lines = py
@@ -818,9 +924,7 @@ fn fit_data<'py>(
     })
     .map_err(input_err)?;
     let cfg_src = experiment_file(&config, set, "fit_gm1")?;
-    let cfg: FitConfig =
-        gastric_mill::config::parse_toml(&cfg_src.name, &cfg_src.text).map_err(py_err)?;
-    cfg.validate(&cfg_src.name).map_err(py_err)?;
+    let cfg = FitConfig::parse(&cfg_src.name, &cfg_src.text).map_err(py_err)?;
     // Ctrl-C is looked for before every evaluation of the residuals (some
     // 40 ms of work here), at most every 50 ms; progress after iterations.
     let interrupted: std::sync::Mutex<Option<PyErr>> = std::sync::Mutex::new(None);
@@ -1006,6 +1110,7 @@ fn isometric_protocol<'py>(
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyModel>()?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(default_limits, m)?)?;
     m.add_function(wrap_pyfunction!(local_sensitivity, m)?)?;
     m.add_function(wrap_pyfunction!(fit_gm1, m)?)?;
     m.add_function(wrap_pyfunction!(fit_gm1_traces, m)?)?;

@@ -112,6 +112,16 @@ def test_integrators_can_be_chosen():
         (lambda: gm.Model().run("proctolin", duration=1e9), gm.LimitError, "more than the limit"),
         (lambda: gm.Model().run("proctolin", integrator="euler"), gm.ConfigError, "rk4"),
         (lambda: gm.Model().run("proctolin", set={"pattern.nope": 1}), gm.ConfigError, "nope"),
+        # As strict as the command line, in Python's own words.
+        (lambda: gm.Model().run({}), gm.InputError, "no spike times"),
+        (lambda: gm.Model().run({"GM": np.array([])}), gm.InputError, "no spike times"),
+        (lambda: gm.Model().run({"GM": np.array([1.0 + 2.0j])}), gm.InputError, "real numbers"),
+        (lambda: gm.Model().run("proctolin", output_step=1e-7), gm.LimitError, "output_step="),
+        (lambda: gm.Model().run("proctolin", output_step=1e-7), gm.LimitError, "raise max_output="),
+        (lambda: gm.Model().run("proctolin", duration=1e9), gm.LimitError, "raise max_duration="),
+        (lambda: gm.Model().run("proctolin", max_spikes=10), gm.LimitError, "raise max_spikes="),
+        (lambda: gm.Model().run("proctolin", output_step=-1), gm.ConfigError, "output_step=-1"),
+        (lambda: gm.Model().run("proctolin", max_steps=0.5), gm.ConfigError, "max_steps="),
     ],
 )
 def test_every_bad_input_class_raises_its_exception_with_the_rule(make, cls, says):
@@ -240,3 +250,27 @@ def test_saving_where_nothing_can_be_written_raises_output_error(tmp_path):
     with pytest.raises(gm.ConfigError, match="folder name"):
         bad.save(tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]
+
+
+def test_no_message_names_a_command_line_flag():
+    for make in [
+        lambda: gm.Model().run("proctolin", output_step=1e-7),
+        lambda: gm.Model().run("proctolin", duration=1e9),
+        lambda: gm.Model().run("proctolin", max_spikes=10),
+        lambda: gm.Model().run({"GM": np.arange(20.0)}, max_spikes=10),
+    ]:
+        with pytest.raises(gm.GastricMillError) as e:
+            make()
+        assert "--" not in str(e.value), str(e.value)
+
+
+def test_a_huge_spike_table_is_refused_before_it_is_converted():
+    # Counted from the arrays' sizes before any is converted to a list.
+    times = np.arange(10_000_001, dtype=float) * 1e-4
+    with pytest.raises(gm.LimitError, match="more than 5000000 spikes.*max_spikes="):
+        gm.Model().run({"GM": times})
+
+
+def test_output_step_sets_the_rows():
+    run = gm.Model().run("proctolin", duration=2.0, lag_check=False, output_step=0.05)
+    assert len(run.t) == 41 and abs(run.t[1] - 0.05) < 1e-12

@@ -162,3 +162,26 @@ def test_the_example_script_reads_a_neo_file_and_plots_figure5(tmp_path):
     assert out.stat().st_size > 20_000 and "wrote" in done.stdout
     bad = subprocess.run([sys.executable, str(script), str(path), "--map", "LG=LG"], capture_output=True, text=True)
     assert bad.returncode != 0 and "not in the mapping" in bad.stderr
+
+
+def test_the_readers_name_the_file_and_refuse_what_is_not_a_regular_file(tmp_path):
+    units = {"GM1": [1.0, 2.0]}
+    good = tmp_path / "ok.nwb"
+    _write_nwb(good, units)
+    cut = tmp_path / "cut.nwb"
+    cut.write_bytes(good.read_bytes()[:2000])
+    text = tmp_path / "notes.nwb"
+    text.write_text("not HDF5 at all\n")
+    for bad in (cut, text):
+        with pytest.raises(gm.InputError, match=f"{bad.name}: not a readable NWB file"):
+            gio.read_nwb(bad, {"GM1": "GM"})
+    # neo given an NWB file: named, no KeyError from inside neo.
+    with pytest.raises(gm.InputError, match="ok.nwb: neo could not read it"):
+        gio.read_neo(good, {"GM1": "GM"})
+    fifo = tmp_path / "pipe.nwb"
+    os.mkfifo(fifo)
+    for reader in (gio.read_nwb, gio.read_neo, gio.read_mat):
+        with pytest.raises(gm.InputError, match="is a FIFO"):
+            reader(fifo, {"GM1": "GM"})
+        with pytest.raises(gm.InputError, match="is a folder"):
+            reader(tmp_path, {"GM1": "GM"})

@@ -117,3 +117,17 @@ def test_local_sensitivities_are_the_elasticities_of_each_parameter(tmp_path):
     assert table["base"][1] > 0
     with pytest.raises(gm.GastricMillError, match="step"):
         gm.local_sensitivity(path, step=2.0)
+
+
+def test_sensitivity_refuses_a_grid_or_a_bad_metric_before_any_run(tmp_path):
+    grid = tmp_path / "grid.toml"
+    grid.write_text(
+        'name = "grid"\npattern = "proctolin"\nduration = 5.0\ndesign = "grid"\n'
+        '[[parameter]]\npath = "muscles.gm1.v0"\nvalues = [4.0, 5.0]\n'
+    )
+    seen = []
+    with pytest.raises(gm.ConfigError, match="a grid has none"):
+        gm.sensitivity(grid, progress=seen.append)
+    with pytest.raises(gm.ConfigError, match="numeric results column"):
+        gm.sensitivity(write(tmp_path, samples=4, duration=5.0), metrics=["error"], progress=seen.append)
+    assert seen == [], "runs were started before the refusal"

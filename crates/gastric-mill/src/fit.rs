@@ -13,7 +13,7 @@
 //! * Synthetic fixtures: [`make_fixtures`].
 
 use crate::ModelError;
-use crate::config::invalid;
+use crate::config::{invalid, parse_toml};
 use crate::isometric::{Isometric, IsometricConfig, Stimulus};
 use crate::pattern::SplitMix64;
 use activation::{ActivationParams, DriveParams};
@@ -798,6 +798,19 @@ pub struct FitConfig {
 }
 
 impl FitConfig {
+    /// Reads a fit config from its text (`file` names it): parsed, every
+    /// starting value given in `[start.*]` a finite number (a `nan` given is
+    /// refused as given, not taken for a missing start), then validated.
+    pub fn parse(file: &str, text: &str) -> Result<Self, ModelError> {
+        let doc: toml::Table = parse_toml(file, text)?;
+        if let Some(start) = doc.get("start") {
+            non_finite(file, "start", start)?;
+        }
+        let cfg: Self = parse_toml(file, text)?;
+        cfg.validate(file)?;
+        Ok(cfg)
+    }
+
     /// The first start: the free parameters at `start`, the fixed ones from
     /// where `fixed_from` says.
     pub fn base(&self) -> Result<ParamSet, ModelError> {
@@ -857,7 +870,10 @@ impl FitConfig {
         }
         for p in &self.free {
             if !p.get(&self.start).is_finite() {
-                let table = p.name().rsplit_once('.').map_or("", |(t, _)| t);
+                let table = match p.name().split_once('.') {
+                    Some((t @ ("activation" | "drive"), _)) => t,
+                    _ => "muscle",
+                };
                 return Err(invalid(
                     file,
                     &format!("free ({})", p.name()),
@@ -1204,4 +1220,24 @@ pub fn fit_until(
             worst_correlation,
         },
     })
+}
+
+/// Refuses a non-finite number anywhere under `value` (at `path`).
+fn non_finite(file: &str, path: &str, value: &toml::Value) -> Result<(), ModelError> {
+    match value {
+        toml::Value::Float(v) if !v.is_finite() => Err(invalid(
+            file,
+            path,
+            v,
+            "must be a finite number (a starting value)",
+        )),
+        toml::Value::Table(t) => t
+            .iter()
+            .try_for_each(|(k, v)| non_finite(file, &format!("{path}.{k}"), v)),
+        toml::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, v)| non_finite(file, &format!("{path}[{i}]"), v)),
+        _ => Ok(()),
+    }
 }

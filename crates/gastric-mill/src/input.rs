@@ -135,6 +135,14 @@ fn table_input(
         .flat_map(|cells| cells.values())
         .map(|t| t.len())
         .sum();
+    if spikes == 0 {
+        return Err(crate::config::invalid(
+            source_name,
+            "spikes",
+            0,
+            "no spike times: a run needs at least one spike of a neuron type",
+        ));
+    }
     limits.check_spikes(source_name, spikes as f64)?;
     let last = table.last_time().unwrap_or(0.0);
     let duration = duration.unwrap_or(last + 2.0);

@@ -26,6 +26,29 @@ pub struct Limits {
     pub max_stimulus_hz: f64,
     /// Largest muscle strength `f_max` of an isometric rig, mN (`--max-force`).
     pub max_force_mn: f64,
+    /// How the messages name the settings that change a limit: the command
+    /// line's flags (`--max-spikes`) or Python's arguments (`max_spikes=`).
+    pub names: Names,
+}
+
+/// Who reads the limits' messages, and so how a setting is spelled in them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Names {
+    /// Command-line flags: `--max-spikes`, `--output-step`.
+    #[default]
+    Flags,
+    /// Python keyword arguments: `max_spikes=`, `output_step=`.
+    Python,
+}
+
+impl Limits {
+    /// The setting `name` (snake case, as `max_spikes`) as the reader spells it.
+    pub fn setting(&self, name: &str) -> String {
+        match self.names {
+            Names::Flags => format!("--{}", name.replace('_', "-")),
+            Names::Python => format!("{name}="),
+        }
+    }
 }
 
 impl Default for Limits {
@@ -46,6 +69,7 @@ impl Default for Limits {
             // 100 N: the fits refuse tensions above it as a units mistake
             // (a lobster's gm1 develops hundreds of mN).
             max_force_mn: 1e5,
+            names: Names::Flags,
         }
     }
 }
@@ -197,8 +221,10 @@ impl Limits {
                     "steps",
                     format!(
                         "this run would take {s:.3e} steps of {} s, more than the limit of {:.3e}; \
-                         raise --max-steps or choose a longer dt",
-                        solver.dt, self.max_steps as f64
+                         raise {set_max_steps} or choose a longer dt",
+                        solver.dt,
+                        self.max_steps as f64,
+                        set_max_steps = self.setting("max_steps")
                     ),
                 ));
             }
@@ -210,9 +236,11 @@ impl Limits {
                 "output",
                 format!(
                     "this run would write {} of trajectory ({rows:.3e} rows every {} s); \
-                     raise --max-output or coarsen output_step (--output-step)",
+                     raise {set_max_output} or coarsen output_step ({set_output_step})",
                     human_bytes(bytes),
-                    solver.output_step
+                    solver.output_step,
+                    set_output_step = self.setting("output_step"),
+                    set_max_output = self.setting("max_output")
                 ),
             ));
         }
@@ -251,8 +279,9 @@ impl Limits {
                 "duration",
                 format!(
                     "this run would simulate {duration} s{origin}, more than the limit of {} s; \
-                     give a shorter duration or raise --max-duration",
-                    self.max_duration
+                     give a shorter duration or raise {set_max_duration}",
+                    self.max_duration,
+                    set_max_duration = self.setting("max_duration")
                 ),
             ));
         }
@@ -268,10 +297,11 @@ impl Limits {
                 "spikes",
                 format!(
                     "{name} is {}, more than the {} that {:.3e} spikes (the limit) take at up to \
-                     {MAX_BYTES_PER_SPIKE} bytes a row; raise --max-spikes if that is meant",
+                     {MAX_BYTES_PER_SPIKE} bytes a row; raise {set_max_spikes} if that is meant",
                     human_bytes(bytes as f64),
                     human_bytes(allowed as f64),
-                    self.max_spikes as f64
+                    self.max_spikes as f64,
+                    set_max_spikes = self.setting("max_spikes")
                 ),
             ));
         }
@@ -290,8 +320,9 @@ impl Limits {
             allowed,
             &format!(
                 "{:.3e} spikes (the limit) take at most that at {MAX_BYTES_PER_SPIKE} bytes a row; \
-                 raise --max-spikes if that is meant",
-                self.max_spikes as f64
+                 raise {set_max_spikes} if that is meant",
+                self.max_spikes as f64,
+                set_max_spikes = self.setting("max_spikes")
             ),
         )
         .map_err(|e| match e {
@@ -311,7 +342,7 @@ impl Limits {
         let bytes = read_bounded_bytes(
             path,
             self.max_output_bytes,
-            "raise --max-output if that is meant",
+            &format!("raise {} if that is meant", self.setting("max_output")),
         )?;
         Ok(crate::model::Source {
             name: path.display().to_string(),
@@ -341,8 +372,10 @@ impl Limits {
                 format!(
                     "{file} stimulates at {f} Hz, above the {} Hz a motor axon or a wire \
                      electrode can drive a muscle at ({:.3e} spikes a second); raise \
-                     --max-stimulus-hz if that is meant",
-                    self.max_stimulus_hz, f
+                     {set_max_stimulus_hz} if that is meant",
+                    self.max_stimulus_hz,
+                    f,
+                    set_max_stimulus_hz = self.setting("max_stimulus_hz")
                 ),
             ));
         }
@@ -351,9 +384,10 @@ impl Limits {
                 "force",
                 format!(
                     "{file}: muscle.f_max = {f_max} mN is above {} mN ({} N): a units mistake? \
-                     raise --max-force if that is meant",
+                     raise {set_max_force} if that is meant",
                     self.max_force_mn,
-                    self.max_force_mn / 1000.0
+                    self.max_force_mn / 1000.0,
+                    set_max_force = self.setting("max_force")
                 ),
             ));
         }
@@ -378,9 +412,10 @@ impl Limits {
                 "spikes",
                 format!(
                     "{what} has {spikes:.3e} spikes (about {} in memory), more than the limit of {:.3e}; \
-                     raise --max-spikes if that is meant",
+                     raise {set_max_spikes} if that is meant",
                     human_bytes(spikes * 16.0),
-                    self.max_spikes as f64
+                    self.max_spikes as f64,
+                    set_max_spikes = self.setting("max_spikes")
                 ),
             ));
         }
@@ -395,10 +430,11 @@ impl Limits {
                 "runs",
                 format!(
                     "this sweep has {runs:.3e} runs ({:.3e} simulated s, about {} of results), \
-                     more than the limit of {:.3e} runs; raise --max-runs or shrink the design",
+                     more than the limit of {:.3e} runs; raise {set_max_runs} or shrink the design",
                     runs * duration,
                     human_bytes(runs * row_bytes),
-                    self.max_runs as f64
+                    self.max_runs as f64,
+                    set_max_runs = self.setting("max_runs")
                 ),
             ));
         }
@@ -407,8 +443,9 @@ impl Limits {
             return Err(refuse(
                 "output",
                 format!(
-                    "this sweep would write {} of results; raise --max-output",
-                    human_bytes(bytes)
+                    "this sweep would write {} of results; raise {set_max_output}",
+                    human_bytes(bytes),
+                    set_max_output = self.setting("max_output")
                 ),
             ));
         }

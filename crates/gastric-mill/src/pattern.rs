@@ -56,16 +56,22 @@ pub struct BurstPattern {
     pub note: String,
 }
 
+/// The shortest cycle period a pattern may have, s.
+pub const MIN_PERIOD: f64 = 0.1;
+
 impl BurstPattern {
     /// Checks every value; errors name `file` and the key.
     pub fn validate(&self, file: &str) -> Result<(), ModelError> {
         crate::config::check_name(file, "name", &self.name)?;
-        if !(self.period.is_finite() && self.period > 0.0) {
+        // A gastric mill cycle lasts seconds (5-20 s, docs/references.md); a
+        // period under 0.1 s spans fewer than ten output rows at the default
+        // 10 ms, so its "cycles" would be no rhythm the analysis can measure.
+        if !(self.period.is_finite() && self.period >= MIN_PERIOD) {
             return Err(invalid(
                 file,
                 "period",
                 self.period,
-                "must be finite and > 0 (s)",
+                &format!("must be at least {MIN_PERIOD} s (a gastric mill cycle lasts seconds)"),
             ));
         }
         for (name, b) in &self.neurons {

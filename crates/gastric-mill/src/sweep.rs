@@ -1639,6 +1639,41 @@ pub struct Analysis {
 }
 
 impl Plan {
+    /// Checks, before any run, that `metric` can be analysed for this
+    /// plan's design (an lhs, sobol or morris design; a numeric results
+    /// column); its column among the metrics.
+    pub fn analysable(&self, file: &str, metric: &str) -> Result<usize, ModelError> {
+        if !matches!(
+            self.spec.design,
+            Design::Lhs | Design::Sobol | Design::Morris
+        ) {
+            return Err(invalid(
+                file,
+                "design",
+                format!("{:?}", self.spec.design),
+                "indices come from lhs (PRCC), sobol or morris designs; a grid has none",
+            ));
+        }
+        let names = self.spec.metric_names();
+        let numeric: Vec<&str> = names
+            .iter()
+            .map(String::as_str)
+            .filter(|n| !matches!(n.rsplit('.').next(), Some("complete" | "error")))
+            .collect();
+        names
+            .iter()
+            .position(|m| m == metric)
+            .filter(|_| numeric.contains(&metric))
+            .ok_or_else(|| {
+                invalid(
+                    file,
+                    "metric",
+                    metric,
+                    &format!("must be a numeric results column: {}", numeric.join(", ")),
+                )
+            })
+    }
+
     /// The indices of `metric` from `rows` (every run of the plan, as
     /// [`Plan::check_results`] returns them); `bootstrap` resamples for the
     /// intervals (seeded by the sweep's seed). Errors name `file`, the sweep.
@@ -1651,24 +1686,7 @@ impl Plan {
     ) -> Result<Analysis, ModelError> {
         let spec = &self.spec;
         let np = spec.parameters.len();
-        let names = spec.metric_names();
-        let numeric: Vec<&str> = names
-            .iter()
-            .map(String::as_str)
-            .filter(|n| !matches!(n.rsplit('.').next(), Some("complete" | "error")))
-            .collect();
-        let col = names
-            .iter()
-            .position(|m| m == metric)
-            .filter(|_| numeric.contains(&metric))
-            .ok_or_else(|| {
-                invalid(
-                    file,
-                    "metric",
-                    metric,
-                    &format!("must be a numeric results column: {}", numeric.join(", ")),
-                )
-            })?;
+        let col = self.analysable(file, metric)?;
         let total = self.runs.len();
         if rows.len() != total {
             return Err(invalid(

@@ -114,10 +114,12 @@ def _progress(progress: Union[None, bool, Callable[[float], Any]], name: str):
     return progress, None
 
 
-def _spike_table(spikes: SpikeInput) -> Dict[str, Dict[str, list]]:
+def _spike_table(spikes: SpikeInput, max_spikes: int) -> Dict[str, Dict[str, list]]:
     """Neuron type -> cell -> times, from an array (one cell), a list of
-    arrays (cells 1, 2, ...) or a dict of cells."""
-    out: Dict[str, Dict[str, list]] = {}
+    arrays (cells 1, 2, ...) or a dict of cells. Checked before anything is
+    converted: real numbers only, at least one spike, at most `max_spikes`."""
+    cells_of: Dict[str, Dict[str, np.ndarray]] = {}
+    total = 0
     for neuron, v in spikes.items():
         if isinstance(v, Mapping):
             cells = {str(c): t for c, t in v.items()}
@@ -127,10 +129,44 @@ def _spike_table(spikes: SpikeInput) -> Dict[str, Dict[str, list]]:
             if arr is not None and arr.ndim == 2:
                 nested, v = True, list(arr)
             cells = {str(i + 1): t for i, t in enumerate(v)} if nested else {"1": v}
-        out[str(neuron)] = {
-            c: [float(x) for x in np.asarray(t, dtype=float).ravel()] for c, t in cells.items()
-        }
-    return out
+        arrays = {}
+        for c, t in cells.items():
+            a = np.asarray(t)
+            if np.iscomplexobj(a) or a.dtype.kind not in "iuf":
+                raise InputError(
+                    f"spikes[{str(neuron)!r}][{c!r}]: spike times must be real numbers (s), "
+                    f"not {a.dtype}"
+                )
+            total += a.size
+            if total > max_spikes:
+                raise LimitError(
+                    f"refused before starting (spikes): the spike table has more than {max_spikes} "
+                    "spikes, the limit; raise max_spikes= if that is meant"
+                )
+            arrays[c] = a
+        cells_of[str(neuron)] = arrays
+    if total == 0:
+        raise InputError("the spike table has no spike times: give at least one spike of a neuron type")
+    return {n: {c: a.astype(float).ravel().tolist() for c, a in cells.items()} for n, cells in cells_of.items()}
+
+
+def _settings(output_step, max_duration, max_steps, max_output, max_spikes) -> Optional[Dict[str, float]]:
+    """The run settings given (None: the model's output step, the default limits)."""
+    given = {
+        "output_step": output_step,
+        "max_duration": max_duration,
+        "max_steps": max_steps,
+        "max_output": max_output,
+        "max_spikes": max_spikes,
+    }
+    out = {}
+    for k, v in given.items():
+        if v is None:
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise ConfigError(f"{k}={v!r}: must be a number")
+        out[k] = float(v)
+    return out or None
 
 
 class Run:
@@ -241,6 +277,11 @@ class Model:
         set=None,
         name: str = "spikes",
         progress: Union[None, bool, Callable[[float], Any]] = None,
+        output_step: Optional[float] = None,
+        max_duration: Optional[float] = None,
+        max_steps: Optional[int] = None,
+        max_output: Optional[int] = None,
+        max_spikes: Optional[int] = None,
     ) -> Run:
         """Runs a motor input: a preset name (`"spontaneous"`, `"proctolin"`), a
         burst-pattern TOML file, a spike CSV (`.csv`), or spike times per neuron
@@ -248,21 +289,29 @@ class Model:
         `duration` in s (default: 5 periods of a pattern, the last spike + 2 s);
         `integrator` "rk4", "adaptive" or "rosenbrock" (default: the model's);
         `set` changes a pattern's numbers (`{"pattern.period": 9}`); `progress` a
-        callable of the fraction done, or True for a tqdm bar."""
+        callable of the fraction done, or True for a tqdm bar. `output_step`
+        (s) sets the interval between rows (default: the model's, 0.01 s);
+        `max_duration` (s), `max_steps`, `max_output` (bytes) and `max_spikes`
+        raise the limits that refuse absurd work before it starts, as the
+        command line's `--max-*` flags (docs/guarantees.md)."""
+        settings = _settings(output_step, max_duration, max_steps, max_output, max_spikes)
         label = name if isinstance(input, Mapping) else Path(str(input)).stem
+        if isinstance(input, Mapping):
+            limit = max_spikes if max_spikes is not None else _core.default_limits()["max_spikes"]
+            table = _spike_table(input, int(limit))
         cb, bar = _progress(progress, label)
         try:
             if isinstance(input, Mapping):
                 raw = self._m.run_spike_table(
-                    _spike_table(input), name, duration, integrator, lag_check, cb
+                    table, name, duration, integrator, lag_check, cb, settings
                 )
             elif str(input).lower().endswith(".csv"):
                 if set:
                     raise ConfigError(f"set: {input} is a spike file, which has no pattern numbers to set")
-                raw = self._m.run_spike_csv(str(input), duration, integrator, lag_check, cb)
+                raw = self._m.run_spike_csv(str(input), duration, integrator, lag_check, cb, settings)
             else:
                 raw = self._m.run_pattern(
-                    str(input), duration, integrator, lag_check, _overrides(set), cb
+                    str(input), duration, integrator, lag_check, _overrides(set), cb, settings
                 )
         finally:
             if bar is not None:
@@ -279,6 +328,10 @@ class Model:
         integrator: Optional[str] = None,
         lag_check: bool = True,
         progress: Union[None, bool, Callable[[float], Any]] = None,
+        output_step: Optional[float] = None,
+        max_duration: Optional[float] = None,
+        max_steps: Optional[int] = None,
+        max_output: Optional[int] = None,
     ) -> Run:
         """The closed loop: the mill driven by the network model of the gastric
         circuit (`network`: a network TOML; default the shipped
@@ -287,11 +340,12 @@ class Model:
         modulator preset (`modulator="proctolin"`); 60 s by default. The
         network's rates are in `run.rates`. Same run as `cargo xtask simulate
         --network FILE [--closed-loop|--open-loop] [--modulator M]`."""
+        settings = _settings(output_step, max_duration, max_steps, max_output, None)
         which = "closed" if closed else "open"
         cb, bar = _progress(progress, f"network-{which}")
         try:
             raw = self._m.run_network(
-                None if network is None else str(network), closed, modulator, duration, integrator, lag_check, cb
+                None if network is None else str(network), closed, modulator, duration, integrator, lag_check, cb, settings
             )
         finally:
             if bar is not None:

@@ -47,6 +47,7 @@ def fit_gm1_traces(
     set: Optional[List[str]] = None,
     progress: Optional[Callable[[int, int, float], Any]] = None,
 ) -> Dict[str, Any]: ...
+def default_limits() -> Dict[str, float]: ...
 def isometric(path: str, set: Optional[List[str]] = None) -> Dict[str, np.ndarray]: ...
 def isometric_protocol(path: str, set: Optional[List[str]] = None) -> List[Dict[str, Any]]: ...
 
@@ -66,6 +67,7 @@ class Model:
         lag_check: bool = True,
         set: Optional[List[str]] = None,
         progress: Optional[Callable[[float], Any]] = None,
+        settings: Optional[Dict[str, float]] = None,
     ) -> Dict[str, Any]: ...
     def run_spike_csv(
         self,
@@ -74,6 +76,7 @@ class Model:
         integrator: Optional[str] = None,
         lag_check: bool = True,
         progress: Optional[Callable[[float], Any]] = None,
+        settings: Optional[Dict[str, float]] = None,
     ) -> Dict[str, Any]: ...
     def run_spike_table(
         self,
@@ -83,6 +86,7 @@ class Model:
         integrator: Optional[str] = None,
         lag_check: bool = True,
         progress: Optional[Callable[[float], Any]] = None,
+        settings: Optional[Dict[str, float]] = None,
     ) -> Dict[str, Any]: ...
     def run_network(
         self,
@@ -93,4 +97,5 @@ class Model:
         integrator: Optional[str] = None,
         lag_check: bool = True,
         progress: Optional[Callable[[float], Any]] = None,
+        settings: Optional[Dict[str, float]] = None,
     ) -> Dict[str, Any]: ...

@@ -17,6 +17,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Dict, Iterable, Mapping, Optional, Tuple, Union
 
+import stat
+
 import numpy as np
 
 from ._core import InputError
@@ -81,13 +83,45 @@ def from_neo(spiketrains, mapping: Mapping[str, Optional[str]], source: str = "t
     return _map(units, mapping, source)
 
 
+def _regular_file(path: Union[str, Path]) -> str:
+    """`path` as text if it is a regular file; a folder, a FIFO (which would
+    block), a device (which never ends) or a missing file is refused by name,
+    as the command line refuses them."""
+    p = Path(path)
+    try:
+        mode = p.stat().st_mode
+    except OSError as e:
+        raise InputError(f"{p}: cannot read it: {e.strerror or e}") from e
+    if not stat.S_ISREG(mode):
+        kind = (
+            "a folder"
+            if stat.S_ISDIR(mode)
+            else "a FIFO (named pipe)"
+            if stat.S_ISFIFO(mode)
+            else "a device"
+            if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+            else "not a regular file"
+        )
+        raise InputError(f"{p}: is {kind}; only regular files are read")
+    return str(p)
+
+
 def read_neo(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Table:
     """Any file neo reads (.smr, .abf, ...): its first block's first segment."""
     import neo
 
-    reader = neo.io.get_io(str(path))
-    block = reader.read_block()
-    return from_neo(block, mapping, str(path))
+    name = _regular_file(path)
+    try:
+        reader = neo.io.get_io(name)
+        block = reader.read_block()
+    except InputError:
+        raise
+    except Exception as e:  # neo raises what its readers raise (KeyError, OSError, ...)
+        raise InputError(
+            f"{name}: neo could not read it ({type(e).__name__}: {e}); is it a file of the "
+            "kind its extension says? (NWB files: gastric_mill.io.read_nwb)"
+        ) from e
+    return from_neo(block, mapping, name)
 
 
 def read_nwb(path: Union[str, Path], mapping: Mapping[str, Optional[str]], name_column: str = "unit_name") -> Table:
@@ -95,15 +129,24 @@ def read_nwb(path: Union[str, Path], mapping: Mapping[str, Optional[str]], name_
     `name_column` (the unit's id when the table has no such column)."""
     from pynwb import NWBHDF5IO
 
-    with NWBHDF5IO(str(path), "r") as io:
-        nwb = io.read()
-        if nwb.units is None:
-            raise InputError(f"{path}: the file has no units table")
-        units = nwb.units
-        cols = units.colnames
-        names = list(units[name_column][:]) if name_column in cols else [str(i) for i in units.id[:]]
-        rows = [(str(n), np.asarray(units["spike_times"][i], dtype=float)) for i, n in enumerate(names)]
-    return _map(rows, mapping, str(path))
+    name = _regular_file(path)
+    try:
+        with NWBHDF5IO(name, "r") as io:
+            nwb = io.read()
+            if nwb.units is None:
+                raise InputError(f"{name}: the file has no units table")
+            units = nwb.units
+            cols = units.colnames
+            names = list(units[name_column][:]) if name_column in cols else [str(i) for i in units.id[:]]
+            rows = [(str(n), np.asarray(units["spike_times"][i], dtype=float)) for i, n in enumerate(names)]
+    except InputError:
+        raise
+    except Exception as e:  # h5py's OSError for a file that is not HDF5 or is cut short, ...
+        raise InputError(
+            f"{name}: not a readable NWB file ({type(e).__name__}: {e}); a file cut short by a "
+            "copy, or one that is not NWB (HDF5)?"
+        ) from e
+    return _map(rows, mapping, name)
 
 
 def read_mat(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Table:
@@ -111,6 +154,7 @@ def read_mat(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Ta
     unit, its spike times in seconds (row or column vector)."""
     import h5py
 
+    path = _regular_file(path)
     try:
         f = h5py.File(str(path), "r")
     except OSError as e:
