@@ -161,7 +161,12 @@ fn run_protocol(args: &Args, file: &str, text: &str) -> Result<()> {
                 r.variant.clone(),
                 r.label.clone(),
                 r.frequency_hz.to_string(),
-                r.interval.to_string(),
+                // No interval (a single burst): an empty cell, never "NaN".
+                if r.interval.is_finite() {
+                    r.interval.to_string()
+                } else {
+                    String::new()
+                },
                 r.spikes.to_string(),
                 (k + 1).to_string(),
                 r.onsets[k].to_string(),

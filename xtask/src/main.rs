@@ -56,6 +56,9 @@ enum Command {
     View(view::Args),
     /// Run every test of the project, installing what the tests need where it can.
     Test(test::Args),
+    /// Generated hostile inputs of every kind with a random (or given) seed,
+    /// printed so that a failure can be reproduced; not part of `test`.
+    Fuzz(test::FuzzArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -73,6 +76,7 @@ fn main() -> std::process::ExitCode {
         Command::FitGm1(args) => fit::run(&args),
         Command::View(args) => view::run(&args),
         Command::Test(args) => test::run(&args),
+        Command::Fuzz(args) => test::fuzz(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -83,6 +83,55 @@ fn install() {
     }
 }
 
+/// `cargo xtask fuzz`: the generated-input tests with a seed of their own.
+#[derive(clap::Args)]
+pub struct FuzzArgs {
+    /// The seed (default: from the clock; printed either way).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// How many cases.
+    #[arg(long, default_value_t = 200)]
+    cases: u32,
+}
+
+/// Runs the ignored random-seed variant of xtask/tests/generated.rs.
+pub fn fuzz(args: &FuzzArgs) -> Result<()> {
+    let seed = args.seed.unwrap_or_else(|| {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(1, |d| d.as_nanos() as u64)
+    });
+    println!(
+        "fuzz seed {seed}, {} cases (`cargo xtask fuzz --seed {seed}` reproduces them)",
+        args.cases
+    );
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let status = Command::new(cargo)
+        .args([
+            "test",
+            "--locked",
+            "-p",
+            "xtask",
+            "--test",
+            "generated",
+            "--",
+        ])
+        .args([
+            "--ignored",
+            "--nocapture",
+            "generated_inputs_with_a_random_seed",
+        ])
+        .env("GM_FUZZ_SEED", seed.to_string())
+        .env("GM_FUZZ_CASES", args.cases.to_string())
+        .status()?;
+    if !status.success() {
+        bail!(
+            "fuzz seed {seed} found a failure (above); `cargo xtask fuzz --seed {seed}` reproduces it"
+        );
+    }
+    Ok(())
+}
+
 pub fn run(args: &Args) -> Result<()> {
     if !args.no_install {
         install();

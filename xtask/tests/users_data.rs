@@ -481,3 +481,48 @@ fn a_second_fit_into_the_same_folder_is_refused_at_once() {
     assert!(first.wait().unwrap().success());
     assert!(dir.join("fit/fit.json").exists());
 }
+
+#[test]
+fn a_sweep_whose_trajectories_do_not_fit_on_the_disk_fails() {
+    let dir = scratch();
+    let mnt = dir.join("small");
+    std::fs::create_dir_all(&mnt).unwrap();
+    let mounted = std::process::Command::new("mount")
+        .args([
+            "-t",
+            "tmpfs",
+            "-o",
+            "size=1m",
+            "tmpfs",
+            mnt.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        eprintln!(
+            "SKIPPED a_sweep_whose_trajectories...: cannot mount a small tmpfs here (needs root)"
+        );
+        return;
+    }
+    // Two runs of 20 s: about 1.5 MB of trajectories, on a 1 MB disk.
+    std::fs::write(
+        dir.join("s.toml"),
+        SMALL_SWEEP.replace("duration = 5.0", "duration = 20.0"),
+    )
+    .unwrap();
+    let out = xtask(
+        &dir,
+        &[
+            "sweep",
+            "s.toml",
+            "--trajectories",
+            "--out",
+            mnt.to_str().unwrap(),
+        ],
+    );
+    std::process::Command::new("umount").arg(&mnt).status().ok();
+    let err = common::text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("trajectories could not be written"), "{err}");
+}
