@@ -110,12 +110,10 @@ fn an_isometric_protocol_replaces_only_its_own_folder() {
     assert!(dir.join("protocol/peaks.csv").exists());
 }
 
-#[test]
-fn a_running_simulate_keeps_its_output_while_a_protocol_is_pointed_at_it() {
-    let dir = scratch();
-    let experiment = format!("{ROOT}/configs/isometric/morris_hooper1997.toml");
+/// A 2 s proctolin run into `dir/out`: its trajectory.csv.
+fn a_short_run(dir: &Path) -> Vec<u8> {
     let out = xtask(
-        &dir,
+        dir,
         &[
             "simulate",
             "--pattern",
@@ -125,8 +123,15 @@ fn a_running_simulate_keeps_its_output_while_a_protocol_is_pointed_at_it() {
             "--no-lag-check",
         ],
     );
-    assert!(out.status.success());
-    let previous = std::fs::read(dir.join("out/proctolin/trajectory.csv")).unwrap();
+    assert!(out.status.success(), "{}", common::text(&out.stderr));
+    std::fs::read(dir.join("out/proctolin/trajectory.csv")).unwrap()
+}
+
+#[test]
+fn a_running_simulate_keeps_its_output_while_a_protocol_is_pointed_at_it() {
+    let dir = scratch();
+    let experiment = format!("{ROOT}/configs/isometric/morris_hooper1997.toml");
+    let previous = a_short_run(&dir);
     let mut child = start_long_run(&dir, "300");
     refused_saying(
         &dir,
@@ -391,19 +396,7 @@ fn an_isometric_rig_is_physical_and_its_settings_are_never_changed_silently() {
 #[test]
 fn ctrl_c_stops_simulate_and_leaves_no_temporary_folder() {
     let dir = scratch();
-    let out = xtask(
-        &dir,
-        &[
-            "simulate",
-            "--pattern",
-            "proctolin",
-            "--duration",
-            "2",
-            "--no-lag-check",
-        ],
-    );
-    assert!(out.status.success());
-    let previous = std::fs::read(dir.join("out/proctolin/trajectory.csv")).unwrap();
+    let previous = a_short_run(&dir);
     let child = start_long_run(&dir, "5000");
     // Its temporary folder exists while it runs.
     let t0 = std::time::Instant::now();
@@ -525,4 +518,29 @@ fn a_sweep_whose_trajectories_do_not_fit_on_the_disk_fails() {
     let err = common::text(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("trajectories could not be written"), "{err}");
+}
+
+#[test]
+fn a_results_file_with_a_damaged_tail_keeps_its_good_rows_on_resume() {
+    let dir = scratch();
+    std::fs::write(dir.join("s.toml"), SMALL_SWEEP).unwrap();
+    let out = xtask(&dir, &["sweep", "s.toml"]);
+    assert!(out.status.success(), "{}", common::text(&out.stderr));
+    let file = dir.join("out/sweeps/small.csv");
+    let whole = std::fs::read(&file).unwrap();
+    // The last row's second half overwritten with bytes that are not UTF-8.
+    let mut damaged = whole.clone();
+    let n = damaged.len();
+    for b in &mut damaged[n - 20..n - 1] {
+        *b = 0xff;
+    }
+    std::fs::write(&file, &damaged).unwrap();
+    let out = xtask(&dir, &["sweep", "s.toml", "--resume"]);
+    let err = common::text(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("1 valid rows kept; 1 invalid rows dropped") && err.contains("line 3"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&file).unwrap(), whole);
 }

@@ -73,9 +73,12 @@ fn py_err(e: ModelError) -> PyErr {
     let msg = e.to_string();
     match e {
         ModelError::Limit { .. } => LimitError::new_err(msg),
-        ModelError::Activation { .. } | ModelError::Read { .. } => InputError::new_err(msg),
+        ModelError::Activation { .. } => InputError::new_err(msg),
         ModelError::Integrator { .. } | ModelError::Stopped { .. } => RunError::new_err(msg),
+        // A file that cannot be read: a config unless the caller says it
+        // is a motor input (input_err).
         ModelError::Parse { .. }
+        | ModelError::Read { .. }
         | ModelError::Invalid { .. }
         | ModelError::Muscle { .. }
         | ModelError::Geometry { .. } => ConfigError::new_err(msg),

@@ -274,3 +274,17 @@ def test_a_huge_spike_table_is_refused_before_it_is_converted():
 def test_output_step_sets_the_rows():
     run = gm.Model().run("proctolin", duration=2.0, lag_check=False, output_step=0.05)
     assert len(run.t) == 41 and abs(run.t[1] - 0.05) < 1e-12
+
+
+def test_save_never_replaces_a_folder_it_did_not_write(tmp_path):
+    run = gm.Model().run("proctolin", duration=2.0, lag_check=False)
+    mine = tmp_path / "proctolin"
+    (mine / "sub").mkdir(parents=True)
+    (mine / "sub" / "notes.txt").write_text("mine")
+    with pytest.raises(gm.OutputError, match="did not write"):
+        run.save(tmp_path)
+    assert (mine / "sub" / "notes.txt").read_text() == "mine"
+    # Its own folder it replaces, marked as a run folder.
+    out = run.save(tmp_path / "runs")
+    run.save(tmp_path / "runs")
+    assert (out / ".gastric-mill-output").read_text().count('kind = "run"') == 1
