@@ -820,6 +820,9 @@ fn print_summary(results: &[(&str, &RunOutcome)]) {
     }
     println!("(means over the steady cycles: all but the first; classes per docs/simulate.md;");
     println!(
-        " a run with no steady cycle has no metrics: `-`, class `none`; lag `-`: not checked)"
+        " a run with no steady cycle has no metrics: `-`, class `none`; lag max: how far the cusps of"
+    );
+    println!(
+        " eq. 8's flow trail the equilibrium of eq. 6 at their CE lengths, docs/simulate.md; `-`: not checked)"
     );
 }

@@ -231,7 +231,11 @@ fn the_cycle_figure_marks_every_cycle_and_the_closed_intervals() {
     );
     // Muscles with one drive are drawn once, named by their neuron.
     let f5 = std::fs::read_to_string(run.join("figure5.svg")).unwrap();
-    assert!(f5.contains("GM: gm1, gm2, gm3a, gm3c"), "activation legend");
+    // (wrapped to stay on the page)
+    assert!(
+        f5.contains(">GM: gm1, gm2, gm3a,</tspan>") && f5.contains(">gm3c</tspan>"),
+        "activation legend"
+    );
 }
 
 #[test]
@@ -610,7 +614,8 @@ fn isometric_protocols_write_traces_peaks_and_a_figure_in_one_folder() {
     assert!(peaks.starts_with("variant,run,frequency_hz,interval_s,spikes,train,onset_s,peak_mN"));
     assert_eq!(peaks.lines().count(), 1 + 18);
     assert!(
-        peaks.contains("linear,\"20 Hz, 2 spikes\",20,NaN,2,1,"),
+        // A single burst has no interval: an empty cell, never NaN.
+        peaks.contains("linear,\"20 Hz, 2 spikes\",20,,2,1,"),
         "{peaks}"
     );
     let traces = std::fs::read_to_string(dir.join("mh/traces.csv")).unwrap();

@@ -36,6 +36,20 @@ struct Axis {
 }
 
 impl Axis {
+    /// Two axes widened to the same span about their middles, so that a
+    /// square panel draws millimetres equally on both (true shapes).
+    fn equal(a: Self, b: Self) -> (Self, Self) {
+        let span = (a.hi - a.lo).max(b.hi - b.lo);
+        let about = |x: Self| {
+            let mid = 0.5 * (x.lo + x.hi);
+            Self {
+                lo: mid - 0.5 * span,
+                hi: mid + 0.5 * span,
+            }
+        };
+        (about(a), about(b))
+    }
+
     fn of(values: impl Iterator<Item = f64>) -> Self {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for v in values.filter(|v| v.is_finite()) {
@@ -196,23 +210,58 @@ fn polyline(out: &mut String, f: &Frame, xs: &[f64], ys: &[f64], color: &str, da
     );
 }
 
+/// The most characters of a legend line in the right margin: its width
+/// less the line sample, at about 6.2 px a character of the 11 px font.
+const LEGEND_CHARS: usize = ((RIGHT - 32.0) / 6.2) as usize;
+
+/// `label` broken into lines of at most `width` characters, at spaces (a
+/// word longer than that stands alone).
+fn wrap(label: &str, width: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    for word in label.split(' ') {
+        match lines.last_mut() {
+            Some(l) if l.chars().count() + 1 + word.chars().count() <= width => {
+                l.push(' ');
+                l.push_str(word);
+            }
+            _ => lines.push(word.to_owned()),
+        }
+    }
+    lines
+}
+
+/// The legend in the right margin of panel `p`: a line sample and its label
+/// per item, labels wrapped so that none runs past the page.
 fn legend(out: &mut String, p: Panel, items: &[(String, &str, bool)]) {
-    for (i, (label, color, dash)) in items.iter().enumerate() {
-        let y = p.y + 10.0 + 14.0 * i as f64;
+    let mut y = p.y + 10.0;
+    for (label, color, dash) in items {
         let x = p.x + p.w + 10.0;
         let dash = if *dash {
             r#" stroke-dasharray="5 3""#
         } else {
             ""
         };
+        let lines = wrap(label, LEGEND_CHARS);
+        let text: String = lines
+            .iter()
+            .enumerate()
+            .map(|(k, l)| {
+                format!(
+                    r#"<tspan x="{}" dy="{}">{}</tspan>"#,
+                    x + 22.0,
+                    if k == 0 { 0.0 } else { 13.0 },
+                    escape(l)
+                )
+            })
+            .collect();
         let _ = writeln!(
             out,
-            r#"<line x1="{x}" y1="{y}" x2="{}" y2="{y}" stroke="{color}" stroke-width="2"{dash}/><text x="{}" y="{}">{}</text>"#,
+            r#"<line x1="{x}" y1="{y}" x2="{}" y2="{y}" stroke="{color}" stroke-width="2"{dash}/><text x="{}" y="{}">{text}</text>"#,
             x + 18.0,
             x + 22.0,
             y + 4.0,
-            escape(label)
         );
+        y += 14.0 + 13.0 * (lines.len() - 1) as f64;
     }
 }
 
@@ -426,12 +475,17 @@ pub fn cusp_paths(runs: &[(&str, &Trace)]) -> String {
     header(
         &mut out,
         h,
-        "cusp paths: medial cusp, side view (left); left lateral cusp, dorsal view (right)",
+        "cusp paths: medial cusp, side view (left); left lateral cusp, dorsal view (right); both axes to scale",
     );
-    let my = Axis::of(runs.iter().flat_map(|r| r.1.medial_y.iter().copied()));
-    let mz = Axis::of(runs.iter().flat_map(|r| r.1.medial_z.iter().copied()));
-    let lx = Axis::of(runs.iter().flat_map(|r| r.1.lateral_x.iter().copied()));
-    let ly = Axis::of(runs.iter().flat_map(|r| r.1.lateral_y.iter().copied()));
+    // Square panels with equal spans: the paths' true shapes, to scale.
+    let (my, mz) = Axis::equal(
+        Axis::of(runs.iter().flat_map(|r| r.1.medial_y.iter().copied())),
+        Axis::of(runs.iter().flat_map(|r| r.1.medial_z.iter().copied())),
+    );
+    let (lx, ly) = Axis::equal(
+        Axis::of(runs.iter().flat_map(|r| r.1.lateral_x.iter().copied())),
+        Axis::of(runs.iter().flat_map(|r| r.1.lateral_y.iter().copied())),
+    );
     axes(
         &mut out,
         a,
@@ -1038,7 +1092,7 @@ pub fn cycles(
     );
     let _ = writeln!(
         out,
-        r#"<text x="{}" y="{}" font-size="10">cycle: forward while closed / excursion; closed = both ends of an output step below the threshold (docs/simulate.md)</text>"#,
+        r#"<text x="{}" y="{}" font-size="10">cycle: forward while closed / excursion; closed: the gap (linear between the integrator's steps) at or below the threshold, counted for the share of each step it is (docs/simulate.md)</text>"#,
         bp.x,
         bp.y + bp.h + 30.0
     );
@@ -1808,4 +1862,61 @@ pub fn protocol_figure(
         }
     }
     series_panels(&format!("{name}: isometric protocol"), &panels)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The widest legend label of the shipped figures ("GM: gm1, gm2, gm3a,
+    /// gm3c", once clipped at the page's right edge) stays on the page.
+    #[test]
+    fn legend_labels_are_wrapped_inside_the_page() {
+        let p = Panel {
+            x: LEFT,
+            y: 40.0,
+            w: W - LEFT - RIGHT,
+            h: 100.0,
+        };
+        let mut out = String::new();
+        let label = "GM: gm1, gm2, gm3a, gm3c".to_owned();
+        legend(
+            &mut out,
+            p,
+            &[
+                (label.clone(), "red", false),
+                ("DG: gm4".into(), "blue", false),
+            ],
+        );
+        let lines: Vec<&str> = out
+            .split("<tspan")
+            .skip(1)
+            .map(|t| {
+                t.split('>')
+                    .nth(1)
+                    .unwrap_or("")
+                    .trim_end_matches("</tspan")
+            })
+            .collect();
+        assert_eq!(
+            lines.concat().replace(' ', ""),
+            format!("{label}DG: gm4").replace(' ', "")
+        );
+        for l in &lines {
+            let right = p.x + p.w + 10.0 + 22.0 + 6.2 * l.chars().count() as f64;
+            assert!(right <= W, "`{l}` ends at {right} px, past the page's {W}");
+        }
+        assert!(
+            lines.len() >= 3,
+            "the long label was not wrapped: {lines:?}"
+        );
+        assert_eq!(wrap("a b c", 3), ["a b", "c"]);
+    }
+
+    #[test]
+    fn cusp_path_axes_have_equal_spans_about_their_middles() {
+        let (a, b) = Axis::equal(Axis { lo: 0.0, hi: 4.0 }, Axis { lo: -1.0, hi: 0.0 });
+        assert_eq!((a.lo, a.hi), (0.0, 4.0));
+        assert_eq!((b.lo, b.hi), (-2.5, 1.5));
+    }
 }

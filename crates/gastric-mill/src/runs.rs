@@ -223,11 +223,15 @@ pub fn differences(summaries: &[Option<ChewingSummary>]) -> Vec<MetricRow> {
             let values: Vec<Option<f64>> = summaries.iter().map(|s| s.as_ref().map(f)).collect();
             let base = values.first().copied().flatten();
             let diffs = values.iter().map(|v| Some(v.as_ref()? - base?)).collect();
+            // A relative change only of a size (mm): a phase is signed, so
+            // its ratio to the first run's means nothing, and a count's
+            // difference says all.
+            let sized = *unit == "mm";
             let rel = values
                 .iter()
                 .map(|v| {
                     let (b, v) = (base?, (*v)?);
-                    (b != 0.0).then(|| (v - b) / b.abs())
+                    (sized && b != 0.0).then(|| (v - b) / b.abs())
                 })
                 .collect();
             MetricRow {
@@ -268,6 +272,21 @@ mod tests {
         // a zero base has no relative difference
         let gap = rows.iter().find(|r| r.name == "gap open").unwrap();
         assert_eq!(gap.rel, vec![None, None, None]);
+        // No percentage of a signed phase or of a count.
+        let c = ChewingSummary {
+            closure_phase: -0.2,
+            ..a
+        };
+        let d = ChewingSummary {
+            closure_phase: 0.1,
+            cycles: 4,
+            ..a
+        };
+        let rows = differences(&[Some(c), Some(d)]);
+        for name in ["closure phase", "steady cycles", "squeeze cycles"] {
+            let r = rows.iter().find(|r| r.name == name).unwrap();
+            assert_eq!(r.rel, vec![None, None], "{name}");
+        }
     }
 
     #[test]
