@@ -47,7 +47,8 @@ def test_presets_are_bit_identical_to_the_command_line(preset):
     assert run.record["model_hash"] == rec["model_hash"] == gm.Model().hash
     assert run.record["input_hash"] == rec["input_hash"]
     assert run.summary == rec["summary"]
-    assert run.cycles == rec["cycles"]
+    # run.cycles are run.json's, each marked steady or not.
+    assert [{k: v for k, v in c.items() if k != "steady"} for c in run.cycles] == rec["cycles"]
 
 
 @needs_runs

@@ -185,3 +185,33 @@ def test_the_readers_name_the_file_and_refuse_what_is_not_a_regular_file(tmp_pat
             reader(fifo, {"GM1": "GM"})
         with pytest.raises(gm.InputError, match="is a folder"):
             reader(tmp_path, {"GM1": "GM"})
+
+
+def test_nwb_export_keeps_the_labs_unit_names(tmp_path):
+    pytest.importorskip("pynwb")
+    from datetime import datetime, timezone
+
+    from pynwb import NWBHDF5IO
+
+    # A run driven by the lab's units GM1, GM2 and lg_a, written back: the
+    # same names (it once wrote GMGM1).
+    t = np.arange(0.5, 12.0, 0.05)
+    session = tmp_path / "session.nwb"
+    _write_nwb(session, {"GM1": t, "GM2": t + 0.01, "lg_a": t[::2]})
+    run = gm.Model().run(gio.read_nwb(session, {"GM1": "GM", "GM2": "GM", "lg_a": "LG"}), lag_check=False)
+    out = gio.write_nwb(run, tmp_path / "run.nwb", session_start_time=datetime(2026, 12, 17, tzinfo=timezone.utc))
+    with NWBHDF5IO(str(out), "r") as io:
+        names = sorted(io.read().units["unit_name"][:])
+    assert names == ["GM1", "GM2", "lg_a"], names
+
+
+def test_a_run_knows_its_gap_displacements_and_steady_cycles():
+    run = gm.Model().run("proctolin", duration=40.0, lag_check=False)
+    assert np.array_equal(run.gap, 2.0 * run.cusps[:, gm.CUSPS.index("lateral_x")])
+    d = run.displacement()
+    assert d.shape == run.cusps.shape and np.all(d[0] == 0.0)
+    cycles = run.cycles
+    assert len(cycles) >= 2 and not cycles[0]["steady"] and all(c["steady"] for c in cycles[1:])
+    # The summary is the mean over the steady ones.
+    steady = [c["forward_while_closed"] for c in cycles if c["steady"]]
+    assert abs(np.mean(steady) - run.summary["forward_while_closed"]) < 1e-12

@@ -219,8 +219,27 @@ class Run:
 
     @property
     def cycles(self) -> list:
-        """Every cycle's metrics and class."""
-        return self.record.get("cycles", [])
+        """Every cycle's metrics and class, each with `steady`: whether it is
+        one of the cycles the summary averages (all but the first when there
+        are two or more, as docs/simulate.md says)."""
+        cycles = [dict(c) for c in self.record.get("cycles", [])]
+        for k, c in enumerate(cycles):
+            c["steady"] = k > 0 or len(cycles) == 1
+        return cycles
+
+    @property
+    def gap(self) -> np.ndarray:
+        """The lateral gap, mm: the distance between the two lateral cusps,
+        the quantity the chewing metrics' `closed` rule reads. The model is
+        left-right symmetric: the right lateral cusp is the left one
+        mirrored in the midline, so the gap is twice the left cusp's x."""
+        return 2.0 * self.cusps[:, CUSPS.index("lateral_x")]
+
+    def displacement(self) -> np.ndarray:
+        """The cusps' displacements from rest (their positions at t = 0), mm,
+        n x 5 in `gm.CUSPS` order: what every figure of the project shows
+        (`cusps` are absolute positions in the carapace frame)."""
+        return self.cusps - self.cusps[0]
 
     def columns(self) -> Dict[str, np.ndarray]:
         """The columns of trajectory.csv, by the same names."""

@@ -172,6 +172,13 @@ def read_mat(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Ta
     return _map(units, mapping, str(path))
 
 
+def _unit_name(neuron: str, cell: str) -> str:
+    """A unit's name as the lab gave it: a cell read from a lab file keeps its
+    unit name (`GM1`, `lg_a`); a numbered cell of a pattern or a spike CSV is
+    named by its type (`GM` and 1: `GM1`)."""
+    return f"{neuron}{cell}" if cell.isdigit() else cell
+
+
 def _spike_units(run):
     """(neuron, cell, times) of a run's spike trains, by neuron then cell."""
     return [(n, c, t) for n, cells in sorted(run.spikes.items()) for c, t in sorted(cells.items())]
@@ -234,7 +241,7 @@ def write_nwb(
         nwb.add_unit_column(name="unit_name", description="neuron type and cell of the model's motor input")
         nwb.add_unit_column(name="neuron_type", description="the gastric motor neuron type (GM, DG, LG, MG, LPG, AM, Int1)")
         for neuron, cell, times in units:
-            nwb.add_unit(spike_times=times, unit_name=f"{neuron}{cell}", neuron_type=neuron)
+            nwb.add_unit(spike_times=times, unit_name=_unit_name(neuron, cell), neuron_type=neuron)
     t = run.t
     dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
     regular = len(t) < 3 or np.allclose(np.diff(t), dt, rtol=1e-9, atol=1e-12)
