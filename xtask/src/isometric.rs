@@ -45,25 +45,7 @@ pub fn run(args: &Args) -> Result<()> {
         return run_protocol(args, &file, &text);
     }
     let cfg: IsometricConfig = parse_toml(&file, &text)?;
-    let limits = args.limits.limits();
-    limits.check_rig(
-        &file,
-        &[cfg.stimulus.frequency_hz],
-        cfg.muscle.f_max,
-        cfg.dt,
-        cfg.output_step,
-    )?;
-    limits.check_duration(cfg.duration, &format!("`duration` of {file}"))?;
-    let rows = cfg.duration / cfg.output_step;
-    let bytes = rows * 6.0 * 24.0;
-    if !(bytes <= limits.max_output_bytes as f64) {
-        anyhow::bail!(
-            "refused before starting (output): {file} would write {} ({rows:.3e} rows every {} s); \
-             raise --max-output or coarsen output_step",
-            gastric_mill::limits::human_bytes(bytes),
-            cfg.output_step
-        );
-    }
+    cfg.check_limits(&file, &args.limits.limits())?;
     let experiment = Isometric::new(&file, &cfg)?;
     let mut rows = Vec::new();
     let stats = experiment.run(|s| rows.push(s.values()))?;

@@ -1012,15 +1012,14 @@ fn isometric<'py>(
     }
     let cfg: IsometricConfig =
         gastric_mill::config::parse_toml(&src.name, &src.text).map_err(py_err)?;
-    Limits::default()
-        .check_rig(
-            &src.name,
-            &[cfg.stimulus.frequency_hz],
-            cfg.muscle.f_max,
-            cfg.dt,
-            cfg.output_step,
-        )
-        .map_err(py_err)?;
+    cfg.check_limits(
+        &src.name,
+        &Limits {
+            names: gastric_mill::limits::Names::Python,
+            ..Limits::default()
+        },
+    )
+    .map_err(py_err)?;
     let experiment = Isometric::new(&src.name, &cfg).map_err(py_err)?;
     let mut samples = Vec::new();
     py.detach(|| experiment.run(|s| samples.push(*s)))

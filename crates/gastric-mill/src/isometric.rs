@@ -170,6 +170,41 @@ pub struct Isometric {
     method: Rk4,
 }
 
+impl IsometricConfig {
+    /// Checks the experiment against `limits` before any run (`file` names
+    /// it): the rig ([`crate::limits::Limits::check_rig`]), the duration and
+    /// the bytes of its output rows.
+    pub fn check_limits(
+        &self,
+        file: &str,
+        limits: &crate::limits::Limits,
+    ) -> Result<(), ModelError> {
+        limits.check_rig(
+            file,
+            &[self.stimulus.frequency_hz],
+            self.muscle.f_max,
+            self.dt,
+            self.output_step,
+        )?;
+        limits.check_duration(self.duration, &format!("`duration` of {file}"))?;
+        let rows = self.duration / self.output_step;
+        let bytes = rows * (IsometricSample::COLUMNS.len() * 24) as f64;
+        if !(bytes <= limits.max_output_bytes as f64) {
+            return Err(ModelError::Limit {
+                what: "output".into(),
+                rule: format!(
+                    "{file} would write {} ({rows:.3e} rows every {} s); raise {} or coarsen \
+                     output_step",
+                    crate::limits::human_bytes(bytes),
+                    self.output_step,
+                    limits.setting("max_output")
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
 impl Isometric {
     /// Validates a config read from `file` (named in errors).
     pub fn new(file: &str, cfg: &IsometricConfig) -> Result<Self, ModelError> {

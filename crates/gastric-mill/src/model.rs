@@ -1016,14 +1016,12 @@ impl Fnv1aStream {
 
 /// FNV-1a over several texts (a content hash for run records; not cryptographic).
 pub fn fnv1a(parts: &[&str]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut h = Fnv1aStream::default();
     for p in parts {
-        for b in p.bytes().chain(std::iter::once(0xff)) {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
+        h.update(p.as_bytes());
+        h.update(&[0xff]);
     }
-    h
+    h.0
 }
 
 /// Writes the per-muscle parameter file from a gm1 set and the scaling table
