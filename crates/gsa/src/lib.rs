@@ -275,16 +275,52 @@ pub fn sobol_indices(
 ) -> Result<SobolIndices, GsaError> {
     check_len("outputs of the Saltelli design", design.len(), y.len())?;
     check_finite(y)?;
+    sobol_over(design, y, (0..design.n).collect(), bootstrap, seed)
+}
+
+/// [`sobol_indices`] of an output defined at some points only (`NaN`
+/// elsewhere): over the base rows whose `d + 2` points all have a value
+/// (complete cases; the caller reports how many were left out, since a
+/// row's absence can depend on the inputs). Also returns the rows used.
+pub fn sobol_indices_complete(
+    design: &SaltelliDesign,
+    y: &[f64],
+    bootstrap: usize,
+    seed: u64,
+) -> Result<(SobolIndices, usize), GsaError> {
+    check_len("outputs of the Saltelli design", design.len(), y.len())?;
+    let w = design.d + 2;
+    let rows: Vec<usize> = (0..design.n)
+        .filter(|&i| y[i * w..(i + 1) * w].iter().all(|v| v.is_finite()))
+        .collect();
+    if rows.len() < 2 {
+        return Err(GsaError::Size {
+            what: "complete base rows (every point with a value)",
+            expected: 2,
+            got: rows.len(),
+        });
+    }
+    let used = rows.len();
+    Ok((sobol_over(design, y, rows, bootstrap, seed)?, used))
+}
+
+/// The indices over the base rows `rows`, bootstrapped over them.
+fn sobol_over(
+    design: &SaltelliDesign,
+    y: &[f64],
+    rows: Vec<usize>,
+    bootstrap: usize,
+    seed: u64,
+) -> Result<SobolIndices, GsaError> {
     let d = design.d;
-    let rows: Vec<usize> = (0..design.n).collect();
     let (first, total, variance) = sobol_of(d, y, &rows).ok_or(GsaError::NoVariance)?;
     let mut rng = Rng(seed);
     let mut fs: Vec<Vec<f64>> = vec![Vec::with_capacity(bootstrap); d];
     let mut ts: Vec<Vec<f64>> = vec![Vec::with_capacity(bootstrap); d];
-    let mut sample = vec![0usize; design.n];
+    let mut sample = vec![0usize; rows.len()];
     for _ in 0..bootstrap {
         for s in sample.iter_mut() {
-            *s = rng.below(design.n);
+            *s = rows[rng.below(rows.len())];
         }
         if let Some((f, t, _)) = sobol_of(d, y, &sample) {
             for j in 0..d {
@@ -506,6 +542,60 @@ pub struct Prcc {
     pub r: Vec<f64>,
     /// Two-sided p-value of each (H0: no partial rank correlation).
     pub p: Vec<f64>,
+    /// 95 % bootstrap percentile interval of each ([`prcc_bootstrap`];
+    /// empty from [`prcc`] alone).
+    pub ci: Vec<[f64; 2]>,
+}
+
+/// [`prcc`] with 95 % bootstrap intervals: `resamples` resamples of the
+/// samples with replacement (seeded), the ranks recomputed in each.
+pub fn prcc_bootstrap(
+    x: &[Vec<f64>],
+    y: &[f64],
+    resamples: usize,
+    seed: u64,
+) -> Result<Prcc, GsaError> {
+    let mut out = prcc(x, y)?;
+    let d = out.r.len();
+    let n = x.len();
+    let mut rng = Rng(seed);
+    let mut boot: Vec<Vec<f64>> = vec![Vec::with_capacity(resamples); d];
+    let (mut xs, mut ys) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    let mut seen = vec![false; n];
+    let mut valid = 0;
+    for _ in 0..resamples {
+        xs.clear();
+        ys.clear();
+        seen.fill(false);
+        for _ in 0..n {
+            let k = rng.below(n);
+            seen[k] = true;
+            xs.push(x[k].clone());
+            ys.push(y[k]);
+        }
+        // A resample with too few distinct samples has singular rank
+        // correlations (about 63 % of the samples are distinct): it
+        // carries no estimate, and neither does a non-finite one.
+        if seen.iter().filter(|s| **s).count() < d + 3 {
+            continue;
+        }
+        if let Ok(b) = prcc_values(&xs, &ys) {
+            if b.iter().all(|r| r.is_finite()) {
+                valid += 1;
+                for (v, r) in boot.iter_mut().zip(b) {
+                    v.push(r);
+                }
+            }
+        }
+    }
+    // Intervals from fewer than half the resamples would be those of a
+    // selected subset: none, rather than a biased one.
+    out.ci = if valid * 2 >= resamples && valid > 0 {
+        intervals(&out.r, &mut boot)
+    } else {
+        Vec::new()
+    };
+    Ok(out)
 }
 
 /// PRCC of every input (`x[i][j]`: input j of sample i) with `y`: the
@@ -514,6 +604,30 @@ pub struct Prcc {
 /// the rank correlation matrix. Needs more samples than inputs + 2.
 pub fn prcc(x: &[Vec<f64>], y: &[f64]) -> Result<Prcc, GsaError> {
     use statrs::distribution::{ContinuousCDF, StudentsT};
+    let r = prcc_values(x, y)?;
+    let (n, d) = (x.len(), r.len());
+    let dof = (n - 2 - (d - 1)) as f64;
+    let t_dist = StudentsT::new(0.0, 1.0, dof).map_err(|_| GsaError::Setting {
+        what: "degrees of freedom",
+        value: dof,
+        rule: "must be positive",
+    })?;
+    let p = r
+        .iter()
+        .map(|rj| {
+            let t = rj * (dof / (1.0 - rj * rj).max(f64::MIN_POSITIVE)).sqrt();
+            (2.0 * (1.0 - t_dist.cdf(t.abs()))).clamp(0.0, 1.0)
+        })
+        .collect();
+    Ok(Prcc {
+        r,
+        p,
+        ci: Vec::new(),
+    })
+}
+
+/// The PRCC values of [`prcc`].
+fn prcc_values(x: &[Vec<f64>], y: &[f64]) -> Result<Vec<f64>, GsaError> {
     let n = x.len();
     check_len("outputs of the sample", n, y.len())?;
     check_finite(y)?;
@@ -533,21 +647,16 @@ pub fn prcc(x: &[Vec<f64>], y: &[f64]) -> Result<Prcc, GsaError> {
         .collect();
     cols.push(ranks(y));
     let k = d + 1;
-    let centred: Vec<Vec<f64>> = cols
-        .iter()
-        .map(|c| {
-            let m = mean(c);
-            c.iter().map(|v| v - m).collect()
-        })
-        .collect();
-    let mut c = DMatrix::<f64>::zeros(k, k);
-    for a in 0..k {
-        for b in a..k {
-            let v: f64 = centred[a].iter().zip(&centred[b]).map(|(p, q)| p * q).sum();
-            c[(a, b)] = v;
-            c[(b, a)] = v;
+    // The centred ranks, one column per input and the output: their cross
+    // products (one matrix product, the cost of a bootstrap resample).
+    let mut centred = DMatrix::<f64>::zeros(n, k);
+    for (j, col) in cols.iter().enumerate() {
+        let m = mean(col);
+        for (i, v) in col.iter().enumerate() {
+            centred[(i, j)] = v - m;
         }
     }
+    let c = centred.tr_mul(&centred);
     if !(c[(d, d)] > 0.0) {
         return Err(GsaError::NoVariance);
     }
@@ -556,21 +665,9 @@ pub fn prcc(x: &[Vec<f64>], y: &[f64]) -> Result<Prcc, GsaError> {
         value: d as f64,
         rule: "the inputs' ranks are collinear (an input constant, or two equal)",
     })?;
-    let dof = (n - 2 - (d - 1)) as f64;
-    let t_dist = StudentsT::new(0.0, 1.0, dof).map_err(|_| GsaError::Setting {
-        what: "degrees of freedom",
-        value: dof,
-        rule: "must be positive",
-    })?;
-    let mut r = Vec::with_capacity(d);
-    let mut p = Vec::with_capacity(d);
-    for j in 0..d {
-        let rj = (-inv[(j, d)] / (inv[(j, j)] * inv[(d, d)]).sqrt()).clamp(-1.0, 1.0);
-        let t = rj * (dof / (1.0 - rj * rj).max(f64::MIN_POSITIVE)).sqrt();
-        r.push(rj);
-        p.push((2.0 * (1.0 - t_dist.cdf(t.abs()))).clamp(0.0, 1.0));
-    }
-    Ok(Prcc { r, p })
+    Ok((0..d)
+        .map(|j| (-inv[(j, d)] / (inv[(j, j)] * inv[(d, d)]).sqrt()).clamp(-1.0, 1.0))
+        .collect())
 }
 
 /// The Wilson score interval of `successes` out of `n` at normal quantile

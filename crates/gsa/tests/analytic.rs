@@ -8,7 +8,8 @@
 #![allow(clippy::unwrap_used, clippy::needless_range_loop, missing_docs)]
 
 use gsa::{
-    MorrisDesign, SaltelliDesign, latin_hypercube, morris_effects, prcc, sobol_indices, wilson,
+    MorrisDesign, SaltelliDesign, latin_hypercube, morris_effects, prcc, prcc_bootstrap,
+    sobol_indices, sobol_indices_complete, wilson,
 };
 use std::f64::consts::PI;
 
@@ -210,6 +211,61 @@ fn prcc_matches_the_closed_form_partial_correlation_and_its_p_values_are_uniform
         lo <= 0.05 && 0.05 <= hi,
         "{frac} of null p-values below 0.05"
     );
+}
+
+#[test]
+fn prcc_bootstrap_intervals_cover_the_closed_form_value_and_are_intervals() {
+    // y = x1 + e with x1, e ~ U(0, 1) independent, x2 independent of both:
+    // the population Spearman correlation of x1 and y is exactly 7/10
+    // (12 E[x1 F_y(y)] - 3 with F_y triangular: 12 * 37/120 - 3), and
+    // partialling out the independent x2 leaves it; that of x2 is 0.
+    let n = 3000;
+    let x = latin_hypercube(n, 2, 21);
+    let e = latin_hypercube(n, 1, 22);
+    let y: Vec<f64> = x.iter().zip(&e).map(|(r, e)| r[0] + e[0]).collect();
+    let p = prcc_bootstrap(&x, &y, 300, 7).unwrap();
+    assert_eq!(p.ci.len(), 2);
+    for (j, exact) in [(0, 0.7), (1, 0.0)] {
+        let [lo, hi] = p.ci[j];
+        assert!(
+            lo <= exact && exact <= hi,
+            "PRCC of x{} = {} [{lo}, {hi}] misses {exact}",
+            j + 1,
+            p.r[j]
+        );
+        // An interval, not a copy of the value: about 2 * 1.96 / sqrt(n) wide.
+        assert!(lo < p.r[j] && p.r[j] < hi, "{:?}", p.ci[j]);
+        assert!(hi - lo > 0.02 && hi - lo < 0.12, "width {}", hi - lo);
+    }
+    // Without resamples there is no interval.
+    assert!(prcc(&x, &y).unwrap().ci.is_empty());
+}
+
+#[test]
+fn sobol_indices_over_complete_rows_leave_out_rows_without_a_value() {
+    let d = SaltelliDesign::new(8192, 3, 11).unwrap();
+    let y: Vec<f64> = (0..d.len()).map(|k| ishigami(&d.point(k))).collect();
+    let all = sobol_indices(&d, &y, 0, 1).unwrap();
+    // No value missing: the same estimate.
+    let (same, used) = sobol_indices_complete(&d, &y, 0, 1).unwrap();
+    assert_eq!(
+        (same.first, same.total, used),
+        (all.first.clone(), all.total.clone(), 8192)
+    );
+    // A missing point removes its whole base row, and only it.
+    let mut holed = y.clone();
+    for row in [3, 500, 900] {
+        holed[row * 5 + 2] = f64::NAN;
+    }
+    let (part, used) = sobol_indices_complete(&d, &holed, 300, 1).unwrap();
+    assert_eq!(used, 8189);
+    let (a, t) = ishigami_indices();
+    for j in 0..3 {
+        assert_inside("S1", a[j], part.first[j], part.first_ci[j]);
+        assert_inside("ST", t[j], part.total[j], part.total_ci[j]);
+    }
+    // The plain estimator refuses a missing value.
+    assert!(sobol_indices(&d, &holed, 0, 1).is_err());
 }
 
 #[test]
