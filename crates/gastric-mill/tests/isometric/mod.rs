@@ -202,6 +202,28 @@ mod protocols {
             let (lo, hi) = (at(5.0, gap) - 1.0, at(20.0, gap) - 1.0);
             assert!(hi / lo < 1.5, "{gap} s: +{lo} at 5 Hz, +{hi} at 20 Hz");
         }
+        // Uncalibrated, the augmented transform's first 20 Hz train is 2.5
+        // times the force eq. 4 was fitted to; the calibrated variant (gain
+        // normalised) gives the seed's first train and augments as much.
+        let first = |variant: &str, f: f64| {
+            of(&runs, variant)
+                .into_iter()
+                .find(|r| r.frequency_hz == f)
+                .unwrap()
+                .active_peaks()[0]
+        };
+        let seed = first("seed", 20.0);
+        assert!(first("augmented", 20.0) > 2.0 * seed);
+        let cal = first("calibrated", 20.0);
+        assert!((cal / seed - 1.0).abs() < 1e-4, "{cal} against {seed}");
+        for gap in [2.0, 8.0, 32.0] {
+            let cal = of(&runs, "calibrated")
+                .into_iter()
+                .find(|r| r.frequency_hz == 20.0 && r.interval == gap)
+                .unwrap()
+                .last_over_first();
+            assert!((cal - at(20.0, gap)).abs() < 0.01, "{gap} s: {cal}");
+        }
     }
 
     #[test]
