@@ -701,7 +701,7 @@ fn analyse(args: &Args) -> Result<()> {
             csv.push_str(&line);
             csv.push('\n');
         }
-        let svg = gastric_mill::figures::indices_chart(&plan.spec.name, &a, usize::MAX);
+        let svg = gastric_mill::figures::indices_chart(&plan.spec.name, &a, usize::MAX, "runs");
         let path = dir.join(format!("{name}-{m}-indices.svg"));
         write_atomic(&path, svg.as_bytes())?;
         println!("wrote {}\n", path.display());

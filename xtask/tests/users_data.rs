@@ -243,8 +243,15 @@ const SMALL_SWEEP: &str = "name = \"small\"\npattern = \"proctolin\"\nduration =
 fn ranges_are_checked_at_their_bounds_before_the_first_run() {
     let dir = scratch();
     for (range, says) in [
-        ("factor = [-2.0, -1.0]", "lowest value of this range"),
-        ("factor = [0.0, 2.0]", "lowest value of this range"),
+        // Linear: a log-scaled factor (the default) refuses bounds <= 0 itself.
+        (
+            "factor = [-2.0, -1.0]\nscale = \"linear\"",
+            "lowest value of this range",
+        ),
+        (
+            "factor = [0.0, 2.0]\nscale = \"linear\"",
+            "lowest value of this range",
+        ),
         ("values = [5.0, -1.0]", "lowest value of this range"),
     ] {
         let text = SMALL_SWEEP.replace("values = [4.0, 5.0]", range);
@@ -265,6 +272,22 @@ fn ranges_are_checked_at_their_bounds_before_the_first_run() {
         );
         assert!(!dir.join("out").exists(), "{range}: a refused sweep wrote");
     }
+    let text = SMALL_SWEEP
+        .replace("values = [4.0, 5.0]", "factor = [0.0, 2.0]")
+        .replace(
+            "design = \"grid\"",
+            "design = \"lhs\"\nsamples = 4\nseed = 1",
+        );
+    std::fs::write(dir.join("s.toml"), text).unwrap();
+    refused_saying(
+        &dir,
+        &["sweep", "s.toml"],
+        &[
+            "parameter[0].factor",
+            "log-scaled range needs both bounds > 0",
+        ],
+    );
+    assert!(!dir.join("out").exists());
 }
 
 #[test]

@@ -544,7 +544,9 @@ fn robustness_runs_pairs_like_a_sweep_and_reports_the_same_from_shards() {
         "r-report.md",
         "r-effect.svg",
         "r-classes.svg",
+        "r-uncertainty.svg",
         "r-holds-indices.svg",
+        "r-effect-indices.svg",
         "r-indices.csv",
     ] {
         assert!(dir.join("whole").join(f).is_file(), "{f}");

@@ -144,12 +144,7 @@ pub fn analyse(
         g_max = g_max.max(s.gap);
     }
     let threshold = rest_gap - p.closed_gap_change;
-    let forward_while_closed: f64 = samples
-        .windows(2)
-        .map(|w| {
-            closed_share(w[0].gap, w[1].gap, threshold) * (w[0].medial_y - w[1].medial_y).max(0.0)
-        })
-        .sum();
+    let forward_while_closed = forward_while_closed(samples, threshold);
     let period = end - start;
     let mut phase = (t_closed - t_forward) / period;
     phase -= (phase + 0.5).floor();
@@ -173,6 +168,17 @@ pub fn analyse(
         forward_while_closed,
         class,
     })
+}
+
+/// The medial cusp's forward travel (mm) while the lateral gap is at or
+/// below `threshold` (mm), over one cycle's samples.
+pub fn forward_while_closed(samples: &[CuspSample], threshold: f64) -> f64 {
+    samples
+        .windows(2)
+        .map(|w| {
+            closed_share(w[0].gap, w[1].gap, threshold) * (w[0].medial_y - w[1].medial_y).max(0.0)
+        })
+        .sum()
 }
 
 /// The share of a sample interval in which the lateral teeth are closed
@@ -201,6 +207,10 @@ pub struct CycleAnalyser {
     next: usize,
     current: Vec<CuspSample>,
     cycles: Vec<CycleMetrics>,
+    /// Other closed criteria (`closed_gap_change`, mm) at which the forward
+    /// movement while closed is also measured, and its value per cycle.
+    criteria: Vec<f64>,
+    at_criteria: Vec<Vec<f64>>,
 }
 
 impl CycleAnalyser {
@@ -214,6 +224,29 @@ impl CycleAnalyser {
             next: 0,
             current: Vec::new(),
             cycles: Vec::new(),
+            criteria: Vec::new(),
+            at_criteria: Vec::new(),
+        }
+    }
+
+    /// Also measures the forward movement while closed at each of these
+    /// closed criteria (`closed_gap_change`, mm) in every cycle: the claim
+    /// of a robustness analysis as a function of its criterion, from one run.
+    pub fn with_criteria(mut self, criteria: Vec<f64>) -> Self {
+        self.criteria = criteria;
+        self
+    }
+
+    /// Analyses the current samples as the cycle `[a, b)`.
+    fn close_cycle(&mut self, a: f64, b: f64) {
+        if let Some(m) = analyse(&self.current, a, b, self.rest_gap, &self.params) {
+            self.cycles.push(m);
+            let at = self
+                .criteria
+                .iter()
+                .map(|c| forward_while_closed(&self.current, self.rest_gap - c))
+                .collect();
+            self.at_criteria.push(at);
         }
     }
 
@@ -221,9 +254,7 @@ impl CycleAnalyser {
     /// since the previous start form a cycle.
     pub fn begin_cycle(&mut self, t: f64) {
         if let Some(&prev) = self.starts.last() {
-            if let Some(m) = analyse(&self.current, prev, t, self.rest_gap, &self.params) {
-                self.cycles.push(m);
-            }
+            self.close_cycle(prev, t);
         }
         self.starts.push(t);
         self.current.clear();
@@ -237,9 +268,7 @@ impl CycleAnalyser {
                 let (a, b) = (self.starts[self.next - 1], self.starts[self.next]);
                 // The boundary sample belongs to both cycles.
                 self.current.push(s);
-                if let Some(m) = analyse(&self.current, a, b, self.rest_gap, &self.params) {
-                    self.cycles.push(m);
-                }
+                self.close_cycle(a, b);
             }
             self.current.clear();
             self.next += 1;
@@ -252,6 +281,17 @@ impl CycleAnalyser {
     /// The complete cycles.
     pub fn finish(self) -> Vec<CycleMetrics> {
         self.cycles
+    }
+
+    /// The complete cycles, and the mean forward movement while closed over
+    /// the steady cycles (as [`summarise`] takes them) at each criterion of
+    /// [`Self::with_criteria`] (`NaN` without a cycle).
+    pub fn finish_with_criteria(self) -> (Vec<CycleMetrics>, Vec<f64>) {
+        let steady = steady(&self.at_criteria);
+        let means = (0..self.criteria.len())
+            .map(|k| steady.iter().map(|c| c[k]).sum::<f64>() / steady.len() as f64)
+            .collect();
+        (self.cycles, means)
     }
 }
 
@@ -294,13 +334,18 @@ impl ChewingSummary {
     }
 }
 
-/// Summarises cycles.
-pub fn summarise(cycles: &[CycleMetrics]) -> ChewingSummary {
-    let steady = if cycles.len() >= 2 {
+/// The steady cycles: all but the first, when there are two or more.
+fn steady<T>(cycles: &[T]) -> &[T] {
+    if cycles.len() >= 2 {
         &cycles[1..]
     } else {
         cycles
-    };
+    }
+}
+
+/// Summarises cycles.
+pub fn summarise(cycles: &[CycleMetrics]) -> ChewingSummary {
+    let steady = steady(cycles);
     let n = steady.len();
     if n == 0 {
         return ChewingSummary::default();

@@ -232,8 +232,14 @@ pub fn run_loop(
     let mut stats = integrator::Stats::default();
     let mut on_step =
         |t0: f64, t1: f64, y1: &State<N_LOOP>, within: &dyn Fn(f64) -> State<N_LOOP>| {
-            rec.borrow_mut()
-                .sample_step(t0, t1, &theta_of(y1), &|s| theta_of(&within(s)));
+            let (n0, n1) = (sys.split(&within(t0)).1, sys.split(y1).1);
+            rec.borrow_mut().sample_step(
+                t0,
+                t1,
+                &theta_of(y1),
+                &|s| theta_of(&within(s)),
+                Some((&n0, &n1)),
+            );
         };
     let result = model.method()?.integrate_stepping(
         &sys,
@@ -324,9 +330,22 @@ pub fn run_loop_multirate(
                 })?;
             let mut end = ym;
             stats.rhs_evals += 4; // the network's RK4 step
+            // The drives are linear across the interval: at a step's ends, exactly.
+            let (ta, tb) = (t0, t1);
+            let at = |t: f64| -> [f64; 7] {
+                let w = (t - ta) / (tb - ta);
+                std::array::from_fn(|j| n0[j] + w * (n1[j] - n0[j]))
+            };
             let mut on_step =
                 |t0: f64, t1: f64, y1: &MillState, within: &dyn Fn(f64) -> MillState| {
-                    rec.sample_step(t0, t1, &theta_of(y1), &|s| theta_of(&within(s)));
+                    let (d0, d1) = (at(t0), at(t1));
+                    rec.sample_step(
+                        t0,
+                        t1,
+                        &theta_of(y1),
+                        &|s| theta_of(&within(s)),
+                        Some((&d0, &d1)),
+                    );
                 };
             if let Err(e) = method.integrate_stepping(
                 &mill,

@@ -1317,8 +1317,10 @@ fn heat_map(
 /// intervals as whiskers: for Sobol the total (dark) and first-order (light)
 /// index of each parameter, for Morris mu*, for an LHS the PRCC; parameters
 /// ranked as in [`crate::sweep::Analysis::table`]; at most `most` of them
-/// (the most influential; the title says so when some are left out).
-pub fn indices_chart(sweep: &str, a: &crate::sweep::Analysis, most: usize) -> String {
+/// (the most influential; the title says so when some are left out);
+/// `points` names what the sweep's points are ("runs", or "samples" of a
+/// robustness analysis, each a pair of runs).
+pub fn indices_chart(sweep: &str, a: &crate::sweep::Analysis, most: usize, points: &str) -> String {
     let entries = a.entries();
     let (series, title): (Vec<usize>, &str) = match &a.indices {
         crate::sweep::Indices::Sobol(_) => (
@@ -1362,13 +1364,13 @@ pub fn indices_chart(sweep: &str, a: &crate::sweep::Analysis, most: usize) -> St
         .iter()
         .enumerate()
         .filter(|(k, _)| series.contains(k))
-        .flat_map(|(_, (_, v))| v.iter().map(|(x, ci)| x.min(ci[0])))
+        .flat_map(|(_, (_, v))| v.iter().map(|(x, ci)| x.min(ci.map_or(*x, |c| c[0]))))
         .fold(0.0f64, f64::min);
     let hi = entries
         .iter()
         .enumerate()
         .filter(|(k, _)| series.contains(k))
-        .flat_map(|(_, (_, v))| v.iter().map(|(x, ci)| x.max(ci[1])))
+        .flat_map(|(_, (_, v))| v.iter().map(|(x, ci)| x.max(ci.map_or(*x, |c| c[1]))))
         .fold(0.0f64, f64::max);
     let xa = Axis::of([lo, hi].into_iter());
     let p = Panel {
@@ -1418,7 +1420,7 @@ pub fn indices_chart(sweep: &str, a: &crate::sweep::Analysis, most: usize) -> St
                 xv.min(x0),
                 (xv - x0).abs()
             );
-            if ci[0] != ci[1] {
+            if let Some(ci) = ci {
                 let (c0, c1) = (
                     map(ci[0], &xa, p.x, p.x + p.w),
                     map(ci[1], &xa, p.x, p.x + p.w),
@@ -1437,7 +1439,7 @@ pub fn indices_chart(sweep: &str, a: &crate::sweep::Analysis, most: usize) -> St
     }
     let _ = writeln!(
         out,
-        r#"<text x="{left}" y="{}" font-size="10">{} runs{}</text>"#,
+        r#"<text x="{left}" y="{}" font-size="10">{} {points}{}</text>"#,
         p.y + p.h + 36.0,
         a.runs_used,
         if a.runs_missing > 0 {
@@ -1455,8 +1457,10 @@ pub fn indices_chart(sweep: &str, a: &crate::sweep::Analysis, most: usize) -> St
 const MAX_SCATTER: usize = 1000;
 
 /// The robustness of a claim, drawn: the histogram of the relative effect
-/// (samples that hold in blue, the others red, the threshold dashed), and
-/// the relative effect against each of the two most influential parameters.
+/// (samples that hold in blue, the others red, the threshold dashed, the
+/// shipped model's effect solid; unbounded effects and samples where
+/// neither pattern closes given apart), and the relative effect against
+/// each of the two most influential parameters.
 pub fn robustness_effect(r: &crate::robustness::Robustness) -> String {
     let [lo, hi] = r.display_range();
     let thr = 100.0 * r.claim.min_relative;
@@ -1494,6 +1498,7 @@ pub fn robustness_effect(r: &crate::robustness::Robustness) -> String {
     );
     let ya = Axis::of(bins.iter().map(|b| b.2 as f64).chain(std::iter::once(0.0)));
     let ya = Axis { lo: 0.0, hi: ya.hi };
+    let (unbounded, neither) = r.unbounded_and_neither();
     axes(
         &mut out,
         p,
@@ -1501,7 +1506,8 @@ pub fn robustness_effect(r: &crate::robustness::Robustness) -> String {
         &ya,
         "samples",
         Some(&format!(
-            "relative effect, % (quartiles +- 3 IQR; {} samples beyond, counted in the end bins)",
+            "relative effect, % (quartiles +- 3 IQR; {} samples beyond, counted in the end bins; \
+             not drawn: {unbounded} unbounded, {neither} where neither pattern closes)",
             r.beyond_display()
         )),
     );
@@ -1524,6 +1530,17 @@ pub fn robustness_effect(r: &crate::robustness::Robustness) -> String {
         );
     }
     vline(&mut out, p, map(thr, &xa, p.x, p.x + p.w), "#000", "4 3");
+    if let Some(sh) = r.shipped.as_ref().filter(|s| s.relative.is_finite()) {
+        let x = map(clip(sh.relative), &xa, p.x, p.x + p.w);
+        vline(&mut out, p, x, "#2ca02c", "none");
+        let _ = writeln!(
+            out,
+            r##"<text x="{:.1}" y="{}" fill="#2ca02c">shipped {:+.1} %</text>"##,
+            x + 3.0,
+            p.y + 12.0,
+            100.0 * sh.relative
+        );
+    }
     let (f, ci) = r.fraction();
     let q = r.quartiles();
     let _ = writeln!(
@@ -1551,8 +1568,9 @@ pub fn robustness_effect(r: &crate::robustness::Robustness) -> String {
         let xa = Axis::of(xs.iter().copied());
         let ya = Axis::of(ys.iter().copied().chain(std::iter::once(thr)));
         let label = format!(
-            "{} (rank {}{})",
-            r.parameters[i],
+            "{}, {} (rank {}{})",
+            crate::robustness::label(&r.parameters[i]),
+            crate::robustness::unit(&r.parameters[i]),
             k + 1,
             if shown.len() < r.decided.len() {
                 format!("; {} of {} samples shown", shown.len(), r.decided.len())
@@ -1580,6 +1598,82 @@ pub fn robustness_effect(r: &crate::robustness::Robustness) -> String {
     }
     out.push_str("</svg>\n");
     out
+}
+
+/// The uncertainty of a robustness fraction, drawn: the fraction holding
+/// against the closed criterion, against the number of samples (each with
+/// its 95 % Wilson interval), and the complementary CDF of the relative
+/// effect with the thresholds of the report.
+pub fn robustness_uncertainty(r: &crate::robustness::Robustness) -> String {
+    let band = |pts: &[(f64, crate::robustness::Share)], name: &str| {
+        let xs: Vec<f64> = pts.iter().map(|p| p.0).collect();
+        let pick = |f: &dyn Fn(&crate::robustness::Share) -> f64| -> Vec<f64> {
+            pts.iter().map(|p| 100.0 * f(&p.1)).collect()
+        };
+        vec![
+            (name.to_owned(), xs.clone(), pick(&|s| s.value)),
+            (
+                "95 % Wilson, low".to_owned(),
+                xs.clone(),
+                pick(&|s| s.ci[0]),
+            ),
+            ("95 % Wilson, high".to_owned(), xs, pick(&|s| s.ci[1])),
+        ]
+    };
+    let curve = r.criterion_curve();
+    let conv: Vec<(f64, crate::robustness::Share)> = r
+        .convergence()
+        .into_iter()
+        .map(|(m, s)| (m as f64, s))
+        .collect();
+    let (cx, cy) = r.ccdf();
+    let [lo, hi] = r.display_range();
+    let (cx, cy): (Vec<f64>, Vec<f64>) = cx
+        .iter()
+        .zip(&cy)
+        .filter(|(x, _)| (lo..=hi).contains(*x))
+        .map(|(x, y)| (100.0 * x, 100.0 * y))
+        .unzip();
+    let mut panels = Vec::new();
+    if curve.len() > 1 {
+        panels.push(SeriesPanel {
+            title: format!(
+                "holds against the closed criterion (the model's: {} mm)",
+                r.criterion
+            ),
+            xlabel: "closed_gap_change, mm",
+            ylabel: "holds, % of samples",
+            series: band(&curve, "holds"),
+        });
+    }
+    panels.push(SeriesPanel {
+        title: "the estimate as samples are added (run order)".into(),
+        xlabel: "samples",
+        ylabel: "holds, % of samples",
+        series: band(&conv, "holds"),
+    });
+    let mut ccdf = vec![("share above".to_owned(), cx, cy)];
+    for t in r.thresholds() {
+        ccdf.push((
+            format!("{:+.1} %", 100.0 * t),
+            vec![100.0 * t, 100.0 * t],
+            vec![0.0, 100.0],
+        ));
+    }
+    panels.push(SeriesPanel {
+        title: "complementary CDF of the relative effect (within the display range)".into(),
+        xlabel: "relative effect, %",
+        ylabel: "samples above, %",
+        series: ccdf,
+    });
+    series_panels(
+        &format!(
+            "{}: how sure the fraction is ({} samples where both patterns chew)",
+            r.name,
+            r.decided.len()
+        ),
+        &panels,
+    )
 }
 
 /// The share of chewing samples in which each cycle class occurs, one bar
@@ -1668,9 +1762,16 @@ fn series_panels(title: &str, panels: &[SeriesPanel]) -> String {
             ya: &ya,
         };
         let mut items = Vec::new();
-        for (i, (label, xs, ys)) in sp.series.iter().enumerate().take(12) {
-            let color = COLORS[i % COLORS.len()];
-            let dash = i >= COLORS.len();
+        let mut i = 0;
+        for (label, xs, ys) in sp.series.iter().take(12) {
+            // An interval's bounds: grey and dashed, beside the series they bound.
+            let band = label.starts_with("95 %");
+            let (color, dash) = if band {
+                ("#888", true)
+            } else {
+                i += 1;
+                (COLORS[(i - 1) % COLORS.len()], i > COLORS.len())
+            };
             polyline(&mut out, &frame, xs, ys, color, dash);
             if xs.len() <= 60 {
                 dots(&mut out, &frame, xs, ys, color);

@@ -194,6 +194,9 @@ pub struct MillModel {
     /// Most accepted plus rejected steps of an adaptive run.
     step_budget: u64,
     analysis: crate::chewing::AnalysisParams,
+    /// Extra closed criteria (mm) the analysis also measures the forward
+    /// movement while closed at (robustness analyses; none by default).
+    criteria: Vec<f64>,
     hash: u64,
 }
 
@@ -428,6 +431,7 @@ impl MillModel {
             limits: cfg.limits,
             step_budget: 100_000_000,
             analysis: cfg.analysis,
+            criteria: Vec::new(),
             hash,
         })
     }
@@ -514,6 +518,19 @@ impl MillModel {
     /// Divergence limits.
     pub fn limits(&self) -> &Limits {
         &self.limits
+    }
+
+    /// The extra closed criteria of [`Self::with_criteria`], mm.
+    pub fn criteria(&self) -> &[f64] {
+        &self.criteria
+    }
+
+    /// This model, its runs also measuring the forward movement while closed
+    /// at each of `criteria` (`closed_gap_change` values, mm): the claim as
+    /// a function of its criterion, without rerunning.
+    pub fn with_criteria(mut self, criteria: Vec<f64>) -> Self {
+        self.criteria = criteria;
+        self
     }
 
     /// Chewing-analysis thresholds.

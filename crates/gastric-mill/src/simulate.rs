@@ -100,6 +100,9 @@ pub struct RunOutcome {
     pub divergence: Option<Divergence>,
     /// Last time reached, s.
     pub t_end: f64,
+    /// The mean forward movement while closed over the steady cycles at each
+    /// of the model's extra closed criteria ([`MillModel::criteria`]), mm.
+    pub at_criteria: Vec<f64>,
 }
 
 /// Runs `model` under `drives` (one per neuron type) from the rest state.
@@ -199,7 +202,8 @@ impl<'m> Recorder<'m> {
             stride: opts.trace.then(|| outputs.div_ceil(TRACE_POINTS).max(1)),
             lag_stride: opts.lag_every.map(|e| ((e / step).round() as u64).max(1)),
             onset,
-            analyser: CycleAnalyser::new(starts, model.rest_gap(), *model.analysis()),
+            analyser: CycleAnalyser::new(starts, model.rest_gap(), *model.analysis())
+                .with_criteria(model.criteria().to_vec()),
             prev_drive: f64::INFINITY,
             trace: Trace {
                 drivers: model
@@ -256,12 +260,6 @@ impl<'m> Recorder<'m> {
             .motion
             .max((o.medial - self.rest_cusps.medial).norm())
             .max((o.lateral - self.rest_cusps.left).norm());
-        if let Some((neuron, level)) = self.onset {
-            if self.prev_drive < level && n[neuron] >= level {
-                self.analyser.begin_cycle(t);
-            }
-            self.prev_drive = n[neuron];
-        }
         if self.k == 0 {
             // The state the run starts from; later samples come from the steps.
             self.push_sample(t, o.medial.y, o.lateral_gap());
@@ -295,25 +293,50 @@ impl<'m> Recorder<'m> {
     /// method's solution `within` (the configuration's 10 leading
     /// components). The analysis so sees the same samples whatever the
     /// output grid (docs/simulate.md).
+    ///
+    /// `drives`: the neuron-type drives at `t0` and `t1`, for cycles that
+    /// start at a drive's onsets ([`Cycles::Onsets`]): the onset is found
+    /// within the step (the drive taken linear across it), so the cycle
+    /// boundaries, like the metrics, do not depend on the output grid.
     pub fn sample_step(
         &mut self,
         t0: f64,
         t1: f64,
         theta1: &Config,
         within: &dyn Fn(f64) -> Config,
+        drives: Option<(&[f64; 7], &[f64; 7])>,
     ) {
         let h = t1 - t0;
         let m = (h / self.model.analysis().sample_step * (1.0 - 1e-9))
             .ceil()
             .max(1.0) as usize;
+        let mut onset = match (self.onset, drives) {
+            (Some((neuron, level)), Some((n0, n1))) => {
+                let (a, b) = (n0[neuron], n1[neuron]);
+                let rising = self.prev_drive < level && a < level && b >= level;
+                self.prev_drive = b;
+                rising.then(|| t0 + h * ((level - a) / (b - a)).clamp(0.0, 1.0))
+            }
+            _ => None,
+        };
         let skel = self.model.skeleton();
-        for k in 1..m {
-            let t = t0 + h * k as f64 / m as f64;
-            let c = skel.cusps_fast(&within(t));
+        for k in 1..=m {
+            let t = if k == m {
+                t1
+            } else {
+                t0 + h * k as f64 / m as f64
+            };
+            if let Some(to) = onset.filter(|to| t >= *to) {
+                self.analyser.begin_cycle(to);
+                onset = None;
+            }
+            let c = if k == m {
+                skel.cusps_fast(theta1)
+            } else {
+                skel.cusps_fast(&within(t))
+            };
             self.push_sample(t, c.medial.y, 2.0 * c.left.x);
         }
-        let c = skel.cusps_fast(theta1);
-        self.push_sample(t1, c.medial.y, 2.0 * c.left.x);
     }
 
     /// One analysis sample, in time order (a repeated time, as at the start
@@ -356,8 +379,9 @@ impl<'m> Recorder<'m> {
             self.lag.mean_mm /= self.lag.samples as f64;
         }
         progress(1.0);
-        let cycles = self.analyser.finish();
+        let (cycles, at_criteria) = self.analyser.finish_with_criteria();
         Ok(RunOutcome {
+            at_criteria,
             stats,
             summary: summarise(&cycles),
             cycles,
@@ -389,7 +413,7 @@ pub fn run_system<const N: usize, S: OdeSystem<N>>(
     let mut stats = Stats::default();
     let mut on_step = |t0: f64, t1: f64, y1: &State<N>, within: &dyn Fn(f64) -> State<N>| {
         rec.borrow_mut()
-            .sample_step(t0, t1, &theta_of(y1), &|s| theta_of(&within(s)));
+            .sample_step(t0, t1, &theta_of(y1), &|s| theta_of(&within(s)), None);
     };
     let result = method.integrate_stepping(
         system,

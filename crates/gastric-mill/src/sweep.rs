@@ -62,10 +62,46 @@ pub struct SweptParam {
     /// (instead of `range`): `[-0.5, 0.5]` is within 0.5 of it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shift: Option<[f64; 2]>,
+    /// How values are spread over the range: `log` (evenly in the
+    /// logarithm: as many samples below the range's geometric middle as
+    /// above it) or `linear`. Default: `log` for a `factor` range (a
+    /// multiplicative uncertainty), `linear` for `range` and `shift`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<Scale>,
     /// Where the range comes from (a citation, or "assumed" and why);
     /// required by `cargo xtask robustness`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub source: Option<String>,
+}
+
+/// How a swept parameter's values are spread over its range.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Scale {
+    /// Evenly in the value.
+    Linear,
+    /// Evenly in the logarithm of the value (both bounds > 0): the median of
+    /// a uniform draw is the geometric middle `sqrt(lo hi)`.
+    Log,
+}
+
+impl SweptParam {
+    /// The scale in effect ([`SweptParam::scale`] and its default).
+    pub fn scale(&self) -> Scale {
+        self.scale.unwrap_or(if self.factor.is_some() {
+            Scale::Log
+        } else {
+            Scale::Linear
+        })
+    }
+
+    /// The value at `u` in [0, 1] of the range `r`, on this parameter's scale.
+    pub fn at(&self, r: [f64; 2], u: f64) -> f64 {
+        match self.scale() {
+            Scale::Linear => r[0] + (r[1] - r[0]) * u,
+            Scale::Log => r[0] * (r[1] / r[0]).powf(u),
+        }
+    }
 }
 
 /// The claim a paired sweep tests in every run: the second pattern's
@@ -79,6 +115,13 @@ pub struct Claim {
     /// Smallest relative increase that counts as the claim holding (default 0).
     #[serde(default)]
     pub min_relative: f64,
+    /// Other closed criteria (`closed_gap_change`, mm, increasing) at which
+    /// every sample also measures the claim, from the same runs: the
+    /// columns `effect@<c>` and `holds@<c>`. The criterion is the analysis's,
+    /// not the animal's, so a robustness analysis reports the claim as a
+    /// function of it instead of sampling it with the biology.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub criteria: Vec<f64>,
 }
 
 fn seed_claim_metric() -> String {
@@ -90,6 +133,7 @@ impl Default for Claim {
         Self {
             metric: seed_claim_metric(),
             min_relative: 0.0,
+            criteria: Vec::new(),
         }
     }
 }
@@ -152,6 +196,15 @@ pub struct SweepSpec {
     /// (same keys); absent: the model's.
     #[serde(default)]
     pub solver: Option<SolverConfig>,
+    /// With `compare`: a pair in which a run fails is run again at the
+    /// tighter settings of [`retry_ladder`] before the failure counts
+    /// (default true); the row's `solver` names the setting that settled it.
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub retry: bool,
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 fn yes() -> bool {
@@ -338,6 +391,29 @@ impl SweepSpec {
                     "must be finite",
                 ));
             }
+            let c = &claim.criteria;
+            if c.len() > MAX_CRITERIA
+                || c.iter().any(|x| !(x.is_finite() && *x > 0.0))
+                || c.windows(2).any(|w| w[0] >= w[1])
+            {
+                return Err(invalid(
+                    file,
+                    "claim.criteria",
+                    format!("{c:?}"),
+                    &format!(
+                        "must be at most {MAX_CRITERIA} finite values of `closed_gap_change` > 0 mm, \
+                         increasing"
+                    ),
+                ));
+            }
+            if !c.is_empty() && claim.metric != "forward_while_closed" {
+                return Err(invalid(
+                    file,
+                    "claim.criteria",
+                    format!("{c:?}"),
+                    "the closed criterion varies `forward_while_closed` only",
+                ));
+            }
         }
         if input_head != "pattern" && self.modulator.is_some() {
             return Err(invalid(
@@ -401,6 +477,26 @@ impl SweepSpec {
                             &key(name),
                             format!("{r:?}"),
                             "needs finite lower < upper",
+                        ));
+                    }
+                }
+            }
+            if p.scale.is_some() && p.values.is_some() {
+                return Err(invalid(
+                    file,
+                    &key("scale"),
+                    "",
+                    "belongs to a `range` or `factor`; a grid of `values` runs them as given",
+                ));
+            }
+            if p.scale() == Scale::Log {
+                for (name, r) in [("range", p.range), ("factor", p.factor), ("shift", p.shift)] {
+                    if let Some(r) = r.filter(|r| name != "shift" && r[0] <= 0.0) {
+                        return Err(invalid(
+                            file,
+                            &key(name),
+                            format!("{r:?}"),
+                            "a log-scaled range needs both bounds > 0 (or `scale = \"linear\"`)",
                         ));
                     }
                 }
@@ -530,7 +626,7 @@ impl SweepSpec {
                     .map(|p| match (&p.values, p.range, p.steps) {
                         (Some(v), _, _) => v.clone(),
                         (None, Some(r), Some(n)) => (0..n)
-                            .map(|k| round12(r[0] + (r[1] - r[0]) * k as f64 / (n - 1) as f64))
+                            .map(|k| round12(p.at(r, k as f64 / (n - 1) as f64)))
                             .collect(),
                         _ => vec![],
                     })
@@ -556,7 +652,7 @@ impl SweepSpec {
                     let r = p.range.unwrap_or([0.0, 1.0]);
                     // One point in each of n strata, then shuffled (Fisher-Yates).
                     let mut col: Vec<f64> = (0..n)
-                        .map(|k| r[0] + (r[1] - r[0]) * (k as f64 + rng.uniform()) / n as f64)
+                        .map(|k| p.at(r, (k as f64 + rng.uniform()) / n as f64))
                         .collect();
                     for i in (1..n).rev() {
                         let j = (rng.next_u64() % (i as u64 + 1)) as usize;
@@ -579,10 +675,7 @@ impl SweepSpec {
                     .map(|u| {
                         u.iter()
                             .zip(&self.parameters)
-                            .map(|(x, p)| {
-                                let r = p.range.unwrap_or([0.0, 1.0]);
-                                r[0] + (r[1] - r[0]) * x
-                            })
+                            .map(|(x, p)| p.at(p.range.unwrap_or([0.0, 1.0]), *x))
                             .collect()
                     })
                     .collect()
@@ -659,6 +752,10 @@ impl SweepSpec {
             .flat_map(|l| METRICS.iter().map(move |m| format!("{l}.{m}")))
             .collect();
         out.extend(PAIR_METRICS.iter().map(|m| m.to_string()));
+        for c in &self.claim().criteria {
+            out.push(format!("effect@{c:?}"));
+            out.push(format!("holds@{c:?}"));
+        }
         out
     }
 
@@ -674,6 +771,10 @@ impl SweepSpec {
         let mut out = self.clone();
         let values = base_values(self, base)?;
         for (p, &v) in out.parameters.iter_mut().zip(&values) {
+            // The plan records a log scale, which a resolved range no longer implies.
+            if p.scale() == Scale::Log {
+                p.scale = Some(Scale::Log);
+            }
             let (factor, shift) = (p.factor.take(), p.shift.take());
             if factor.is_none() && shift.is_none() {
                 continue;
@@ -695,6 +796,15 @@ impl SweepSpec {
                 ));
             }
             p.range = Some([a.min(b), a.max(b)]);
+            if p.scale() == Scale::Log && a.min(b) <= 0.0 {
+                return Err(invalid(
+                    "sweep",
+                    &p.path,
+                    format!("[{}, {}]", a.min(b), a.max(b)),
+                    "a log-scaled range needs both bounds > 0 (a `factor` of a negative base \
+                     value: give `scale = \"linear\"`)",
+                ));
+            }
         }
         Ok(out)
     }
@@ -712,9 +822,52 @@ pub const CLAIM_METRICS: [&str; 5] = [
 /// The columns a paired sweep adds after both patterns' metrics: the claim
 /// metric's difference (second minus first, in its unit), that difference
 /// relative to the first (both empty when either run failed or has no
-/// steady cycle), and whether the claim holds: both runs chew and the
-/// difference exceeds `min_relative` of the first's value.
-pub const PAIR_METRICS: [&str; 3] = ["effect", "relative_effect", "holds"];
+/// steady cycle), whether the claim holds (both runs chew and the
+/// difference exceeds `min_relative` of the first's value), and the solver
+/// setting both runs were settled at ([`retry_ladder`]). Then, per
+/// [`Claim::criteria`], `effect@<c>` and `holds@<c>`.
+pub const PAIR_METRICS: [&str; 4] = ["effect", "relative_effect", "holds", "solver"];
+
+/// Most bootstrap resamples of a PRCC interval (each re-ranks the samples
+/// and multiplies an `n x (d + 1)` matrix: 200 take seconds at 10 000
+/// samples of 135 numbers).
+pub const PRCC_RESAMPLES: usize = 200;
+
+/// Most extra closed criteria of a claim.
+pub const MAX_CRITERIA: usize = 32;
+
+/// The solver settings a paired run is tried at, in order, until neither
+/// pattern's run fails: the sweep's own, then an adaptive solver at a
+/// quarter and a twentieth of its tolerances, then RK4 at a quarter of its
+/// step and at most 0.25 ms; RK4 alone, then at a quarter of its step. A
+/// failure at every setting is the model's (the parameters break the mill);
+/// one that vanishes at a tighter setting was the solver's.
+pub fn retry_ladder(s: SolverConfig) -> Vec<SolverConfig> {
+    let tighter = |k: f64| SolverConfig {
+        rtol: s.rtol / k,
+        atol: s.atol / k,
+        ..s
+    };
+    let rk4 = SolverConfig {
+        integrator: crate::model::IntegratorKind::Rk4,
+        dt: (s.dt / 4.0).min(2.5e-4),
+        ..s
+    };
+    match s.integrator {
+        crate::model::IntegratorKind::Rk4 => vec![s, rk4],
+        _ => vec![s, tighter(4.0), tighter(20.0), rk4],
+    }
+}
+
+/// A solver setting as the `solver` column names it: `rosenbrock 2e-4`
+/// (the relative tolerance), `rk4 2.5e-4` (the step, s).
+pub fn solver_label(s: &SolverConfig) -> String {
+    match s.integrator {
+        crate::model::IntegratorKind::Rk4 => format!("rk4 {:e}", s.dt),
+        crate::model::IntegratorKind::Adaptive => format!("adaptive {:e}", s.rtol),
+        crate::model::IntegratorKind::Rosenbrock => format!("rosenbrock {:e}", s.rtol),
+    }
+}
 
 /// The value of a [`CLAIM_METRICS`] metric in a summary.
 fn claim_value(s: &crate::chewing::ChewingSummary, metric: &str) -> f64 {
@@ -787,39 +940,80 @@ fn paired_columns(
     values: &[f64],
     patterns: [&Source; 2],
 ) -> Vec<String> {
-    let outs = match point_model(spec, base, &spec.overrides(values)) {
-        Ok(m) => patterns.map(|p| run_pattern(spec, &m, p, None)),
+    let claim = spec.claim();
+    let empty_pair = |cols: &mut Vec<String>, solver: String| {
+        cols.extend([String::new(), String::new(), "false".to_owned(), solver]);
+        for _ in &claim.criteria {
+            cols.extend([String::new(), "false".to_owned()]);
+        }
+    };
+    let model = match point_model(spec, base, &spec.overrides(values)) {
+        Ok(m) => m.with_criteria(claim.criteria.clone()),
         Err(e) => {
             let mut cols = outcome_columns(&Err(e));
             cols.extend(cols.clone());
-            cols.extend([String::new(), String::new(), "false".to_owned()]);
+            empty_pair(&mut cols, String::new());
             return cols;
         }
     };
+    let failed =
+        |o: &Result<RunOutcome, ModelError>| o.as_ref().map_or(true, |o| o.divergence.is_some());
+    let ladder = if spec.retry {
+        retry_ladder(*model.solver())
+    } else {
+        vec![*model.solver()]
+    };
+    let mut settled = None;
+    for solver in ladder {
+        let m = model.clone().with_solver(solver);
+        let outs = patterns.map(|p| run_pattern(spec, &m, p, None));
+        let done = !outs.iter().any(failed);
+        settled = Some((outs, solver));
+        if done {
+            break;
+        }
+    }
+    let Some((outs, solver)) = settled else {
+        return Vec::new();
+    };
     let mut cols: Vec<String> = outs.iter().flat_map(outcome_columns).collect();
-    let claim = spec.claim();
-    let value = |o: &Result<RunOutcome, ModelError>| {
+    fn chewing(o: &Result<RunOutcome, ModelError>) -> Option<&RunOutcome> {
         o.as_ref()
             .ok()
             .filter(|o| o.divergence.is_none() && o.summary.cycles > 0)
-            .map(|o| claim_value(&o.summary, &claim.metric))
-    };
-    match (value(&outs[0]), value(&outs[1])) {
-        (Some(a), Some(b)) => {
-            let effect = b - a;
-            let relative = effect / a.abs();
-            cols.push(format!("{effect:?}"));
-            cols.push(if relative.is_finite() {
-                format!("{relative:?}")
-            } else {
-                String::new()
-            });
-            cols.push((effect > claim.min_relative * a.abs()).to_string());
-        }
+    }
+    let (Some(a), Some(b)) = (chewing(&outs[0]), chewing(&outs[1])) else {
         // No chewing, or a failed run: the result is not reproduced.
-        _ => cols.extend([String::new(), String::new(), "false".to_owned()]),
+        empty_pair(&mut cols, solver_label(&solver));
+        return cols;
+    };
+    let (va, vb) = (
+        claim_value(&a.summary, &claim.metric),
+        claim_value(&b.summary, &claim.metric),
+    );
+    let effect = vb - va;
+    let relative = effect / va.abs();
+    cols.push(format!("{effect:?}"));
+    cols.push(if relative.is_finite() {
+        format!("{relative:?}")
+    } else {
+        String::new()
+    });
+    cols.push(claim.holds(va, vb).to_string());
+    cols.push(solver_label(&solver));
+    for (va, vb) in a.at_criteria.iter().zip(&b.at_criteria) {
+        cols.push(format!("{:?}", vb - va));
+        cols.push(claim.holds(*va, *vb).to_string());
     }
     cols
+}
+
+impl Claim {
+    /// Whether the claim holds between the first pattern's value `a` and
+    /// the second's `b`: `b - a > min_relative |a|`.
+    pub fn holds(&self, a: f64, b: f64) -> bool {
+        b - a > self.min_relative * a.abs()
+    }
 }
 
 /// The model of one point of a sweep (`set`: its values and ties).
@@ -1233,6 +1427,13 @@ pub struct CheckedResults {
     pub partial_tail: bool,
 }
 
+/// A metric column's name without its pattern's prefix and its criterion:
+/// `proctolin.cycles` is `cycles`, `holds@0.5` is `holds`.
+fn bare_name(name: &str) -> &str {
+    let name = name.split('@').next().unwrap_or(name);
+    name.rsplit('.').next().unwrap_or(name)
+}
+
 /// Whether `v` is a valid value of the metric column `bare` (its name
 /// without a pattern's prefix), or else what the column holds.
 fn check_cell(bare: &str, v: &str) -> Result<(), &'static str> {
@@ -1242,6 +1443,13 @@ fn check_cell(bare: &str, v: &str) -> Result<(), &'static str> {
             (v.is_empty() || v.parse::<u64>().is_ok(), "a count")
         }
         "error" => (true, ""),
+        "solver" => (
+            v.is_empty()
+                || v.split_once(' ').is_some_and(|(k, x)| {
+                    matches!(k, "rk4" | "adaptive" | "rosenbrock") && x.parse::<f64>().is_ok()
+                }),
+            "a solver setting (`rosenbrock 2e-4`)",
+        ),
         _ => (
             v.is_empty() || v.parse::<f64>().is_ok_and(f64::is_finite),
             "a finite number",
@@ -1413,6 +1621,22 @@ impl Plan {
         row
     }
 
+    /// The base model (every parameter at its base value) with the sweep's solver.
+    pub fn base_model(&self) -> Result<MillModel, ModelError> {
+        let b = &self.base;
+        load_model(&self.spec, &b.model, &b.geometry, &b.muscles)
+    }
+
+    /// The solver setting every run starts at.
+    pub fn solver(&self) -> Result<SolverConfig, ModelError> {
+        Ok(*self.base_model()?.solver())
+    }
+
+    /// The base model's analysis settings.
+    pub fn analysis(&self) -> Result<crate::chewing::AnalysisParams, ModelError> {
+        Ok(*self.base_model()?.analysis())
+    }
+
     /// Checks one line of a results file: the run index it is a valid row
     /// of, or why it is not one. `shard`: `(i, n)`, rows must have
     /// `index % n == i`. A row of another plan is `Err(Ok(fingerprint))`.
@@ -1460,7 +1684,7 @@ impl Plan {
             }
         }
         for (name, v) in names.iter().zip(&fields[1 + np..]) {
-            let bare = name.rsplit('.').next().unwrap_or(name);
+            let bare = bare_name(name);
             check_cell(bare, v).map_err(|kind| Err(format!("{name} = `{v}` is not {kind}")))?;
         }
         // `complete` and the metrics agree: a run that did not complete has
@@ -1658,7 +1882,7 @@ impl Plan {
         let numeric: Vec<&str> = names
             .iter()
             .map(String::as_str)
-            .filter(|n| !matches!(n.rsplit('.').next(), Some("complete" | "error")))
+            .filter(|n| !matches!(bare_name(n), "complete" | "error" | "solver"))
             .collect();
         names
             .iter()
@@ -1683,6 +1907,31 @@ impl Plan {
         rows: &std::collections::BTreeMap<usize, String>,
         metric: &str,
         bootstrap: usize,
+    ) -> Result<Analysis, ModelError> {
+        self.analyse_with(file, rows, metric, bootstrap, false)
+    }
+
+    /// [`Plan::analyse`] of a metric defined at some runs only (the effect
+    /// of a pair, where both patterns chew): a Sobol design is estimated
+    /// over its complete base rows, and `runs_missing` counts the runs of
+    /// the base rows left out.
+    pub fn analyse_where_defined(
+        &self,
+        file: &str,
+        rows: &std::collections::BTreeMap<usize, String>,
+        metric: &str,
+        bootstrap: usize,
+    ) -> Result<Analysis, ModelError> {
+        self.analyse_with(file, rows, metric, bootstrap, true)
+    }
+
+    fn analyse_with(
+        &self,
+        file: &str,
+        rows: &std::collections::BTreeMap<usize, String>,
+        metric: &str,
+        bootstrap: usize,
+        complete_rows: bool,
     ) -> Result<Analysis, ModelError> {
         let spec = &self.spec;
         let np = spec.parameters.len();
@@ -1737,7 +1986,15 @@ impl Plan {
             }
             Ok(values.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
         };
+        let mut left_out = missing.len();
         let indices = match (spec.design, spec.unit_design()) {
+            (Design::Sobol, Some(UnitDesign::Sobol(d))) if complete_rows => {
+                let y: Vec<f64> = values.iter().map(|v| v.unwrap_or(f64::NAN)).collect();
+                let (s, used) =
+                    gsa::sobol_indices_complete(&d, &y, bootstrap, spec.seed).map_err(gsa_err)?;
+                left_out = (d.base_rows() - used) * (d.inputs() + 2);
+                Indices::Sobol(s)
+            }
             (Design::Sobol, Some(UnitDesign::Sobol(d))) => Indices::Sobol(
                 gsa::sobol_indices(&d, &need_all()?, bootstrap, spec.seed).map_err(gsa_err)?,
             ),
@@ -1751,7 +2008,10 @@ impl Plan {
                     .zip(&values)
                     .filter_map(|(r, v)| v.map(|v| (r.clone(), v)))
                     .unzip();
-                Indices::Prcc(gsa::prcc(&x, &y).map_err(gsa_err)?)
+                Indices::Prcc(
+                    gsa::prcc_bootstrap(&x, &y, bootstrap.min(PRCC_RESAMPLES), spec.seed)
+                        .map_err(gsa_err)?,
+                )
             }
             _ => {
                 return Err(invalid(
@@ -1765,68 +2025,51 @@ impl Plan {
         Ok(Analysis {
             metric: metric.to_owned(),
             parameters: spec.parameters.iter().map(|p| p.path.clone()).collect(),
-            runs_used: total - missing.len(),
-            runs_missing: missing.len(),
+            runs_used: total - left_out,
+            runs_missing: left_out,
             indices,
         })
     }
 }
 
 /// One kind of index of every parameter: its name, and per parameter the
-/// value with its 95 % interval.
-pub type IndexColumn = (&'static str, Vec<(f64, [f64; 2])>);
+/// value with its 95 % interval (`None` where the method gives none).
+pub type IndexColumn = (&'static str, Vec<(f64, Option<[f64; 2]>)>);
 
 impl Analysis {
-    /// Per parameter, the named indices with their 95 % intervals (an
-    /// interval equal to the value where the method gives none).
+    /// Per parameter, the named indices with their 95 % intervals (`None`
+    /// where the method gives none: never a copy of the value).
     pub fn entries(&self) -> Vec<IndexColumn> {
+        // An interval collapsed onto its value (no resamples) is no interval.
+        let with = |v: &[f64], ci: &[[f64; 2]]| -> Vec<(f64, Option<[f64; 2]>)> {
+            v.iter()
+                .enumerate()
+                .map(|(i, x)| (*x, ci.get(i).copied().filter(|c| c[0] != c[1])))
+                .collect()
+        };
+        let bare = |v: &[f64]| with(v, &[]);
         match &self.indices {
             Indices::Sobol(s) => vec![
-                (
-                    "S1",
-                    s.first
-                        .iter()
-                        .copied()
-                        .zip(s.first_ci.iter().copied())
-                        .collect(),
-                ),
-                (
-                    "ST",
-                    s.total
-                        .iter()
-                        .copied()
-                        .zip(s.total_ci.iter().copied())
-                        .collect(),
-                ),
+                ("S1", with(&s.first, &s.first_ci)),
+                ("ST", with(&s.total, &s.total_ci)),
             ],
             Indices::Morris(m) => vec![
-                (
-                    "mu*",
-                    m.mu_star
-                        .iter()
-                        .copied()
-                        .zip(m.mu_star_ci.iter().copied())
-                        .collect(),
-                ),
-                ("mu", m.mu.iter().map(|v| (*v, [*v, *v])).collect()),
-                ("sigma", m.sigma.iter().map(|v| (*v, [*v, *v])).collect()),
+                ("mu*", with(&m.mu_star, &m.mu_star_ci)),
+                ("mu", bare(&m.mu)),
+                ("sigma", bare(&m.sigma)),
             ],
-            Indices::Prcc(p) => vec![
-                ("PRCC", p.r.iter().map(|v| (*v, [*v, *v])).collect()),
-                ("p", p.p.iter().map(|v| (*v, [*v, *v])).collect()),
-            ],
+            Indices::Prcc(p) => vec![("PRCC", with(&p.r, &p.ci)), ("p", bare(&p.p))],
         }
     }
 
-    /// The indices as rows `metric,parameter,index,value,ci_low,ci_high`.
+    /// The indices as rows `metric,parameter,index,value,ci_low,ci_high`
+    /// (the interval's cells empty where the method gives none).
     pub fn csv_rows(&self) -> Vec<String> {
         let mut out = Vec::new();
         for (name, vals) in self.entries() {
             for (p, (v, ci)) in self.parameters.iter().zip(vals) {
-                out.push(format!(
-                    "{},{p},{name},{v:?},{:?},{:?}",
-                    self.metric, ci[0], ci[1]
-                ));
+                let ci = ci.map_or(",".to_owned(), |c| format!("{:?},{:?}", c[0], c[1]));
+                out.push(format!("{},{p},{name},{v:?},{ci}", self.metric));
             }
         }
         out
@@ -1867,10 +2110,9 @@ impl Analysis {
             out.push_str(&format!("{:<36}", self.parameters[i]));
             for (_, vals) in &entries {
                 let (v, ci) = vals[i];
-                let cell = if ci[0] == ci[1] {
-                    format!("{v:.4}")
-                } else {
-                    format!("{v:.3} [{:.3}, {:.3}]", ci[0], ci[1])
+                let cell = match ci {
+                    None => format!("{v:.4}"),
+                    Some(c) => format!("{v:.3} [{:.3}, {:.3}]", c[0], c[1]),
                 };
                 out.push_str(&format!(" {cell:>24}"));
             }

@@ -83,3 +83,37 @@ fn the_multirate_loop_follows_the_monolithic_one() {
         assert!(worst < bound, "multirate differs by {worst} mm");
     }
 }
+
+#[test]
+fn the_network_cycles_start_where_the_drive_rises_not_at_output_rows() {
+    // LG's onsets are found within the integrator's steps (the drive linear
+    // across a step), so the cycles, like the metrics, do not depend on how
+    // often rows are written: RK4 takes the same 1 ms steps under either grid.
+    let net = shipped_network(None).unwrap();
+    let starts = |output_step: f64| {
+        let base = shipped_model().unwrap();
+        let mut s = *base.solver();
+        s.output_step = output_step;
+        let opts = RunOptions {
+            duration: 30.0,
+            lag_every: None,
+            trace: false,
+        };
+        let sink = |_: &gastric_mill::model::Observation| ControlFlow::Continue(());
+        let (out, _) = run_loop(&base.with_solver(s), &net, true, &opts, sink, |_| {}).unwrap();
+        out.cycles.iter().map(|c| c.start).collect::<Vec<f64>>()
+    };
+    let (coarse, fine) = (starts(0.02), starts(0.001));
+    assert!(coarse.len() >= 3, "{coarse:?}");
+    assert_eq!(coarse.len(), fine.len());
+    for (a, b) in coarse.iter().zip(&fine) {
+        assert!((a - b).abs() < 1e-9, "{coarse:?} against {fine:?}");
+    }
+    // Between the rows of the coarse grid, not on them.
+    assert!(
+        coarse
+            .iter()
+            .any(|t| (t / 0.02 - (t / 0.02).round()).abs() > 1e-6),
+        "{coarse:?}"
+    );
+}

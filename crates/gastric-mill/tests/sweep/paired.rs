@@ -214,7 +214,35 @@ fn the_robustness_report_counts_what_the_rows_say() {
     let q = r.quartiles();
     assert!(q.windows(2).all(|w| w[0] <= w[1]), "{q:?}");
     let counts: usize = r.histogram(5).iter().map(|b| b.2).sum();
-    assert_eq!(counts, r.decided.len());
+    let (unbounded, neither) = r.unbounded_and_neither();
+    assert_eq!(counts + unbounded + neither, r.decided.len());
+    // The effect-threshold shares are the counts of the rows: a sample
+    // whose relative effect is empty (reference 0) exceeds every threshold
+    // when its effect is positive.
+    let chew = |row: &str| {
+        ["spontaneous.cycles", "proctolin.cycles"]
+            .iter()
+            .all(|c| column(&h, row, c).parse::<usize>().is_ok_and(|n| n > 0))
+            && column(&h, row, "effect").parse::<f64>().is_ok()
+    };
+    let exceeding = r.exceeding();
+    assert!(exceeding.len() >= 3, "{exceeding:?}");
+    for (t, share) in &exceeding {
+        let k = rows
+            .values()
+            .filter(|row| chew(row))
+            .filter(
+                |row| match column(&h, row, "relative_effect").parse::<f64>() {
+                    Ok(v) => v > *t,
+                    Err(_) => column(&h, row, "effect").parse::<f64>().unwrap() > 0.0,
+                },
+            )
+            .count();
+        assert_eq!((share.k, share.n), (k, r.decided.len()), "above {t}");
+        assert_eq!(share.ci, gsa::wilson(k, share.n, 1.959_963_984_540_054));
+    }
+    // At 0 (and `min_relative = 0`) the share is the fraction that holds.
+    assert_eq!(exceeding[0].1.k, holds);
     // A PRCC of the relative effect over the decided samples (at least the
     // parameters + 3 of them), or a note that says why not.
     if r.decided.len() >= 5 {
@@ -264,6 +292,14 @@ fn the_robustness_report_counts_what_the_rows_say() {
     assert!(
         md.contains(&format!("holds in {holds} of {}", r.decided.len())),
         "{md}"
+    );
+    // The solver check reruns the samples near the threshold (here: all) at
+    // a twentieth of the tolerances and counts what changes.
+    let sc = gastric_mill::robustness::solver_check(&plan, &r, f64::INFINITY, |_, _| {}).unwrap();
+    assert_eq!((sc.checked, sc.held[0]), (r.decided.len(), holds));
+    assert!(
+        sc.changed <= sc.checked && sc.solver == "rk4 2.5e-4",
+        "{sc:?}"
     );
     // A range without a source is refused.
     let e = gastric_mill::robustness::check(
@@ -338,4 +374,228 @@ fn the_shipped_robustness_files_are_valid_and_say_where_every_range_comes_from()
         seen += 1;
     }
     assert!(seen >= 1);
+}
+
+const COARSE_RK4: &str = "[solver]\nintegrator = \"rk4\"\ndt = 0.05\nrtol = 2e-4\natol = 2e-4\n\
+    h_max = 0.05\noutput_step = 0.05\n";
+
+#[test]
+fn a_solver_failure_that_vanishes_at_a_tighter_setting_is_not_a_model_failure() {
+    // RK4 at 50 ms is unstable on the stiff muscle dynamics (the seed's is
+    // 1 ms): every run diverges at the sweep's own setting.
+    let text = format!(
+        "{}{COARSE_RK4}",
+        LHS.replace("samples = 6", "samples = 1")
+            + "[[parameter]]\npath = \"muscles.gm1.v0\"\nfactor = [0.9, 1.1]\nsource = \"assumed\"\n"
+    );
+    let base = paired_base();
+    let plain = spec(&text.replace("name = \"r\"\n", "name = \"r\"\nretry = false\n"));
+    let plan = Plan::new("r.toml", plain, paired_base(), &Limits::default()).unwrap();
+    let h = plan.header();
+    let row = plan.row(0);
+    assert_eq!(column(&h, &row, "spontaneous.complete"), "false", "{row}");
+    assert_eq!(column(&h, &row, "solver"), "rk4 5e-2");
+    // Retried (the default): settled by RK4 at 0.25 ms, and the row says so.
+    let s = spec(&text);
+    let plan = Plan::new("r.toml", s, base, &Limits::default()).unwrap();
+    let row = plan.row(0);
+    assert_eq!(column(&h, &row, "spontaneous.complete"), "true", "{row}");
+    assert_eq!(column(&h, &row, "proctolin.complete"), "true", "{row}");
+    assert_eq!(column(&h, &row, "solver"), "rk4 2.5e-4");
+    let rows: std::collections::BTreeMap<usize, String> = [(0, row)].into_iter().collect();
+    let r = Robustness::new("r.toml", &plan, &rows, 0).unwrap();
+    assert_eq!((r.failed, r.solver_failures.0), (0, 1));
+    assert_eq!(r.decided.len(), 1);
+    let md = r.markdown(&plan, 5);
+    assert!(
+        md.contains("1 samples failed with the solver at rk4 5e-2")
+            && md.contains("0 failed at every setting"),
+        "{md}"
+    );
+}
+
+#[test]
+fn factor_ranges_sample_evenly_in_the_logarithm() {
+    // A factor range [0.5, 2] about v: log-uniform, so the median is v (the
+    // geometric middle) and the quartiles v / 2^0.5 and v 2^0.5; linear, the
+    // median would be 1.25 v.
+    let text = format!(
+        "{}[[parameter]]\npath = \"muscles.gm1.v0\"\nfactor = [0.5, 2.0]\n\
+         [[parameter]]\npath = \"model.activation.tau_a\"\nrange = [0.1, 0.4]\n",
+        LHS.replace("samples = 6", "samples = 400")
+    );
+    let base = paired_base();
+    let quartiles = |text: &str, k: usize| {
+        let s = spec(text).resolved(&base).unwrap();
+        let mut v: Vec<f64> = s.runs().iter().map(|r| r[k]).collect();
+        v.sort_by(f64::total_cmp);
+        [v[99], v[199], v[299]]
+    };
+    let v0 = 10.122461994370857;
+    let q = quartiles(&text, 0);
+    for (got, want) in q.iter().zip([v0 / 2f64.sqrt(), v0, v0 * 2f64.sqrt()]) {
+        // One stratum of 400 in the logarithm: 2^(2/400) - 1 < 0.4 %.
+        assert!((got / want - 1.0).abs() < 0.004, "{q:?} against {want}");
+    }
+    // A `range` stays linear unless it says otherwise; then its median is
+    // the geometric middle too.
+    let q = quartiles(&text, 1);
+    assert!((q[1] - 0.25).abs() < 0.002, "{q:?}");
+    let q = quartiles(
+        &text.replace("range = [0.1, 0.4]", "range = [0.1, 0.4]\nscale = \"log\""),
+        1,
+    );
+    assert!((q[1] - 0.2).abs() < 0.002, "{q:?}");
+    let q = quartiles(
+        &text.replace(
+            "factor = [0.5, 2.0]",
+            "factor = [0.5, 2.0]\nscale = \"linear\"",
+        ),
+        0,
+    );
+    assert!((q[1] / v0 - 1.25).abs() < 0.005, "{q:?}");
+    // The plan records the scale, so that a resume knows how it was drawn.
+    let s = spec(&text).resolved(&base).unwrap();
+    assert_eq!(s.parameters[0].scale, Some(gastric_mill::sweep::Scale::Log));
+    // A log scale needs positive bounds.
+    let e = spec(&text.replace("range = [0.1, 0.4]", "range = [-0.1, 0.4]\nscale = \"log\""))
+        .validate("r.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("parameter[1].range") && e.contains("> 0"), "{e}");
+}
+
+#[test]
+fn the_criterion_is_measured_apart_and_not_ranked_with_the_biology() {
+    let text = format!("{}[claim]\ncriteria = [0.5, 1.0, 1.5]\n", PAIRED);
+    let s = spec(&text);
+    s.validate("p.toml").unwrap();
+    let h = s.header();
+    let row = run_point(&s, &paired_base(), 1, &[10.0]);
+    // At the model's own criterion (1 mm) the same number as the claim's.
+    assert_eq!(column(&h, &row, "effect@1.0"), column(&h, &row, "effect"));
+    assert_eq!(column(&h, &row, "holds@1.0"), column(&h, &row, "holds"));
+    // At another, the claim measured on the same runs with that criterion.
+    let moved = spec(&format!(
+        "{PAIRED}[[parameter]]\npath = \"model.analysis.closed_gap_change\"\nvalues = [0.5]\n"
+    ));
+    let mrow = run_point(&moved, &paired_base(), 1, &[10.0, 0.5]);
+    let e: f64 = column(&h, &row, "effect@0.5").parse().unwrap();
+    let m: f64 = column(&moved.header(), &mrow, "effect").parse().unwrap();
+    assert!((e - m).abs() < 1e-12, "{e} against {m}");
+    // A robustness analysis refuses to sample the criterion with the biology.
+    let e = gastric_mill::robustness::check(
+        "r.toml",
+        &spec(&format!(
+            "{LHS}[[parameter]]\npath = \"model.analysis.closed_gap_change\"\nrange = [0.5, 1.5]\nsource = \"assumed\"\n"
+        )),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("parameter[0].path") && e.contains("[claim] criteria"),
+        "{e}"
+    );
+    let e = spec(&format!("{PAIRED}[claim]\ncriteria = [1.0, 0.5]\n"))
+        .validate("p.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("claim.criteria") && e.contains("increasing"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_drive_reference_rate_only_rescales_f_max() {
+    // eq. 4 is a power law in n = rate / f_ref: a model with f_ref = 15 Hz is
+    // the shipped one (20 Hz) with every f_max times (20 / 15)^p (and eq. 1's
+    // numerical floor kept in mN), so a robustness analysis that samples
+    // f_max does not sample f_ref. (Without the floor kept, 1e-4 apart.)
+    let base = paired_base();
+    let p = 2.0f64;
+    let k = (20.0f64 / 15.0).powf(p);
+    let muscles = gastric_mill::model::MUSCLES;
+    // RK4 at the seed's 1 ms: the same steps in both, so that only rounding differs.
+    let rk4 = "[solver]\nintegrator = \"rk4\"\ndt = 0.001\nrtol = 2e-4\natol = 2e-4\nh_max = 0.05\n\
+               output_step = 0.01\n";
+    let pair = format!("{PAIRED}{rk4}");
+    let mut text = format!(
+        "{}[[parameter]]\npath = \"model.drive.f_ref_hz\"\nvalues = [15.0]\n",
+        pair.replace(
+            "[[parameter]]\npath = \"muscles.gm1.v0\"\nvalues = [6.0, 10.0]\n",
+            ""
+        )
+    );
+    let mut values = vec![15.0];
+    for m in muscles {
+        let f =
+            gastric_mill::sweep::get_value("m", &base.muscles.text, &format!("{m}.f_max")).unwrap();
+        text.push_str(&format!(
+            "[[parameter]]\npath = \"muscles.{m}.f_max\"\nvalues = [{:?}]\n",
+            f / k
+        ));
+        values.push(f / k);
+        // The regularisation floor of eq. 1's inverse is relative to f_max
+        // (numerical, docs/model.md): keep it in mN as well.
+        text.push_str(&format!(
+            "[[parameter]]\npath = \"muscles.{m}.regularisation.f0_floor\"\nvalues = [{:?}]\n",
+            0.02 * k
+        ));
+        values.push(0.02 * k);
+    }
+    let s = spec(&text);
+    s.validate("p.toml").unwrap();
+    let h = s.header();
+    let row = run_point(&s, &base, 0, &values);
+    let shipped = spec(&pair);
+    let srow = run_point(&shipped, &base, 1, &[10.122461994370857]);
+    for m in [
+        "spontaneous.forward_while_closed",
+        "proctolin.forward_excursion",
+        "effect",
+    ] {
+        let a: f64 = column(&h, &row, m).parse().unwrap();
+        let b: f64 = column(&shipped.header(), &srow, m).parse().unwrap();
+        assert!(
+            (a - b).abs() < 1e-9 * b.abs().max(1.0),
+            "{m}: {a} against {b}"
+        );
+    }
+}
+
+#[test]
+fn ranges_scale_about_their_middle_on_their_own_scale() {
+    let text = format!(
+        "{LHS}[[parameter]]\npath = \"muscles.gm1.v0\"\nfactor = [0.5, 2.0]\nsource = \"assumed\"\n\
+         [[parameter]]\npath = \"geometry.paths.gm1.from.at.1\"\nshift = [-0.5, 0.5]\nsource = \"assumed\"\n"
+    );
+    let s = spec(&text).resolved(&paired_base()).unwrap();
+    let v0 = 10.122461994370857;
+    let half = gastric_mill::robustness::ranges_scaled(&s, 0.5, 100).unwrap();
+    assert_eq!(
+        (half.name.as_str(), half.samples),
+        ("r-ranges-x0.5", Some(100))
+    );
+    // Log: half the log-width about the geometric middle, v0 / 2^0.5 to v0 2^0.5.
+    let r = half.parameters[0].range.unwrap();
+    for (g, w) in r.iter().zip([v0 / 2f64.sqrt(), v0 * 2f64.sqrt()]) {
+        assert!((g / w - 1.0).abs() < 1e-9, "{r:?}");
+    }
+    // Linear: half the width about the middle.
+    let r = half.parameters[1].range.unwrap();
+    assert!(
+        (r[0] + 17.25).abs() < 1e-12 && (r[1] + 16.75).abs() < 1e-12,
+        "{r:?}"
+    );
+    let wide = gastric_mill::robustness::ranges_scaled(&s, 1.5, 100).unwrap();
+    let r = wide.parameters[0].range.unwrap();
+    assert!((r[0] / (v0 * 0.5f64.powf(1.5)) - 1.0).abs() < 1e-9, "{r:?}");
+    assert!(gastric_mill::robustness::ranges_scaled(&s, 0.0, 100).is_err());
+    // Readable labels and units for the report and the figures.
+    use gastric_mill::robustness::{label, unit};
+    assert_eq!(label("geometry.paths.gm9a.from.at.0"), "gm9a origin, x");
+    assert_eq!(label("muscles.gm6b.series.k1"), "gm6b SE k1");
+    assert_eq!(unit("muscles.gm6b.series.k1"), "mN");
+    assert_eq!(unit("geometry.suspension.rotation"), "mN mm/rad");
 }
