@@ -100,6 +100,10 @@ fn input_err(e: ModelError) -> PyErr {
 struct Settings {
     limits: Limits,
     output_step: Option<f64>,
+    /// `dt=`, `rtol=`, `atol=`: the solver's step and tolerances.
+    dt: Option<f64>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
 }
 
 impl Settings {
@@ -109,6 +113,7 @@ impl Settings {
             ..Limits::default()
         };
         let mut output_step = None;
+        let (mut dt, mut rtol, mut atol) = (None, None, None);
         for (key, v) in map.unwrap_or_default() {
             let whole = || -> PyResult<u64> {
                 if v.is_finite() && v >= 1.0 && v.fract() == 0.0 && v < 1.8e19 {
@@ -120,20 +125,28 @@ impl Settings {
                 }
             };
             match key.as_str() {
-                "output_step" | "max_duration" if !(v.is_finite() && v > 0.0) => {
+                "output_step" | "max_duration" | "dt" if !(v.is_finite() && v > 0.0) => {
                     return Err(ConfigError::new_err(format!(
                         "{key}={v}: must be a positive number of seconds"
                     )));
                 }
+                "rtol" | "atol" if !(v.is_finite() && v > 0.0) => {
+                    return Err(ConfigError::new_err(format!(
+                        "{key}={v}: must be a positive tolerance"
+                    )));
+                }
                 "output_step" => output_step = Some(v),
+                "dt" => dt = Some(v),
+                "rtol" => rtol = Some(v),
+                "atol" => atol = Some(v),
                 "max_duration" => limits.max_duration = v,
                 "max_steps" => limits.max_steps = whole()?,
                 "max_output" => limits.max_output_bytes = whole()?,
                 "max_spikes" => limits.max_spikes = whole()?,
                 other => {
                     return Err(ConfigError::new_err(format!(
-                        "{other}=: not a run setting (output_step, max_duration, max_steps, \
-                         max_output, max_spikes)"
+                        "{other}=: not a run setting (output_step, dt, rtol, atol, max_duration, \
+                         max_steps, max_output, max_spikes)"
                     )));
                 }
             }
@@ -141,6 +154,9 @@ impl Settings {
         Ok(Self {
             limits,
             output_step,
+            dt,
+            rtol,
+            atol,
         })
     }
 }
@@ -386,6 +402,15 @@ impl PyModel {
         let mut solver = *self.model.solver();
         if let Some(step) = settings.output_step {
             solver.output_step = step;
+        }
+        for (v, field) in [
+            (settings.dt, &mut solver.dt),
+            (settings.rtol, &mut solver.rtol),
+            (settings.atol, &mut solver.atol),
+        ] {
+            if let Some(v) = v {
+                *field = v;
+            }
         }
         if let Some(i) = integrator {
             solver.integrator = match i {

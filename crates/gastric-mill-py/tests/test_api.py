@@ -277,6 +277,21 @@ def test_output_step_sets_the_rows():
     assert len(run.t) == 41 and abs(run.t[1] - 0.05) < 1e-12
 
 
+def test_the_solver_settings_are_the_command_lines():
+    # RK4's step, as --dt: 2 s at 0.5 ms are 4000 steps.
+    run = gm.Model().run("proctolin", duration=2.0, lag_check=False, integrator="rk4", dt=5e-4)
+    assert run.record["steps"] == 4000
+    # The tolerances, as --rtol and --atol: a tighter one takes more steps.
+    loose, tight = (
+        gm.Model().run("proctolin", duration=10.0, lag_check=False, integrator="rosenbrock", rtol=r, atol=r)
+        for r in (1e-3, 1e-6)
+    )
+    assert tight.record["steps"] > 2 * loose.record["steps"]
+    for bad, says in [({"rtol": -1.0}, "rtol=-1"), ({"dt": 0.0}, "dt=0"), ({"atol": float("nan")}, "atol=NaN")]:
+        with pytest.raises(gm.ConfigError, match=says):
+            gm.Model().run("proctolin", duration=1.0, lag_check=False, **bad)
+
+
 def test_save_never_replaces_a_folder_it_did_not_write(tmp_path):
     run = gm.Model().run("proctolin", duration=2.0, lag_check=False)
     mine = tmp_path / "proctolin"

@@ -90,9 +90,9 @@ def test_a_v73_mat_file_of_spike_lists(tmp_path):
     assert table["LG"]["LG"].shape == (50,) and table["GM"]["GM"].shape == (50,)
     gm.Model().run(table, duration=4.0, lag_check=False)
     with h5py.File(path, "a") as f:
-        f.create_group("sorting")
-    with pytest.raises(gm.InputError, match="'sorting' is not a numeric vector"):
-        gio.read_mat(path, {"LG": "LG", "GM": "GM", "sorting": None})
+        f.create_group("sorting")["label"] = np.bytes_("lab notes")
+    with pytest.raises(gm.InputError, match=r"field sorting.label is not a numeric vector.*layouts read"):
+        gio.read_mat(path, {"LG": "LG", "GM": "GM", "label": None})
     bad = tmp_path / "old.mat"
     bad.write_bytes(b"MATLAB 5.0 MAT-file, not HDF5")
     with pytest.raises(gm.InputError, match="save it with `save -v7.3`"):
@@ -203,6 +203,15 @@ def test_nwb_export_keeps_the_labs_unit_names(tmp_path):
     with NWBHDF5IO(str(out), "r") as io:
         names = sorted(io.read().units["unit_name"][:])
     assert names == ["GM1", "GM2", "lg_a"], names
+    # With the user's umask, as any file they write (not mkstemp's 0600).
+    import stat
+
+    old = os.umask(0o027)
+    try:
+        out = gio.write_nwb(run, tmp_path / "masked.nwb", session_start_time=datetime(2026, 12, 17, tzinfo=timezone.utc))
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o640
 
 
 def test_a_run_knows_its_gap_displacements_and_steady_cycles():
@@ -215,3 +224,94 @@ def test_a_run_knows_its_gap_displacements_and_steady_cycles():
     # The summary is the mean over the steady ones.
     steady = [c["forward_while_closed"] for c in cycles if c["steady"]]
     assert abs(np.mean(steady) - run.summary["forward_while_closed"]) < 1e-12
+
+
+def test_an_nwb_table_without_the_name_column_is_refused_by_name(tmp_path):
+    pynwb = pytest.importorskip("pynwb")
+    from datetime import datetime, timezone
+
+    nwb = pynwb.NWBFile(
+        session_description="synthetic spike times for a gastric-mill test",
+        identifier="gastric-mill-test",
+        session_start_time=datetime(2026, 12, 17, tzinfo=timezone.utc),
+    )
+    nwb.add_unit(spike_times=np.arange(0.5, 3.0, 0.05))
+    path = tmp_path / "ids.nwb"
+    with pynwb.NWBHDF5IO(str(path), "w") as io:
+        io.write(nwb)
+    # Not silently named by ids: the error names the column and those there are.
+    with pytest.raises(gm.InputError, match=r"no column 'unit_name'.*spike_times.*name_column=None"):
+        gio.read_nwb(path, {"0": "LG"})
+    # Asked for, ids name the units.
+    table = gio.read_nwb(path, {"0": "LG"}, name_column=None)
+    assert table["LG"]["0"][0] == pytest.approx(0.5)
+
+
+def test_spike_times_that_look_like_milliseconds_warn():
+    neo = pytest.importorskip("neo")
+    import quantities as pq
+
+    # 40 Hz bursts for a minute, given in ms but labelled seconds.
+    times = np.concatenate([np.arange(b, b + 2.0, 0.025) for b in np.arange(0.0, 60.0, 6.0)]) * 1000.0
+    seg = neo.Segment()
+    seg.spiketrains.append(neo.SpikeTrain(times * pq.s, t_stop=61000 * pq.s, name="LG1"))
+    with pytest.warns(UserWarning, match=r"'LG1'.*look like milliseconds"):
+        gio.from_neo(seg, {"LG1": "LG"})
+    # In seconds: no warning.
+    seg = neo.Segment()
+    seg.spiketrains.append(neo.SpikeTrain(times / 1000.0 * pq.s, t_stop=61 * pq.s, name="LG1"))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gio.from_neo(seg, {"LG1": "LG"})
+
+
+def _matlab(item, cls):
+    item.attrs["MATLAB_class"] = np.bytes_(cls)
+    return item
+
+
+def test_a_mat_file_of_a_struct_or_of_cell_arrays_reads_as_the_lab_saved_it(tmp_path):
+    # As MATLAB's `save -v7.3` writes them: a struct is a group of fields; a
+    # cell array a dataset of references into #refs#; a char array uint16.
+    h5py = pytest.importorskip("h5py")
+    lg, gm1 = np.arange(0.5, 3.0, 0.05), np.arange(0.52, 3.0, 0.05)
+    path = tmp_path / "struct.mat"
+    with h5py.File(path, "w") as f:
+        s = _matlab(f.create_group("s"), "struct")
+        _matlab(s.create_dataset("LG", data=lg[None, :]), "double")
+        _matlab(s.create_dataset("GM1", data=gm1[None, :]), "double")
+    table = gio.read_mat(path, {"LG": "LG", "GM1": "GM"})
+    assert np.array_equal(table["LG"]["LG"], lg) and np.array_equal(table["GM"]["GM1"], gm1)
+
+    def cells(f, name, values):
+        refs = f.require_group("#refs#")
+        out = []
+        for k, v in enumerate(values):
+            if isinstance(v, str):
+                d = _matlab(refs.create_dataset(f"{name}{k}", data=np.array([[ord(c)] for c in v], dtype=np.uint16)), "char")
+            else:
+                d = _matlab(refs.create_dataset(f"{name}{k}", data=np.asarray(v)[:, None]), "double")
+            out.append(d.ref)
+        return _matlab(f.create_dataset(name, data=np.array([out], dtype=h5py.ref_dtype)), "cell")
+
+    path = tmp_path / "cells.mat"
+    with h5py.File(path, "w") as f:
+        cells(f, "names", ["LG", "GM1"])
+        cells(f, "times", [lg, gm1])
+    table = gio.read_mat(path, {"LG": "LG", "GM1": "GM"})
+    assert np.array_equal(table["LG"]["LG"], lg) and np.array_equal(table["GM"]["GM1"], gm1)
+    # Times alone are named as MATLAB indexes them.
+    path = tmp_path / "times.mat"
+    with h5py.File(path, "w") as f:
+        cells(f, "times", [lg, gm1])
+    table = gio.read_mat(path, {"times{1}": "LG", "times{2}": "GM"})
+    assert set(table) == {"LG", "GM"}
+    # Names and times of different lengths are refused by name.
+    path = tmp_path / "bad.mat"
+    with h5py.File(path, "w") as f:
+        cells(f, "names", ["LG"])
+        cells(f, "times", [lg, gm1])
+    with pytest.raises(gm.InputError, match=r"'names' \(1 names\) and 'times' \(2 vectors\)"):
+        gio.read_mat(path, {})

@@ -102,7 +102,10 @@ def test_sensitivity_gives_the_indices_of_sweep_analyse(tmp_path):
     for rec, line in zip(indices, lines[1:]):
         cells = line.split(",")
         assert list(rec.tolist())[:3] == cells[:3], line
-        assert list(rec.tolist())[3:] == [float(c) for c in cells[3:]], line  # bit for bit
+        # Bit for bit; an interval the method does not give (a p-value's) is
+        # an empty cell there and NaN here.
+        got, want = list(rec.tolist())[3:], [float(c) if c else float("nan") for c in cells[3:]]
+        assert all(a == b or (np.isnan(a) and np.isnan(b)) for a, b in zip(got, want)), line
     assert len(results) == 16 and set(indices["parameter"]) == {"muscles.gm1.f_max", "pattern.neurons.LG.duty"}
     with pytest.raises(gm.GastricMillError, match="nope"):
         gm.sensitivity(path, metrics=["nope"])

@@ -150,10 +150,15 @@ def _spike_table(spikes: SpikeInput, max_spikes: int) -> Dict[str, Dict[str, lis
     return {n: {c: a.astype(float).ravel().tolist() for c, a in cells.items()} for n, cells in cells_of.items()}
 
 
-def _settings(output_step, max_duration, max_steps, max_output, max_spikes) -> Optional[Dict[str, float]]:
-    """The run settings given (None: the model's output step, the default limits)."""
+def _settings(
+    output_step, max_duration, max_steps, max_output, max_spikes, dt=None, rtol=None, atol=None
+) -> Optional[Dict[str, float]]:
+    """The run settings given (None: the model's solver, the default limits)."""
     given = {
         "output_step": output_step,
+        "dt": dt,
+        "rtol": rtol,
+        "atol": atol,
         "max_duration": max_duration,
         "max_steps": max_steps,
         "max_output": max_output,
@@ -297,6 +302,9 @@ class Model:
         name: str = "spikes",
         progress: Union[None, bool, Callable[[float], Any]] = None,
         output_step: Optional[float] = None,
+        dt: Optional[float] = None,
+        rtol: Optional[float] = None,
+        atol: Optional[float] = None,
         max_duration: Optional[float] = None,
         max_steps: Optional[int] = None,
         max_output: Optional[int] = None,
@@ -310,10 +318,12 @@ class Model:
         `set` changes a pattern's numbers (`{"pattern.period": 9}`); `progress` a
         callable of the fraction done, or True for a tqdm bar. `output_step`
         (s) sets the interval between rows (default: the model's, 0.01 s);
-        `max_duration` (s), `max_steps`, `max_output` (bytes) and `max_spikes`
-        raise the limits that refuse absurd work before it starts, as the
-        command line's `--max-*` flags (docs/guarantees.md)."""
-        settings = _settings(output_step, max_duration, max_steps, max_output, max_spikes)
+        `dt` (s, RK4's step), `rtol` and `atol` (the adaptive integrators'
+        tolerances) the solver, as `--dt`, `--rtol`, `--atol` (default: the
+        model's); `max_duration` (s), `max_steps`, `max_output` (bytes) and
+        `max_spikes` raise the limits that refuse absurd work before it
+        starts, as the command line's `--max-*` flags (docs/guarantees.md)."""
+        settings = _settings(output_step, max_duration, max_steps, max_output, max_spikes, dt, rtol, atol)
         label = name if isinstance(input, Mapping) else Path(str(input)).stem
         if isinstance(input, Mapping):
             limit = max_spikes if max_spikes is not None else _core.default_limits()["max_spikes"]
@@ -348,6 +358,9 @@ class Model:
         lag_check: bool = True,
         progress: Union[None, bool, Callable[[float], Any]] = None,
         output_step: Optional[float] = None,
+        dt: Optional[float] = None,
+        rtol: Optional[float] = None,
+        atol: Optional[float] = None,
         max_duration: Optional[float] = None,
         max_steps: Optional[int] = None,
         max_output: Optional[int] = None,
@@ -359,7 +372,7 @@ class Model:
         modulator preset (`modulator="proctolin"`); 60 s by default. The
         network's rates are in `run.rates`. Same run as `cargo xtask simulate
         --network FILE [--closed-loop|--open-loop] [--modulator M]`."""
-        settings = _settings(output_step, max_duration, max_steps, max_output, None)
+        settings = _settings(output_step, max_duration, max_steps, max_output, None, dt, rtol, atol)
         which = "closed" if closed else "open"
         cb, bar = _progress(progress, f"network-{which}")
         try:
@@ -372,10 +385,14 @@ class Model:
         return Run(raw)
 
 
-def _column(values: list):
-    """A results column as the narrowest of int, float, bool, str."""
+def _column(values: list, empty_is_nan: bool = False):
+    """A results column as the narrowest of int, float, bool, str; with
+    `empty_is_nan`, an empty cell of a number column is NaN (an interval the
+    method does not give)."""
     for kind in (int, float):
         try:
+            if empty_is_nan and kind is float:
+                return np.array([float(v) if v != "" else np.nan for v in values])
             return np.array([kind(v) for v in values])
         except ValueError:
             pass
@@ -384,12 +401,12 @@ def _column(values: list):
     return np.array(values, dtype=object)
 
 
-def _table(header: str, rows: Sequence[str], as_frame: bool):
+def _table(header: str, rows: Sequence[str], as_frame: bool, empty_is_nan: bool = False):
     """CSV rows as a structured array (or a DataFrame), each column as the
     narrowest of int, float, bool and text."""
     names = header.split(",")
     cells = [r.split(",") for r in rows]
-    return _records({n: _column([c[i] for c in cells]) for i, n in enumerate(names)}, as_frame)
+    return _records({n: _column([c[i] for c in cells], empty_is_nan) for i, n in enumerate(names)}, as_frame)
 
 
 def _records(cols: Dict[str, np.ndarray], as_frame: bool):
@@ -456,11 +473,12 @@ def sensitivity(
     `metrics` are results columns (default: forward_excursion, gap_closed,
     closure_phase, forward_while_closed). Returns `(results, indices)`;
     `indices` has the columns of indices.csv: metric, parameter, index,
-    value, ci_low, ci_high."""
+    value, ci_low, ci_high (NaN where the method gives no interval: a
+    p-value, Morris's mu and sigma)."""
     raw = _run_sweep(path, set, threads, progress, list(metrics or []), int(bootstrap))
     return Sensitivity(
         _table(raw["header"], raw["rows"], as_frame),
-        _table(raw["indices_header"], raw["indices"], as_frame),
+        _table(raw["indices_header"], raw["indices"], as_frame, empty_is_nan=True),
     )
 
 

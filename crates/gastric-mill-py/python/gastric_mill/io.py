@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Dict, Iterable, Mapping, Optional, Tuple, Union
 
 import stat
+import warnings
 
 import numpy as np
 
@@ -61,10 +62,28 @@ def _map(units: Iterable[Tuple[str, np.ndarray]], mapping: Mapping[str, Optional
             raise InputError(
                 f"{source}: unit {name!r}: spike times must be finite, >= 0 and strictly increasing (seconds)"
             )
+        _warn_if_milliseconds(t, name, source)
         table.setdefault(neuron, {})[name] = t
     if not table:
         raise InputError(f"{source}: the mapping leaves no unit to run")
     return table
+
+
+def _warn_if_milliseconds(t: np.ndarray, name: str, source: str) -> None:
+    """Warns when spike times look like milliseconds: a unit spanning more
+    than 1 000 "seconds" at under one spike per second on average (a motor
+    neuron's bursts fire at 10-40 Hz over minutes; the same train in ms
+    spans thousands of units at a thousandth of the rate)."""
+    if t.size < 20:
+        return
+    span = float(t[-1] - t[0])
+    if span > 1000.0 and t.size / span < 1.0:
+        warnings.warn(
+            f"{source}: unit {name!r}: {t.size} spikes over {span:.0f} s ({t.size / span:.3f} per s); "
+            "do its times look like milliseconds? gastric-mill reads seconds (divide by 1000)",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 def from_neo(spiketrains, mapping: Mapping[str, Optional[str]], source: str = "the neo data") -> Table:
@@ -124,9 +143,13 @@ def read_neo(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Ta
     return from_neo(block, mapping, name)
 
 
-def read_nwb(path: Union[str, Path], mapping: Mapping[str, Optional[str]], name_column: str = "unit_name") -> Table:
+def read_nwb(
+    path: Union[str, Path], mapping: Mapping[str, Optional[str]], name_column: Optional[str] = "unit_name"
+) -> Table:
     """The units table of an NWB file: each unit's `spike_times`, named by
-    `name_column` (the unit's id when the table has no such column)."""
+    its column `name_column`; `name_column=None` names units by their ids
+    (`"0"`, `"1"`, ...). A table without the column is refused, naming the
+    columns it has, rather than silently named by ids."""
     from pynwb import NWBHDF5IO
 
     name = _regular_file(path)
@@ -137,7 +160,16 @@ def read_nwb(path: Union[str, Path], mapping: Mapping[str, Optional[str]], name_
                 raise InputError(f"{name}: the file has no units table")
             units = nwb.units
             cols = units.colnames
-            names = list(units[name_column][:]) if name_column in cols else [str(i) for i in units.id[:]]
+            if name_column is None:
+                names = [str(i) for i in units.id[:]]
+            elif name_column in cols:
+                names = list(units[name_column][:])
+            else:
+                raise InputError(
+                    f"{name}: the units table has no column {name_column!r} to name the units by "
+                    f"(its columns: {', '.join(cols)}); pass name_column= one of them, or "
+                    "name_column=None to name units by their ids"
+                )
             rows = [(str(n), np.asarray(units["spike_times"][i], dtype=float)) for i, n in enumerate(names)]
     except InputError:
         raise
@@ -150,8 +182,16 @@ def read_nwb(path: Union[str, Path], mapping: Mapping[str, Optional[str]], name_
 
 
 def read_mat(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Table:
-    """A MATLAB v7.3 .mat file (HDF5) of spike lists: one numeric variable per
-    unit, its spike times in seconds (row or column vector)."""
+    """A MATLAB v7.3 .mat file (HDF5) of spike times in seconds, in any of the
+    common lab layouts:
+
+    * one numeric vector per unit (`save('s.mat', 'LG', 'GM1', '-v7.3')`);
+    * a struct with one field per unit (`s.LG = ...; save(..., 's', '-v7.3')`),
+      the units named by the fields;
+    * a cell array of names beside a cell array of time vectors of the same
+      length (`names = {'LG', 'GM1'}; times = {lg, gm1}`); a cell array of
+      vectors alone names its units `times{1}`, `times{2}`, ...
+    """
     import h5py
 
     path = _regular_file(path)
@@ -159,17 +199,88 @@ def read_mat(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Ta
         f = h5py.File(str(path), "r")
     except OSError as e:
         raise InputError(f"{path}: not a MATLAB v7.3 (HDF5) file ({e}); save it with `save -v7.3`") from e
+
+    def matlab_class(item) -> str:
+        c = item.attrs.get("MATLAB_class", b"")
+        return c.decode() if isinstance(c, bytes) else str(c)
+
+    def numeric(item) -> bool:
+        return isinstance(item, h5py.Dataset) and item.dtype.kind in "fiu" and matlab_class(item) != "char"
+
+    def cell(item):
+        """The elements of a cell array: strings (char arrays) or vectors."""
+        out = []
+        for ref in np.asarray(item[()]).ravel():
+            el = f[ref]
+            if matlab_class(el) == "char":
+                out.append("".join(chr(c) for c in np.asarray(el[()]).ravel()))
+            elif numeric(el):
+                out.append(np.asarray(el[()], dtype=float).ravel())
+            else:
+                out.append(None)
+        return out
+
+    layouts = (
+        "one numeric vector per unit, a struct with one field per unit, or a cell array "
+        "of names beside a cell array of time vectors"
+    )
     with f:
         units = []
+        names_cells, time_cells = [], []
         for name, item in f.items():
             if name.startswith("#"):
                 continue
-            if not isinstance(item, h5py.Dataset) or item.dtype.kind not in "fiu":
+            if numeric(item):
+                units.append((name, np.asarray(item[()], dtype=float).ravel()))
+            elif isinstance(item, h5py.Group):
+                for field, sub in item.items():
+                    if not numeric(sub):
+                        raise InputError(
+                            f"{path}: field {name}.{field} is not a numeric vector of spike times; "
+                            f"the layouts read: {layouts}"
+                        )
+                    units.append((field, np.asarray(sub[()], dtype=float).ravel()))
+            elif isinstance(item, h5py.Dataset) and matlab_class(item) == "cell":
+                els = cell(item)
+                if els and all(isinstance(e, str) for e in els):
+                    names_cells.append((name, els))
+                elif els and all(isinstance(e, np.ndarray) for e in els):
+                    time_cells.append((name, els))
+                else:
+                    raise InputError(
+                        f"{path}: cell array {name!r} mixes names and numbers; the layouts read: {layouts}"
+                    )
+            else:
                 raise InputError(
-                    f"{path}: variable {name!r} is not a numeric vector of spike times (a struct or cell array?)"
+                    f"{path}: variable {name!r} is not a numeric vector of spike times; the layouts read: {layouts}"
                 )
-            units.append((name, np.asarray(item[()], dtype=float).ravel()))
+        if len(names_cells) > 1 or len(time_cells) > 1 or (names_cells and not time_cells):
+            raise InputError(
+                f"{path}: cell arrays {[n for n, _ in names_cells + time_cells]}: expected one cell array "
+                "of names beside one of time vectors"
+            )
+        if time_cells:
+            tname, times = time_cells[0]
+            if names_cells:
+                nname, labels = names_cells[0]
+                if len(labels) != len(times):
+                    raise InputError(
+                        f"{path}: cell arrays {nname!r} ({len(labels)} names) and {tname!r} "
+                        f"({len(times)} vectors) differ in length"
+                    )
+            else:
+                labels = [f"{tname}{{{k + 1}}}" for k in range(len(times))]
+            units.extend(zip(labels, times))
     return _map(units, mapping, str(path))
+
+
+def _umask() -> int:
+    """The process's umask (read by setting it, then setting it back)."""
+    import os
+
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _unit_name(neuron: str, cell: str) -> str:
@@ -271,6 +382,9 @@ def write_nwb(
     try:
         with NWBHDF5IO(tmp, "w") as io:
             io.write(nwb)
+        # mkstemp makes the file 0600; the file a user asked for gets the
+        # permissions any file they write gets (0666 less their umask).
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
