@@ -120,12 +120,7 @@ pub fn difference_table(names: &[&str], summaries: &[Option<ChewingSummary>]) ->
                 }
             })
         };
-        let label = if r.unit.is_empty() {
-            r.name.to_owned()
-        } else {
-            format!("{} ({})", r.name, r.unit)
-        };
-        out.push_str(&format!("{label:<28}"));
+        out.push_str(&format!("{:<28}", row_label(r)));
         for k in 0..names.len() {
             out.push_str(&format!(" {:>w$}", num(r.values[k])));
             if k > 0 {
@@ -140,6 +135,66 @@ pub fn difference_table(names: &[&str], summaries: &[Option<ChewingSummary>]) ->
     }
     out.push_str(
         "(means over the steady cycles; differences against the first run; `-`: no steady cycle)\n",
+    );
+    out
+}
+
+/// A metric's row label: its name, and its unit in parentheses.
+fn row_label(r: &gastric_mill::runs::MetricRow) -> String {
+    if r.unit.is_empty() {
+        r.name.to_owned()
+    } else {
+        format!("{} ({})", r.name, r.unit)
+    }
+}
+
+/// Several conditions in one compact table: metrics by rows, one column
+/// per condition (labelled A, B, ...; the legend below names the runs),
+/// each value with its change against the first in parentheses (% for
+/// sizes, the difference for phases and counts).
+pub fn condition_table(names: &[&str], summaries: &[Option<ChewingSummary>]) -> String {
+    let rows = differences(summaries);
+    let labels: Vec<String> = (0..names.len())
+        .map(|k| char::from(b'A' + (k % 26) as u8).to_string())
+        .collect();
+    let cell = |r: &gastric_mill::runs::MetricRow, k: usize| -> String {
+        let num = |v: f64| {
+            if r.unit.is_empty() {
+                format!("{v:.0}")
+            } else {
+                format!("{v:.3}")
+            }
+        };
+        let Some(v) = r.values[k] else {
+            return "-".into();
+        };
+        if k == 0 {
+            return num(v);
+        }
+        match (r.rel[k], r.diffs[k]) {
+            (Some(rel), _) => format!("{} ({:+.1} %)", num(v), 100.0 * rel),
+            (None, Some(d)) if r.unit.is_empty() => format!("{} ({d:+.0})", num(v)),
+            (None, Some(d)) => format!("{} ({:+.3})", num(v), d + 0.0),
+            _ => num(v),
+        }
+    };
+    let mut out = format!("{:<28}", "metric");
+    for l in &labels {
+        out.push_str(&format!(" {l:>17}"));
+    }
+    out.push('\n');
+    for r in &rows {
+        out.push_str(&format!("{:<28}", row_label(r)));
+        for k in 0..names.len() {
+            out.push_str(&format!(" {:>17}", cell(r, k)));
+        }
+        out.push('\n');
+    }
+    for (l, n) in labels.iter().zip(names) {
+        out.push_str(&format!("{l}: {n}\n"));
+    }
+    out.push_str(
+        "(means over the steady cycles; in parentheses the change against A; `-`: no steady cycle)\n",
     );
     out
 }
@@ -182,6 +237,7 @@ pub fn run(args: &Args) -> Result<()> {
                 trace: &f.trace,
                 spikes: f.spikes.as_ref(),
                 closed_below: f.record.closed_gap_below_mm,
+                cycles: &f.record.cycles,
             })
             .collect::<Vec<_>>(),
     );

@@ -530,7 +530,9 @@ fn load_model_plain(args: &Args) -> Result<MillModel> {
 
 /// Runs every job, writes the comparison of each pair and the summary.
 /// Every limit is checked, and the output folder locked, before the first run.
-/// `all_table`: one more table of every run against the first.
+/// `all_table`: the runs are conditions of one experiment: one compact
+/// table of all of them and a figure of their cycles, instead of a table
+/// per pair.
 fn finish(
     models: &[MillModel],
     jobs: &[Job],
@@ -620,21 +622,32 @@ fn finish(
         .map(|(j, o)| (j.input.name.as_str(), o))
         .collect();
     print_summary(&rows);
-    for &(a, b) in pairs {
-        println!();
-        print!(
-            "{}",
-            crate::compare::difference_table(
-                &[rows[a].0, rows[b].0],
-                &[summary_of(rows[a].1), summary_of(rows[b].1)]
-            )
-        );
-    }
     if all_table {
+        // The conditions side by side in one table, and their cycles drawn.
         println!();
         let names: Vec<&str> = rows.iter().map(|r| r.0).collect();
         let summaries: Vec<_> = rows.iter().map(|r| summary_of(r.1)).collect();
-        print!("{}", crate::compare::difference_table(&names, &summaries));
+        print!("{}", crate::compare::condition_table(&names, &summaries));
+        let cycles: Vec<(&str, &[gastric_mill::chewing::CycleMetrics])> =
+            rows.iter().map(|r| (r.0, r.1.cycles.as_slice())).collect();
+        let path = args.out.join(format!(
+            "conditions-{}-{}.svg",
+            names[0],
+            names[names.len() - 1]
+        ));
+        crate::output::write_atomic(&path, figures::conditions(&cycles).as_bytes())?;
+        println!("wrote {}", path.display());
+    } else {
+        for &(a, b) in pairs {
+            println!();
+            print!(
+                "{}",
+                crate::compare::difference_table(
+                    &[rows[a].0, rows[b].0],
+                    &[summary_of(rows[a].1), summary_of(rows[b].1)]
+                )
+            );
+        }
     }
     if let Some(f) = failed {
         bail!("{f} (the output written so far is kept, marked incomplete in run.json)");
@@ -649,6 +662,7 @@ fn compare_run<'a>(j: &'a Job, o: &'a RunOutcome, models: &[MillModel]) -> Compa
         trace: &o.trace,
         spikes: spikes_of(&j.input),
         closed_below: Some(models[j.model].closed_gap_below()),
+        cycles: &o.cycles,
     }
 }
 
@@ -774,21 +788,19 @@ fn simulate_one(
 fn print_summary(results: &[(&str, &RunOutcome)]) {
     let width = results.iter().map(|r| r.0.len()).max().unwrap_or(0).max(24);
     println!();
+    // One header line, each unit in its column's name (a table a reader
+    // copies needs no second line to be understood).
     println!(
-        "{:<width$} {:>6} {:>10} {:>9} {:>10} {:>9} {:>11} {:>8} {:>10}",
+        "{:<width$} {:>6} {:>12} {:>11} {:>13} {:>14} {:>13} {:>10} {:>14}",
         "input",
         "cycles",
-        "excursion",
-        "gap open",
-        "gap closed",
-        "phase",
-        "fwd closed",
-        "lag max",
-        "class"
-    );
-    println!(
-        "{:<width$} {:>6} {:>10} {:>9} {:>10} {:>9} {:>11} {:>8} {:>10}",
-        "", "", "mm", "mm", "mm", "cycles", "mm", "mm", "(steady)"
+        "excursion mm",
+        "gap open mm",
+        "gap closed mm",
+        "phase (cycles)",
+        "fwd closed mm",
+        "lag max mm",
+        "class (steady)"
     );
     for (name, o) in results {
         let s = &o.summary;
@@ -800,13 +812,13 @@ fn print_summary(results: &[(&str, &RunOutcome)]) {
         };
         let Some(class) = s.class() else {
             println!(
-                "{:<width$} {:>6} {:>10} {:>9} {:>10} {:>9} {:>11} {:>8} {:>10}",
+                "{:<width$} {:>6} {:>12} {:>11} {:>13} {:>14} {:>13} {:>10} {:>14}",
                 name, 0, "-", "-", "-", "-", "-", lag, "none"
             );
             continue;
         };
         println!(
-            "{:<width$} {:>6} {:>10.3} {:>9.3} {:>10.3} {:>9.3} {:>11.3} {:>8} {:>10}",
+            "{:<width$} {:>6} {:>12.3} {:>11.3} {:>13.3} {:>14.3} {:>13.3} {:>10} {:>14}",
             name,
             s.cycles,
             s.forward_excursion,

@@ -54,6 +54,10 @@ pub struct Args {
     /// Colour the paths by activation or by force in the pictures.
     #[arg(long, value_enum, default_value = "activation")]
     colour: Colour,
+    /// With --png or --gif: also (re)write the runs' view pages, which
+    /// pictures alone leave as they are (they render from a temporary page).
+    #[arg(long)]
+    pages: bool,
     /// The browser that renders pictures [default: chromium, chromium-browser,
     /// google-chrome or google-chrome-stable on PATH, or $GASTRIC_MILL_BROWSER].
     #[arg(long)]
@@ -238,30 +242,50 @@ pub fn run(args: &Args) -> Result<()> {
     } else {
         None
     };
+    // Pictures alone leave the pages as they are: they render from a
+    // temporary copy of the page (removed afterwards) unless --pages asks
+    // for the pages too.
+    let pictures = browser.is_some();
+    let scratch = tempfile::tempdir().context("cannot make a temporary folder for the page")?;
     let mut pages = Vec::new();
     for f in &folders {
+        let html = mill_view::page(&f.name, &[view_run(f)])?;
+        if pictures && !args.pages {
+            let path = scratch.path().join(format!("{}.html", pages.len()));
+            std::fs::write(&path, html.as_bytes())
+                .with_context(|| format!("cannot write {}", path.display()))?;
+            pages.push(path);
+            continue;
+        }
         let parent = f.dir.parent().unwrap_or(Path::new("."));
         let _lock = lock_folder(parent)?;
         let path = f.dir.join("view.html");
-        write_atomic(&path, mill_view::page(&f.name, &[view_run(f)])?.as_bytes())?;
+        write_atomic(&path, html.as_bytes())?;
         println!("wrote {}", path.display());
         pages.push(path);
     }
     let page = if folders.len() > 1 {
         let names: Vec<&str> = folders.iter().map(|f| f.name.as_str()).collect();
-        let path = args.out.clone().unwrap_or_else(|| {
-            folders[0]
-                .dir
-                .parent()
-                .unwrap_or(Path::new("."))
-                .join(format!("view-{}.html", names.join("-")))
-        });
         let runs: Vec<mill_view::Run> = folders.iter().map(view_run).collect();
         let html = mill_view::page(&names.join(" and "), &runs)?;
-        let _lock = lock_folder(path.parent().unwrap_or(Path::new(".")))?;
-        write_atomic(&path, html.as_bytes())?;
-        println!("wrote {}", path.display());
-        path
+        if pictures && !args.pages && args.out.is_none() {
+            let path = scratch.path().join("pair.html");
+            std::fs::write(&path, html.as_bytes())
+                .with_context(|| format!("cannot write {}", path.display()))?;
+            path
+        } else {
+            let path = args.out.clone().unwrap_or_else(|| {
+                folders[0]
+                    .dir
+                    .parent()
+                    .unwrap_or(Path::new("."))
+                    .join(format!("view-{}.html", names.join("-")))
+            });
+            let _lock = lock_folder(path.parent().unwrap_or(Path::new(".")))?;
+            write_atomic(&path, html.as_bytes())?;
+            println!("wrote {}", path.display());
+            path
+        }
     } else {
         pages.remove(0)
     };
@@ -285,7 +309,7 @@ pub fn run(args: &Args) -> Result<()> {
     if let Some((out, c)) = still {
         let pngs = render(&browser, &page, &c, &look)?;
         write_atomic(out, &pngs[0])?;
-        println!("wrote {} (t = {} s)", out.display(), c.from);
+        println!("wrote {} (t = {} s)", out.display(), seconds(c.from));
     }
     if let Some((out, c)) = animation {
         let pngs = render(&browser, &page, &c, &look)?;
@@ -299,13 +323,20 @@ pub fn run(args: &Args) -> Result<()> {
             "wrote {} ({} frames, {} to {} s at {} fps, {})",
             out.display(),
             pictures.len(),
-            c.from,
-            c.to,
+            seconds(c.from),
+            seconds(c.to),
             c.fps,
             gastric_mill::limits::human_bytes(bytes.len() as f64)
         );
     }
     Ok(())
+}
+
+/// A time as a message prints it: to the millisecond, without trailing
+/// zeros (`42.43`, not `42.430000000000064`).
+fn seconds(t: f64) -> String {
+    let s = format!("{t:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_owned()
 }
 
 /// The animation's span: as given, else the first run's last cycle (else its last 10 s).
@@ -318,8 +349,11 @@ fn animation_span(f: &Folder, from: Option<f64>, to: Option<f64>) -> Result<(f64
     let (a, b) = (from.unwrap_or(a), to.unwrap_or(b));
     if !(a >= 0.0 && a <= end && b <= end) {
         bail!(
-            "--from {a} s to --to {b} s is not within {} (0 to {end} s); nothing was written",
-            f.dir.display()
+            "--from {} s to --to {} s is not within {} (0 to {} s); nothing was written",
+            seconds(a),
+            seconds(b),
+            f.dir.display(),
+            seconds(end)
         );
     }
     Ok((a, b))

@@ -15,12 +15,33 @@ fn simulate_with_no_arguments_writes_both_presets_the_comparison_and_the_summary
     assert!(out.status.success(), "{}", text(&out.stderr));
     let stdout = text(&out.stdout);
     assert!(
-        stdout.contains("fwd closed")
+        stdout.contains("fwd closed mm")
             && stdout.contains("spontaneous")
             && stdout.contains("proctolin"),
         "{stdout}"
     );
+    // The summary's header is one line, each unit in its column's name.
+    let header = stdout.lines().find(|l| l.starts_with("input ")).unwrap();
+    let next = stdout
+        .lines()
+        .skip_while(|l| !l.starts_with("input "))
+        .nth(1)
+        .unwrap();
+    assert!(
+        header.contains("excursion mm") && header.contains("phase (cycles)"),
+        "{header}"
+    );
+    assert!(next.starts_with("spontaneous"), "{next}");
     assert!(dir.join("out/compare-spontaneous-proctolin.svg").is_file());
+    // Runs of different periods are also compared by phase: each run's
+    // steady cycles against the cycle's phase, in two panels.
+    let svg = std::fs::read_to_string(dir.join("out/compare-spontaneous-proctolin.svg")).unwrap();
+    assert_eq!(
+        svg.matches("class=\"phase-range\"").count(),
+        4,
+        "two runs, two panels"
+    );
+    assert!(svg.contains("phase of the cycle"));
     assert!(dir.join("out/compare-spontaneous-proctolin.html").is_file());
     for run in ["spontaneous", "proctolin"] {
         for f in [

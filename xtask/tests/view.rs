@@ -264,6 +264,8 @@ fn pictures_are_rendered_from_the_page_by_a_headless_browser() {
     };
     let dir = scratch();
     simulate(&dir, &["--pattern", "proctolin"]);
+    let page = dir.join("out/proctolin/view.html");
+    let before = std::fs::metadata(&page).unwrap().modified().unwrap();
     let out = ok(
         &dir,
         &[
@@ -289,10 +291,18 @@ fn pictures_are_rendered_from_the_page_by_a_headless_browser() {
             "dorsal",
         ],
     );
+    let said = text(&out.stdout);
+    assert!(said.contains("6 frames"), "{said}");
+    // Times as a reader writes them, and the page left as it was: pictures
+    // render from a temporary page unless --pages asks for the pages too.
     assert!(
-        text(&out.stdout).contains("6 frames"),
-        "{}",
-        text(&out.stdout)
+        said.contains("(t = 5 s)") && said.contains("4 to 5 s at 5 fps"),
+        "{said}"
+    );
+    assert!(!said.contains("view.html"), "{said}");
+    assert_eq!(
+        std::fs::metadata(&page).unwrap().modified().unwrap(),
+        before
     );
     let png = std::fs::read(dir.join("still.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");

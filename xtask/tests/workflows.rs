@@ -646,6 +646,53 @@ fn isometric_protocols_write_traces_peaks_and_a_figure_in_one_folder() {
 }
 
 #[test]
+fn the_four_conditions_of_a_modulator_make_one_table_and_one_figure() {
+    let dir = scratch();
+    let out = ok(
+        &dir,
+        &[
+            "simulate",
+            "--on-muscles",
+            "proctolin",
+            "--duration",
+            "20",
+            "--no-lag-check",
+        ],
+    );
+    let said = text(&out.stdout);
+    // One compact table: a column per condition, no 250-character lines.
+    let header = said.lines().find(|l| l.starts_with("metric ")).unwrap();
+    assert!(
+        header.split_whitespace().collect::<Vec<_>>() == ["metric", "A", "B", "C", "D"],
+        "{said}"
+    );
+    assert_eq!(said.matches("\nmetric ").count(), 1, "{said}");
+    let table: Vec<&str> = said
+        .lines()
+        .skip_while(|l| !l.starts_with("metric "))
+        .take_while(|l| !l.starts_with("(means"))
+        .collect();
+    assert!(
+        table.len() > 8 && table.iter().all(|l| l.len() < 120),
+        "{said}"
+    );
+    assert!(
+        said.contains("C: spontaneous+proctolin-on-muscles"),
+        "{said}"
+    );
+    let fwc = said
+        .lines()
+        .find(|l| l.starts_with("forward while closed"))
+        .unwrap();
+    assert!(fwc.contains(" %)"), "{fwc}");
+    let svg = std::fs::read_to_string(
+        dir.join("out/conditions-spontaneous-proctolin+proctolin-on-muscles.svg"),
+    )
+    .unwrap();
+    assert!(svg.contains("A spontaneous, B proctolin"), "{svg}");
+}
+
+#[test]
 fn a_modulator_on_the_muscles_changes_the_run_and_names_its_folder() {
     let dir = scratch();
     let run = |extra: &[&str]| {
