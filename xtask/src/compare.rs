@@ -155,7 +155,7 @@ fn row_label(r: &gastric_mill::runs::MetricRow) -> String {
 pub fn condition_table(names: &[&str], summaries: &[Option<ChewingSummary>]) -> String {
     let rows = differences(summaries);
     let labels: Vec<String> = (0..names.len())
-        .map(|k| char::from(b'A' + (k % 26) as u8).to_string())
+        .map(|k| gastric_mill::figures::letter(k).to_string())
         .collect();
     let cell = |r: &gastric_mill::runs::MetricRow, k: usize| -> String {
         let num = |v: f64| {

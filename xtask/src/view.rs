@@ -245,12 +245,15 @@ pub fn run(args: &Args) -> Result<()> {
     // Pictures alone leave the pages as they are: they render from a
     // temporary copy of the page (removed afterwards) unless --pages asks
     // for the pages too.
-    let pictures = browser.is_some();
-    let scratch = tempfile::tempdir().context("cannot make a temporary folder for the page")?;
+    let scratch = if browser.is_some() && !args.pages {
+        Some(tempfile::tempdir().context("cannot make a temporary folder for the page")?)
+    } else {
+        None
+    };
     let mut pages = Vec::new();
     for f in &folders {
         let html = mill_view::page(&f.name, &[view_run(f)])?;
-        if pictures && !args.pages {
+        if let Some(scratch) = &scratch {
             let path = scratch.path().join(format!("{}.html", pages.len()));
             std::fs::write(&path, html.as_bytes())
                 .with_context(|| format!("cannot write {}", path.display()))?;
@@ -268,7 +271,7 @@ pub fn run(args: &Args) -> Result<()> {
         let names: Vec<&str> = folders.iter().map(|f| f.name.as_str()).collect();
         let runs: Vec<mill_view::Run> = folders.iter().map(view_run).collect();
         let html = mill_view::page(&names.join(" and "), &runs)?;
-        if pictures && !args.pages && args.out.is_none() {
+        if let Some(scratch) = scratch.as_ref().filter(|_| args.out.is_none()) {
             let path = scratch.path().join("pair.html");
             std::fs::write(&path, html.as_bytes())
                 .with_context(|| format!("cannot write {}", path.display()))?;

@@ -230,17 +230,14 @@ pub fn run_loop(
     let mut trace = NetTrace::default();
     let mut k = 0usize;
     let mut stats = integrator::Stats::default();
-    let mut on_step =
-        |t0: f64, t1: f64, y1: &State<N_LOOP>, within: &dyn Fn(f64) -> State<N_LOOP>| {
-            let (n0, n1) = (sys.split(&within(t0)).1, sys.split(y1).1);
-            rec.borrow_mut().sample_step(
-                t0,
-                t1,
-                &theta_of(y1),
-                &|s| theta_of(&within(s)),
-                Some((&n0, &n1)),
-            );
-        };
+    let mut on_step = |t0: f64,
+                       t1: f64,
+                       y1: &State<N_LOOP>,
+                       within: &dyn Fn(f64) -> State<N_LOOP>| {
+        let n1 = sys.split(y1).1;
+        rec.borrow_mut()
+            .sample_step(t0, t1, &theta_of(y1), &|s| theta_of(&within(s)), Some(&n1));
+    };
     let result = model.method()?.integrate_stepping(
         &sys,
         &grid,
@@ -338,13 +335,12 @@ pub fn run_loop_multirate(
             };
             let mut on_step =
                 |t0: f64, t1: f64, y1: &MillState, within: &dyn Fn(f64) -> MillState| {
-                    let (d0, d1) = (at(t0), at(t1));
                     rec.sample_step(
                         t0,
                         t1,
                         &theta_of(y1),
                         &|s| theta_of(&within(s)),
-                        Some((&d0, &d1)),
+                        Some(&at(t1)),
                     );
                 };
             if let Err(e) = method.integrate_stepping(

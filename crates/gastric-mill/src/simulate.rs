@@ -294,28 +294,28 @@ impl<'m> Recorder<'m> {
     /// components). The analysis so sees the same samples whatever the
     /// output grid (docs/simulate.md).
     ///
-    /// `drives`: the neuron-type drives at `t0` and `t1`, for cycles that
-    /// start at a drive's onsets ([`Cycles::Onsets`]): the onset is found
-    /// within the step (the drive taken linear across it), so the cycle
-    /// boundaries, like the metrics, do not depend on the output grid.
+    /// `drives`: the neuron-type drives at `t1`, for cycles that start at a
+    /// drive's onsets ([`Cycles::Onsets`]): with the drive at the previous
+    /// step's end, the onset is found within the step (the drive taken
+    /// linear across it), so the cycle boundaries, like the metrics, do not
+    /// depend on the output grid.
     pub fn sample_step(
         &mut self,
         t0: f64,
         t1: f64,
         theta1: &Config,
         within: &dyn Fn(f64) -> Config,
-        drives: Option<(&[f64; 7], &[f64; 7])>,
+        drives: Option<&[f64; 7]>,
     ) {
         let h = t1 - t0;
         let m = (h / self.model.analysis().sample_step * (1.0 - 1e-9))
             .ceil()
             .max(1.0) as usize;
         let mut onset = match (self.onset, drives) {
-            (Some((neuron, level)), Some((n0, n1))) => {
-                let (a, b) = (n0[neuron], n1[neuron]);
-                let rising = self.prev_drive < level && a < level && b >= level;
+            (Some((neuron, level)), Some(n1)) => {
+                let (a, b) = (self.prev_drive, n1[neuron]);
                 self.prev_drive = b;
-                rising.then(|| t0 + h * ((level - a) / (b - a)).clamp(0.0, 1.0))
+                (a < level && b >= level).then(|| t0 + h * ((level - a) / (b - a)).clamp(0.0, 1.0))
             }
             _ => None,
         };

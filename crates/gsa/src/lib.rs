@@ -560,7 +560,8 @@ pub fn prcc_bootstrap(
     let n = x.len();
     let mut rng = Rng(seed);
     let mut boot: Vec<Vec<f64>> = vec![Vec::with_capacity(resamples); d];
-    let (mut xs, mut ys) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    // A resample borrows its rows: no copy of the inputs per resample.
+    let (mut xs, mut ys): (Vec<&[f64]>, Vec<f64>) = (Vec::with_capacity(n), Vec::with_capacity(n));
     let mut seen = vec![false; n];
     let mut valid = 0;
     for _ in 0..resamples {
@@ -570,7 +571,7 @@ pub fn prcc_bootstrap(
         for _ in 0..n {
             let k = rng.below(n);
             seen[k] = true;
-            xs.push(x[k].clone());
+            xs.push(&x[k]);
             ys.push(y[k]);
         }
         // A resample with too few distinct samples has singular rank
@@ -627,11 +628,11 @@ pub fn prcc(x: &[Vec<f64>], y: &[f64]) -> Result<Prcc, GsaError> {
 }
 
 /// The PRCC values of [`prcc`].
-fn prcc_values(x: &[Vec<f64>], y: &[f64]) -> Result<Vec<f64>, GsaError> {
+fn prcc_values<R: AsRef<[f64]>>(x: &[R], y: &[f64]) -> Result<Vec<f64>, GsaError> {
     let n = x.len();
     check_len("outputs of the sample", n, y.len())?;
     check_finite(y)?;
-    let d = x.first().map_or(0, Vec::len);
+    let d = x.first().map_or(0, |r| r.as_ref().len());
     if n < d + 3 {
         return Err(GsaError::Size {
             what: "samples for a PRCC (at least inputs + 3)",
@@ -640,10 +641,10 @@ fn prcc_values(x: &[Vec<f64>], y: &[f64]) -> Result<Vec<f64>, GsaError> {
         });
     }
     for row in x {
-        check_len("inputs of a sample", d, row.len())?;
+        check_len("inputs of a sample", d, row.as_ref().len())?;
     }
     let mut cols: Vec<Vec<f64>> = (0..d)
-        .map(|j| ranks(&x.iter().map(|r| r[j]).collect::<Vec<_>>()))
+        .map(|j| ranks(&x.iter().map(|r| r.as_ref()[j]).collect::<Vec<_>>()))
         .collect();
     cols.push(ranks(y));
     let k = d + 1;

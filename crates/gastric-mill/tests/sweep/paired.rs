@@ -116,7 +116,7 @@ fn factor_and_shift_ranges_are_made_ranges_about_the_base_value() {
     );
     let s = spec(&text);
     s.validate("r.toml").unwrap();
-    let r = s.resolved(&paired_base()).unwrap();
+    let r = s.resolved("r.toml", &paired_base()).unwrap();
     let v0 = 10.122461994370857;
     // To 12 significant digits (the numbers a row prints).
     let got = r.parameters[0].range.unwrap();
@@ -153,7 +153,7 @@ fn moved_attachments_need_muscles_that_follow_their_paths() {
         "{LHS}[[parameter]]\npath = \"geometry.paths.gm1.from.at.1\"\nshift = [-0.5, 0.5]\n"
     );
     let base = paired_base();
-    let s = spec(&text).resolved(&base).unwrap();
+    let s = spec(&text).resolved("r.toml", &base).unwrap();
     let h = s.header();
     // Without: the muscle no longer spans its path at rest, and the run says so.
     let row = run_point(&s, &base, 0, &[-17.3]);
@@ -165,7 +165,7 @@ fn moved_attachments_need_muscles_that_follow_their_paths() {
     assert_eq!(column(&h, &row, "holds"), "false");
     // With: rescaled by the rule of scale-muscles, it runs and chews.
     let s = spec(&format!("lengths_follow_paths = true\n{text}"))
-        .resolved(&base)
+        .resolved("r.toml", &base)
         .unwrap();
     let row = run_point(&s, &base, 0, &[-17.3]);
     assert_eq!(column(&h, &row, "proctolin.complete"), "true", "{row}");
@@ -177,7 +177,7 @@ fn moved_attachments_need_muscles_that_follow_their_paths() {
         } else {
             text.clone()
         };
-        let s = spec(&t).resolved(&base).unwrap();
+        let s = spec(&t).resolved("r.toml", &base).unwrap();
         column(&h, &run_point(&s, &base, 0, &[-17.0]), "effect")
             .parse::<f64>()
             .unwrap()
@@ -426,7 +426,7 @@ fn factor_ranges_sample_evenly_in_the_logarithm() {
     );
     let base = paired_base();
     let quartiles = |text: &str, k: usize| {
-        let s = spec(text).resolved(&base).unwrap();
+        let s = spec(text).resolved("r.toml", &base).unwrap();
         let mut v: Vec<f64> = s.runs().iter().map(|r| r[k]).collect();
         v.sort_by(f64::total_cmp);
         [v[99], v[199], v[299]]
@@ -455,7 +455,7 @@ fn factor_ranges_sample_evenly_in_the_logarithm() {
     );
     assert!((q[1] / v0 - 1.25).abs() < 0.005, "{q:?}");
     // The plan records the scale, so that a resume knows how it was drawn.
-    let s = spec(&text).resolved(&base).unwrap();
+    let s = spec(&text).resolved("r.toml", &base).unwrap();
     assert_eq!(s.parameters[0].scale, Some(gastric_mill::sweep::Scale::Log));
     // A log scale needs positive bounds.
     let e = spec(&text.replace("range = [0.1, 0.4]", "range = [-0.1, 0.4]\nscale = \"log\""))
@@ -570,7 +570,7 @@ fn ranges_scale_about_their_middle_on_their_own_scale() {
         "{LHS}[[parameter]]\npath = \"muscles.gm1.v0\"\nfactor = [0.5, 2.0]\nsource = \"assumed\"\n\
          [[parameter]]\npath = \"geometry.paths.gm1.from.at.1\"\nshift = [-0.5, 0.5]\nsource = \"assumed\"\n"
     );
-    let s = spec(&text).resolved(&paired_base()).unwrap();
+    let s = spec(&text).resolved("r.toml", &paired_base()).unwrap();
     let v0 = 10.122461994370857;
     let half = gastric_mill::robustness::ranges_scaled(&s, 0.5, 100).unwrap();
     assert_eq!(

@@ -12,9 +12,15 @@
 
 use crate::ModelError;
 use crate::config::invalid;
-use crate::sweep::{Analysis, Claim, Plan, Scale, SweepSpec};
+use crate::sweep::{Analysis, Claim, Plan};
 use std::collections::BTreeMap;
-use std::fmt::Write;
+
+mod checks;
+mod labels;
+mod report;
+
+pub use checks::{SolverCheck, ranges_scaled, solver_check};
+pub use labels::{label, unit};
 
 /// The chewing classes, in the order of [`Robustness::classes`].
 pub const CLASSES: [&str; 3] = ["cut_and_grind", "squeeze", "other"];
@@ -105,10 +111,6 @@ pub struct Robustness {
     pub solver_failures: (usize, usize),
     /// Samples where both completed but one has no steady cycle (no chewing).
     pub not_chewing: usize,
-    /// Decided samples whose reference value is 0, so that the relative
-    /// effect is unbounded or (neither closes) 0; they enter the fractions,
-    /// not the PRCC.
-    pub zero_reference: usize,
     /// Per pattern, the share of decided samples in which each of
     /// [`CLASSES`] occurs in at least one cycle.
     pub classes: [[f64; 3]; 2],
@@ -206,10 +208,9 @@ impl Columns {
         })
     }
 
-    /// The sample of one row when both runs chew (`Err(true)`: a run failed;
-    /// `Err(false)`: one does not chew).
-    fn sample(&self, run: usize, values: &[f64], row: &str) -> Result<Sample, bool> {
-        let f: Vec<&str> = row.split(',').collect();
+    /// The sample of one row's fields when both runs chew (`Err(true)`: a
+    /// run failed; `Err(false)`: one does not chew).
+    fn sample(&self, run: usize, values: &[f64], f: &[&str]) -> Result<Sample, bool> {
         let num = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok());
         if self.complete.iter().any(|&k| f.get(k) != Some(&"true")) {
             return Err(true);
@@ -269,11 +270,12 @@ impl Robustness {
             ));
         }
         let cols = Columns::of(file, plan, &labels)?;
-        let sweep_solver = crate::sweep::solver_label(&plan.solver()?);
+        let base = plan.base_model()?;
+        let sweep_solver = crate::sweep::solver_label(base.solver());
         let shipped = {
             let values = crate::sweep::base_values(spec, &plan.base)?;
             let row = crate::sweep::run_point(spec, &plan.base, 0, &values);
-            cols.sample(0, &values, &row).ok()
+            cols.sample(0, &values, &fields(&row)).ok()
         };
         let mut out = Self {
             name: spec.name.clone(),
@@ -287,9 +289,8 @@ impl Robustness {
             solver_failures: (0, 0),
             sweep_solver,
             not_chewing: 0,
-            zero_reference: 0,
             classes: [[0.0; 3]; 2],
-            criterion: plan.analysis()?.closed_gap_change,
+            criterion: base.analysis().closed_gap_change,
             shipped,
             flips: Vec::new(),
             indices: Vec::new(),
@@ -297,11 +298,8 @@ impl Robustness {
         };
         let mut class_counts = [[0usize; 3]; 2];
         for (run, row) in rows {
-            let f: Vec<&str> = row.split(',').collect();
-            let tighter = f
-                .get(cols.solver)
-                .is_some_and(|s| !s.is_empty() && *s != out.sweep_solver);
-            let sample = match cols.sample(*run, &plan.runs[*run], row) {
+            let f = fields(row);
+            let sample = match cols.sample(*run, &plan.runs[*run], &f) {
                 Ok(s) => s,
                 Err(true) => {
                     out.failed += 1;
@@ -312,12 +310,9 @@ impl Robustness {
                     continue;
                 }
             };
-            if tighter {
+            if sample.solver != out.sweep_solver {
                 out.solver_failures.0 += 1;
                 out.solver_failures.1 += usize::from(sample.holds);
-            }
-            if !sample.relative.is_finite() || sample.neither_closes() {
-                out.zero_reference += 1;
             }
             for (p, cs) in cols.classes.iter().enumerate() {
                 for (c, &k) in cs.iter().enumerate() {
@@ -568,277 +563,6 @@ impl Robustness {
     pub fn ranked(&self) -> Vec<usize> {
         self.indices.first().map_or_else(Vec::new, ranking)
     }
-
-    /// The report as Markdown: the claim, the fractions with every source
-    /// of uncertainty the sweep measures, the effect, the classes, the
-    /// deciding parameters (`top` of them) and the ranges sampled with
-    /// their units, scales and sources.
-    pub fn markdown(&self, plan: &Plan, top: usize) -> String {
-        let pct = |x: f64| format!("{:.1} %", 100.0 * x);
-        let signed = |x: f64| format!("{:+.1} %", 100.0 * x);
-        let ci = |s: &Share| format!("{} ({} to {})", pct(s.value), pct(s.ci[0]), pct(s.ci[1]));
-        let [a, b] = &self.labels;
-        let metric = &self.claim.metric;
-        let (fa, cia) = self.fraction_of_all();
-        let decided = Share::of(self.holding(), self.decided.len());
-        let q = self.quartiles();
-        let mut s = String::new();
-        let _ = writeln!(s, "# Robustness: {}\n", self.name);
-        let _ = writeln!(
-            s,
-            "Claim: `{metric}` is larger for {b} than for {a} by more than {} of {a}'s, \
-             the lateral teeth counting as closed {} mm narrower than at rest. {} samples \
-             of {} parameters ({:?} design), each run with both patterns; solver {}.\n",
-            pct(self.claim.min_relative),
-            self.criterion,
-            self.samples,
-            self.parameters.len(),
-            plan.spec.design,
-            self.sweep_solver
-        );
-        let _ = writeln!(
-            s,
-            "- **The claim holds in {} of {} samples where both patterns chew: {} (95 % Wilson interval {} to {}).**",
-            decided.k,
-            decided.n,
-            pct(decided.value),
-            pct(decided.ci[0]),
-            pct(decided.ci[1])
-        );
-        let _ = writeln!(
-            s,
-            "- Over all {} samples, counting the {} where a run failed and the {} where a pattern does not chew as not holding: {} ({} to {}).",
-            self.samples,
-            self.failed,
-            self.not_chewing,
-            pct(fa),
-            pct(cia[0]),
-            pct(cia[1])
-        );
-        if self.retried {
-            let _ = writeln!(
-                s,
-                "- Failures, by cause (rule: a pair in which a run fails is run again at a quarter \
-                 and a twentieth of the tolerances, then with RK4 at a small step; a failure at every \
-                 setting is the model's): {} samples failed with the solver at {} and were settled \
-                 at a tighter setting ({} of them hold; counted as any other sample); {} failed at \
-                 every setting (model failures).",
-                self.solver_failures.0, self.sweep_solver, self.solver_failures.1, self.failed
-            );
-        } else {
-            let _ = writeln!(
-                s,
-                "- {} samples failed at the sweep's solver setting; they were not retried \
-                 (`retry = false`), so solver and model failures are not told apart.",
-                self.failed
-            );
-        }
-        let (unbounded, neither) = self.unbounded_and_neither();
-        if unbounded + neither > 0 {
-            let _ = writeln!(
-                s,
-                "- In {unbounded} of the samples where both chew, {a}'s `{metric}` is 0 and {b}'s \
-                 is not: the claim holds with an unbounded relative effect (counted at +infinity). \
-                 In {neither}, neither pattern's lateral teeth count as closed (both 0): the claim \
-                 fails; they count at 0, at or below the lower quartile. Neither enters the \
-                 indices of the relative effect."
-            );
-        }
-        let _ = writeln!(
-            s,
-            "- Relative effect ({b} - {a}) / {a}: median {}, quartiles {} and {}, range {} to {}. \
-             Absolute effect ({}): median {:.3}, quartiles {:.3} and {:.3}.",
-            signed(q[2]),
-            signed(q[1]),
-            signed(q[3]),
-            signed(q[0]),
-            if q[4].is_finite() {
-                signed(q[4])
-            } else {
-                "+infinity".into()
-            },
-            metric_unit(metric),
-            self.median_effect(),
-            self.effect_quartiles()[1],
-            self.effect_quartiles()[3]
-        );
-        if let Some(sh) = &self.shipped {
-            let _ = writeln!(
-                s,
-                "- The shipped model (every parameter at its shipped value): effect {:.3} {}, {}.",
-                sh.effect,
-                metric_unit(metric),
-                signed(sh.relative)
-            );
-        }
-        let _ = writeln!(
-            s,
-            "\nHow large the effect is (share of the {} samples where both chew whose relative effect exceeds each threshold, 95 % Wilson intervals):\n",
-            self.decided.len()
-        );
-        let _ = writeln!(s, "| relative effect above | samples | share |");
-        let _ = writeln!(s, "|---|---|---|");
-        for (t, sh) in self.exceeding() {
-            let shipped = self
-                .shipped
-                .as_ref()
-                .is_some_and(|x| x.relative == t && !THRESHOLDS.contains(&t));
-            let _ = writeln!(
-                s,
-                "| {}{} | {} | {} |",
-                signed(t),
-                if shipped {
-                    " (the shipped model's)"
-                } else {
-                    ""
-                },
-                sh.k,
-                ci(&sh)
-            );
-        }
-        let curve = self.criterion_curve();
-        if curve.len() > 1 {
-            let _ = writeln!(
-                s,
-                "\nThe claim against the analysis's criterion of \"closed\" (`closed_gap_change`, mm; \
-                 the same runs measured at each; not sampled with the biology):\n"
-            );
-            let _ = writeln!(s, "| closed criterion, mm | holds |");
-            let _ = writeln!(s, "|---|---|");
-            for (c, sh) in &curve {
-                let own = if *c == self.criterion {
-                    " (the model's)"
-                } else {
-                    ""
-                };
-                let _ = writeln!(s, "| {c}{own} | {} |", ci(sh));
-            }
-        }
-        let _ = writeln!(
-            s,
-            "\nShare of chewing samples in which each cycle class occurs:\n"
-        );
-        let _ = writeln!(s, "| pattern | {} |", CLASSES.join(" | "));
-        let _ = writeln!(s, "|---|---|---|---|");
-        for (l, c) in self.labels.iter().zip(&self.classes) {
-            let _ = writeln!(s, "| {l} | {} | {} | {} |", pct(c[0]), pct(c[1]), pct(c[2]));
-        }
-        s.push('\n');
-        self.indices_markdown(&mut s, top);
-        if let Some(note) = &self.indices_note {
-            let _ = writeln!(s, "Not analysed: {note}\n");
-        }
-        if let Some(f) = force_span(plan) {
-            let _ = writeln!(
-                s,
-                "Drive: the force of `{}` at the reference rate of {} Hz (f_max (f / f_ref)^p, eq. 4 \
-                 at steady firing) spans {:.1}-fold across the samples (2.5-97.5 %: {:.1}-fold); \
-                 the literature's range of muscle stress is 4.2-fold.\n",
-                f.muscle, f.rate, f.full, f.central
-            );
-        }
-        let _ = writeln!(s, "Ranges sampled:\n");
-        let _ = writeln!(s, "| parameter | path | range | unit | scale | source |");
-        let _ = writeln!(s, "|---|---|---|---|---|---|");
-        for p in &plan.spec.parameters {
-            let r = p.range.unwrap_or([f64::NAN; 2]);
-            let _ = writeln!(
-                s,
-                "| {} | `{}` | {} to {} | {} | {} | {} |",
-                label(&p.path),
-                p.path,
-                sig(r[0]),
-                sig(r[1]),
-                unit(&p.path),
-                match p.scale() {
-                    Scale::Log => "log",
-                    Scale::Linear => "linear",
-                },
-                p.source.as_deref().unwrap_or("")
-            );
-        }
-        s
-    }
-
-    /// The tables of indices, with the near-threshold flips beside a
-    /// Sobol total index.
-    fn indices_markdown(&self, s: &mut String, top: usize) {
-        for an in &self.indices {
-            let order = ranking(an);
-            let what = match an.metric.as_str() {
-                "holds" => "whether the claim holds (1 or 0)".to_owned(),
-                "effect" => format!(
-                    "the absolute effect ({}; over the {} samples of the base rows where both \
-                     patterns chew at every point)",
-                    metric_unit(&self.claim.metric),
-                    an.runs_used
-                ),
-                _ => "the relative effect".to_owned(),
-            };
-            let _ = writeln!(
-                s,
-                "What decides {what}: {} samples, the {top} most influential parameters:\n",
-                an.runs_used
-            );
-            let entries = an.entries();
-            let flips = an.metric == "holds" && !self.flips.is_empty();
-            let _ = write!(s, "| parameter |");
-            for (name, _) in &entries {
-                let _ = write!(s, " {name} |");
-            }
-            if flips {
-                s.push_str(" flips (near the threshold) |");
-            }
-            let _ = write!(s, "\n|---|");
-            for _ in 0..entries.len() + usize::from(flips) {
-                s.push_str("---|");
-            }
-            s.push('\n');
-            for &i in order.iter().take(top) {
-                let _ = write!(s, "| {} |", label(&self.parameters[i]));
-                for (name, vals) in &entries {
-                    let (v, c) = vals[i];
-                    let _ = match (c, *name) {
-                        (_, "p") => write!(s, " {} |", p_value(v)),
-                        (None, _) => write!(s, " {v:.3} |"),
-                        (Some(c), _) => write!(s, " {v:.3} [{:.3}, {:.3}] |", c[0], c[1]),
-                    };
-                }
-                if flips {
-                    let (all, near) = self.flips[i];
-                    let _ = write!(s, " {all} ({near}) |");
-                }
-                s.push('\n');
-            }
-            if let crate::sweep::Indices::Prcc(p) = &an.indices {
-                let _ = writeln!(
-                    s,
-                    "\n{}",
-                    if p.ci.is_empty() {
-                        "No interval: too few samples for the number of parameters (fewer than half \
-                         of the bootstrap resamples have more distinct samples than parameters + 2)."
-                            .to_owned()
-                    } else {
-                        format!(
-                            "Intervals: 95 % bootstrap percentile intervals ({} resamples, ranks recomputed in each).",
-                            crate::sweep::PRCC_RESAMPLES
-                        )
-                    }
-                );
-            }
-            if flips {
-                let _ = writeln!(
-                    s,
-                    "\nflips: base rows in which `holds` differs between A and AB_j, the changes \
-                     ST counts; in brackets, those between two samples with |relative effect| < \
-                     {} %: a parameter whose flips are mostly near the threshold changes whether \
-                     the claim holds, not how much it holds by.",
-                    100.0 * NEAR
-                );
-            }
-            s.push('\n');
-        }
-    }
 }
 
 /// The parameters of one analysis ranked by influence (|PRCC|, Sobol
@@ -852,6 +576,11 @@ fn ranking(a: &Analysis) -> Vec<usize> {
     let mut order: Vec<usize> = (0..a.parameters.len()).collect();
     order.sort_by(|&x, &y| key(y).total_cmp(&key(x)));
     order
+}
+
+/// A results row's fields.
+fn fields(row: &str) -> Vec<&str> {
+    row.split(',').collect()
 }
 
 /// The flips of `holds` per parameter of a Saltelli design (`d` inputs,
@@ -878,142 +607,12 @@ fn sobol_flips(samples: &[Sample], d: usize, n: usize) -> Vec<(usize, usize)> {
         .collect()
 }
 
-/// A p-value as a paper prints it.
-fn p_value(p: f64) -> String {
-    if p < 0.001 {
-        "< 0.001".into()
-    } else {
-        format!("{p:.3}")
-    }
-}
-
-/// The unit of a claim metric.
-fn metric_unit(metric: &str) -> &'static str {
-    match metric {
-        "closure_phase" => "cycles",
-        _ => "mm per cycle",
-    }
-}
-
-/// The implied force of one muscle at the reference rate across the samples.
-struct ForceSpan {
-    muscle: String,
-    rate: f64,
-    /// max / min.
-    full: f64,
-    /// 97.5th / 2.5th percentile.
-    central: f64,
-}
-
-/// How widely the force at the shipped reference rate varies across the
-/// samples of `plan`, for the first muscle whose `f_max` is sampled: at
-/// steady firing at `f`, eq. 4 gives `a = (f / f_ref)^p`, so the force is
-/// `f_max (f / f_ref)^p`; sampled `f_ref` and `p` multiply the spread of
-/// `f_max`.
-fn force_span(plan: &Plan) -> Option<ForceSpan> {
-    let spec = &plan.spec;
-    let base = crate::sweep::base_values(spec, &plan.base).ok()?;
-    let k = spec
-        .parameters
-        .iter()
-        .position(|p| p.path.starts_with("muscles.") && p.path.ends_with(".f_max"))?;
-    let muscle = spec.parameters[k].path.split('.').nth(1)?.to_owned();
-    let get = |path: &str| -> Option<f64> {
-        crate::sweep::get_value(&plan.base.model.name, &plan.base.model.text, path).ok()
-    };
-    let rate = get("drive.f_ref_hz")?;
-    let p_base = get("activation.facilitation")?;
-    let at = |path: &str| spec.parameters.iter().position(|p| p.path == path);
-    let (fr, fp) = (
-        at("model.drive.f_ref_hz"),
-        at("model.activation.facilitation"),
-    );
-    let _ = &base;
-    let mut forces: Vec<f64> = plan
-        .runs
-        .iter()
-        .map(|v| {
-            let f_ref = fr.map_or(rate, |i| v[i]);
-            let p = fp.map_or(p_base, |i| v[i]);
-            v[k] * (rate / f_ref).powf(p)
-        })
-        .collect();
-    forces.sort_by(f64::total_cmp);
-    let lo = forces.first()?;
-    let hi = forces.last()?;
-    Some(ForceSpan {
-        muscle,
-        rate,
-        full: hi / lo,
-        central: quantile(&forces, 0.975) / quantile(&forces, 0.025),
-    })
-}
-
-/// A parameter as a reader reads it: `gm9a origin, x` for
-/// `geometry.paths.gm9a.from.at.0`.
-pub fn label(path: &str) -> String {
-    let parts: Vec<&str> = path.split('.').collect();
-    let coord = |k: &str| match k {
-        "0" => "x",
-        "1" => "y",
-        _ => "z",
-    };
-    match parts.as_slice() {
-        ["muscles", m, "v0"] => format!("{m} v0"),
-        ["muscles", m, "f_max"] => format!("{m} f_max"),
-        ["muscles", m, "rest_fraction"] => format!("{m} resting CE length"),
-        ["muscles", m, "force_velocity", "alpha"] => format!("{m} eq. 1 alpha"),
-        ["muscles", m, "series", k] => format!("{m} SE {k}"),
-        ["muscles", m, "parallel", k] => format!("{m} PE {k}"),
-        ["model", "activation", "tau_a"] => "tau_a (eq. 4)".into(),
-        ["model", "activation", "tau_e"] => "tau_e (eq. 4)".into(),
-        ["model", "activation", "facilitation"] => "facilitation exponent p (eq. 4)".into(),
-        ["model", "drive", "kernel_tau"] => "spike kernel tau".into(),
-        ["model", "drive", "f_ref_hz"] => "reference rate f_ref".into(),
-        ["model", "tissues", t, k] => format!("{t} {k}"),
-        ["geometry", "suspension", k] => format!("suspension, {k}"),
-        ["geometry", "mobility", k] => format!("eps of eq. 8, {k}"),
-        ["geometry", "paths", m, "from", "at", k] => format!("{m} origin, {}", coord(k)),
-        ["geometry", "paths", m, "to", "at", k] => format!("{m} insertion, {}", coord(k)),
-        _ => path.to_owned(),
-    }
-}
-
-/// The unit of a parameter (the configs' units: mm, mN, s).
-pub fn unit(path: &str) -> &'static str {
-    let parts: Vec<&str> = path.split('.').collect();
-    match parts.as_slice() {
-        ["muscles", _, "v0"] => "mm/s",
-        ["muscles", _, "f_max"] | [_, _, "series" | "parallel", "k1"] => "mN",
-        ["muscles", _, "rest_fraction"] => "l_c0",
-        ["model", "activation", "tau_a" | "tau_e"] | ["model", "drive", "kernel_tau"] => "s",
-        ["model", "drive", "f_ref_hz"] => "Hz",
-        ["model", "tissues", _, "k1"] => "mN",
-        ["geometry", "suspension", "translation"] => "mN/mm",
-        ["geometry", "suspension", "rotation"] => "mN mm/rad",
-        ["geometry", "mobility", "translation"] => "mm/(s mN)",
-        ["geometry", "mobility", "rotation"] => "rad/(s mN mm)",
-        ["geometry", "paths", ..] => "mm",
-        ["model", "analysis", "closed_gap_change" | "min_motion"] => "mm",
-        _ => "1",
-    }
-}
-
 /// `k` of `n` as a fraction, with its 95 % Wilson interval.
 fn share(k: usize, n: usize) -> (f64, [f64; 2]) {
     (
         k as f64 / n.max(1) as f64,
         gsa::wilson(k, n, 1.959_963_984_540_054),
     )
-}
-
-/// Four significant digits.
-fn sig(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    let digits = (3 - x.abs().log10().floor() as i32).max(0) as usize;
-    format!("{x:.digits$}")
 }
 
 /// Checks that `spec` is a robustness analysis: two patterns compared, and
@@ -1049,108 +648,4 @@ pub fn check(file: &str, spec: &crate::sweep::SweepSpec) -> Result<(), ModelErro
         }
     }
     Ok(())
-}
-
-/// The same analysis with every range scaled by `k` about its middle on its
-/// own scale (a log range's log-width, a linear one's width), with
-/// `samples` samples, named `<name>-ranges-x<k>`: how much the fraction
-/// owes to the ranges chosen. `spec` is a resolved one ([`Plan::spec`]).
-pub fn ranges_scaled(spec: &SweepSpec, k: f64, samples: usize) -> Result<SweepSpec, ModelError> {
-    if !(k.is_finite() && k > 0.0) {
-        return Err(invalid("ranges", "scale", k, "must be finite and > 0"));
-    }
-    let mut out = spec.clone();
-    out.name = format!("{}-ranges-x{k}", spec.name);
-    out.samples = Some(samples);
-    for p in &mut out.parameters {
-        let Some([lo, hi]) = p.range else {
-            continue;
-        };
-        p.range = Some(match p.scale() {
-            Scale::Log => {
-                let (mid, half) = ((lo * hi).sqrt(), (hi / lo).sqrt().powf(k));
-                [mid / half, mid * half]
-            }
-            Scale::Linear => {
-                let (mid, half) = (0.5 * (lo + hi), 0.5 * (hi - lo) * k);
-                [mid - half, mid + half]
-            }
-        });
-    }
-    Ok(out)
-}
-
-/// How many decided samples near the threshold change `holds` when their
-/// pair is run again at a tight solver setting.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SolverCheck {
-    /// Samples with |relative effect| below this were checked.
-    pub band: f64,
-    /// The tight setting ([`crate::sweep::solver_label`]).
-    pub solver: String,
-    /// Samples checked.
-    pub checked: usize,
-    /// Of them, holding at the sweep's setting and at the tight one.
-    pub held: [usize; 2],
-    /// Of them, those whose `holds` differs between the two.
-    pub changed: usize,
-    /// Of them, those that failed at the tight setting (at every rung of its
-    /// own retry ladder).
-    pub failed: usize,
-}
-
-/// Runs every decided sample of `r` whose |relative effect| is below
-/// `band` again at a twentieth of the sweep's tolerances (the third rung of
-/// [`crate::sweep::retry_ladder`]) and counts how many change `holds`: the
-/// solver's share of the uncertainty, where it can matter. `progress`
-/// receives (done, total).
-pub fn solver_check(
-    plan: &Plan,
-    r: &Robustness,
-    band: f64,
-    progress: impl Fn(usize, usize) + Sync,
-) -> Result<SolverCheck, ModelError> {
-    use rayon::prelude::*;
-    let ladder = crate::sweep::retry_ladder(plan.solver()?);
-    let tight = ladder.get(2).copied().unwrap_or(ladder[ladder.len() - 1]);
-    let mut spec = plan.spec.clone();
-    spec.solver = Some(tight);
-    let cols = Columns::of(&plan.spec.name, plan, &r.labels)?;
-    let near: Vec<&Sample> = r
-        .decided
-        .iter()
-        .filter(|s| s.relative.abs() < band)
-        .collect();
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let again: Vec<Option<bool>> = near
-        .par_iter()
-        .map(|s| {
-            let row = crate::sweep::run_point(&spec, &plan.base, s.run, &s.values);
-            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            progress(n, near.len());
-            cols.sample(s.run, &s.values, &row).ok().map(|t| t.holds)
-        })
-        .collect();
-    let mut out = SolverCheck {
-        band,
-        solver: crate::sweep::solver_label(&tight),
-        checked: near.len(),
-        held: [0, 0],
-        changed: 0,
-        failed: 0,
-    };
-    for (s, a) in near.iter().zip(&again) {
-        out.held[0] += usize::from(s.holds);
-        match a {
-            Some(h) => {
-                out.held[1] += usize::from(*h);
-                out.changed += usize::from(*h != s.holds);
-            }
-            None => {
-                out.failed += 1;
-                out.changed += usize::from(s.holds);
-            }
-        }
-    }
-    Ok(out)
 }

@@ -22,6 +22,11 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 
+mod paired;
+
+use paired::paired_columns;
+pub use paired::{MAX_CRITERIA, PAIR_METRICS, retry_ladder, solver_label};
+
 /// How the runs are chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -766,8 +771,8 @@ impl SweepSpec {
 
     /// This spec with every `factor` or `shift` range made a `range` about
     /// its value in `base` (so that the rows and the fingerprint carry the
-    /// numbers run).
-    pub fn resolved(&self, base: &BaseConfigs) -> Result<SweepSpec, ModelError> {
+    /// numbers run); `file` (the sweep) names a range it gives wrongly.
+    pub fn resolved(&self, file: &str, base: &BaseConfigs) -> Result<SweepSpec, ModelError> {
         let mut out = self.clone();
         let values = base_values(self, base)?;
         for (p, &v) in out.parameters.iter_mut().zip(&values) {
@@ -798,7 +803,7 @@ impl SweepSpec {
             p.range = Some([a.min(b), a.max(b)]);
             if p.scale() == Scale::Log && a.min(b) <= 0.0 {
                 return Err(invalid(
-                    "sweep",
+                    file,
                     &p.path,
                     format!("[{}, {}]", a.min(b), a.max(b)),
                     "a log-scaled range needs both bounds > 0 (a `factor` of a negative base \
@@ -819,66 +824,10 @@ pub const CLAIM_METRICS: [&str; 5] = [
     "forward_while_closed",
 ];
 
-/// The columns a paired sweep adds after both patterns' metrics: the claim
-/// metric's difference (second minus first, in its unit), that difference
-/// relative to the first (both empty when either run failed or has no
-/// steady cycle), whether the claim holds (both runs chew and the
-/// difference exceeds `min_relative` of the first's value), and the solver
-/// setting both runs were settled at ([`retry_ladder`]). Then, per
-/// [`Claim::criteria`], `effect@<c>` and `holds@<c>`.
-pub const PAIR_METRICS: [&str; 4] = ["effect", "relative_effect", "holds", "solver"];
-
 /// Most bootstrap resamples of a PRCC interval (each re-ranks the samples
 /// and multiplies an `n x (d + 1)` matrix: 200 take seconds at 10 000
 /// samples of 135 numbers).
 pub const PRCC_RESAMPLES: usize = 200;
-
-/// Most extra closed criteria of a claim.
-pub const MAX_CRITERIA: usize = 32;
-
-/// The solver settings a paired run is tried at, in order, until neither
-/// pattern's run fails: the sweep's own, then an adaptive solver at a
-/// quarter and a twentieth of its tolerances, then RK4 at a quarter of its
-/// step and at most 0.25 ms; RK4 alone, then at a quarter of its step. A
-/// failure at every setting is the model's (the parameters break the mill);
-/// one that vanishes at a tighter setting was the solver's.
-pub fn retry_ladder(s: SolverConfig) -> Vec<SolverConfig> {
-    let tighter = |k: f64| SolverConfig {
-        rtol: s.rtol / k,
-        atol: s.atol / k,
-        ..s
-    };
-    let rk4 = SolverConfig {
-        integrator: crate::model::IntegratorKind::Rk4,
-        dt: (s.dt / 4.0).min(2.5e-4),
-        ..s
-    };
-    match s.integrator {
-        crate::model::IntegratorKind::Rk4 => vec![s, rk4],
-        _ => vec![s, tighter(4.0), tighter(20.0), rk4],
-    }
-}
-
-/// A solver setting as the `solver` column names it: `rosenbrock 2e-4`
-/// (the relative tolerance), `rk4 2.5e-4` (the step, s).
-pub fn solver_label(s: &SolverConfig) -> String {
-    match s.integrator {
-        crate::model::IntegratorKind::Rk4 => format!("rk4 {:e}", s.dt),
-        crate::model::IntegratorKind::Adaptive => format!("adaptive {:e}", s.rtol),
-        crate::model::IntegratorKind::Rosenbrock => format!("rosenbrock {:e}", s.rtol),
-    }
-}
-
-/// The value of a [`CLAIM_METRICS`] metric in a summary.
-fn claim_value(s: &crate::chewing::ChewingSummary, metric: &str) -> f64 {
-    match metric {
-        "forward_excursion" => s.forward_excursion,
-        "gap_open" => s.gap_open,
-        "gap_closed" => s.gap_closed,
-        "closure_phase" => s.closure_phase,
-        _ => s.forward_while_closed,
-    }
-}
 
 /// `x` to 12 significant digits: grid values computed from a range print
 /// as the numbers meant (0.45, not 0.45000000000000007).
@@ -929,90 +878,6 @@ fn outcome_columns(out: &Result<RunOutcome, ModelError>) -> Vec<String> {
             cols[METRICS.len() - 1] = e.to_string();
             cols
         }
-    }
-}
-
-/// The columns of a paired run: both patterns' [`METRICS`] with one model,
-/// then [`PAIR_METRICS`].
-fn paired_columns(
-    spec: &SweepSpec,
-    base: &BaseConfigs,
-    values: &[f64],
-    patterns: [&Source; 2],
-) -> Vec<String> {
-    let claim = spec.claim();
-    let empty_pair = |cols: &mut Vec<String>, solver: String| {
-        cols.extend([String::new(), String::new(), "false".to_owned(), solver]);
-        for _ in &claim.criteria {
-            cols.extend([String::new(), "false".to_owned()]);
-        }
-    };
-    let model = match point_model(spec, base, &spec.overrides(values)) {
-        Ok(m) => m.with_criteria(claim.criteria.clone()),
-        Err(e) => {
-            let mut cols = outcome_columns(&Err(e));
-            cols.extend(cols.clone());
-            empty_pair(&mut cols, String::new());
-            return cols;
-        }
-    };
-    let failed =
-        |o: &Result<RunOutcome, ModelError>| o.as_ref().map_or(true, |o| o.divergence.is_some());
-    let ladder = if spec.retry {
-        retry_ladder(*model.solver())
-    } else {
-        vec![*model.solver()]
-    };
-    let mut settled = None;
-    for solver in ladder {
-        let m = model.clone().with_solver(solver);
-        let outs = patterns.map(|p| run_pattern(spec, &m, p, None));
-        let done = !outs.iter().any(failed);
-        settled = Some((outs, solver));
-        if done {
-            break;
-        }
-    }
-    let Some((outs, solver)) = settled else {
-        return Vec::new();
-    };
-    let mut cols: Vec<String> = outs.iter().flat_map(outcome_columns).collect();
-    fn chewing(o: &Result<RunOutcome, ModelError>) -> Option<&RunOutcome> {
-        o.as_ref()
-            .ok()
-            .filter(|o| o.divergence.is_none() && o.summary.cycles > 0)
-    }
-    let (Some(a), Some(b)) = (chewing(&outs[0]), chewing(&outs[1])) else {
-        // No chewing, or a failed run: the result is not reproduced.
-        empty_pair(&mut cols, solver_label(&solver));
-        return cols;
-    };
-    let (va, vb) = (
-        claim_value(&a.summary, &claim.metric),
-        claim_value(&b.summary, &claim.metric),
-    );
-    let effect = vb - va;
-    let relative = effect / va.abs();
-    cols.push(format!("{effect:?}"));
-    cols.push(if relative.is_finite() {
-        format!("{relative:?}")
-    } else {
-        String::new()
-    });
-    cols.push(claim.holds(va, vb).to_string());
-    cols.push(solver_label(&solver));
-    for (va, vb) in a.at_criteria.iter().zip(&b.at_criteria) {
-        cols.push(format!("{:?}", vb - va));
-        cols.push(claim.holds(*va, *vb).to_string());
-    }
-    cols
-}
-
-impl Claim {
-    /// Whether the claim holds between the first pattern's value `a` and
-    /// the second's `b`: `b - a > min_relative |a|`.
-    pub fn holds(&self, a: f64, b: f64) -> bool {
-        b - a > self.min_relative * a.abs()
     }
 }
 
@@ -1577,7 +1442,7 @@ impl Plan {
         limits: &crate::limits::Limits,
     ) -> Result<Self, ModelError> {
         spec.validate(file)?;
-        let spec = spec.resolved(&base)?;
+        let spec = spec.resolved(file, &base)?;
         let row_bytes = 24.0 * (spec.parameters.len() + spec.metric_names().len()) as f64 + 20.0;
         limits.check_sweep(spec.run_count(), spec.duration, row_bytes)?;
         limits.check_duration(spec.duration, &format!("`duration` of each run in {file}"))?;
@@ -1630,11 +1495,6 @@ impl Plan {
     /// The solver setting every run starts at.
     pub fn solver(&self) -> Result<SolverConfig, ModelError> {
         Ok(*self.base_model()?.solver())
-    }
-
-    /// The base model's analysis settings.
-    pub fn analysis(&self) -> Result<crate::chewing::AnalysisParams, ModelError> {
-        Ok(*self.base_model()?.analysis())
     }
 
     /// Checks one line of a results file: the run index it is a valid row
