@@ -39,13 +39,6 @@ pub fn warn(notes: &[String]) {
     }
 }
 
-/// Locks `dir/.KEY.lock` for this command (see [`OutLock::acquire`]).
-pub fn lock(dir: &Path, key: &str) -> Result<OutLock> {
-    let l = OutLock::acquire(dir, key, &holder())?;
-    warn(l.notes());
-    Ok(l)
-}
-
 /// Locks the whole folder `dir` for this command.
 pub fn lock_folder(dir: &Path) -> Result<OutLock> {
     let l = OutLock::folder(dir, &holder())?;

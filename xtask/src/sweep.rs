@@ -4,16 +4,16 @@
 //! `cargo xtask sensitivity <sweep.toml> [--out DIR]`.
 
 use crate::limits::LimitArgs;
-use crate::output::{lock, lock_folder, write_atomic};
+use crate::output::{holder, lock_folder, warn, write_atomic};
 use anyhow::{Context, Result, bail};
 use gastric_mill::limits::Limits;
 use gastric_mill::sweep::{
-    CheckedResults, PLAN_COLUMN, Plan, SENSITIVITY_METRICS, load_sweep, sensitivity,
+    CheckedResults, PLAN_COLUMN, Plan, SENSITIVITY_METRICS, load_sweep, results_text, sensitivity,
 };
 use rayon::prelude::*;
+use run_folder::ResultsFile;
 use std::collections::BTreeMap;
-use std::fs::OpenOptions;
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -132,31 +132,7 @@ fn shard_of(file_name: &str) -> Option<(&str, (usize, usize))> {
 
 /// Reads and checks an existing results file (read only).
 fn read_checked(plan: &Plan, path: &Path, shard: (usize, usize)) -> Result<CheckedResults> {
-    let text = crate::output::read_output(path, &Limits::default())?;
-    Ok(plan.check_results(&path.display().to_string(), &text, shard)?)
-}
-
-/// The text of a results file: the header and `rows` in run order.
-fn results_text(header: &str, rows: &BTreeMap<usize, String>) -> String {
-    let mut text = format!("{header}\n");
-    for row in rows.values() {
-        text.push_str(row);
-        text.push('\n');
-    }
-    text
-}
-
-fn describe_invalid(c: &CheckedResults) -> String {
-    let mut parts: Vec<String> = c
-        .invalid
-        .iter()
-        .take(5)
-        .map(|(line, why)| format!("line {line}: {why}"))
-        .collect();
-    if c.invalid.len() > 5 {
-        parts.push(format!("and {} more", c.invalid.len() - 5));
-    }
-    parts.join("; ")
+    Ok(run_folder::read_checked(plan, path, shard)?)
 }
 
 pub fn run(args: &Args) -> Result<()> {
@@ -207,48 +183,11 @@ pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
     let header = plan.header();
     let dir = sweep_dir(args);
     let file = results_file(&dir, &plan.spec.name, shard);
-    let file_name = file
-        .file_name()
-        .map_or(String::new(), |n| n.to_string_lossy().into_owned());
     // One writer per results file (shards of one sweep may share a folder).
-    let _lock = lock(&dir, &file_name)?;
-    let done = if file.exists() {
-        if !args.resume {
-            bail!(
-                "{} exists: use --resume to finish it, or remove it",
-                file.display()
-            );
-        }
-        let checked = read_checked(plan, &file, shard)?;
-        if !checked.invalid.is_empty() || checked.partial_tail {
-            eprintln!(
-                "resume: {} valid rows kept; {} invalid rows dropped and rerun{}{}",
-                checked.rows.len(),
-                checked.invalid.len(),
-                if checked.invalid.is_empty() {
-                    String::new()
-                } else {
-                    format!(" ({})", describe_invalid(&checked))
-                },
-                if checked.partial_tail {
-                    "; an unfinished last line dropped"
-                } else {
-                    ""
-                }
-            );
-        }
-        // Start from the valid rows only, written whole (the old file is
-        // replaced atomically: valid rows are never lost).
-        write_atomic(&file, results_text(&header, &checked.rows).as_bytes())?;
-        checked.rows
-    } else {
-        write_atomic(&file, format!("{header}\n").as_bytes())?;
-        BTreeMap::new()
-    };
-    let pending: Vec<usize> = plan
-        .shard_runs(shard)
-        .filter(|i| !done.contains_key(i))
-        .collect();
+    let mut results = ResultsFile::open(plan, &file, shard, args.resume, &holder())?;
+    warn(results.notes());
+    let done = results.done().len();
+    let pending = results.pending();
     let total = pending.len();
     let runs_dir = dir.join(format!("{}-runs", plan.spec.name));
     if args.trajectories {
@@ -264,10 +203,6 @@ pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
         }
         crate::output::create_dir(&runs_dir)?;
     }
-    let mut out = OpenOptions::new()
-        .append(true)
-        .open(&file)
-        .with_context(|| format!("cannot open {} to append", file.display()))?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0))
         .build()?;
@@ -280,20 +215,17 @@ pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
         s.spawn(|| {
             pool.install(|| {
                 pending.par_iter().for_each_with(tx, |tx, i| {
-                    let mut row = if args.trajectories {
+                    let row = if args.trajectories {
                         run_with_trajectory(plan, *i, &runs_dir, &lost_trajectories)
                     } else {
                         plan.row(*i)
                     };
-                    row.push('\n');
                     let _ = tx.send(row);
                 });
             });
         });
         for row in rx {
-            // One write per row, line and newline together.
-            out.write_all(row.as_bytes())
-                .with_context(|| format!("cannot append to {}", file.display()))?;
+            results.append(&row)?;
             written += 1;
             if show {
                 let el = started.elapsed().as_secs_f64();
@@ -311,23 +243,11 @@ pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
         eprintln!();
     }
     let wall = started.elapsed().as_secs_f64();
-    // Finished: rewrite the file in run order (atomically), so that a sweep's
-    // results do not depend on the thread count or on interruptions.
-    drop(out);
-    let checked = read_checked(plan, &file, shard)?;
-    if !checked.invalid.is_empty() || checked.partial_tail {
-        bail!(
-            "{}: {} rows written by this run are invalid ({}); this is a bug, please report it",
-            file.display(),
-            checked.invalid.len(),
-            describe_invalid(&checked)
-        );
-    }
-    write_atomic(&file, results_text(&header, &checked.rows).as_bytes())?;
+    let rows = results.finish()?;
     println!(
         "{}: {written} runs in {wall:.2} s ({} done before); results in {}",
         plan.spec.name,
-        done.len(),
+        done,
         file.display()
     );
     if args.trajectories {
@@ -341,9 +261,9 @@ pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
             runs_dir.display()
         );
     }
-    all_failed(plan, &file, checked.rows.values())?;
+    all_failed(plan, &file, rows.values())?;
     if let Some(metric) = &args.plot {
-        let text = results_text(&header, &checked.rows);
+        let text = results_text(&header, &rows);
         let svg = gastric_mill::figures::sweep_plot(&plan.spec, &text, metric)
             .with_context(|| format!("--plot {metric}"))?;
         let path = dir.join(format!("{}-{metric}.svg", plan.spec.name));
@@ -523,7 +443,7 @@ fn merge(args: &Args) -> Result<()> {
                 "{}: {} invalid rows ({})",
                 f.display(),
                 checked.invalid.len(),
-                describe_invalid(&checked)
+                checked.describe_invalid()
             ));
         }
         if checked.partial_tail {

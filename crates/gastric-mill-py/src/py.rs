@@ -18,7 +18,8 @@ use numpy::ndarray::{Array1, Array2};
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
+use run_folder::ResultsFile;
 use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 use std::path::Path;
@@ -65,7 +66,10 @@ create_exception!(
 
 /// The Python exception of an output error.
 fn folder_err(e: run_folder::FolderError) -> PyErr {
-    OutputError::new_err(e.to_string())
+    match e {
+        run_folder::FolderError::Model(e) => py_err(e),
+        e => OutputError::new_err(e.to_string()),
+    }
 }
 
 /// The Python exception of a library error: same message, class by kind.
@@ -279,8 +283,9 @@ impl PyModel {
     }
 
     /// Runs spike times given per neuron type and cell: `{"GM": {"1": [..], "2": [..]}, ...}`
-    /// (the Python layer builds this from arrays); `name` names the run.
-    #[pyo3(signature = (spikes, name = "spikes", duration = None, integrator = None, lag_check = true, progress = None, settings = None))]
+    /// (the Python layer builds this from arrays); `name` names the run,
+    /// `source` where the times came from (run.json's `input`).
+    #[pyo3(signature = (spikes, name = "spikes", duration = None, integrator = None, lag_check = true, progress = None, settings = None, source = "the spike table"))]
     #[allow(clippy::too_many_arguments)]
     fn run_spike_table<'py>(
         &self,
@@ -292,16 +297,17 @@ impl PyModel {
         lag_check: bool,
         progress: Option<Py<PyAny>>,
         settings: Option<BTreeMap<String, f64>>,
+        source: &str,
     ) -> PyResult<Bound<'py, PyDict>> {
         let settings = Settings::from_py(settings)?;
         let mut table = SpikeTable::default();
         for (neuron, cells) in spikes {
             let mut trains = BTreeMap::new();
             for (cell, times) in cells {
-                let source = format!("spikes[{neuron:?}][{cell:?}]");
-                let train = SpikeTrain::new(&source, times).map_err(|e| {
+                let train_name = format!("spikes[{neuron:?}][{cell:?}]");
+                let train = SpikeTrain::new(&train_name, times).map_err(|e| {
                     input_err(ModelError::Activation {
-                        file: "the spike table".into(),
+                        file: source.into(),
                         source: e,
                     })
                 })?;
@@ -309,15 +315,8 @@ impl PyModel {
             }
             table.neurons.insert(neuron, trains);
         }
-        let input = from_table(
-            name,
-            "the spike table",
-            table,
-            duration,
-            &settings.limits,
-            "duration=",
-        )
-        .map_err(input_err)?;
+        let input = from_table(name, source, table, duration, &settings.limits, "duration=")
+            .map_err(input_err)?;
         self.simulate(
             py,
             input,
@@ -369,9 +368,10 @@ impl PyModel {
         let which = if closed { "closed" } else { "open" };
         // With the figure trace: the network's rates are kept at its points.
         let opts = options(duration, lag_check);
-        let ((outcome, trace), rows, wall) = detached(py, progress.as_ref(), |sink, prog| {
-            run_loop_multirate(&model, &net, closed, &opts, sink, prog)
-        })?;
+        let ((outcome, trace), rows, wall) =
+            detached(py, progress.as_ref(), duration, |sink, prog| {
+                run_loop_multirate(&model, &net, closed, &opts, sink, prog)
+            })?;
         self.results(
             py,
             model,
@@ -450,9 +450,10 @@ impl PyModel {
         let drive =
             drives(&input.table, model.drive_params(), &input.source_name).map_err(input_err)?;
         let opts = options(input.duration, lag_check);
-        let (outcome, rows, wall) = detached(py, progress.as_ref(), |sink, prog| {
-            run(&model, &drive, input.cycles.clone(), &opts, sink, prog)
-        })?;
+        let (outcome, rows, wall) =
+            detached(py, progress.as_ref(), input.duration, |sink, prog| {
+                run(&model, &drive, input.cycles.clone(), &opts, sink, prog)
+            })?;
         self.results(
             py,
             model,
@@ -595,10 +596,7 @@ impl RunData {
                     break;
                 }
             }
-            let drive = match &self.run.drive {
-                Driven::Spikes(t) => run_folder::Drive::Spikes(t),
-                Driven::Network(n) => run_folder::Drive::Network(n),
-            };
+            let drive = self.drive();
             w.finish(
                 &self.model,
                 &self.run.name,
@@ -610,6 +608,41 @@ impl RunData {
         })
         .map_err(folder_err)
     }
+}
+
+impl RunData {
+    fn drive(&self) -> run_folder::Drive<'_> {
+        match &self.run.drive {
+            Driven::Spikes(t) => run_folder::Drive::Spikes(t),
+            Driven::Network(n) => run_folder::Drive::Network(n),
+        }
+    }
+}
+
+/// The self-contained 3-D view page of `runs` side by side (the page
+/// `view.html` is for one run, `cargo xtask view A B` for several), built
+/// in memory: what a notebook shows.
+#[pyfunction]
+fn view_page(title: &str, runs: Vec<Bound<'_, RunData>>) -> PyResult<String> {
+    let runs: Vec<&RunData> = runs.iter().map(|r| r.get()).collect();
+    let finished: Vec<run_folder::Finished> = runs
+        .iter()
+        .map(|r| {
+            run_folder::Finished::in_memory(
+                &r.rows,
+                r.model.solver().output_step,
+                r.run.duration,
+                &r.record,
+                r.drive(),
+            )
+        })
+        .collect();
+    let views: Vec<_> = runs
+        .iter()
+        .zip(&finished)
+        .map(|(r, f)| f.view(&r.model, &r.run.name, &r.run.outcome, r.drive().spikes()))
+        .collect();
+    mill_view::page(title, &views).map_err(|e| OutputError::new_err(e.to_string()))
 }
 
 /// The run options: `duration`, the lag check every 0.1 s or none, and the
@@ -628,11 +661,13 @@ type Progress<'a> = &'a mut (dyn FnMut(f64) + Send);
 
 /// Runs `f` with the GIL released, giving it a sink that keeps every output
 /// row and, every 0.1 s of wall time, checks for Ctrl-C and calls
-/// `progress`; the result, the rows and the wall time. KeyboardInterrupt
+/// `progress(done, total)` in simulated seconds (`total` the run's
+/// `duration`); the result, the rows and the wall time. KeyboardInterrupt
 /// (or the callback's exception) stops the run and is raised.
 fn detached<T: Send>(
     py: Python<'_>,
     progress: Option<&Py<PyAny>>,
+    duration: f64,
     f: impl FnOnce(Sink<'_>, Progress<'_>) -> Result<T, ModelError> + Send,
 ) -> PyResult<(T, Rows, f64)> {
     let mut rows = Rows::default();
@@ -649,7 +684,8 @@ fn detached<T: Send>(
                 let stop = Python::attach(|py| -> PyResult<()> {
                     py.check_signals()?;
                     if let Some(cb) = progress {
-                        cb.call1(py, (f64::from_bits(fraction.load(Ordering::Relaxed)),))?;
+                        let f = f64::from_bits(fraction.load(Ordering::Relaxed));
+                        cb.call1(py, (f * duration, duration))?;
                     }
                     Ok(())
                 });
@@ -668,7 +704,7 @@ fn detached<T: Send>(
     }
     let outcome = outcome.map_err(py_err)?;
     if let Some(cb) = progress {
-        cb.call1(py, (1.0,))?;
+        cb.call1(py, (duration, duration))?;
     }
     Ok((outcome, rows, started.elapsed().as_secs_f64()))
 }
@@ -719,13 +755,18 @@ impl Rows {
 }
 
 /// Runs every run of a sweep file (`cargo xtask sweep`'s rows, in run
-/// order) on all cores with the GIL released; Ctrl-C stops it (runs under
-/// way finish, no new one starts) and raises KeyboardInterrupt. With
-/// `analyse` (metric names; empty: the four chewing metrics), also the
-/// indices of `cargo xtask sweep analyse` (Sobol, Morris or PRCC by the
-/// design; `bootstrap` resamples for the intervals) as its CSV's rows.
+/// order) on all cores with the GIL released; with `out`, each finished row
+/// is appended to that results file as the command line writes it (and
+/// `resume` keeps the valid rows of an existing one). Ctrl-C stops it (runs
+/// under way finish, no new one starts) and raises KeyboardInterrupt whose
+/// `partial` holds the finished rows (`header`, `rows`); the file keeps them
+/// too. `progress(done, total)` counts runs. With `analyse` (metric names;
+/// empty: the four chewing metrics), also the indices of `cargo xtask sweep
+/// analyse` (Sobol, Morris or PRCC by the design; `bootstrap` resamples for
+/// the intervals) as its CSV's rows.
 #[pyfunction]
-#[pyo3(signature = (path, set = None, threads = None, progress = None, analyse = None, bootstrap = 1000))]
+#[pyo3(signature = (path, set = None, threads = None, progress = None, analyse = None, bootstrap = 1000, out = None, resume = false))]
+#[allow(clippy::too_many_arguments)]
 fn sweep<'py>(
     py: Python<'py>,
     path: std::path::PathBuf,
@@ -734,9 +775,12 @@ fn sweep<'py>(
     progress: Option<Py<PyAny>>,
     analyse: Option<Vec<String>>,
     bootstrap: usize,
+    out: Option<std::path::PathBuf>,
+    resume: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     use rayon::prelude::*;
-    use std::sync::atomic::{AtomicBool, AtomicUsize};
+    use std::sync::atomic::AtomicBool;
+    use std::sync::mpsc::RecvTimeoutError;
     let (spec, base) = load_sweep(&path, &set.unwrap_or_default()).map_err(py_err)?;
     let plan =
         Plan::new(&path.display().to_string(), spec, base, &Limits::default()).map_err(py_err)?;
@@ -757,37 +801,65 @@ fn sweep<'py>(
         .num_threads(threads.unwrap_or(0))
         .build()
         .map_err(|e| RunError::new_err(format!("cannot start the threads: {e}")))?;
+    let mut file = out
+        .as_deref()
+        .map(|f| ResultsFile::open(&plan, f, (0, 1), resume, "gastric_mill.sweep (Python)"))
+        .transpose()
+        .map_err(folder_err)?;
+    let warnings = PyList::empty(py);
+    let mut rows: BTreeMap<usize, String> = BTreeMap::new();
+    let pending: Vec<usize> = match &file {
+        Some(f) => {
+            for note in f.notes() {
+                warnings.append(note)?;
+            }
+            rows.extend(f.done().iter().map(|(i, r)| (*i, r.clone())));
+            f.pending()
+        }
+        None => (0..n).collect(),
+    };
     let cancel = AtomicBool::new(false);
-    let done = AtomicUsize::new(0);
     let mut interrupted: Option<PyErr> = None;
+    let mut write_error: Option<run_folder::FolderError> = None;
     let started = Instant::now();
-    let rows = py.detach(|| {
+    let joined = py.detach(|| {
         std::thread::scope(|s| {
+            let (tx, rx) = std::sync::mpsc::channel::<(usize, String)>();
             let worker = s.spawn(|| {
                 pool.install(|| {
-                    (0..n)
-                        .into_par_iter()
-                        .map(|i| {
-                            if cancel.load(Ordering::Relaxed) {
-                                return None;
-                            }
-                            let row = plan.row(i);
-                            done.fetch_add(1, Ordering::Relaxed);
-                            Some(row)
-                        })
-                        .collect::<Vec<Option<String>>>()
+                    pending.par_iter().for_each_with(tx, |tx, &i| {
+                        if !cancel.load(Ordering::Relaxed) {
+                            let _ = tx.send((i, plan.row(i)));
+                        }
+                    })
                 })
             });
-            // This thread waits: Ctrl-C and progress every 0.1 s.
-            while !worker.is_finished() {
-                std::thread::sleep(Duration::from_millis(100));
-                if interrupted.is_some() {
+            // This thread keeps the rows (and appends them to the file),
+            // and checks Ctrl-C and calls `progress` every 0.1 s.
+            let mut last_check = Instant::now();
+            loop {
+                match rx.recv_timeout(Duration::from_millis(100)) {
+                    Ok((i, row)) => {
+                        if let Some(f) = file.as_mut()
+                            && write_error.is_none()
+                            && let Err(e) = f.append(&row)
+                        {
+                            write_error = Some(e);
+                            cancel.store(true, Ordering::Relaxed);
+                        }
+                        rows.insert(i, row);
+                    }
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => break,
+                }
+                if interrupted.is_some() || last_check.elapsed() < Duration::from_millis(100) {
                     continue;
                 }
+                last_check = Instant::now();
                 let r = Python::attach(|py| -> PyResult<()> {
                     py.check_signals()?;
                     if let Some(cb) = &progress {
-                        cb.call1(py, (done.load(Ordering::Relaxed) as f64 / n.max(1) as f64,))?;
+                        cb.call1(py, (rows.len(), n))?;
                     }
                     Ok(())
                 });
@@ -799,40 +871,50 @@ fn sweep<'py>(
             worker.join()
         })
     });
+    joined.map_err(|_| RunError::new_err("a sweep run panicked (a bug: please report it)"))?;
+    if let Some(e) = write_error {
+        return Err(folder_err(e));
+    }
+    // The file, whole or interrupted, is rewritten in run order.
+    if let Some(f) = file.take() {
+        f.finish().map_err(folder_err)?;
+    }
+    let header = plan.header();
     if let Some(e) = interrupted {
+        let partial = PyDict::new(py);
+        partial.set_item("header", &header)?;
+        partial.set_item("rows", rows.into_values().collect::<Vec<_>>())?;
+        e.value(py).setattr("partial", partial)?;
         return Err(e);
     }
-    let rows =
-        rows.map_err(|_| RunError::new_err("a sweep run panicked (a bug: please report it)"))?;
-    let rows: Vec<String> = rows.into_iter().flatten().collect();
     if let Some(cb) = &progress {
-        cb.call1(py, (1.0,))?;
+        cb.call1(py, (n, n))?;
     }
-    let out = PyDict::new(py);
+    let result = PyDict::new(py);
     if let Some(metrics) = metrics {
         let file = path.display().to_string();
-        let by_run: BTreeMap<usize, String> = rows.iter().cloned().enumerate().collect();
         let lines = py
             .detach(|| -> Result<Vec<String>, ModelError> {
                 let mut lines = Vec::new();
                 for m in &metrics {
-                    lines.extend(plan.analyse(&file, &by_run, m, bootstrap)?.csv_rows());
+                    lines.extend(plan.analyse(&file, &rows, m, bootstrap)?.csv_rows());
                 }
                 Ok(lines)
             })
             .map_err(py_err)?;
-        out.set_item(
+        result.set_item(
             "indices_header",
             "metric,parameter,index,value,ci_low,ci_high",
         )?;
-        out.set_item("indices", lines)?;
+        result.set_item("indices", lines)?;
     }
-    out.set_item("name", &plan.spec.name)?;
-    out.set_item("header", plan.header())?;
-    out.set_item("rows", rows)?;
-    out.set_item("fingerprint", &plan.fingerprint)?;
-    out.set_item("wall_time_s", started.elapsed().as_secs_f64())?;
-    Ok(out)
+    result.set_item("name", &plan.spec.name)?;
+    result.set_item("header", header)?;
+    result.set_item("rows", rows.into_values().collect::<Vec<_>>())?;
+    result.set_item("warnings", warnings)?;
+    result.set_item("fingerprint", &plan.fingerprint)?;
+    result.set_item("wall_time_s", started.elapsed().as_secs_f64())?;
+    Ok(result)
 }
 
 /// Local sensitivities at a sweep file's base point, as `cargo xtask
@@ -1137,6 +1219,7 @@ fn isometric_protocol<'py>(
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyModel>()?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(view_page, m)?)?;
     m.add_function(wrap_pyfunction!(default_limits, m)?)?;
     m.add_function(wrap_pyfunction!(local_sensitivity, m)?)?;
     m.add_function(wrap_pyfunction!(fit_gm1, m)?)?;

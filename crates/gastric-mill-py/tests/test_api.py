@@ -215,6 +215,14 @@ def test_dataframes_and_tqdm_when_installed():
     assert np.array_equal(again.theta, run.theta)
 
 
+def test_a_progress_bar_counts_simulated_seconds_under_the_label_as_given(capsys):
+    pytest.importorskip("tqdm")
+    gm.Model().run({"LG": [0.5, 0.6, 0.7]}, name="lgOnly", duration=3.0, lag_check=False, progress=True)
+    err = capsys.readouterr().err
+    # tqdm's final state: 3 of 3 simulated seconds, in s, labelled as given.
+    assert "lgOnly" in err and "3.0/3.0" in err and "s/s" in err, err
+
+
 @needs_runs
 @pytest.mark.parametrize("preset", ["spontaneous", "proctolin"])
 def test_a_saved_run_is_the_folder_the_command_line_writes(preset, tmp_path):

@@ -130,7 +130,8 @@ def test_a_run_written_to_nwb_passes_nwbinspector_and_reads_back(tmp_path):
     with NWBHDF5IO(str(path), "r") as io:
         nwb = io.read()
         cusps = nwb.processing["behavior"]["cusps"]
-        assert cusps.unit == "mm" and np.array_equal(cusps.data[:], run.cusps)
+        both = np.hstack([cusps["medial"].data[:], cusps["lateral"].data[:]])
+        assert np.array_equal(both, run.cusps)
         assert nwb.processing["behavior"]["activation"].data.shape == run.activation.shape
         assert "SYNTHETIC" in nwb.session_description and run.record["model_hash"] in nwb.notes
 
@@ -203,6 +204,8 @@ def test_nwb_export_keeps_the_labs_unit_names(tmp_path):
     with NWBHDF5IO(str(out), "r") as io:
         names = sorted(io.read().units["unit_name"][:])
     assert names == ["GM1", "GM2", "lg_a"], names
+    # The record names the recording, not "the spike table".
+    assert run.record["input"] == str(session)
     # With the user's umask, as any file they write (not mkstemp's 0600).
     import stat
 
@@ -315,3 +318,26 @@ def test_a_mat_file_of_a_struct_or_of_cell_arrays_reads_as_the_lab_saved_it(tmp_
         cells(f, "times", [lg, gm1])
     with pytest.raises(gm.InputError, match=r"'names' \(1 names\) and 'times' \(2 vectors\)"):
         gio.read_mat(path, {})
+
+
+def test_the_nwb_export_has_spatial_cusps_and_the_labs_fields(tmp_path):
+    pytest.importorskip("pynwb")
+    from datetime import datetime, timezone
+
+    from pynwb import NWBHDF5IO
+    from pynwb.behavior import Position
+
+    run = gm.Model().run("proctolin", duration=12.0, lag_check=False)
+    out = gio.write_nwb(run, tmp_path / "run.nwb", session_start_time=datetime(2026, 12, 17, tzinfo=timezone.utc),
+                        experimenter=["Doe, Jane"], institution="Somewhere University", lab="STG lab",
+                        session_id="s42")
+    with NWBHDF5IO(str(out), "r") as io:
+        nwb = io.read()
+        assert list(nwb.experimenter) == ["Doe, Jane"] and nwb.institution == "Somewhere University"
+        assert nwb.lab == "STG lab" and nwb.session_id == "s42"
+        assert "proctolin" in nwb.session_description
+        cusps = nwb.processing["behavior"]["cusps"]
+        assert isinstance(cusps, Position)
+        medial, lateral = cusps["medial"], cusps["lateral"]
+        assert medial.unit == "meters" and medial.conversion == 1e-3 and "x to the animal's left" in medial.reference_frame
+        assert np.array_equal(medial.data[:], run.cusps[:, :2]) and np.array_equal(lateral.data[:], run.cusps[:, 2:])

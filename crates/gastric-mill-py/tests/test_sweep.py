@@ -88,6 +88,49 @@ def test_ctrl_c_stops_a_sweep(tmp_path):
     assert time.monotonic() - start < 0.5 + 2.0
 
 
+def test_ctrl_c_keeps_the_finished_runs_in_e_partial_and_in_the_results_file(tmp_path):
+    path = write(tmp_path, samples=400, duration=60.0)
+    out = tmp_path / "tiny.csv"
+    timer = threading.Timer(2.0, _thread.interrupt_main)
+    timer.start()
+    with pytest.raises(KeyboardInterrupt) as e:
+        gm.sweep(path, out=out)
+    timer.cancel()
+    partial = e.value.partial
+    assert 0 < len(partial) < 400 and partial["complete"].dtype == bool
+    lines = out.read_text().splitlines()
+    # The file holds the same rows, in run order, ready for a resume.
+    assert len(lines) == 1 + len(partial)
+    assert [int(r.split(",")[0]) for r in lines[1:]] == list(partial["run"])
+    assert list(partial["run"]) == sorted(partial["run"])
+
+
+def test_a_results_file_is_resumed_not_overwritten(tmp_path):
+    path = write(tmp_path, samples=8, duration=12.0)
+    out = tmp_path / "r" / "tiny.csv"
+    whole = gm.sweep(path, out=out)
+    text = out.read_text()
+    with pytest.raises(gm.OutputError, match="resume=True"):
+        gm.sweep(path, out=out)
+    assert out.read_text() == text
+    lines = text.splitlines(keepends=True)
+    # Three rows lost and a line cut short, as a killed writer leaves it.
+    out.write_text("".join(lines[:5]) + lines[5][:10])
+    counted = []
+    with pytest.warns(UserWarning, match="an unfinished last line dropped"):
+        again = gm.sweep(path, out=out, resume=True, progress=counted.append)
+    assert out.read_text() == text
+    assert again.dtype == whole.dtype and counted[-1] == 1.0
+    assert all(repr(again[n].tolist()) == repr(whole[n].tolist()) for n in whole.dtype.names)
+
+
+def test_a_sweep_bar_counts_runs(tmp_path, capsys):
+    pytest.importorskip("tqdm")
+    gm.sweep(write(tmp_path, samples=3, duration=5.0), progress=True)
+    err = capsys.readouterr().err
+    assert "tiny" in err and "3/3" in err and "runs" in err, err
+
+
 @pytest.mark.skipif(not Path(XTASK).is_file(), reason="GM_XTASK not set (run by cargo xtask test)")
 def test_sensitivity_gives_the_indices_of_sweep_analyse(tmp_path):
     path = write(tmp_path, samples=16, duration=12.0)

@@ -34,7 +34,7 @@ pub fn parent_of(path: &Path) -> &Path {
         .unwrap_or(Path::new("."))
 }
 
-fn file_name_of(path: &Path) -> Result<String> {
+pub(crate) fn file_name_of(path: &Path) -> Result<String> {
     match path.file_name() {
         Some(n) => Ok(n.to_string_lossy().into_owned()),
         None => Err(FolderError::NoName {

@@ -8,13 +8,17 @@
 //! * [`RunWriter`]: the files of one run (`trajectory.csv` streamed row by
 //!   row, `run.json`, the spikes or the network's rates, the figures and
 //!   `view.html`), so that every front end writes the same folder.
+//! * [`ResultsFile`]: a sweep's results file, appended row by row and
+//!   resumable.
 
 pub mod atomic;
+mod results;
 mod run;
 
 pub use atomic::{
     AtomicDir, MARKER, OutLock, OutputKind, check_inputs_outside, check_replaceable, write_atomic,
 };
+pub use results::{ResultsFile, read_checked};
 pub use run::{Drive, Finished, RunWriter, info};
 
 use std::path::PathBuf;
@@ -100,6 +104,31 @@ pub enum FolderError {
     /// The view page refused the run's frames.
     #[error(transparent)]
     View(#[from] mill_view::ViewError),
+    /// A sweep's results file exists and was not to be resumed.
+    #[error(
+        "{} exists: resume it (`--resume`; `resume=True` in Python) to finish it, or remove it",
+        path.display()
+    )]
+    ResultsExist {
+        /// The results file.
+        path: PathBuf,
+    },
+    /// Rows this writer appended fail the plan's check (a bug).
+    #[error(
+        "{}: {count} rows written by this run are invalid ({detail}); this is a bug, please report it",
+        path.display()
+    )]
+    InvalidRows {
+        /// The results file.
+        path: PathBuf,
+        /// How many rows.
+        count: usize,
+        /// The first of them, line by line.
+        detail: String,
+    },
+    /// A results file could not be read or fails the plan's check.
+    #[error(transparent)]
+    Model(#[from] gastric_mill::ModelError),
     /// The record could not be serialised.
     #[error("cannot write run.json: {0}")]
     Json(#[from] serde_json::Error),

@@ -174,17 +174,9 @@ impl<'a> RunWriter<'a> {
             }
             Drive::Network(net) => {
                 dir.write("network.csv", net.to_csv().as_bytes())?;
-                let rates = Rates {
-                    t: net.t.clone(),
-                    types: gastric_mill::stg_network::TYPES
-                        .iter()
-                        .zip(&net.rates)
-                        .map(|((n, _), v)| (n.to_string(), v.clone()))
-                        .collect(),
-                };
                 (
                     figures::network_figure(name, net, &outcome.trace),
-                    Some(rates),
+                    Some(rates_of(net)),
                 )
             }
         };
@@ -200,26 +192,49 @@ impl<'a> RunWriter<'a> {
         let mut done = Finished {
             path: PathBuf::new(),
             frames: std::mem::take(&mut self.frames),
-            info: info(
-                &record.input,
-                &record.integrator,
-                &record.model_hash,
-                &record.overrides,
-                &record.muscle_modulators,
-                record.complete,
-            ),
+            info: record_info(record),
             rates,
         };
-        let spikes = match drive {
-            Drive::Spikes(t) => Some(t),
-            Drive::Network(_) => None,
-        };
-        let page = mill_view::page(name, &[done.view(model, name, outcome, spikes)])?;
+        let page = mill_view::page(name, &[done.view(model, name, outcome, drive.spikes())])?;
         dir.write("view.html", page.as_bytes())?;
         drop(self.csv);
         done.path = self.dir.commit()?;
         Ok(done)
     }
+}
+
+impl<'a> Drive<'a> {
+    /// The spike trains, when spikes drove the run.
+    pub fn spikes(self) -> Option<&'a SpikeTable> {
+        match self {
+            Drive::Spikes(t) => Some(t),
+            Drive::Network(_) => None,
+        }
+    }
+}
+
+/// A network run's rates as the view shows them.
+fn rates_of(net: &NetTrace) -> Rates {
+    Rates {
+        t: net.t.clone(),
+        types: gastric_mill::stg_network::TYPES
+            .iter()
+            .zip(&net.rates)
+            .map(|((n, _), v)| (n.to_string(), v.clone()))
+            .collect(),
+    }
+}
+
+/// The line under a run's name in a view, from its record.
+fn record_info(record: &RunRecord) -> String {
+    info(
+        &record.input,
+        &record.integrator,
+        &record.model_hash,
+        &record.overrides,
+        &record.muscle_modulators,
+        record.complete,
+    )
 }
 
 /// A written run folder, with what a page of several runs needs of it.
@@ -235,6 +250,32 @@ pub struct Finished {
 }
 
 impl Finished {
+    /// What a view page needs of a run held in memory (its output `rows`
+    /// every `output_step` s of a `duration` s run), with the frames
+    /// `view.html` would show: nothing is written (a notebook's view).
+    pub fn in_memory(
+        rows: &[Observation],
+        output_step: f64,
+        duration: f64,
+        record: &RunRecord,
+        drive: Drive<'_>,
+    ) -> Self {
+        let stride = mill_view::stride(output_step, duration);
+        let mut frames: Vec<Frame> = rows.iter().step_by(stride).map(Frame::of).collect();
+        if rows.len() > 1 && (rows.len() - 1) % stride != 0 {
+            frames.extend(rows.last().map(Frame::of));
+        }
+        Self {
+            path: PathBuf::new(),
+            frames,
+            info: record_info(record),
+            rates: match drive {
+                Drive::Network(net) => Some(rates_of(net)),
+                Drive::Spikes(_) => None,
+            },
+        }
+    }
+
     /// This run in a view page (one of several side by side).
     pub fn view<'a>(
         &'a self,

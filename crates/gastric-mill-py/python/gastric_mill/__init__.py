@@ -19,8 +19,9 @@ import json
 import math
 import warnings
 from collections import namedtuple
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Any, Callable, Dict, Mapping, Optional, Sequence, Union
+from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
@@ -42,6 +43,10 @@ __version__ = _core.__version__
 __all__ = [
     "Model",
     "Run",
+    "Summary",
+    "Cycle",
+    "View",
+    "view",
     "sweep",
     "sensitivity",
     "Sensitivity",
@@ -92,9 +97,10 @@ def _overrides(set: Union[None, Mapping[str, Any], Sequence[str]]) -> list:
     return [str(s) for s in set]
 
 
-def _progress(progress: Union[None, bool, Callable[[float], Any]], name: str):
-    """A callback of the run's fraction done: the given one, a tqdm bar for
-    `True` (when tqdm is installed), or none."""
+def _progress(progress: Union[None, bool, Callable[[float], Any]], label: str, unit: str):
+    """The core's `(done, total)` callback (simulated s of a run, runs of a
+    sweep): the given callable of the fraction done, a tqdm bar in `unit`
+    labelled `label` as given for `True` (when tqdm is installed), or none."""
     if progress is None or progress is False:
         return None, None
     if progress is True:
@@ -102,16 +108,21 @@ def _progress(progress: Union[None, bool, Callable[[float], Any]], name: str):
             from tqdm.auto import tqdm
         except ImportError:
             return None, None
-        bar = tqdm(total=100, desc=name, unit="%")
+        bar = tqdm(total=None, desc=label, unit=unit)
 
-        def update(f: float) -> None:
-            bar.n = round(100 * f, 1)
+        def update(done: float, total: float) -> None:
+            bar.total = total
+            bar.n = done if unit == "runs" else round(done, 2)
             bar.refresh()
 
         return update, bar
     if not callable(progress):
         raise ConfigError("progress: expected a callable of the fraction done, True or None")
-    return progress, None
+
+    def fraction(done: float, total: float) -> None:
+        progress(done / total if total > 0 else 1.0)
+
+    return fraction, None
 
 
 def _spike_table(spikes: SpikeInput, max_spikes: int) -> Dict[str, Dict[str, list]]:
@@ -121,6 +132,7 @@ def _spike_table(spikes: SpikeInput, max_spikes: int) -> Dict[str, Dict[str, lis
     cells_of: Dict[str, Dict[str, np.ndarray]] = {}
     total = 0
     for neuron, v in spikes.items():
+        cells: Dict[str, Any]
         if isinstance(v, Mapping):
             cells = {str(c): t for c, t in v.items()}
         else:
@@ -174,6 +186,86 @@ def _settings(
     return out or None
 
 
+class _Record(Mapping[str, Any]):
+    """A typed result that still reads as the dict of run.json: `r.gap_open`
+    and `r["gap_open"]` alike, equal to that dict; `to_dict()` gives
+    run.json's entry."""
+
+    _renamed: Dict[str, str] = {}
+
+    def to_dict(self) -> Dict[str, Any]:
+        """run.json's keys and values."""
+        return {self._renamed.get(k, k): v for k, v in asdict(self).items()}  # type: ignore[call-overload]
+
+    def __getitem__(self, key: str) -> Any:
+        return self.to_dict()[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.to_dict())
+
+    def __len__(self) -> int:
+        return len(fields(self))  # type: ignore[arg-type]
+
+    @classmethod
+    def _from(cls, d: Mapping[str, Any], **extra: Any):
+        back = {v: k for k, v in cls._renamed.items()}
+        return cls(**{back.get(k, k): v for k, v in d.items()}, **extra)
+
+
+@dataclass(frozen=True, eq=False)
+class Summary(_Record):
+    """The chewing metrics averaged over the steady cycles (docs/simulate.md);
+    lengths in mm, the closure phase in cycles."""
+
+    cycles: int
+    """Steady cycles averaged."""
+    forward_excursion: float
+    """Range of the medial cusp's forward position (y), mm."""
+    gap_open: float
+    """Largest lateral gap, mm."""
+    gap_closed: float
+    """Smallest lateral gap, mm."""
+    closure_phase: float
+    """Phase at which the lateral teeth close, cycles (0-1)."""
+    forward_while_closed: float
+    """Forward travel of the medial cusp while the lateral teeth are closed,
+    mm: the seed's comparison."""
+    cut_and_grind: int
+    """Steady cycles classed cut-and-grind."""
+    squeeze: int
+    """Steady cycles classed squeeze."""
+    other: int
+    """Other steady cycles."""
+
+
+@dataclass(frozen=True, eq=False)
+class Cycle(_Record):
+    """One cycle's chewing metrics (docs/simulate.md); times in s, lengths in
+    mm, the closure phase in cycles. `kind` is run.json's `class`."""
+
+    _renamed = {"kind": "class"}
+
+    start: float
+    """Start, s."""
+    end: float
+    """End, s."""
+    forward_excursion: float
+    """Range of the medial cusp's y, mm."""
+    gap_open: float
+    """Largest lateral gap, mm."""
+    gap_closed: float
+    """Smallest lateral gap, mm."""
+    closure_phase: float
+    """Closure phase, cycles."""
+    forward_while_closed: float
+    """Forward travel of the medial cusp while closed, mm."""
+    kind: str
+    """"cut-and-grind", "squeeze" or "other"."""
+    steady: bool
+    """Whether the summary averages it (all cycles but the first when there
+    are two or more)."""
+
+
 class Run:
     """One run: arrays row by row (one row per output step), the summary
     and cycles of the chewing analysis, and the record `simulate` writes as
@@ -218,19 +310,18 @@ class Run:
         return None if rates is None else dict(rates)
 
     @property
-    def summary(self) -> Optional[dict]:
+    def summary(self) -> Optional[Summary]:
         """Means over the steady cycles (None: no steady cycle, no metrics)."""
-        return self.record.get("summary")
+        s = self.record.get("summary")
+        return None if s is None else Summary._from(s)
 
     @property
-    def cycles(self) -> list:
+    def cycles(self) -> List[Cycle]:
         """Every cycle's metrics and class, each with `steady`: whether it is
         one of the cycles the summary averages (all but the first when there
         are two or more, as docs/simulate.md says)."""
-        cycles = [dict(c) for c in self.record.get("cycles", [])]
-        for k, c in enumerate(cycles):
-            c["steady"] = k > 0 or len(cycles) == 1
-        return cycles
+        cycles = self.record.get("cycles", [])
+        return [Cycle._from(c, steady=k > 0 or len(cycles) == 1) for k, c in enumerate(cycles)]
 
     @property
     def gap(self) -> np.ndarray:
@@ -268,10 +359,60 @@ class Run:
 
         return pd.DataFrame(self.columns())
 
+    def view_html(self) -> str:
+        """The run's 3-D view, the self-contained page `view.html` is (the
+        ossicles, muscles and teeth in motion, with the trace strip)."""
+        return view(self).html
+
+    def _repr_html_(self) -> str:
+        """In a notebook a run shows its 3-D view (`gm.view(a, b)` for two
+        side by side)."""
+        return view(self)._repr_html_()
+
     def __repr__(self) -> str:
         s = self.summary
-        tail = f", forward while closed {s['forward_while_closed']:.3f} mm" if s else ", no steady cycle"
+        tail = f", forward while closed {s.forward_while_closed:.3f} mm" if s else ", no steady cycle"
         return f"<Run {self.name}: {len(self.t)} rows to t = {self.t[-1]:.3f} s{tail}>"
+
+
+class View:
+    """The 3-D view of one or more runs side by side (the page of `cargo
+    xtask view A B`), in memory: shown inline by a notebook, `html` the
+    self-contained page, `save(path)` writes it."""
+
+    def __init__(self, html: str, height: int = 640):
+        self.html = html
+        self.height = height
+
+    def _repr_html_(self) -> str:
+        import html as _html
+
+        # The page in a sandboxed frame of its own, as folium and plotly do:
+        # its script and style cannot touch the notebook's.
+        return (f'<iframe srcdoc="{_html.escape(self.html, quote=True)}" '
+                f'style="width:100%;height:{int(self.height)}px;border:0" '
+                'sandbox="allow-scripts allow-downloads" loading="lazy"></iframe>')
+
+    def save(self, path: Union[str, Path]) -> Path:
+        """Writes the page (whole or not at all, with the user's umask)."""
+        from ._files import write_whole
+
+        data = self.html.encode()
+
+        def write(tmp: str) -> None:
+            Path(tmp).write_bytes(data)
+
+        return write_whole(Path(path), write)
+
+
+def view(*runs: "Run", title: Optional[str] = None, height: int = 640) -> View:
+    """The 3-D view of `runs` side by side: `gm.view(spontaneous, proctolin)`
+    in a notebook shows the pair, on one colour scale of force. `title`
+    defaults to the runs' names."""
+    if not runs or not all(isinstance(r, Run) for r in runs):
+        raise InputError("view: give one or more runs (gm.Run)")
+    name = title if title is not None else " vs ".join(r.name for r in runs)
+    return View(_core.view_page(name, [r._data for r in runs]), height)
 
 
 class Model:
@@ -300,6 +441,7 @@ class Model:
         lag_check: bool = True,
         set=None,
         name: str = "spikes",
+        source: Optional[str] = None,
         progress: Union[None, bool, Callable[[float], Any]] = None,
         output_step: Optional[float] = None,
         dt: Optional[float] = None,
@@ -315,7 +457,10 @@ class Model:
         type (`{"GM": times}`, `{"GM": [cell1, cell2]}`, `{"GM": {"a": times}}`).
         `duration` in s (default: 5 periods of a pattern, the last spike + 2 s);
         `integrator` "rk4", "adaptive" or "rosenbrock" (default: the model's);
-        `set` changes a pattern's numbers (`{"pattern.period": 9}`); `progress` a
+        `set` changes a pattern's numbers (`{"pattern.period": 9}`); `source`
+        names where spike times given as a table came from (run.json's
+        `input`; default the file a `gastric_mill.io` reader read, else "the
+        spike table"); `progress` a
         callable of the fraction done, or True for a tqdm bar. `output_step`
         (s) sets the interval between rows (default: the model's, 0.01 s);
         `dt` (s, RK4's step), `rtol` and `atol` (the adaptive integrators'
@@ -328,11 +473,13 @@ class Model:
         if isinstance(input, Mapping):
             limit = max_spikes if max_spikes is not None else _core.default_limits()["max_spikes"]
             table = _spike_table(input, int(limit))
-        cb, bar = _progress(progress, label)
+        cb, bar = _progress(progress, label, "s")
         try:
             if isinstance(input, Mapping):
+                origin = source if source is not None else getattr(input, "source", None)
                 raw = self._m.run_spike_table(
-                    table, name, duration, integrator, lag_check, cb, settings
+                    table, name, duration, integrator, lag_check, cb, settings,
+                    "the spike table" if origin is None else str(origin),
                 )
             elif str(input).lower().endswith(".csv"):
                 if set:
@@ -374,7 +521,7 @@ class Model:
         --network FILE [--closed-loop|--open-loop] [--modulator M]`."""
         settings = _settings(output_step, max_duration, max_steps, max_output, None, dt, rtol, atol)
         which = "closed" if closed else "open"
-        cb, bar = _progress(progress, f"network-{which}")
+        cb, bar = _progress(progress, f"network-{which}", "s")
         try:
             raw = self._m.run_network(
                 None if network is None else str(network), closed, modulator, duration, integrator, lag_check, cb, settings
@@ -422,13 +569,23 @@ def _records(cols: Dict[str, np.ndarray], as_frame: bool):
     return out
 
 
-def _run_sweep(path, set, threads, progress, analyse=None, bootstrap=1000):
-    cb, bar = _progress(progress, Path(str(path)).stem)
+def _run_sweep(path, set, threads, progress, analyse=None, bootstrap=1000, out=None, resume=False,
+               as_frame=False):
+    cb, bar = _progress(progress, Path(str(path)).stem, "runs")
     try:
-        return _core.sweep(str(path), _overrides(set), threads, cb, analyse, bootstrap)
+        raw = _core.sweep(str(path), _overrides(set), threads, cb, analyse, bootstrap,
+                          None if out is None else str(out), bool(resume))
+    except KeyboardInterrupt as e:
+        partial = getattr(e, "partial", None)
+        if isinstance(partial, dict):
+            e.partial = _table(partial["header"], partial["rows"], as_frame)
+        raise
     finally:
         if bar is not None:
             bar.close()
+    for note in raw["warnings"]:
+        warnings.warn(note, stacklevel=3)
+    return raw
 
 
 def sweep(
@@ -438,6 +595,8 @@ def sweep(
     threads: Optional[int] = None,
     progress: Union[None, bool, Callable[[float], Any]] = None,
     as_frame: bool = False,
+    out: Union[None, str, Path] = None,
+    resume: bool = False,
 ):
     """Runs a sweep file (grid, Latin hypercube, Sobol or Morris design;
     docs/sweep.md) on all cores with the GIL released, and returns its results
@@ -445,8 +604,14 @@ def sweep(
     columns of `cargo xtask sweep`'s results file (the same rows, text for
     text); a pandas DataFrame with `as_frame=True`. `set` changes the base
     configs (`{"muscles.gm1.v0": 5.06}`); `threads` the number of threads
-    (default: all cores); Ctrl-C stops it (the runs under way finish)."""
-    raw = _run_sweep(path, set, threads, progress)
+    (default: all cores). `out` a results file written as the runs finish,
+    the command line's (`cargo xtask sweep` and `sweep status`, `merge`,
+    `analyse` read it); an existing one is refused unless `resume=True`,
+    which keeps its valid rows and runs only the missing ones. Ctrl-C stops
+    the sweep (the runs under way finish) and raises KeyboardInterrupt with
+    the finished records in `e.partial`; `out` keeps them too, for a resume.
+    `progress=True` counts runs (`7/12 runs`)."""
+    raw = _run_sweep(path, set, threads, progress, out=out, resume=resume, as_frame=as_frame)
     return _table(raw["header"], raw["rows"], as_frame)
 
 
@@ -475,7 +640,7 @@ def sensitivity(
     `indices` has the columns of indices.csv: metric, parameter, index,
     value, ci_low, ci_high (NaN where the method gives no interval: a
     p-value, Morris's mu and sigma)."""
-    raw = _run_sweep(path, set, threads, progress, list(metrics or []), int(bootstrap))
+    raw = _run_sweep(path, set, threads, progress, list(metrics or []), int(bootstrap), as_frame=as_frame)
     return Sensitivity(
         _table(raw["header"], raw["rows"], as_frame),
         _table(raw["indices_header"], raw["indices"], as_frame, empty_is_nan=True),

@@ -1,7 +1,14 @@
 # Type stubs of the extension module gastric_mill._core (crates/gastric-mill-py/src/py.rs).
-from typing import Any, Callable, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple, final
 
 import numpy as np
+
+__all__ = [
+    "Model", "sweep", "default_limits", "local_sensitivity", "fit_gm1", "fit_gm1_traces",
+    "isometric", "isometric_protocol", "view_page", "GastricMillError", "ConfigError", "InputError",
+    "LimitError", "RunError", "OutputError", "RunData", "THETA", "PATHS", "MUSCLES", "CUSPS",
+    "__version__",
+]
 
 __version__: str
 THETA: List[str]
@@ -16,6 +23,7 @@ class LimitError(GastricMillError): ...
 class RunError(GastricMillError): ...
 class OutputError(GastricMillError): ...
 
+@final
 class RunData:
     """What saving a run's folder needs (in a run's dict as `data`)."""
     def save(self, out: str) -> Tuple[str, List[str]]: ...
@@ -26,10 +34,13 @@ def sweep(
     path: str,
     set: Optional[List[str]] = None,
     threads: Optional[int] = None,
-    progress: Optional[Callable[[float], Any]] = None,
+    progress: Optional[Callable[[int, int], Any]] = None,
     analyse: Optional[List[str]] = None,
     bootstrap: int = 1000,
+    out: Optional[str] = None,
+    resume: bool = False,
 ) -> Dict[str, Any]: ...
+def view_page(title: str, runs: List[RunData]) -> str: ...
 def local_sensitivity(path: str, set: Optional[List[str]] = None, step: float = 0.01) -> Dict[str, Any]: ...
 
 def fit_gm1(
@@ -51,8 +62,9 @@ def default_limits() -> Dict[str, float]: ...
 def isometric(path: str, set: Optional[List[str]] = None) -> Dict[str, np.ndarray]: ...
 def isometric_protocol(path: str, set: Optional[List[str]] = None) -> List[Dict[str, Any]]: ...
 
+@final
 class Model:
-    def __init__(self, path: Optional[str] = None, set: Optional[List[str]] = None) -> None: ...
+    def __new__(cls, path: Optional[str] = None, set: Optional[List[str]] = None) -> Model: ...
     @property
     def hash(self) -> str: ...
     @property
@@ -66,7 +78,7 @@ class Model:
         integrator: Optional[str] = None,
         lag_check: bool = True,
         set: Optional[List[str]] = None,
-        progress: Optional[Callable[[float], Any]] = None,
+        progress: Optional[Callable[[float, float], Any]] = None,
         settings: Optional[Dict[str, float]] = None,
     ) -> Dict[str, Any]: ...
     def run_spike_csv(
@@ -75,7 +87,7 @@ class Model:
         duration: Optional[float] = None,
         integrator: Optional[str] = None,
         lag_check: bool = True,
-        progress: Optional[Callable[[float], Any]] = None,
+        progress: Optional[Callable[[float, float], Any]] = None,
         settings: Optional[Dict[str, float]] = None,
     ) -> Dict[str, Any]: ...
     def run_spike_table(
@@ -85,8 +97,9 @@ class Model:
         duration: Optional[float] = None,
         integrator: Optional[str] = None,
         lag_check: bool = True,
-        progress: Optional[Callable[[float], Any]] = None,
+        progress: Optional[Callable[[float, float], Any]] = None,
         settings: Optional[Dict[str, float]] = None,
+        source: str = "the spike table",
     ) -> Dict[str, Any]: ...
     def run_network(
         self,
@@ -96,6 +109,6 @@ class Model:
         duration: Optional[float] = None,
         integrator: Optional[str] = None,
         lag_check: bool = True,
-        progress: Optional[Callable[[float], Any]] = None,
+        progress: Optional[Callable[[float, float], Any]] = None,
         settings: Optional[Dict[str, float]] = None,
     ) -> Dict[str, Any]: ...

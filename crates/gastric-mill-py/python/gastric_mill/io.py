@@ -29,7 +29,19 @@ NEURONS = ("GM", "DG", "LG", "MG", "LPG", "AM", "Int1")
 Table = Dict[str, Dict[str, np.ndarray]]
 
 
-def _map(units: Iterable[Tuple[str, np.ndarray]], mapping: Mapping[str, Optional[str]], source: str) -> Table:
+class Recording(Dict[str, Dict[str, np.ndarray]]):
+    """A spike table read from a file: the model's input `{neuron type: {cell:
+    times}}`, and `source`, the file it came from, which a run records as its
+    input (run.json's `input`, the NWB export's description)."""
+
+    source: str
+
+    def __init__(self, table: Table, source: str):
+        super().__init__(table)
+        self.source = source
+
+
+def _map(units: Iterable[Tuple[str, np.ndarray]], mapping: Mapping[str, Optional[str]], source: str) -> Recording:
     """Units (name, times in s) through `mapping` into a spike table."""
     units = list(units)
     names = [n for n, _ in units]
@@ -66,7 +78,7 @@ def _map(units: Iterable[Tuple[str, np.ndarray]], mapping: Mapping[str, Optional
         table.setdefault(neuron, {})[name] = t
     if not table:
         raise InputError(f"{source}: the mapping leaves no unit to run")
-    return table
+    return Recording(table, source)
 
 
 def _warn_if_milliseconds(t: np.ndarray, name: str, source: str) -> None:
@@ -86,7 +98,7 @@ def _warn_if_milliseconds(t: np.ndarray, name: str, source: str) -> None:
         )
 
 
-def from_neo(spiketrains, mapping: Mapping[str, Optional[str]], source: str = "the neo data") -> Table:
+def from_neo(spiketrains, mapping: Mapping[str, Optional[str]], source: str = "the neo data") -> Recording:
     """neo SpikeTrains (a list, a Segment, or a Block's first segment),
     named by their `name`, times rescaled to seconds."""
     if hasattr(spiketrains, "segments"):
@@ -125,7 +137,7 @@ def _regular_file(path: Union[str, Path]) -> str:
     return str(p)
 
 
-def read_neo(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Table:
+def read_neo(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Recording:
     """Any file neo reads (.smr, .abf, ...): its first block's first segment."""
     import neo
 
@@ -145,7 +157,7 @@ def read_neo(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Ta
 
 def read_nwb(
     path: Union[str, Path], mapping: Mapping[str, Optional[str]], name_column: Optional[str] = "unit_name"
-) -> Table:
+) -> Recording:
     """The units table of an NWB file: each unit's `spike_times`, named by
     its column `name_column`; `name_column=None` names units by their ids
     (`"0"`, `"1"`, ...). A table without the column is refused, naming the
@@ -181,7 +193,7 @@ def read_nwb(
     return _map(rows, mapping, name)
 
 
-def read_mat(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Table:
+def read_mat(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Recording:
     """A MATLAB v7.3 .mat file (HDF5) of spike times in seconds, in any of the
     common lab layouts:
 
@@ -274,15 +286,6 @@ def read_mat(path: Union[str, Path], mapping: Mapping[str, Optional[str]]) -> Ta
     return _map(units, mapping, str(path))
 
 
-def _umask() -> int:
-    """The process's umask (read by setting it, then setting it back)."""
-    import os
-
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
 def _unit_name(neuron: str, cell: str) -> str:
     """A unit's name as the lab gave it: a cell read from a lab file keeps its
     unit name (`GM1`, `lg_a`); a numbered cell of a pattern or a spike CSV is
@@ -301,26 +304,38 @@ def write_nwb(
     session_start_time=None,
     identifier: Optional[str] = None,
     subject=None,
+    experimenter=None,
+    institution: Optional[str] = None,
+    lab: Optional[str] = None,
+    **nwbfile_fields,
 ) -> Path:
     """Writes a run as an NWB file: the motor input's spike trains as units
     (named NEURON + cell, with their neuron type), and, in a processing
-    module `behavior`, the cusp trajectories (mm), the muscle activations
-    and forces (mN) and Theta as time series at the run's output rate; the
+    module `behavior`, the cusp trajectories as a `Position` of two
+    `SpatialSeries` (`medial`: y, z; `lateral`: the left lateral cusp's x,
+    y, z; mm, stored with NWB's conversion to metres) in the model's
+    carapace frame, the muscle activations and forces (mN) and Theta as time
+    series at the run's output rate; the input that drove the run (the
+    recording's file, for a table a reader of this module returned) in the
+    session description; the
     model's and input's hashes, the integrator and the overrides in the file's
     notes (the whole run.json record, as JSON). SYNTHETIC data: the session
     description says so. `subject`: a `pynwb.file.Subject`, the animal whose
     recording drove the run; without one the file names the model as its
     subject, which has no age (nwbinspector then reports that, and nothing
-    else above a suggestion). Written whole or not at all (a temporary file
-    renamed over `path`)."""
+    else above a suggestion). `experimenter`, `institution`, `lab` and any
+    other `pynwb.NWBFile` field (`session_id=`, `related_publications=`...)
+    are passed through. Written whole or not at all (a temporary file
+    renamed over `path`), with the user's umask."""
     import json
-    import os
-    import tempfile
     from datetime import datetime, timezone
 
     from pynwb import NWBHDF5IO, NWBFile, TimeSeries
+    from pynwb.behavior import Position, SpatialSeries
     from pynwb.file import Subject
     from pynwb.misc import Units
+
+    from ._files import write_whole
 
     rec = run.record
     start = session_start_time or datetime.now(timezone.utc)
@@ -343,6 +358,10 @@ def write_nwb(
             sex="U",
             description="SYNTHETIC: no animal; the model's lobster gastric mill (it has no age)",
         ),
+        experimenter=experimenter,
+        institution=institution,
+        lab=lab,
+        **nwbfile_fields,
     )
     # The model's input times are exact numbers (generated or read), so
     # their resolution is that of their storage.
@@ -359,13 +378,29 @@ def write_nwb(
     mod = nwb.create_processing_module(name="behavior", description="gastric-mill: the model's predicted chewing")
     from ._core import CUSPS, MUSCLES, PATHS, THETA
 
+    timing = {"rate": 1.0 / dt, "starting_time": float(t[0])} if regular else {"timestamps": t}
+    frame = ("the model's carapace frame (Doya, Boyle & Selverston 1993, section 3.2): x to the "
+             "animal's left, y backward, z up; the right lateral cusp is the left one mirrored in x = 0")
+    cusps = Position(name="cusps")
+    for name, cols in [("medial", ["medial_y", "medial_z"]), ("lateral", ["lateral_x", "lateral_y", "lateral_z"])]:
+        cusps.add_spatial_series(
+            SpatialSeries(
+                name=name,
+                data=np.asarray(run.cusps[:, [CUSPS.index(c) for c in cols]]),
+                reference_frame=frame,
+                unit="meters",
+                conversion=1e-3,
+                description=f"the {name} cusp, mm (conversion to metres 1e-3); columns: {', '.join(cols)}",
+                comments="SYNTHETIC (model output)",
+                **timing,
+            )
+        )
+    mod.add(cusps)
     for name, data, unit, cols in [
-        ("cusps", run.cusps, "mm", CUSPS),
         ("activation", run.activation, "n.a.", MUSCLES),
         ("force", run.force, "mN", PATHS),
         ("theta", run.theta, "mm or rad", THETA),
     ]:
-        timing = {"rate": 1.0 / dt, "starting_time": float(t[0])} if regular else {"timestamps": t}
         mod.add(
             TimeSeries(
                 name=name,
@@ -376,18 +411,9 @@ def write_nwb(
                 **timing,
             )
         )
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp-", suffix=".nwb", dir=path.parent or ".")
-    os.close(fd)
-    try:
+
+    def write(tmp: str) -> None:
         with NWBHDF5IO(tmp, "w") as io:
             io.write(nwb)
-        # mkstemp makes the file 0600; the file a user asked for gets the
-        # permissions any file they write gets (0666 less their umask).
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-    return path
+
+    return write_whole(Path(path), write, suffix=".nwb")

@@ -1292,6 +1292,32 @@ pub struct CheckedResults {
     pub partial_tail: bool,
 }
 
+impl CheckedResults {
+    /// The first five invalid rows as `line L: why`, and how many more.
+    pub fn describe_invalid(&self) -> String {
+        let mut parts: Vec<String> = self
+            .invalid
+            .iter()
+            .take(5)
+            .map(|(line, why)| format!("line {line}: {why}"))
+            .collect();
+        if self.invalid.len() > 5 {
+            parts.push(format!("and {} more", self.invalid.len() - 5));
+        }
+        parts.join("; ")
+    }
+}
+
+/// The text of a results file: the header and `rows` in run order.
+pub fn results_text(header: &str, rows: &std::collections::BTreeMap<usize, String>) -> String {
+    let mut text = format!("{header}\n");
+    for row in rows.values() {
+        text.push_str(row);
+        text.push('\n');
+    }
+    text
+}
+
 /// A metric column's name without its pattern's prefix and its criterion:
 /// `proctolin.cycles` is `cycles`, `holds@0.5` is `holds`.
 fn bare_name(name: &str) -> &str {
