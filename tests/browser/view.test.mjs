@@ -149,6 +149,80 @@ test('the side-by-side page keeps its runs in lockstep', async () => {
   await page.close();
 });
 
+test('the default camera shows the teeth: nothing covers the medial tooth, as in the oblique view it did', async () => {
+  const { page, seen } = await open(page1);
+  const cam = await page.evaluate(() => window.gastricMill.camera());
+  assert.deepEqual([Math.round(cam.az), Math.round(cam.el)], [-90, 0], `opens frontal, not ${JSON.stringify(cam)}`);
+  // The share of 50 times across the run at which a nearer muscle, tissue
+  // or ossicle is drawn over the medial tooth's centre.
+  const covered = async () => page.evaluate(() => {
+    let n = 0; const by = new Set();
+    for (let k = 0; k < 50; k++) {
+      const c = window.gastricMill.covering(0, 'medial', k);
+      if (c.length) n++;
+      c.forEach((x) => by.add(x));
+    }
+    return [n / 50, [...by]];
+  });
+  const [front, frontBy] = await covered();
+  await page.evaluate(() => { window.gastricMill.view('oblique'); });
+  const [oblique, obliqueBy] = await covered();
+  fs.writeFileSync(path.join(ART, 'medial-tooth-covered.txt'),
+    `medial tooth covered: frontal (default) ${front} ${JSON.stringify(frontBy)}; oblique ${oblique} ${JSON.stringify(obliqueBy)}\n`);
+  assert.equal(front, 0, `the default view covers the medial tooth at ${front} of the times, by ${frontBy}`);
+  assert.ok(oblique > 0.5, `the oblique view's cover (${oblique}) is what this test can see`);
+  assert.deepEqual(seen.errors, []);
+  await page.close();
+});
+
+test('the mill fills its scene in every view, inside the canvas', async () => {
+  const { page, seen } = await open(page1);
+  for (const view of ['frontal', 'dorsal', 'lateral', 'oblique']) {
+    const e = await page.evaluate((v) => { window.gastricMill.view(v); window.gastricMill.setTime(5); return window.gastricMill.extentOnScreen(0); }, view);
+    assert.ok(e.x0 >= 0 && e.x1 <= e.W && e.y0 >= e.top - 1e-6 && e.y1 <= e.H - e.bottom + 1e-6, `${view}: ${JSON.stringify(e)}`);
+    const fill = Math.max((e.x1 - e.x0) / e.W, (e.y1 - e.y0) / (e.H - e.top - e.bottom));
+    assert.ok(fill > 0.9, `${view}: the mill fills ${fill} of its scene`);
+  }
+  assert.deepEqual(seen.errors, []);
+  await page.close();
+});
+
+test('a pair page colours both runs on one scale; labels switch on', async () => {
+  const single = [];
+  for (const run of ['spontaneous', 'proctolin']) {
+    const { page } = await open(path.join(RUNS, run, 'view.html'));
+    single.push(await page.evaluate(() => window.gastricMill.scales()));
+    await page.close();
+  }
+  assert.notDeepEqual(single[0], single[1], 'the two runs have scales of their own');
+  const { page, seen } = await open(pair);
+  const both = await page.evaluate(() => window.gastricMill.scales());
+  assert.deepEqual(both, {
+    maxTension: Math.max(single[0].maxTension, single[1].maxTension),
+    maxActivation: Math.max(single[0].maxActivation, single[1].maxActivation),
+  });
+  // Each label set draws on the scene (pixels change), and off again restores it.
+  const changed = () => page.evaluate(() => {
+    const c = document.querySelector('canvas.scene');
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    if (!window.plainScene) { window.plainScene = d; return 0; }
+    let n = 0;
+    for (let i = 0; i < d.length; i++) if (d[i] !== window.plainScene[i]) n++;
+    return n;
+  });
+  await page.evaluate(() => window.gastricMill.setTime(5));
+  await changed();
+  for (const k of ['muscles', 'ossicles', 'teeth']) {
+    await page.evaluate((k) => window.gastricMill.setLabels({ [k]: true }), k);
+    const n = await changed();
+    assert.ok(n > 200, `labels of the ${k}: ${n} values changed`);
+    await page.evaluate((k) => window.gastricMill.setLabels({ [k]: false }), k);
+    assert.equal(await changed(), 0, `labels of the ${k} switched off`);
+  }
+  assert.deepEqual(seen.errors, []);
+  await page.close();
+});
+
 test('a screenshot at t = 5 s is not blank (kept as an artefact)', async () => {
   for (const [file, name] of [[page1, 'view-proctolin-t5.png'], [pair, 'view-pair-t5.png']]) {
     const { page, seen } = await open(file);

@@ -45,12 +45,20 @@ pub struct Args {
     /// Frames per second of the animation (played in real time).
     #[arg(long, default_value_t = 10.0)]
     fps: f64,
-    /// Size of each run's picture, WIDTHxHEIGHT px (cusp traces are added below).
+    /// Size of the picture, WIDTHxHEIGHT px, exactly: runs side by side share
+    /// its width, each scene above its raster and cusp traces (0.3 of the height).
     #[arg(long, default_value = "640x480")]
     size: String,
-    /// Camera of the pictures.
-    #[arg(long, value_enum, default_value = "oblique")]
+    /// Camera of the pictures (frontal: the teeth are seen closing).
+    #[arg(long, value_enum, default_value = "frontal")]
     camera: Camera,
+    /// Labels in the pictures: any of muscles, ossicles, teeth, comma-separated
+    /// (e.g. --labels teeth,ossicles).
+    #[arg(long, value_delimiter = ',', value_enum)]
+    labels: Vec<Label>,
+    /// Pictures without the teeth's magnified inset.
+    #[arg(long)]
+    no_inset: bool,
     /// Colour the paths by activation or by force in the pictures.
     #[arg(long, value_enum, default_value = "activation")]
     colour: Colour,
@@ -70,6 +78,13 @@ enum Camera {
     Dorsal,
     Lateral,
     Frontal,
+}
+
+#[derive(Clone, Copy, PartialEq, clap::ValueEnum)]
+enum Label {
+    Muscles,
+    Ossicles,
+    Teeth,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -296,8 +311,17 @@ pub fn run(args: &Args) -> Result<()> {
         Some(b) => b,
         None => return Ok(()),
     };
+    let labels: Vec<&str> = [
+        (Label::Muscles, "muscles"),
+        (Label::Ossicles, "ossicles"),
+        (Label::Teeth, "teeth"),
+    ]
+    .into_iter()
+    .filter(|(l, _)| args.labels.contains(l))
+    .map(|(_, n)| n)
+    .collect();
     let look = format!(
-        "&view={}&colour={}",
+        "&view={}&colour={}&labels={}&inset={}",
         match args.camera {
             Camera::Oblique => "oblique",
             Camera::Dorsal => "dorsal",
@@ -307,7 +331,9 @@ pub fn run(args: &Args) -> Result<()> {
         match args.colour {
             Colour::Activation => "activation",
             Colour::Force => "force",
-        }
+        },
+        labels.join(","),
+        if args.no_inset { "off" } else { "on" }
     );
     if let Some((out, c)) = still {
         let pngs = render(&browser, &page, &c, &look)?;

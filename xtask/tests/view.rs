@@ -306,13 +306,41 @@ fn pictures_are_rendered_from_the_page_by_a_headless_browser() {
     );
     let png = std::fs::read(dir.join("still.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
-    // IHDR: width and height, big-endian; the cusp traces are added below the scene.
+    // IHDR: width and height, big-endian: exactly --size (the cusp traces
+    // are within it, below the scene).
     let w = u32::from_be_bytes(png[16..20].try_into().unwrap());
     let h = u32::from_be_bytes(png[20..24].try_into().unwrap());
-    assert_eq!((w, h), (320, 240 + 72));
+    assert_eq!((w, h), (320, 240));
     let gif = std::fs::read(dir.join("anim.gif")).unwrap();
     assert_eq!(&gif[..6], b"GIF89a");
     assert_eq!(u16::from_le_bytes([gif[6], gif[7]]), 320);
+    // Two runs side by side share the picture: still exactly --size, with
+    // labels and without the inset.
+    ok(
+        &dir,
+        &[
+            "view",
+            "out/proctolin",
+            "out/proctolin",
+            "--browser",
+            chrome,
+            "--png",
+            "pair.png",
+            "--size",
+            "321x240",
+            "--labels",
+            "teeth,ossicles",
+            "--no-inset",
+        ],
+    );
+    let png = std::fs::read(dir.join("pair.png")).unwrap();
+    let size = |b: &[u8]| {
+        (
+            u32::from_be_bytes(b[16..20].try_into().unwrap()),
+            u32::from_be_bytes(b[20..24].try_into().unwrap()),
+        )
+    };
+    assert_eq!(size(&png), (321, 240));
 }
 
 #[test]
