@@ -2,7 +2,6 @@
 
 #![allow(clippy::unwrap_used, missing_docs)]
 
-use gastric_mill::activation::Drive;
 use gastric_mill::config::parse_toml;
 use gastric_mill::geometry::{shipped_model, shipped_pattern};
 use gastric_mill::integrator::OdeSystem;
@@ -15,7 +14,7 @@ fn main() {
     divan::main();
 }
 
-fn setup(duration: f64) -> (MillModel, [Drive; 7], Vec<f64>) {
+fn setup(duration: f64) -> (MillModel, gastric_mill::model::Drives, Vec<f64>) {
     let model = shipped_model().unwrap();
     let src = shipped_pattern("proctolin").unwrap();
     let p: BurstPattern = parse_toml(&src.name, &src.text).unwrap();

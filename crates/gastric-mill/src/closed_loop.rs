@@ -1,17 +1,21 @@
 //! The mill driven by a model of the gastric network (seed, section 5: "to
 //! combine it with models of the gastric network and sensory receptors").
 //!
-//! State: the mill's 31 | the network's 33 (`stg_network`). Each motor
+//! State: the mill's [`N_STATE`] | the network's [`N_NET`] (`stg_network`). Each motor
 //! neuron type's mean firing rate over the reference frequency is the drive
 //! `n(t)` of the muscles it innervates (the model's `[innervation]`). With the
 //! loop closed, stretch receptors on chosen muscles feed the strain
 //! `max(0, (L - L_rest) / L_rest)` times a gain into chosen cells.
 
 use crate::ModelError;
-use crate::model::{MUSCLES, MillModel, MillState, N_STATE, NEURONS};
+use crate::model::{MILL_LINEARIZATION, N_STIFF};
+use crate::model::{
+    MUSCLES, MillModel, MillState, N_NEURONS, N_STATE, NEURONS, Neuron, NeuronRates,
+};
 use crate::simulate::{Cycles, Recorder, RunOptions, RunOutcome, output_grid, theta_of};
-use integrator::{OdeSystem, State};
-use ossicle_kin::Lengths;
+use integrator::{Linearization, OdeSystem, State};
+use nalgebra::SMatrix;
+use ossicle_kin::{DOF, Lengths};
 use std::ops::ControlFlow;
 use stg_network::{N_CELLS, N_NET, NetState, Network, TYPES};
 
@@ -30,6 +34,30 @@ pub fn load_network(
     })
 }
 
+/// LG, whose burst onsets delimit the cycles (seed, section 3.3).
+const LG: Neuron = match Neuron::from_const_name("LG") {
+    Some(n) => n,
+    None => panic!("LG is one of NEURONS"),
+};
+
+/// Where each of the mill's [`NEURONS`] is in the network's
+/// [`stg_network::TYPES`] (the network lists them in its own order): every
+/// type must be there, by name.
+fn network_types() -> Result<[usize; N_NEURONS], ModelError> {
+    let mut out = [0; N_NEURONS];
+    for (k, name) in NEURONS.iter().enumerate() {
+        out[k] = TYPES.iter().position(|(t, _)| t == name).ok_or_else(|| {
+            crate::config::invalid(
+                "network",
+                "types",
+                name,
+                "the network model has no cells of this neuron type, which the mill's innervation names",
+            )
+        })?;
+    }
+    Ok(out)
+}
+
 /// Dimension of the coupled state.
 pub const N_LOOP: usize = N_STATE + N_NET;
 
@@ -42,9 +70,9 @@ pub struct LoopSystem<'a> {
     receptors: Vec<(usize, Vec<usize>, f64)>,
     rest: Lengths,
     /// Index into the network's types of each of [`NEURONS`].
-    type_of: [usize; 7],
+    type_of: [usize; N_NEURONS],
     /// The [`NEURONS`] that drive a muscle (only their rates are needed).
-    driving: Vec<usize>,
+    driving: Vec<Neuron>,
     f_ref: f64,
 }
 
@@ -64,13 +92,8 @@ impl<'a> LoopSystem<'a> {
             })?;
             receptors.push((i, cells.clone(), *gain));
         }
-        let type_of = std::array::from_fn(|k| {
-            TYPES
-                .iter()
-                .position(|(t, _)| *t == NEURONS[k])
-                .unwrap_or(0)
-        });
-        let mut driving: Vec<usize> = model.innervation().iter().flatten().copied().collect();
+        let type_of = network_types()?;
+        let mut driving: Vec<Neuron> = model.innervation().iter().flatten().copied().collect();
         driving.sort_unstable();
         driving.dedup();
         Ok(Self {
@@ -97,7 +120,7 @@ impl<'a> LoopSystem<'a> {
 
     /// The mill state, the drives of the neuron types and the network state.
     #[inline]
-    pub fn split(&self, y: &State<N_LOOP>) -> (MillState, [f64; 7], NetState) {
+    pub fn split(&self, y: &State<N_LOOP>) -> (MillState, NeuronRates, NetState) {
         let ym: MillState = y.fixed_rows::<N_STATE>(0).into_owned();
         let yn: NetState = y.fixed_rows::<N_NET>(N_STATE).into_owned();
         (ym, self.drives_of(&yn), yn)
@@ -106,10 +129,10 @@ impl<'a> LoopSystem<'a> {
     /// The drive of each of [`NEURONS`] from the network state: rate / f_ref
     /// for the types that innervate a muscle, zero for the others.
     #[inline]
-    pub fn drives_of(&self, yn: &NetState) -> [f64; 7] {
-        let mut n = [0.0; 7];
+    pub fn drives_of(&self, yn: &NetState) -> NeuronRates {
+        let mut n = [0.0; N_NEURONS];
         for &k in &self.driving {
-            n[k] = self.net.type_rate(yn, self.type_of[k]) / self.f_ref;
+            n[k.index()] = self.net.type_rate(yn, self.type_of[k.index()]) / self.f_ref;
         }
         n
     }
@@ -132,9 +155,8 @@ impl<'a> LoopSystem<'a> {
     /// The cycles of the analysis: LG's burst onsets (its drive rising
     /// through 5 Hz / f_ref).
     fn cycles(&self) -> Cycles {
-        let lg = NEURONS.iter().position(|n| *n == "LG").unwrap_or(0);
         Cycles::Onsets {
-            neuron: lg,
+            neuron: LG,
             level: 5.0 / self.f_ref,
         }
     }
@@ -150,6 +172,27 @@ impl OdeSystem<N_LOOP> for LoopSystem<'_> {
         dy.fixed_rows_mut::<N_NET>(N_STATE).copy_from(&dn);
         dy
     }
+
+    /// The mill's own analytic linearisation (its stiff block: Theta, the CE
+    /// lengths and the activations, [`MillModel::linearization`]) at the
+    /// mill's part of the state; the network (fastest time constant 50 ms)
+    /// and the mill's electrical activities are integrated explicitly, as in
+    /// a mill-only run. No right-hand side is evaluated for it, where forward
+    /// differences in all 78 components took 78 and a dense 78 x 78 LU.
+    fn linearize(
+        &self,
+        _t: f64,
+        y: &State<N_LOOP>,
+        _f: &State<N_LOOP>,
+        jac: &mut SMatrix<f64, N_LOOP, N_LOOP>,
+    ) -> Linearization {
+        let ym: MillState = y.fixed_rows::<N_STATE>(0).into_owned();
+        let mut jm = SMatrix::<f64, N_STATE, N_STATE>::zeros();
+        self.model.linearization(&ym, &mut jm);
+        jac.fixed_view_mut::<N_STIFF, N_STIFF>(0, 0)
+            .copy_from(&jm.fixed_view::<N_STIFF, N_STIFF>(0, 0));
+        MILL_LINEARIZATION
+    }
 }
 
 /// Firing rates of the network's types, decimated like the mill's trace.
@@ -158,7 +201,7 @@ pub struct NetTrace {
     /// Time, s.
     pub t: Vec<f64>,
     /// Mean rate of each type in [`stg_network::TYPES`] order, Hz.
-    pub rates: [Vec<f64>; 7],
+    pub rates: [Vec<f64>; stg_network::N_TYPES],
     /// Membrane potential of each cell.
     pub v: [Vec<f64>; N_CELLS],
 }
@@ -302,7 +345,7 @@ pub fn run_loop_multirate(
                 sys.receptor_input(
                     &model
                         .skeleton()
-                        .lengths(&ym.fixed_rows::<10>(0).into_owned()),
+                        .lengths(&ym.fixed_rows::<DOF>(0).into_owned()),
                 )
             } else {
                 [0.0; N_CELLS]
@@ -311,7 +354,7 @@ pub fn run_loop_multirate(
             yn = Rk4::step(&f, t0, &yn, t1 - t0);
             let n1 = sys.drives_of(&yn);
             // Mill: its own method across [t0, t1], drives linear in between.
-            let drives: [Drive; 7] = std::array::from_fn(|j| {
+            let drives: crate::model::Drives = std::array::from_fn(|j| {
                 SampledDrive::new(
                     "network",
                     vec![t0, t1],
@@ -329,7 +372,7 @@ pub fn run_loop_multirate(
             stats.rhs_evals += 4; // the network's RK4 step
             // The drives are linear across the interval: at a step's ends, exactly.
             let (ta, tb) = (t0, t1);
-            let at = |t: f64| -> [f64; 7] {
+            let at = |t: f64| -> NeuronRates {
                 let w = (t - ta) / (tb - ta);
                 std::array::from_fn(|j| n0[j] + w * (n1[j] - n0[j]))
             };

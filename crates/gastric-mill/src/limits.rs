@@ -458,7 +458,7 @@ fn row_bytes(model: &MillModel) -> usize {
     let mut row = String::new();
     let y = model.rest_state().unwrap_or_else(|_| MillState::zeros());
     model
-        .observe(0.123_456_789, &y, &[0.5; 7])
+        .observe(0.123_456_789, &y, &[0.5; crate::model::N_NEURONS])
         .write_row(&mut row);
     let header = Observation::header();
     (row.len() + 1).max(header.len()) + row.len() / 5

@@ -24,8 +24,7 @@ use muscle_hill::{
 };
 use nalgebra::Vector3;
 use ossicle_kin::{
-    Config, ExternalLoad, GeometryConfig, Jacobian, Lengths, LoadConfig, PATH_NAMES, PathKind,
-    Skeleton,
+    Config, DOF, ExternalLoad, GeometryConfig, Jacobian, Lengths, LoadConfig, PATH_NAMES, Skeleton,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -34,26 +33,100 @@ use std::collections::BTreeMap;
 pub const N_MUSCLES: usize = 7;
 /// Number of connective tissues.
 pub const N_TISSUES: usize = 3;
-/// Dimension of the state.
-pub const N_STATE: usize = 45;
-/// Offsets of the blocks of the state.
-pub const LC: usize = 10;
-/// Offset of the activations.
-pub const A: usize = 17;
-/// Offset of the electrical activities.
-pub const E: usize = 24;
+const _: () = assert!(
+    N_MUSCLES + N_TISSUES == ossicle_kin::N_PATHS,
+    "the skeleton's paths are the muscles, then the tissues"
+);
+// Muscles first: every per-muscle array indexes the skeleton's first
+// N_MUSCLES paths. The path list names them so (checked here, at compile
+// time), and the geometry's reader refuses a `gm*` path that is not a
+// muscle or a `ct*` path that is not a tissue (`paths.NAME.kind`).
+const _: () = {
+    let mut i = 0;
+    while i < ossicle_kin::N_PATHS {
+        let b = PATH_NAMES[i].as_bytes();
+        assert!(
+            (b[0] == b'g' && b[1] == b'm') == (i < N_MUSCLES),
+            "muscles first, then tissues"
+        );
+        i += 1;
+    }
+};
+/// Offset of the muscles' CE lengths in the state: after the configuration
+/// Theta (eq. 5). The blocks follow in this order, one entry per muscle;
+/// every offset is derived from the counts, so that a count changed cannot
+/// misalign a block.
+pub const LC: usize = DOF;
+/// Offset of the activations `a` (eq. 4).
+pub const A: usize = LC + N_MUSCLES;
+/// Offset of the electrical activities `e` (eq. 4).
+pub const E: usize = A + N_MUSCLES;
 /// Offset of the facilitation states.
-pub const F: usize = 31;
+pub const F: usize = E + N_MUSCLES;
 /// Offset of the augmentation states.
-pub const X: usize = 38;
+pub const X: usize = F + N_MUSCLES;
+/// Dimension of the state: Theta, then five blocks of one entry per muscle.
+pub const N_STATE: usize = X + N_MUSCLES;
+const _: () = assert!(
+    N_STATE == 45,
+    "10 + 5 x 7: the layout run.json and the tests describe"
+);
 /// Muscle names, in state order.
 pub const MUSCLES: [&str; N_MUSCLES] = [P[0], P[1], P[2], P[3], P[4], P[5], P[6]];
 /// Tissue names.
 pub const TISSUES: [&str; N_TISSUES] = [P[7], P[8], P[9]];
 /// The skeleton's paths: muscles first, then tissues (one list, in ossicle-kin).
 const P: [&str; ossicle_kin::N_PATHS] = PATH_NAMES;
-/// The neuron types of the gastric circuit (seed, Figure 1b).
-pub const NEURONS: [&str; 7] = ["GM", "DG", "LG", "MG", "LPG", "AM", "Int1"];
+/// Number of neuron types of the gastric circuit.
+pub const N_NEURONS: usize = 7;
+/// The neuron types of the gastric circuit (seed, Figure 1b), in the order of
+/// every per-neuron array ([`NeuronRates`], [`Drives`]).
+pub const NEURONS: [&str; N_NEURONS] = ["GM", "DG", "LG", "MG", "LPG", "AM", "Int1"];
+/// A value per neuron type, in [`NEURONS`] order (drives `n`, rates).
+pub type NeuronRates = [f64; N_NEURONS];
+/// The motor input: one drive per neuron type, in [`NEURONS`] order.
+pub type Drives = [Drive; N_NEURONS];
+
+/// A neuron type: an index into [`NEURONS`], typed so that a neuron index
+/// and a muscle index (both below 7) cannot be swapped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Neuron(u8);
+
+impl Neuron {
+    /// The neuron type called `name` (one of [`NEURONS`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::from_const_name(name)
+    }
+
+    /// [`Neuron::from_name`] in a constant.
+    pub const fn from_const_name(name: &str) -> Option<Self> {
+        let mut i = 0;
+        while i < N_NEURONS {
+            let (a, b) = (NEURONS[i].as_bytes(), name.as_bytes());
+            if a.len() == b.len() {
+                let mut j = 0;
+                while j < a.len() && a[j] == b[j] {
+                    j += 1;
+                }
+                if j == a.len() {
+                    return Some(Self(i as u8));
+                }
+            }
+            i += 1;
+        }
+        None
+    }
+
+    /// Its index into per-neuron arrays.
+    pub const fn index(self) -> usize {
+        self.0 as usize
+    }
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        NEURONS[self.index()]
+    }
+}
 
 /// The model state.
 pub type MillState = State<N_STATE>;
@@ -187,7 +260,7 @@ pub struct MillModel {
     modulators: Vec<String>,
     drive: DriveParams,
     /// Index into [`NEURONS`] of each muscle's motor neuron, if any.
-    innervation: [Option<usize>; N_MUSCLES],
+    innervation: [Option<Neuron>; N_MUSCLES],
     load: ExternalLoad,
     solver: SolverConfig,
     limits: Limits,
@@ -238,14 +311,6 @@ impl MillModel {
         muscles_cfg: &BTreeMap<String, HillParams>,
         hash: u64,
     ) -> Result<Self, ModelError> {
-        for (i, p) in skeleton.paths().iter().enumerate() {
-            let expect = if i < N_MUSCLES {
-                PathKind::Muscle
-            } else {
-                PathKind::Tissue
-            };
-            debug_assert_eq!(p.kind, expect);
-        }
         let rest = skeleton.lengths(skeleton.rest());
         if let Some(unknown) = muscles_cfg.keys().find(|k| !MUSCLES.contains(&k.as_str())) {
             return Err(invalid(
@@ -324,9 +389,9 @@ impl MillModel {
             .try_into()
             .map_err(|_| invalid(file, "tissues", "", "wrong count"))?;
 
-        let mut innervation = [None; N_MUSCLES];
+        let mut innervation: [Option<Neuron>; N_MUSCLES] = [None; N_MUSCLES];
         for (neuron, targets) in &cfg.innervation {
-            let ni = NEURONS.iter().position(|n| n == neuron).ok_or_else(|| {
+            let ni = Neuron::from_name(neuron).ok_or_else(|| {
                 invalid(
                     file,
                     &format!("innervation.{neuron}"),
@@ -348,7 +413,7 @@ impl MillModel {
                         file,
                         &format!("innervation.{neuron}"),
                         m,
-                        &format!("muscle already innervated by {}", NEURONS[prev]),
+                        &format!("muscle already innervated by {}", prev.name()),
                     ));
                 }
                 innervation[mi] = Some(ni);
@@ -560,7 +625,7 @@ impl MillModel {
     }
 
     /// The motor neuron type driving each muscle.
-    pub fn innervation(&self) -> &[Option<usize>; N_MUSCLES] {
+    pub fn innervation(&self) -> &[Option<Neuron>; N_MUSCLES] {
         &self.innervation
     }
 
@@ -600,7 +665,7 @@ impl MillModel {
     pub fn rest_state(&self) -> Result<MillState, ModelError> {
         let mut y = MillState::zeros();
         let q = *self.skeleton.rest();
-        y.fixed_rows_mut::<10>(0).copy_from(&q);
+        y.fixed_rows_mut::<DOF>(0).copy_from(&q);
         let l = self.skeleton.lengths(&q);
         for (i, m) in self.muscles.iter().enumerate() {
             y[LC + i] =
@@ -658,12 +723,12 @@ impl MillModel {
 
     /// The ODE system for one motor input: `drives[k]` is the drive of
     /// neuron type `NEURONS[k]`.
-    pub fn system<'a>(&'a self, drives: &'a [Drive; 7]) -> MillSystem<'a> {
+    pub fn system<'a>(&'a self, drives: &'a Drives) -> MillSystem<'a> {
         let mut used = [usize::MAX; N_MUSCLES];
         let mut n_used = 0;
         for ni in self.innervation.iter().flatten() {
-            if !used[..n_used].contains(ni) {
-                used[n_used] = *ni;
+            if !used[..n_used].contains(&ni.index()) {
+                used[n_used] = ni.index();
                 n_used += 1;
             }
         }
@@ -676,8 +741,8 @@ impl MillModel {
     }
 
     /// Everything observable at one state, with neuron-type drives `n`.
-    pub fn observe(&self, t: f64, y: &MillState, n: &[f64; 7]) -> Observation {
-        let q: Config = y.fixed_rows::<10>(0).into_owned();
+    pub fn observe(&self, t: f64, y: &MillState, n: &NeuronRates) -> Observation {
+        let q: Config = y.fixed_rows::<DOF>(0).into_owned();
         let (l, cusps) = self.skeleton.lengths_and_cusps(&q);
         let f = self.tensions(&l, y);
         Observation {
@@ -689,7 +754,7 @@ impl MillModel {
             tensions: f,
             ce: std::array::from_fn(|i| y[LC + i]),
             activation: std::array::from_fn(|i| y[A + i]),
-            drive: std::array::from_fn(|i| self.innervation[i].map_or(0.0, |k| n[k])),
+            drive: std::array::from_fn(|i| self.innervation[i].map_or(0.0, |k| n[k.index()])),
         }
     }
 }
@@ -783,7 +848,7 @@ impl Observation {
 /// The model with its motor input: the ODE system that is integrated.
 pub struct MillSystem<'a> {
     model: &'a MillModel,
-    drives: &'a [Drive; 7],
+    drives: &'a Drives,
     used: [usize; N_MUSCLES],
     n_used: usize,
 }
@@ -791,8 +856,8 @@ pub struct MillSystem<'a> {
 impl MillSystem<'_> {
     /// The drive of every neuron type at `t` (zero for types no muscle uses).
     #[inline]
-    pub fn drive_at(&self, t: f64) -> [f64; 7] {
-        let mut n = [0.0; 7];
+    pub fn drive_at(&self, t: f64) -> NeuronRates {
+        let mut n = [0.0; N_NEURONS];
         for &k in &self.used[..self.n_used] {
             n[k] = self.drives[k].n(t);
         }
@@ -841,8 +906,8 @@ impl MillModel {
     /// The state derivative (eqs. 1-8) for neuron-type drives `n` (in
     /// [`NEURONS`] order), and the path lengths it was computed at.
     #[inline]
-    pub fn derivative(&self, y: &MillState, n: &[f64; 7]) -> (MillState, Lengths) {
-        let q: Config = y.fixed_rows::<10>(0).into_owned();
+    pub fn derivative(&self, y: &MillState, n: &NeuronRates) -> (MillState, Lengths) {
+        let q: Config = y.fixed_rows::<DOF>(0).into_owned();
         let (l, jac) = self.skeleton.lengths_and_jacobian(&q);
         let muscles: [MuscleState; N_MUSCLES] =
             std::array::from_fn(|i| self.muscles[i].evaluate(l[i], y[LC + i], y[A + i]));
@@ -854,10 +919,10 @@ impl MillModel {
     pub fn derivative_and_linearization(
         &self,
         y: &MillState,
-        n: &[f64; 7],
+        n: &NeuronRates,
         j: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>,
     ) -> MillState {
-        let q: Config = y.fixed_rows::<10>(0).into_owned();
+        let q: Config = y.fixed_rows::<DOF>(0).into_owned();
         let (l, jac) = self.skeleton.lengths_and_jacobian(&q);
         let mut states = [MuscleState::default(); N_MUSCLES];
         let mut partials = [MusclePartials::default(); N_MUSCLES];
@@ -874,7 +939,7 @@ impl MillModel {
     fn assemble(
         &self,
         y: &MillState,
-        n: &[f64; 7],
+        n: &NeuronRates,
         q: &Config,
         l: &Lengths,
         jac: &Jacobian,
@@ -885,7 +950,7 @@ impl MillModel {
         for (i, st) in muscles.iter().enumerate() {
             f[i] = st.tension;
             dy[LC + i] = -st.shortening_speed;
-            let drive = self.innervation[i].map_or(0.0, |k| n[k]);
+            let drive = self.innervation[i].map_or(0.0, |k| n[k.index()]);
             let s = [y[E + i], y[A + i], y[F + i], y[X + i]];
             let d = self.activation[i].derivative(&s, drive);
             dy[E + i] = d[activation::E];
@@ -899,7 +964,7 @@ impl MillModel {
         let total = self.skeleton.generalized_force(jac, &f)
             + self.skeleton.suspension_force(q)
             + self.load.generalized_force(&self.skeleton, q);
-        dy.fixed_rows_mut::<10>(0)
+        dy.fixed_rows_mut::<DOF>(0)
             .copy_from(&self.skeleton.flow(&total));
         dy
     }
@@ -908,7 +973,7 @@ impl MillModel {
 /// The shape of [`MillModel::linearization`]: `Theta` dense; each CE length
 /// coupled to `Theta` and to its own activation only; each activation to
 /// itself only.
-const MILL_LINEARIZATION: Linearization = Linearization {
+pub(crate) const MILL_LINEARIZATION: Linearization = Linearization {
     stiff: N_STIFF,
     structure: Structure::Arrow {
         dense: LC,
@@ -935,7 +1000,7 @@ impl MillModel {
     ///
     /// Writes the leading `N_STIFF x N_STIFF` block of `j`; the rest is untouched.
     pub fn linearization(&self, y: &MillState, j: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>) {
-        let q: Config = y.fixed_rows::<10>(0).into_owned();
+        let q: Config = y.fixed_rows::<DOF>(0).into_owned();
         let (l, jac) = self.skeleton.lengths_and_jacobian(&q);
         let partials: [MusclePartials; N_MUSCLES] = std::array::from_fn(|i| {
             self.muscles[i]

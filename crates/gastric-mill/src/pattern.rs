@@ -267,7 +267,7 @@ pub fn drives(
     table: &SpikeTable,
     params: &DriveParams,
     file: &str,
-) -> Result<[Drive; 7], ModelError> {
+) -> Result<crate::model::Drives, ModelError> {
     if let Some(unknown) = table
         .neurons
         .keys()
@@ -280,7 +280,7 @@ pub fn drives(
             &format!("unknown neuron type (expected {})", NEURONS.join(", ")),
         ));
     }
-    let mut out: [Drive; 7] = std::array::from_fn(|_| Drive::Constant(0.0));
+    let mut out: crate::model::Drives = std::array::from_fn(|_| Drive::Constant(0.0));
     for (k, name) in NEURONS.iter().enumerate() {
         if let Some(cells) = table.cells(name) {
             let trains: Vec<&SpikeTrain> = cells.values().collect();

@@ -5,7 +5,7 @@
 use crate::ModelError;
 use crate::model::{MillModel, MillState};
 use nalgebra::SMatrix;
-use ossicle_kin::Config;
+use ossicle_kin::{Config, DOF};
 
 /// Newton's method on the total generalised force at frozen CE lengths,
 /// from `q0`; the Hessian by central differences of the force, the linear
@@ -55,7 +55,7 @@ pub fn equilibrium(model: &MillModel, q0: &Config, y: &MillState) -> Result<Conf
 /// Distance (mm) between the cusps at `q` and at the frozen-CE equilibrium:
 /// the larger of the medial and the lateral cusp's.
 pub fn lag(model: &MillModel, y: &MillState) -> Result<f64, ModelError> {
-    let q: Config = y.fixed_rows::<10>(0).into_owned();
+    let q: Config = y.fixed_rows::<DOF>(0).into_owned();
     let qe = equilibrium(model, &q, y)?;
     let (a, b) = (model.skeleton().cusps(&q), model.skeleton().cusps(&qe));
     Ok((a.medial - b.medial).norm().max((a.left - b.left).norm()))

@@ -5,9 +5,8 @@
 
 use crate::ModelError;
 use crate::chewing::{ChewingSummary, CuspSample, CycleAnalyser, CycleMetrics, summarise};
-use crate::model::{MillModel, MillState, N_MUSCLES, Observation};
+use crate::model::{Drives, MillModel, MillState, N_MUSCLES, Neuron, NeuronRates, Observation};
 use crate::quasistatic;
-use activation::Drive;
 use integrator::{IntegratorError, Method, OdeSystem, OutputGrid, State, Stats};
 use ossicle_kin::Config;
 use serde::{Deserialize, Serialize};
@@ -111,7 +110,7 @@ pub struct RunOutcome {
 /// `progress` receives the fraction done.
 pub fn run(
     model: &MillModel,
-    drives: &[Drive; 7],
+    drives: &Drives,
     cycle_starts: Vec<f64>,
     opts: &RunOptions,
     sink: impl FnMut(&Observation) -> ControlFlow<()>,
@@ -136,11 +135,11 @@ pub fn run(
 pub enum Cycles {
     /// At these times (from the pattern or the spike input).
     Starts(Vec<f64>),
-    /// Where the drive of this neuron type (index into [`crate::model::NEURONS`])
-    /// rises through this value (a network's own rhythm).
+    /// Where the drive of this neuron type rises through this value (a
+    /// network's own rhythm).
     Onsets {
-        /// Neuron type index.
-        neuron: usize,
+        /// The neuron type.
+        neuron: Neuron,
         /// Drive level.
         level: f64,
     },
@@ -157,7 +156,7 @@ pub struct Recorder<'m> {
     /// Every how many outputs the trace takes a point (`None`: no trace).
     stride: Option<usize>,
     lag_stride: Option<u64>,
-    onset: Option<(usize, f64)>,
+    onset: Option<(Neuron, f64)>,
     analyser: CycleAnalyser,
     prev_drive: f64,
     trace: Trace,
@@ -206,9 +205,7 @@ impl<'m> Recorder<'m> {
                 .with_criteria(model.criteria().to_vec()),
             prev_drive: f64::INFINITY,
             trace: Trace {
-                drivers: model
-                    .innervation()
-                    .map(|n| n.map(|k| crate::model::NEURONS[k])),
+                drivers: model.innervation().map(|n| n.map(Neuron::name)),
                 ..Trace::default()
             },
             lag: LagStats::default(),
@@ -234,7 +231,7 @@ impl<'m> Recorder<'m> {
         &mut self,
         t: f64,
         y: &MillState,
-        n: &[f64; 7],
+        n: &NeuronRates,
         sink: &mut impl FnMut(&Observation) -> ControlFlow<()>,
         progress: &mut impl FnMut(f64),
     ) -> ControlFlow<()> {
@@ -305,7 +302,7 @@ impl<'m> Recorder<'m> {
         t1: f64,
         theta1: &Config,
         within: &dyn Fn(f64) -> Config,
-        drives: Option<&[f64; 7]>,
+        drives: Option<&NeuronRates>,
     ) {
         let h = t1 - t0;
         let m = (h / self.model.analysis().sample_step * (1.0 - 1e-9))
@@ -313,7 +310,7 @@ impl<'m> Recorder<'m> {
             .max(1.0) as usize;
         let mut onset = match (self.onset, drives) {
             (Some((neuron, level)), Some(n1)) => {
-                let (a, b) = (self.prev_drive, n1[neuron]);
+                let (a, b) = (self.prev_drive, n1[neuron.index()]);
                 self.prev_drive = b;
                 (a < level && b >= level).then(|| t0 + h * ((level - a) / (b - a)).clamp(0.0, 1.0))
             }
@@ -401,7 +398,7 @@ pub fn run_system<const N: usize, S: OdeSystem<N>>(
     model: &MillModel,
     system: &S,
     y0: State<N>,
-    split: impl Fn(f64, &State<N>) -> (MillState, [f64; 7]),
+    split: impl Fn(f64, &State<N>) -> (MillState, NeuronRates),
     cycles: Cycles,
     opts: &RunOptions,
     mut sink: impl FnMut(&Observation) -> ControlFlow<()>,

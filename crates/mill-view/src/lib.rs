@@ -30,7 +30,7 @@ use gastric_mill::chewing::CycleMetrics;
 use gastric_mill::model::{MUSCLES, N_MUSCLES, Observation};
 use gastric_mill::ossicle_kin::math::idx;
 use gastric_mill::ossicle_kin::{
-    Body, Config, LoadConfig, N_PATHS, PATH_NAMES, PathKind, Skeleton,
+    Body, Config, LoadConfig, N_BODIES, N_PATHS, PATH_NAMES, PathKind, Skeleton,
 };
 use serde::Serialize;
 
@@ -40,7 +40,7 @@ pub const MAX_FPS: f64 = 100.0;
 pub const MAX_FRAMES: usize = 30_000;
 /// Numbers stored per frame: five 3x4 transforms (origin, then the rotation
 /// row by row), the ten path tensions, the seven activations.
-pub const PER_FRAME: usize = 5 * 12 + N_PATHS + N_MUSCLES;
+pub const PER_FRAME: usize = (N_BODIES - 1) * 12 + N_PATHS + N_MUSCLES;
 
 /// Errors of the view.
 #[derive(Debug, thiserror::Error)]

@@ -9,7 +9,7 @@
 
 use crate::KinError;
 use crate::error::invalid;
-use crate::math::{Body, PATH_NAMES};
+use crate::math::{Body, DOF, PATH_NAMES};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -18,7 +18,7 @@ use std::collections::BTreeMap;
 #[serde(deny_unknown_fields)]
 pub struct GeometryConfig {
     /// `Theta_rest`, eq. (5) order: y0, z0 (mm), then eight angles (rad).
-    pub rest: [f64; 10],
+    pub rest: [f64; DOF],
     /// The five pieces.
     pub bodies: BTreeMap<String, BodyConfig>,
     /// Stiffness of the stomach wall in which the ossicles are embedded.

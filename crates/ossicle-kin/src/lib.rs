@@ -25,5 +25,5 @@ pub(crate) mod skeleton;
 pub use error::KinError;
 pub use geometry::{GeometryConfig, PathKind, Role};
 pub use load::{ExternalLoad, LoadConfig};
-pub use math::{Body, Config, DOF, N_PATHS, PATH_NAMES};
+pub use math::{Body, Config, DOF, N_BODIES, N_PATHS, PATH_NAMES};
 pub use skeleton::{Cusps, Jacobian, Lengths, Poses, Skeleton};

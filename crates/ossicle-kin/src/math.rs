@@ -59,6 +59,9 @@ pub mod idx {
     }
 }
 
+/// Number of bodies: the carapace and the five moving pieces P1-P5.
+pub const N_BODIES: usize = 6;
+
 /// A rigid piece, or the carapace (fixed in space).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Body {
@@ -78,7 +81,7 @@ pub enum Body {
 
 impl Body {
     /// All bodies, in index order.
-    pub const ALL: [Body; 6] = [
+    pub const ALL: [Body; N_BODIES] = [
         Body::Carapace,
         Body::P1,
         Body::P2,

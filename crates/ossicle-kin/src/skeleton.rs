@@ -6,7 +6,9 @@ use crate::error::invalid;
 use crate::geometry::{
     GeometryConfig, Mobility, PathGeom, Suspension, check_path_names, finite3, positive,
 };
-use crate::math::{Body, Config, DOF, N_PATHS, PATH_NAMES, c, fast_sin_cos, idx, mirror, rot_xyz};
+use crate::math::{
+    Body, Config, DOF, N_BODIES, N_PATHS, PATH_NAMES, c, fast_sin_cos, idx, mirror, rot_xyz,
+};
 use nalgebra::{Matrix3, RealField, SMatrix, SVector, Vector3};
 use num_dual::{DualSVec64, jacobian};
 
@@ -19,9 +21,9 @@ pub type Jacobian = SMatrix<f64, N_PATHS, DOF>;
 #[derive(Debug, Clone, Copy)]
 pub struct Poses<T: RealField + Copy> {
     /// Frame origins, indexed by [`Body::index`].
-    pub origin: [Vector3<T>; 6],
+    pub origin: [Vector3<T>; N_BODIES],
     /// Orientations, indexed by [`Body::index`].
-    pub rot: [Matrix3<T>; 6],
+    pub rot: [Matrix3<T>; N_BODIES],
 }
 
 impl<T: RealField + Copy> Poses<T> {
@@ -74,7 +76,7 @@ pub struct Skeleton {
     paths: [PathGeom; N_PATHS],
     suspension: Suspension,
     mobility: Mobility,
-    outlines: [Vec<Vector3<f64>>; 6],
+    outlines: [Vec<Vector3<f64>>; N_BODIES],
 }
 
 impl Skeleton {
@@ -123,7 +125,7 @@ impl Skeleton {
             }
         };
         let zero = Vector3::zeros();
-        let mut outlines: [Vec<Vector3<f64>>; 6] = Default::default();
+        let mut outlines: [Vec<Vector3<f64>>; N_BODIES] = Default::default();
         for b in [Body::P1, Body::P2, Body::P3, Body::P4, Body::P5] {
             joint(b, matches!(b, Body::P2 | Body::P3 | Body::P4))?;
             cusp(b, matches!(b, Body::P3 | Body::P4))?;

@@ -233,6 +233,22 @@ fn gastric_geometry_text() -> String {
 }
 
 #[test]
+fn a_muscle_declared_a_tissue_and_a_tissue_a_muscle_are_refused() {
+    // The mill's per-muscle state takes the first paths as the muscles
+    // (gm*), the rest as tissues (ct*): the kinds must agree with the names.
+    let e = geometry_error(|t| *t = t.replacen(r#"kind = "muscle""#, r#"kind = "tissue""#, 1));
+    assert!(
+        e.starts_with("paths.gm1.kind") && e.contains("must be a muscle"),
+        "{e}"
+    );
+    let e = geometry_error(|t| *t = t.replacen(r#"kind = "tissue""#, r#"kind = "muscle""#, 1));
+    assert!(
+        e.starts_with("paths.ct") && e.contains("must be a tissue"),
+        "{e}"
+    );
+}
+
+#[test]
 fn bad_geometry_is_rejected_with_table_and_key() {
     let e = geometry_error(|t| *t = t.replace("[suspension]\n", "[suspension]\nstiff = 3.0\n"));
     assert!(e.contains("stiff") && e.contains("unknown field"), "{e}");

@@ -27,8 +27,10 @@ pub type NetState = SVector<f64, N_NET>;
 pub const CELLS: [&str; N_CELLS] = [
     "GM1", "GM2", "GM3", "GM4", "LPG1", "LPG2", "DG", "AM", "LG", "MG", "Int1",
 ];
+/// Number of cell types.
+pub const N_TYPES: usize = 7;
 /// The cell types, with the cells of each.
-pub const TYPES: [(&str, &[usize]); 7] = [
+pub const TYPES: [(&str, &[usize]); N_TYPES] = [
     ("GM", &[0, 1, 2, 3]),
     ("LPG", &[4, 5]),
     ("DG", &[6]),
@@ -211,7 +213,10 @@ impl Network {
             if type_cells(name).is_none() {
                 return Err(bad(
                     format!("cells.{name}"),
-                    "unknown neuron type (expected GM, LPG, DG, AM, LG, MG, Int1)",
+                    format!(
+                        "unknown neuron type (expected {})",
+                        TYPES.map(|(t, _)| t).join(", ")
+                    ),
                 ));
             }
         }
@@ -406,7 +411,7 @@ impl Network {
     }
 
     /// Mean firing rate of each cell type (in [`TYPES`] order), Hz.
-    pub fn type_rates(&self, y: &NetState) -> [f64; 7] {
+    pub fn type_rates(&self, y: &NetState) -> [f64; N_TYPES] {
         std::array::from_fn(|k| self.type_rate(y, k))
     }
 }

@@ -117,3 +117,44 @@ fn the_network_cycles_start_where_the_drive_rises_not_at_output_rows() {
         "{coarse:?}"
     );
 }
+
+#[test]
+fn the_rosenbrock_loop_uses_the_mills_linearisation_and_follows_rk4() {
+    // The coupled system's Jacobian is the mill's analytic one (its stiff
+    // block), not 78 forward differences: a linearisation costs no
+    // right-hand side, so a step costs about its stages only.
+    use gastric_mill::model::IntegratorKind;
+    let net = shipped_network(None).unwrap();
+    let base = shipped_model().unwrap();
+    let mut s = *base.solver();
+    s.integrator = IntegratorKind::Rosenbrock;
+    s.rtol = 1e-4;
+    s.atol = 1e-4;
+    let model = base.clone().with_solver(s);
+    let opts = RunOptions {
+        duration: 20.0,
+        lag_every: None,
+        trace: true,
+    };
+    let sink = |_: &gastric_mill::model::Observation| ControlFlow::Continue(());
+    let (ros, _) = run_loop(&model, &net, true, &opts, sink, |_| {}).unwrap();
+    let (rk4, _) = run_loop(&base, &net, true, &opts, sink, |_| {}).unwrap();
+    let st = ros.stats;
+    let attempts = st.steps + st.rejected;
+    eprintln!("rosenbrock loop: {st:?}; rk4 {:?}", rk4.stats);
+    assert!(ros.divergence.is_none() && st.linearizations > 0);
+    assert!(
+        (st.rhs_evals as f64) < 6.0 * attempts as f64,
+        "{} right-hand sides for {attempts} attempted steps: the linearisation is not the analytic one",
+        st.rhs_evals
+    );
+    let worst = ros
+        .trace
+        .medial_y
+        .iter()
+        .zip(&rk4.trace.medial_y)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 0.05, "Rosenbrock differs from RK4 by {worst} mm");
+    assert_eq!(ros.cycles.len(), rk4.cycles.len());
+}

@@ -43,7 +43,7 @@ fn run_pattern(model: &MillModel, p: &BurstPattern, duration: f64) -> RunOutcome
     .unwrap()
 }
 
-fn constant_drives(n: [f64; 7]) -> [Drive; 7] {
+fn constant_drives(n: gastric_mill::model::NeuronRates) -> gastric_mill::model::Drives {
     n.map(Drive::Constant)
 }
 
