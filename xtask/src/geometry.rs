@@ -4,7 +4,7 @@
 use crate::output::{read_text, write_atomic};
 use anyhow::{Result, bail};
 use gastric_mill::geometry::{SHIPPED_GEOMETRY, load_geometry};
-use gastric_mill::ossicle_kin::{Config, analysis, draw, math::idx};
+use gastric_mill::ossicle_kin::{Config, DOF, analysis, draw, math::idx};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -33,14 +33,14 @@ fn parse_theta(text: &str) -> Result<Config> {
         .split(|c: char| c == ',' || c.is_whitespace())
         .filter(|p| !p.is_empty())
         .collect();
-    if parts.len() != 10 {
+    if parts.len() != DOF {
         bail!(
-            "--theta needs 10 values ({}), {} given in `{text}`",
+            "--theta needs {DOF} values ({}), {} given in `{text}`",
             idx::NAMES.join(", "),
             parts.len()
         );
     }
-    let mut v = [0.0; 10];
+    let mut v = [0.0; DOF];
     for (k, p) in parts.iter().enumerate() {
         v[k] = match p.parse::<f64>() {
             Ok(x) if x.is_finite() => x,

@@ -516,10 +516,9 @@ pub struct Gm1Fit<'a> {
     dt: f64,
     /// Asked before every evaluation of the residuals: true stops the fit.
     stop: Option<&'a (dyn Fn() -> bool + Sync)>,
+    /// Whether `stop` has said so.
+    stopped: std::sync::atomic::AtomicBool,
 }
-
-/// The message of an evaluation refused because the caller stopped the fit.
-const STOPPED: &str = "stopped by the caller";
 
 impl<'a> Gm1Fit<'a> {
     /// `free` parameters are fitted; the others stay at their values in `base`.
@@ -530,6 +529,7 @@ impl<'a> Gm1Fit<'a> {
             free,
             dt,
             stop: None,
+            stopped: std::sync::atomic::AtomicBool::new(false),
         }
     }
 
@@ -651,10 +651,22 @@ impl lsq::Problem for Gm1Fit<'_> {
         (lo.ln(), hi.ln())
     }
 
-    fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), String> {
-        if self.stop.is_some_and(|stop| stop()) {
-            return Err(STOPPED.into());
+    type Error = ModelError;
+
+    fn stop_requested(&self) -> bool {
+        // Latched: the caller's flag is asked until it says stop, not after.
+        if self.stopped.load(std::sync::atomic::Ordering::Relaxed) {
+            return true;
         }
+        let stop = self.stop.is_some_and(|stop| stop());
+        if stop {
+            self.stopped
+                .store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+        stop
+    }
+
+    fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), ModelError> {
         let s = self.params_at(p);
         let parts: Vec<Result<Vec<f64>, ModelError>> = self
             .traces
@@ -663,7 +675,7 @@ impl lsq::Problem for Gm1Fit<'_> {
             .collect();
         let mut k = 0;
         for part in parts {
-            let part = part.map_err(|e| e.to_string())?;
+            let part = part?;
             r[k..k + part.len()].copy_from_slice(&part);
             k += part.len();
         }
@@ -1073,7 +1085,7 @@ pub fn fit_until(
     mut progress: impl FnMut(usize, usize, f64) -> ControlFlow<()>,
     stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<FitReport, ModelError> {
-    let err = |e: lsq::LsqError| invalid("fit", "lsq", "", &e.to_string());
+    let err = |e: lsq::LsqError<ModelError>| invalid("fit", "lsq", "", &e.to_string());
     // Callers that did not validate (with the file name) get the same checks.
     cfg.validate("fit config")?;
     let base = cfg.base()?;
@@ -1102,9 +1114,6 @@ pub fn fit_until(
         };
         let sol = match solver.minimize(&problem, &start, |it| progress(s, it.iteration, it.cost)) {
             Ok(sol) => sol,
-            Err(lsq::LsqError::Evaluation { iteration, message }) if message == STOPPED => {
-                return Err(stopped(iteration));
-            }
             // A start from which the model cannot even be evaluated is skipped.
             Err(lsq::LsqError::NonFiniteStart { .. })
             | Err(lsq::LsqError::Evaluation { iteration: 0, .. }) => {
@@ -1158,11 +1167,10 @@ pub fn fit_until(
     let all = Gm1Fit::new(traces, params, listed.clone(), cfg.dt);
     let pa = all.log_params(&params);
     let mut r = vec![0.0; lsq::Problem::n_residuals(&all)];
-    lsq::Problem::residuals(&all, &pa, &mut r)
-        .map_err(|m| invalid("fit", "identifiability", "", &m))?;
+    // The model's own error (it names the file and the rule) if it fails here.
+    lsq::Problem::residuals(&all, &pa, &mut r)?;
     let mut jac = nalgebra::DMatrix::zeros(r.len(), pa.len());
-    lsq::Problem::jacobian(&all, &pa, &r, &mut jac)
-        .map_err(|m| invalid("fit", "identifiability", "", &m))?;
+    lsq::Problem::jacobian(&all, &pa, &r, &mut jac)?;
     let cost = 0.5 * r.iter().map(|v| v * v).sum::<f64>();
     let full = lsq::Solution {
         params: pa,

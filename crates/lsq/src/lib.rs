@@ -9,16 +9,19 @@
 
 use nalgebra::{DMatrix, DVector};
 
-/// The errors of this crate.
+/// The errors of this crate; `E` is the problem's own error
+/// ([`Problem::Error`]).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum LsqError {
-    /// The residuals could not be evaluated (the problem's own message).
-    #[error("residual evaluation failed at iteration {iteration}: {message}")]
+pub enum LsqError<E: std::error::Error + 'static> {
+    /// The residuals could not be evaluated where they had to be (the start,
+    /// the Jacobian there): the problem's own error.
+    #[error("residual evaluation failed at iteration {iteration}: {source}")]
     Evaluation {
         /// Iteration.
         iteration: usize,
-        /// The problem's message.
-        message: String,
+        /// What the problem said.
+        #[source]
+        source: E,
     },
     /// A residual is NaN or infinite at the starting point.
     #[error("residual {index} is non-finite at the starting point")]
@@ -26,7 +29,8 @@ pub enum LsqError {
         /// Index of the residual.
         index: usize,
     },
-    /// The observer asked to stop (a cancelled fit): no solution.
+    /// The observer or the problem ([`Problem::stop_requested`]) asked to
+    /// stop (a cancelled fit): no solution.
     #[error("stopped by the caller at iteration {iteration}")]
     Stopped {
         /// The last iteration made.
@@ -46,12 +50,23 @@ pub enum LsqError {
 
 /// A least-squares problem: minimise `|r(p)|^2 / 2`.
 pub trait Problem {
+    /// Why the residuals cannot be evaluated at a point (a model that
+    /// fails there). Away from the start such a point is a rejected step.
+    type Error: std::error::Error + Send + Sync + 'static;
     /// Number of parameters.
     fn n_params(&self) -> usize;
     /// Number of residuals.
     fn n_residuals(&self) -> usize;
     /// Residuals at `p`, into `r` (length [`Problem::n_residuals`]).
-    fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), String>;
+    fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), Self::Error>;
+    /// Asked before every evaluation (also before each column of
+    /// [`forward_difference`]): `true` stops the minimisation with
+    /// [`LsqError::Stopped`] (a caller's cancellation, faster than the
+    /// observer, which is called once per iteration). Once it has said
+    /// `true` it must keep saying so. Never by default.
+    fn stop_requested(&self) -> bool {
+        false
+    }
     /// Box bounds `(lower, upper)` of parameter `j`; steps are projected onto
     /// the box. Unbounded by default.
     fn bounds(&self, _j: usize) -> (f64, f64) {
@@ -59,21 +74,26 @@ pub trait Problem {
     }
     /// Jacobian `dr/dp` at `p` (with `r = r(p)`); forward differences by default,
     /// with steps `1e-6 (1 + |p_j|)`.
-    fn jacobian(&self, p: &[f64], r: &[f64], jac: &mut DMatrix<f64>) -> Result<(), String> {
+    fn jacobian(&self, p: &[f64], r: &[f64], jac: &mut DMatrix<f64>) -> Result<(), Self::Error> {
         forward_difference(self, p, r, jac)
     }
 }
 
-/// Forward-difference Jacobian, column by column.
+/// Forward-difference Jacobian, column by column. When the problem asks to
+/// stop ([`Problem::stop_requested`]) it returns at once, the Jacobian
+/// unfinished, and the minimiser stops.
 pub fn forward_difference<P: Problem + ?Sized>(
     problem: &P,
     p: &[f64],
     r: &[f64],
     jac: &mut DMatrix<f64>,
-) -> Result<(), String> {
+) -> Result<(), P::Error> {
     let mut q = p.to_vec();
     let mut rq = vec![0.0; r.len()];
     for j in 0..p.len() {
+        if problem.stop_requested() {
+            return Ok(());
+        }
         let h = 1e-6 * (1.0 + p[j].abs());
         q[j] = p[j] + h;
         problem.residuals(&q, &mut rq)?;
@@ -162,7 +182,7 @@ impl LevenbergMarquardt {
         problem: &P,
         p0: &[f64],
         mut observer: impl FnMut(&Iteration) -> std::ops::ControlFlow<()>,
-    ) -> Result<Solution, LsqError> {
+    ) -> Result<Solution, LsqError<P::Error>> {
         let (n, m) = (problem.n_params(), problem.n_residuals());
         if p0.len() != n {
             return Err(LsqError::Size {
@@ -171,10 +191,19 @@ impl LevenbergMarquardt {
                 got: p0.len(),
             });
         }
+        let halt = |iteration: usize| {
+            if problem.stop_requested() {
+                Err(LsqError::Stopped { iteration })
+            } else {
+                Ok(())
+            }
+        };
+        // An evaluation: stopped, failed (the problem's error), or done.
         let eval = |p: &[f64], r: &mut [f64], iteration: usize| {
+            halt(iteration)?;
             problem
                 .residuals(p, r)
-                .map_err(|message| LsqError::Evaluation { iteration, message })
+                .map_err(|source| LsqError::Evaluation { iteration, source })
         };
         let mut p = p0.to_vec();
         let mut r = vec![0.0; m];
@@ -185,12 +214,14 @@ impl LevenbergMarquardt {
         let mut evaluations = 1;
         let mut cost = half_norm2(&r);
         let mut jac = DMatrix::zeros(m, n);
+        halt(0)?;
         problem
             .jacobian(&p, &r, &mut jac)
-            .map_err(|message| LsqError::Evaluation {
+            .map_err(|source| LsqError::Evaluation {
                 iteration: 0,
-                message,
+                source,
             })?;
+        halt(0)?;
         evaluations += n;
         let mut lambda = self.lambda;
         let mut trial = vec![0.0; m];
@@ -230,14 +261,18 @@ impl LevenbergMarquardt {
                     let c = half_norm2(&trial);
                     c.is_finite() && c < cost
                 }
+                Err(e @ LsqError::Stopped { .. }) => return Err(e),
+                // A point where the model fails is a rejected step.
                 Err(_) => false,
             };
             // A point where the Jacobian cannot be formed is rejected too.
             let mut trial_jac = DMatrix::zeros(0, 0);
             if accepted {
+                halt(it)?;
                 trial_jac = DMatrix::zeros(m, n);
                 accepted = problem.jacobian(&q, &trial, &mut trial_jac).is_ok()
                     && trial_jac.iter().all(|v| v.is_finite());
+                halt(it)?;
                 evaluations += n;
             }
             if accepted {

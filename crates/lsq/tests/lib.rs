@@ -2,20 +2,23 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
-use lsq::{LevenbergMarquardt, Problem, diagnose};
+use lsq::{LevenbergMarquardt, LsqError, Problem, diagnose};
 use proptest::prelude::*;
+use std::convert::Infallible;
+use std::ops::ControlFlow;
 
 /// Rosenbrock as least squares: r = (10 (y - x^2), 1 - x); minimum at (1, 1).
 struct Rosenbrock;
 
 impl Problem for Rosenbrock {
+    type Error = Infallible;
     fn n_params(&self) -> usize {
         2
     }
     fn n_residuals(&self) -> usize {
         2
     }
-    fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), String> {
+    fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), Infallible> {
         r[0] = 10.0 * (p[1] - p[0] * p[0]);
         r[1] = 1.0 - p[0];
         Ok(())
@@ -29,13 +32,14 @@ struct Decay {
 }
 
 impl Problem for Decay {
+    type Error = Infallible;
     fn n_params(&self) -> usize {
         2
     }
     fn n_residuals(&self) -> usize {
         self.t.len()
     }
-    fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), String> {
+    fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), Infallible> {
         for (i, (t, y)) in self.t.iter().zip(&self.y).enumerate() {
             r[i] = p[0] * (-p[1] * t).exp() - y;
         }
@@ -68,13 +72,14 @@ fn linear_model_standard_errors_match_the_closed_form() {
         .collect();
     struct Line<'a>(&'a [f64], &'a [f64]);
     impl Problem for Line<'_> {
+        type Error = Infallible;
         fn n_params(&self) -> usize {
             2
         }
         fn n_residuals(&self) -> usize {
             self.0.len()
         }
-        fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), String> {
+        fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), Infallible> {
             for ((ri, t), y) in r.iter_mut().zip(self.0).zip(self.1) {
                 *ri = p[0] + p[1] * t - y;
             }
@@ -106,13 +111,14 @@ fn a_redundant_parameter_shows_as_a_zero_singular_value() {
     // y = (a b) t: only the product is identified.
     struct Product(Vec<f64>);
     impl Problem for Product {
+        type Error = Infallible;
         fn n_params(&self) -> usize {
             2
         }
         fn n_residuals(&self) -> usize {
             self.0.len()
         }
-        fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), String> {
+        fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), Infallible> {
             for (i, t) in self.0.iter().enumerate() {
                 r[i] = p[0] * p[1] * t - 6.0 * t;
             }
@@ -144,4 +150,62 @@ proptest! {
         let sol = LevenbergMarquardt::default().minimize(&Decay { t, y }, &[1.0, 1.0], |_| std::ops::ControlFlow::Continue(())).unwrap();
         prop_assert!((sol.params[0] - a).abs() < 1e-6 * a && (sol.params[1] - b).abs() < 1e-6 * b, "{:?} vs {} {}", sol.params, a, b);
     }
+}
+
+/// A problem whose model fails where `p[0] > 1` and that can be told to stop.
+struct Fragile {
+    stop_after: std::cell::Cell<usize>,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("the model fails at p = {0}")]
+struct ModelFails(f64);
+
+impl Problem for Fragile {
+    type Error = ModelFails;
+    fn n_params(&self) -> usize {
+        1
+    }
+    fn n_residuals(&self) -> usize {
+        2
+    }
+    fn stop_requested(&self) -> bool {
+        let left = self.stop_after.get();
+        self.stop_after.set(left.saturating_sub(1));
+        left == 0
+    }
+    fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), ModelFails> {
+        if p[0] > 1.0 {
+            return Err(ModelFails(p[0]));
+        }
+        r[0] = p[0] - 0.5;
+        r[1] = 2.0 * (p[0] - 0.5);
+        Ok(())
+    }
+}
+
+#[test]
+fn the_problems_own_error_and_a_stop_come_back_typed() {
+    let lm = LevenbergMarquardt::default();
+    let fragile = |n| Fragile {
+        stop_after: std::cell::Cell::new(n),
+    };
+    // Failing at the start: the problem's error, as its own type.
+    match lm.minimize(&fragile(usize::MAX), &[2.0], |_| ControlFlow::Continue(())) {
+        Err(LsqError::Evaluation {
+            iteration: 0,
+            source,
+        }) => assert_eq!(source, ModelFails(2.0)),
+        other => panic!("{other:?}"),
+    }
+    // A stop asked by the problem after three evaluations is a typed stop.
+    match lm.minimize(&fragile(3), &[0.0], |_| ControlFlow::Continue(())) {
+        Err(LsqError::Stopped { .. }) => {}
+        other => panic!("{other:?}"),
+    }
+    // Never stopped, from a point where it works: the minimum.
+    let sol = lm
+        .minimize(&fragile(usize::MAX), &[0.0], |_| ControlFlow::Continue(()))
+        .unwrap();
+    assert!((sol.params[0] - 0.5).abs() < 1e-8, "{:?}", sol.params);
 }

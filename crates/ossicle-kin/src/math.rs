@@ -45,7 +45,7 @@ pub mod idx {
     /// P5 rotation about y.
     pub const PHI5: usize = 9;
     /// Coordinate names, for tables and CSV headers.
-    pub const NAMES: [&str; 10] = [
+    pub const NAMES: [&str; super::DOF] = [
         "y0", "z0", "theta1", "theta2", "theta3", "theta4", "phi4", "psi4", "theta5", "phi5",
     ];
     /// True for the two translations.

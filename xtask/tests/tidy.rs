@@ -1,0 +1,158 @@
+//! House rules as a test (after rust-analyzer's `xtask/src/tidy.rs`): what
+//! the code review would otherwise have to catch by eye, over every source
+//! file of `crates/*/src` and `xtask/src`.
+//!
+//! * No literal topology count: the model's counts (`N_MUSCLES`,
+//!   `N_NEURONS`, `DOF`, `N_STATE`, `N_BODIES`) are named where they are
+//!   defined and used by name, so that a count changed cannot leave a
+//!   stale copy behind.
+//! * No `Result<_, String>` in a public trait: a trait's errors are typed.
+//! * No source file over 1 000 lines, except those listed in [`LONG`] (to
+//!   be split by the core redesign, issue 27), which may not grow.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+use std::path::{Path, PathBuf};
+
+const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+
+/// Files over 1 000 lines today, with the most lines each may have. Lower a
+/// ceiling when a file shrinks; remove the entry when it is split.
+const LONG: [(&str, usize); 5] = [
+    ("crates/gastric-mill/src/sweep/mod.rs", 2009),
+    ("crates/gastric-mill/src/figures/mod.rs", 1903),
+    ("crates/gastric-mill-py/src/py.rs", 1252),
+    ("crates/gastric-mill/src/fit.rs", 1251),
+    ("crates/gastric-mill/src/model.rs", 1142),
+];
+
+/// Every `.rs` file under the `src` folders of the crates and of xtask,
+/// relative to the root.
+fn sources() -> Vec<PathBuf> {
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                out.push(p);
+            }
+        }
+    }
+    let root = Path::new(ROOT);
+    let mut dirs = vec![root.join("xtask/src")];
+    for c in std::fs::read_dir(root.join("crates")).unwrap() {
+        let src = c.unwrap().path().join("src");
+        if src.is_dir() {
+            dirs.push(src);
+        }
+    }
+    let mut out = Vec::new();
+    for d in dirs {
+        walk(&d, &mut out);
+    }
+    out.sort();
+    out.into_iter()
+        .map(|p| p.strip_prefix(root).unwrap().to_path_buf())
+        .collect()
+}
+
+fn text(rel: &Path) -> String {
+    std::fs::read_to_string(Path::new(ROOT).join(rel)).unwrap()
+}
+
+/// The code of a line: without its comment.
+fn code(line: &str) -> &str {
+    line.split("//").next().unwrap_or("")
+}
+
+#[test]
+fn the_sources_are_found() {
+    let files = sources();
+    assert!(files.len() > 50, "{} files", files.len());
+    assert!(files.iter().any(|f| f.ends_with("model.rs")));
+}
+
+#[test]
+fn no_literal_topology_counts() {
+    // Arrays and fixed views sized by a literal count of the model: per
+    // muscle or neuron (7), per coordinate (10), the state (45).
+    let traps = ["; 7]", "::<7>", "; 10]", "::<10>", "; 45]", "::<45>"];
+    let mut found = Vec::new();
+    for f in sources() {
+        for (i, line) in text(&f).lines().enumerate() {
+            for t in traps {
+                if code(line).contains(t) {
+                    found.push(format!(
+                        "{}:{}: `{t}` in `{}`",
+                        f.display(),
+                        i + 1,
+                        line.trim()
+                    ));
+                }
+            }
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "use the named counts (N_MUSCLES, N_NEURONS, DOF, N_STATE):\n{}",
+        found.join("\n")
+    );
+}
+
+#[test]
+fn no_string_errors_in_public_traits() {
+    let mut found = Vec::new();
+    for f in sources() {
+        let t = text(&f);
+        let mut depth_in: Option<(usize, i32)> = None;
+        for (i, line) in t.lines().enumerate() {
+            let c = code(line);
+            if depth_in.is_none() && c.trim_start().starts_with("pub trait ") {
+                depth_in = Some((i, 0));
+            }
+            if let Some((start, depth)) = depth_in.as_mut() {
+                let compact: String = c.chars().filter(|ch| !ch.is_whitespace()).collect();
+                if compact.contains(",String>") && compact.contains("Result<") {
+                    found.push(format!("{}:{}: {}", f.display(), i + 1, line.trim()));
+                }
+                *depth += c.matches('{').count() as i32 - c.matches('}').count() as i32;
+                if *depth <= 0 && i > *start && c.contains('}') {
+                    depth_in = None;
+                }
+            }
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "a public trait's errors are a type of their own:\n{}",
+        found.join("\n")
+    );
+}
+
+#[test]
+fn no_source_file_over_1000_lines_but_the_listed_ones_which_do_not_grow() {
+    let mut found = Vec::new();
+    let files = sources();
+    for f in &files {
+        let n = text(f).lines().count();
+        let name = f.to_string_lossy().replace('\\', "/");
+        match LONG.iter().find(|(p, _)| *p == name) {
+            Some((_, most)) if n > *most => found.push(format!(
+                "{name}: {n} lines, more than its {most}: split it, do not grow it"
+            )),
+            Some(_) => {}
+            None if n > 1000 => found.push(format!("{name}: {n} lines (at most 1 000)")),
+            None => {}
+        }
+    }
+    for (p, _) in LONG {
+        assert!(
+            files
+                .iter()
+                .any(|f| f.to_string_lossy().replace('\\', "/") == p),
+            "{p} is listed in LONG but no longer exists: remove it from the list"
+        );
+    }
+    assert!(found.is_empty(), "{}", found.join("\n"));
+}
