@@ -7,8 +7,8 @@
 //!   defined and used by name, so that a count changed cannot leave a
 //!   stale copy behind.
 //! * No `Result<_, String>` in a public trait: a trait's errors are typed.
-//! * No source file over 1 000 lines, except those listed in [`LONG`] (to
-//!   be split by the core redesign, issue 27), which may not grow.
+//! * No source file over 1 000 lines, except those listed in [`LONG`]
+//!   (none today), which may not grow.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
@@ -16,15 +16,10 @@ use std::path::{Path, PathBuf};
 
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
 
-/// Files over 1 000 lines today, with the most lines each may have. Lower a
-/// ceiling when a file shrinks; remove the entry when it is split.
-const LONG: [(&str, usize); 5] = [
-    ("crates/gastric-mill/src/sweep/mod.rs", 2009),
-    ("crates/gastric-mill/src/figures/mod.rs", 1903),
-    ("crates/gastric-mill-py/src/py.rs", 1252),
-    ("crates/gastric-mill/src/fit.rs", 1251),
-    ("crates/gastric-mill/src/model.rs", 1142),
-];
+/// Files allowed over 1 000 lines, with the most lines each may have (none
+/// since the core redesign split the last five, issue 27). Lower a ceiling
+/// when a file shrinks; remove the entry when it is split.
+const LONG: [(&str, usize); 0] = [];
 
 /// Every `.rs` file under the `src` folders of the crates and of xtask,
 /// relative to the root.
@@ -70,7 +65,7 @@ fn code(line: &str) -> &str {
 fn the_sources_are_found() {
     let files = sources();
     assert!(files.len() > 50, "{} files", files.len());
-    assert!(files.iter().any(|f| f.ends_with("model.rs")));
+    assert!(files.iter().any(|f| f.ends_with("model/equations.rs")));
 }
 
 #[test]

@@ -1,4 +1,4 @@
-# Type stubs of the extension module gastric_mill._core (crates/gastric-mill-py/src/py.rs).
+# Type stubs of the extension module gastric_mill._core (crates/gastric-mill-py/src/py/).
 from typing import Any, Callable, Dict, List, Optional, Tuple, final
 
 import numpy as np

@@ -1,0 +1,223 @@
+//! The extension module (feature `python`).
+
+use gastric_mill::ModelError;
+use gastric_mill::activation::{SpikeTable, spikes::SpikeTrain};
+use gastric_mill::closed_loop::{LoopSystem, NetTrace, load_network, run_loop_multirate};
+use gastric_mill::config::check_name;
+use gastric_mill::geometry::{load_model, read_source, shipped_network_file, shipped_pattern};
+use gastric_mill::input::{SpikeInput, from_pattern, from_spike_csv, from_table};
+use gastric_mill::limits::Limits;
+use gastric_mill::model::{IntegratorKind, MUSCLES, MillModel, Observation, fnv1a};
+use gastric_mill::ossicle_kin::{PATH_NAMES, math::idx};
+use gastric_mill::overrides::Overrides;
+use gastric_mill::pattern::drives;
+use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run};
+use gastric_mill::sweep::{Plan, SENSITIVITY_METRICS, load_sweep};
+use numpy::IntoPyArray;
+use numpy::ndarray::{Array1, Array2};
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use run_folder::ResultsFile;
+use std::collections::BTreeMap;
+use std::ops::ControlFlow;
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+mod experiments;
+mod runs;
+mod sweeps;
+
+use experiments::*;
+use runs::*;
+use sweeps::*;
+
+create_exception!(
+    _core,
+    GastricMillError,
+    PyValueError,
+    "Any error of gastric-mill: the message names the file, the key or line, and the rule broken."
+);
+create_exception!(
+    _core,
+    ConfigError,
+    GastricMillError,
+    "A model, geometry, muscle or pattern file (or an override) that breaks a rule."
+);
+create_exception!(
+    _core,
+    InputError,
+    GastricMillError,
+    "Spike times or a motor input that cannot be run (unknown neuron, times out of order...)."
+);
+create_exception!(
+    _core,
+    LimitError,
+    GastricMillError,
+    "Work refused before it starts: more simulated time, steps or spikes than the limits allow."
+);
+create_exception!(
+    _core,
+    RunError,
+    GastricMillError,
+    "A run that could not be integrated (the solver's settings)."
+);
+
+create_exception!(
+    _core,
+    OutputError,
+    GastricMillError,
+    "An output folder that cannot be written (another writer holds it, no permission, disk full); what was there before is unchanged."
+);
+
+/// The Python exception of an output error.
+fn folder_err(e: run_folder::FolderError) -> PyErr {
+    match e {
+        run_folder::FolderError::Model(e) => py_err(e),
+        e => OutputError::new_err(e.to_string()),
+    }
+}
+
+/// The Python exception of a library error: same message, class by kind.
+fn py_err(e: ModelError) -> PyErr {
+    let msg = e.to_string();
+    match e {
+        ModelError::Limit { .. } => LimitError::new_err(msg),
+        ModelError::Activation { .. } => InputError::new_err(msg),
+        ModelError::Integrator { .. } | ModelError::Stopped { .. } => RunError::new_err(msg),
+        // A file that cannot be read: a config unless the caller says it
+        // is a motor input (input_err).
+        ModelError::Parse { .. }
+        | ModelError::Read { .. }
+        | ModelError::Invalid { .. }
+        | ModelError::Muscle { .. }
+        | ModelError::Geometry { .. } => ConfigError::new_err(msg),
+    }
+}
+
+/// The Python exception of an error in a motor input (its file, its spike
+/// times, its neuron names): InputError, or LimitError for work refused.
+fn input_err(e: ModelError) -> PyErr {
+    match e {
+        ModelError::Limit { .. } | ModelError::Integrator { .. } => py_err(e),
+        _ => InputError::new_err(e.to_string()),
+    }
+}
+
+/// The run settings `Model.run` takes beside the input (`output_step=`, the
+/// limits `max_duration=`, `max_steps=`, `max_output=`, `max_spikes=`), with
+/// the limits' messages naming these arguments.
+struct Settings {
+    limits: Limits,
+    output_step: Option<f64>,
+    /// `dt=`, `rtol=`, `atol=`: the solver's step and tolerances.
+    dt: Option<f64>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+}
+
+impl Settings {
+    fn from_py(map: Option<BTreeMap<String, f64>>) -> PyResult<Self> {
+        let mut limits = Limits {
+            names: gastric_mill::limits::Names::Python,
+            ..Limits::default()
+        };
+        let mut output_step = None;
+        let (mut dt, mut rtol, mut atol) = (None, None, None);
+        for (key, v) in map.unwrap_or_default() {
+            let whole = || -> PyResult<u64> {
+                if v.is_finite() && v >= 1.0 && v.fract() == 0.0 && v < 1.8e19 {
+                    Ok(v as u64)
+                } else {
+                    Err(ConfigError::new_err(format!(
+                        "{key}={v}: must be a whole number of at least 1"
+                    )))
+                }
+            };
+            match key.as_str() {
+                "output_step" | "max_duration" | "dt" if !(v.is_finite() && v > 0.0) => {
+                    return Err(ConfigError::new_err(format!(
+                        "{key}={v}: must be a positive number of seconds"
+                    )));
+                }
+                "rtol" | "atol" if !(v.is_finite() && v > 0.0) => {
+                    return Err(ConfigError::new_err(format!(
+                        "{key}={v}: must be a positive tolerance"
+                    )));
+                }
+                "output_step" => output_step = Some(v),
+                "dt" => dt = Some(v),
+                "rtol" => rtol = Some(v),
+                "atol" => atol = Some(v),
+                "max_duration" => limits.max_duration = v,
+                "max_steps" => limits.max_steps = whole()?,
+                "max_output" => limits.max_output_bytes = whole()?,
+                "max_spikes" => limits.max_spikes = whole()?,
+                other => {
+                    return Err(ConfigError::new_err(format!(
+                        "{other}=: not a run setting (output_step, dt, rtol, atol, max_duration, \
+                         max_steps, max_output, max_spikes)"
+                    )));
+                }
+            }
+        }
+        Ok(Self {
+            limits,
+            output_step,
+            dt,
+            rtol,
+            atol,
+        })
+    }
+}
+
+/// The default limits, as Python's `max_*=` arguments name them.
+#[pyfunction]
+fn default_limits() -> BTreeMap<&'static str, f64> {
+    let l = Limits::default();
+    BTreeMap::from([
+        ("max_duration", l.max_duration),
+        ("max_steps", l.max_steps as f64),
+        ("max_output", l.max_output_bytes as f64),
+        ("max_spikes", l.max_spikes as f64),
+    ])
+}
+
+/// The extension module.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyModel>()?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(view_page, m)?)?;
+    m.add_function(wrap_pyfunction!(default_limits, m)?)?;
+    m.add_function(wrap_pyfunction!(local_sensitivity, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_gm1, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_gm1_traces, m)?)?;
+    m.add_function(wrap_pyfunction!(isometric, m)?)?;
+    m.add_function(wrap_pyfunction!(isometric_protocol, m)?)?;
+    let py = m.py();
+    m.add("GastricMillError", py.get_type::<GastricMillError>())?;
+    m.add("ConfigError", py.get_type::<ConfigError>())?;
+    m.add("InputError", py.get_type::<InputError>())?;
+    m.add("LimitError", py.get_type::<LimitError>())?;
+    m.add("RunError", py.get_type::<RunError>())?;
+    m.add("OutputError", py.get_type::<OutputError>())?;
+    m.add_class::<RunData>()?;
+    m.add("THETA", idx::NAMES.to_vec())?;
+    m.add("PATHS", PATH_NAMES.to_vec())?;
+    m.add("MUSCLES", MUSCLES.to_vec())?;
+    m.add(
+        "CUSPS",
+        vec![
+            "medial_y",
+            "medial_z",
+            "lateral_x",
+            "lateral_y",
+            "lateral_z",
+        ],
+    )?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

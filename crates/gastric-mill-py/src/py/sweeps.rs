@@ -1,0 +1,197 @@
+//! Sweeps (with their resumable results file) and local sensitivities.
+
+use super::*;
+
+/// Runs every run of a sweep file (`cargo xtask sweep`'s rows, in run
+/// order) on all cores with the GIL released; with `out`, each finished row
+/// is appended to that results file as the command line writes it (and
+/// `resume` keeps the valid rows of an existing one). Ctrl-C stops it (runs
+/// under way finish, no new one starts) and raises KeyboardInterrupt whose
+/// `partial` holds the finished rows (`header`, `rows`); the file keeps them
+/// too. `progress(done, total)` counts runs. With `analyse` (metric names;
+/// empty: the four chewing metrics), also the indices of `cargo xtask sweep
+/// analyse` (Sobol, Morris or PRCC by the design; `bootstrap` resamples for
+/// the intervals) as its CSV's rows.
+#[pyfunction]
+#[pyo3(signature = (path, set = None, threads = None, progress = None, analyse = None, bootstrap = 1000, out = None, resume = false))]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn sweep<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    set: Option<Vec<String>>,
+    threads: Option<usize>,
+    progress: Option<Py<PyAny>>,
+    analyse: Option<Vec<String>>,
+    bootstrap: usize,
+    out: Option<std::path::PathBuf>,
+    resume: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    use rayon::prelude::*;
+    use std::sync::atomic::AtomicBool;
+    use std::sync::mpsc::RecvTimeoutError;
+    let (spec, base) = load_sweep(&path, &set.unwrap_or_default()).map_err(py_err)?;
+    let plan =
+        Plan::new(&path.display().to_string(), spec, base, &Limits::default()).map_err(py_err)?;
+    let metrics: Option<Vec<String>> = analyse.map(|m| {
+        if m.is_empty() {
+            SENSITIVITY_METRICS.iter().map(|m| m.to_string()).collect()
+        } else {
+            m
+        }
+    });
+    // A design or metric that cannot be analysed is refused before any run.
+    for m in metrics.iter().flatten() {
+        plan.analysable(&path.display().to_string(), m)
+            .map_err(py_err)?;
+    }
+    let n = plan.runs.len();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| RunError::new_err(format!("cannot start the threads: {e}")))?;
+    let mut file = out
+        .as_deref()
+        .map(|f| ResultsFile::open(&plan, f, (0, 1), resume, "gastric_mill.sweep (Python)"))
+        .transpose()
+        .map_err(folder_err)?;
+    let warnings = PyList::empty(py);
+    let mut rows: BTreeMap<usize, String> = BTreeMap::new();
+    let pending: Vec<usize> = match &file {
+        Some(f) => {
+            for note in f.notes() {
+                warnings.append(note)?;
+            }
+            rows.extend(f.done().iter().map(|(i, r)| (*i, r.clone())));
+            f.pending()
+        }
+        None => (0..n).collect(),
+    };
+    let cancel = AtomicBool::new(false);
+    let mut interrupted: Option<PyErr> = None;
+    let mut write_error: Option<run_folder::FolderError> = None;
+    let started = Instant::now();
+    let joined = py.detach(|| {
+        std::thread::scope(|s| {
+            let (tx, rx) = std::sync::mpsc::channel::<(usize, String)>();
+            let worker = s.spawn(|| {
+                pool.install(|| {
+                    pending.par_iter().for_each_with(tx, |tx, &i| {
+                        if !cancel.load(Ordering::Relaxed) {
+                            let _ = tx.send((i, plan.row(i)));
+                        }
+                    })
+                })
+            });
+            // This thread keeps the rows (and appends them to the file),
+            // and checks Ctrl-C and calls `progress` every 0.1 s.
+            let mut last_check = Instant::now();
+            loop {
+                match rx.recv_timeout(Duration::from_millis(100)) {
+                    Ok((i, row)) => {
+                        if let Some(f) = file.as_mut()
+                            && write_error.is_none()
+                            && let Err(e) = f.append(&row)
+                        {
+                            write_error = Some(e);
+                            cancel.store(true, Ordering::Relaxed);
+                        }
+                        rows.insert(i, row);
+                    }
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => break,
+                }
+                if interrupted.is_some() || last_check.elapsed() < Duration::from_millis(100) {
+                    continue;
+                }
+                last_check = Instant::now();
+                let r = Python::attach(|py| -> PyResult<()> {
+                    py.check_signals()?;
+                    if let Some(cb) = &progress {
+                        cb.call1(py, (rows.len(), n))?;
+                    }
+                    Ok(())
+                });
+                if let Err(e) = r {
+                    cancel.store(true, Ordering::Relaxed);
+                    interrupted = Some(e);
+                }
+            }
+            worker.join()
+        })
+    });
+    joined.map_err(|_| RunError::new_err("a sweep run panicked (a bug: please report it)"))?;
+    if let Some(e) = write_error {
+        return Err(folder_err(e));
+    }
+    // The file, whole or interrupted, is rewritten in run order.
+    if let Some(f) = file.take() {
+        f.finish().map_err(folder_err)?;
+    }
+    let header = plan.header();
+    if let Some(e) = interrupted {
+        let partial = PyDict::new(py);
+        partial.set_item("header", &header)?;
+        partial.set_item("rows", rows.into_values().collect::<Vec<_>>())?;
+        e.value(py).setattr("partial", partial)?;
+        return Err(e);
+    }
+    if let Some(cb) = &progress {
+        cb.call1(py, (n, n))?;
+    }
+    let result = PyDict::new(py);
+    if let Some(metrics) = metrics {
+        let file = path.display().to_string();
+        let lines = py
+            .detach(|| -> Result<Vec<String>, ModelError> {
+                let mut lines = Vec::new();
+                for m in &metrics {
+                    lines.extend(plan.analyse(&file, &rows, m, bootstrap)?.csv_rows());
+                }
+                Ok(lines)
+            })
+            .map_err(py_err)?;
+        result.set_item(
+            "indices_header",
+            "metric,parameter,index,value,ci_low,ci_high",
+        )?;
+        result.set_item("indices", lines)?;
+    }
+    result.set_item("name", &plan.spec.name)?;
+    result.set_item("header", header)?;
+    result.set_item("rows", rows.into_values().collect::<Vec<_>>())?;
+    result.set_item("warnings", warnings)?;
+    result.set_item("fingerprint", &plan.fingerprint)?;
+    result.set_item("wall_time_s", started.elapsed().as_secs_f64())?;
+    Ok(result)
+}
+
+/// Local sensitivities at a sweep file's base point, as `cargo xtask
+/// sensitivity`: for each of its parameters, central differences at
+/// `p (1 +- step)` of the four chewing metrics, normalised as
+/// `(dm/m)/(dp/p)`; the runs go in parallel with the GIL released.
+#[pyfunction]
+#[pyo3(signature = (path, set = None, step = 0.01))]
+pub(super) fn local_sensitivity<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    set: Option<Vec<String>>,
+    step: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (spec, base) = load_sweep(&path, &set.unwrap_or_default()).map_err(py_err)?;
+    gastric_mill::sweep::check_run_cost(&spec, &base, &Limits::default()).map_err(py_err)?;
+    let rows = py
+        .detach(|| gastric_mill::sweep::sensitivity(&spec, &base, step))
+        .map_err(py_err)?;
+    let out = PyDict::new(py);
+    out.set_item("metrics", SENSITIVITY_METRICS.to_vec())?;
+    out.set_item(
+        "parameter",
+        rows.iter().map(|r| r.path.clone()).collect::<Vec<_>>(),
+    )?;
+    out.set_item("base", rows.iter().map(|r| r.base).collect::<Vec<_>>())?;
+    out.set_item(
+        "values",
+        rows.into_iter().map(|r| r.values).collect::<Vec<_>>(),
+    )?;
+    Ok(out)
+}

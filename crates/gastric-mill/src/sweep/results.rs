@@ -1,0 +1,137 @@
+//! A sweep's results file read back and checked against its plan.
+
+use super::*;
+
+/// An existing results file, read and checked against a [`Plan`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CheckedResults {
+    /// Valid rows by run index (text without newline).
+    pub rows: std::collections::BTreeMap<usize, String>,
+    /// Rows that are not valid rows of the plan: (line, reason). Their runs
+    /// are rerun by a resume; merge reports them.
+    pub invalid: Vec<(usize, String)>,
+    /// The last line had no newline (a writer killed or still writing):
+    /// ignored, its run counted as missing.
+    pub partial_tail: bool,
+}
+
+impl CheckedResults {
+    /// The first five invalid rows as `line L: why`, and how many more.
+    pub fn describe_invalid(&self) -> String {
+        let mut parts: Vec<String> = self
+            .invalid
+            .iter()
+            .take(5)
+            .map(|(line, why)| format!("line {line}: {why}"))
+            .collect();
+        if self.invalid.len() > 5 {
+            parts.push(format!("and {} more", self.invalid.len() - 5));
+        }
+        parts.join("; ")
+    }
+}
+
+/// The text of a results file: the header and `rows` in run order.
+pub fn results_text(header: &str, rows: &std::collections::BTreeMap<usize, String>) -> String {
+    let mut text = format!("{header}\n");
+    for row in rows.values() {
+        text.push_str(row);
+        text.push('\n');
+    }
+    text
+}
+
+/// A metric column's name without its pattern's prefix and its criterion:
+/// `proctolin.cycles` is `cycles`, `holds@0.5` is `holds`.
+pub(super) fn bare_name(name: &str) -> &str {
+    let name = name.split('@').next().unwrap_or(name);
+    name.rsplit('.').next().unwrap_or(name)
+}
+
+/// Whether `v` is a valid value of the metric column `bare` (its name
+/// without a pattern's prefix), or else what the column holds.
+pub(super) fn check_cell(bare: &str, v: &str) -> Result<(), &'static str> {
+    let (ok, kind) = match bare {
+        "complete" | "holds" => (matches!(v, "true" | "false"), "true or false"),
+        "cycles" | "steps" | "rhs_evals" | "cut_and_grind" | "squeeze" | "other" => {
+            (v.is_empty() || v.parse::<u64>().is_ok(), "a count")
+        }
+        "error" => (true, ""),
+        "solver" => (
+            v.is_empty()
+                || v.split_once(' ').is_some_and(|(k, x)| {
+                    matches!(k, "rk4" | "adaptive" | "rosenbrock") && x.parse::<f64>().is_ok()
+                }),
+            "a solver setting (`rosenbrock 2e-4`)",
+        ),
+        _ => (
+            v.is_empty() || v.parse::<f64>().is_ok_and(f64::is_finite),
+            "a finite number",
+        ),
+    };
+    if ok { Ok(()) } else { Err(kind) }
+}
+
+/// Whether a field is a plan fingerprint (16 hex digits).
+pub(super) fn is_fingerprint(field: &str) -> bool {
+    field.len() == 16 && field.bytes().all(|b| b.is_ascii_hexdigit())
+}
+
+/// The complete lines of a results file (numbered from 1) and whether an
+/// unfinished last line (no newline) was left out.
+pub(super) fn complete_lines(text: &str) -> (impl Iterator<Item = (usize, &str)>, bool) {
+    let complete_len = text.rfind('\n').map_or(0, |i| i + 1);
+    let lines = text[..complete_len]
+        .lines()
+        .enumerate()
+        .map(|(k, l)| (k + 1, l));
+    (lines, complete_len < text.len())
+}
+
+impl CheckedResults {
+    /// Reads a results file's text without its sweep plan (merge with
+    /// `--expect total`): rows are checked for the header's field count, a
+    /// run index below `total` and a plan fingerprint; their values cannot
+    /// be checked. The same run twice with different rows is an error.
+    pub fn without_plan(file: &str, text: &str, total: usize) -> Result<Self, ModelError> {
+        let (mut lines, partial_tail) = complete_lines(text);
+        let mut out = Self {
+            partial_tail,
+            ..Self::default()
+        };
+        let Some((_, header)) = lines.next() else {
+            return Ok(out);
+        };
+        let width = header.split(',').count();
+        for (line_no, line) in lines {
+            let fields: Vec<&str> = line.split(',').collect();
+            let fp = fields.last().copied().unwrap_or("");
+            let reason = if fields.len() != width {
+                format!("{} fields, expected {width}", fields.len())
+            } else if !is_fingerprint(fp) {
+                format!("`{fp}` is not a plan fingerprint")
+            } else {
+                match fields[0].parse::<usize>() {
+                    Ok(i) if i < total => {
+                        if out
+                            .rows
+                            .insert(i, line.to_owned())
+                            .is_some_and(|p| p != line)
+                        {
+                            return Err(invalid(
+                                &format!("{file}:{line_no}"),
+                                "run",
+                                i,
+                                "appears twice with different values",
+                            ));
+                        }
+                        continue;
+                    }
+                    _ => format!("`{}` is not a run index below {total}", fields[0]),
+                }
+            };
+            out.invalid.push((line_no, reason));
+        }
+        Ok(out)
+    }
+}

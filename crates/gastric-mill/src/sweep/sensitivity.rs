@@ -1,0 +1,111 @@
+//! Local sensitivities at a sweep's base point (`cargo xtask sensitivity`).
+
+use super::*;
+
+/// The metrics whose sensitivities are reported.
+pub const SENSITIVITY_METRICS: [&str; 4] = [
+    "forward_excursion",
+    "gap_closed",
+    "closure_phase",
+    "forward_while_closed",
+];
+
+/// One parameter's sensitivities.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sensitivity {
+    /// Config path.
+    pub path: String,
+    /// Base value.
+    pub base: f64,
+    /// `(dm/m)/(dp/p)` for each of [`SENSITIVITY_METRICS`].
+    pub values: Vec<f64>,
+}
+
+/// Local sensitivities at the base point: for each parameter `p`, central
+/// differences at `p (1 +- rel_step)`, normalised as `(dm / m) / (dp / p)`
+/// (an elasticity: 1 means a 1 % change of the parameter changes the metric
+/// by 1 %). Rows in parameter order: (path, base value, one value per
+/// [`SENSITIVITY_METRICS`]). Points are run in parallel.
+pub fn sensitivity(
+    spec: &SweepSpec,
+    base: &BaseConfigs,
+    rel_step: f64,
+) -> Result<Vec<Sensitivity>, ModelError> {
+    use rayon::prelude::*;
+    if !(rel_step.is_finite() && rel_step > 0.0 && rel_step <= 0.5) {
+        return Err(invalid(
+            "--step",
+            "step",
+            rel_step,
+            "the relative step of the central differences must lie in (0, 0.5] (e.g. 0.01)",
+        ));
+    }
+    let b = base_values(spec, base)?;
+    // The metrics of one run; `moved`: which parameter was moved, for the message.
+    let metric = |values: &[f64], moved: Option<usize>| -> Result<Vec<f64>, ModelError> {
+        let at = || match moved {
+            Some(i) => format!(
+                "the run with {} = {:?} (base {:?} {} {rel_step:?} of it)",
+                spec.parameters[i].path,
+                values[i],
+                b[i],
+                if values[i] > b[i] { "plus" } else { "minus" }
+            ),
+            None => "the run at the base values".to_owned(),
+        };
+        let fail = |why: String| ModelError::Invalid {
+            file: "sensitivity".into(),
+            key: moved.map_or("base".into(), |i| spec.parameters[i].path.clone()),
+            value: moved.map_or(String::new(), |i| format!("{:?}", values[i])),
+            rule: format!("{} {why}", at()),
+        };
+        let cols = simulate_point(spec, base, values, None)
+            .map(|out| metric_columns(&out))
+            .map_err(|e| {
+                fail(format!(
+                    "cannot be set up ({e}); a smaller --step may keep it valid"
+                ))
+            })?;
+        // cols follow METRICS: forward_excursion 2, gap_closed 4, closure_phase 5, forward_while_closed 6
+        if !cols[METRICS.len() - 1].is_empty() {
+            return Err(fail(format!(
+                "{}; no difference can be taken",
+                cols[METRICS.len() - 1]
+            )));
+        }
+        if cols[2].is_empty() {
+            return Err(fail(
+                "has no steady cycle; no difference can be taken".into(),
+            ));
+        }
+        Ok([2usize, 4, 5, 6]
+            .iter()
+            .map(|&k| cols[k].parse::<f64>().unwrap_or(f64::NAN))
+            .collect())
+    };
+    let m0 = metric(&b, None)?;
+    let rows: Vec<Result<Sensitivity, ModelError>> = spec
+        .parameters
+        .par_iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let mut up = b.clone();
+            let mut down = b.clone();
+            up[i] = b[i] * (1.0 + rel_step);
+            down[i] = b[i] * (1.0 - rel_step);
+            let (mu, md) = (metric(&up, Some(i))?, metric(&down, Some(i))?);
+            let s = (0..m0.len())
+                .map(|k| {
+                    let dm = (mu[k] - md[k]) / (2.0 * rel_step);
+                    if m0[k].abs() > 1e-12 { dm / m0[k] } else { dm }
+                })
+                .collect();
+            Ok(Sensitivity {
+                path: p.path.clone(),
+                base: b[i],
+                values: s,
+            })
+        })
+        .collect();
+    rows.into_iter().collect()
+}
