@@ -163,14 +163,12 @@ impl<'a> LoopSystem<'a> {
 }
 
 impl OdeSystem<N_LOOP> for LoopSystem<'_> {
-    fn rhs(&self, _t: f64, y: &State<N_LOOP>) -> State<N_LOOP> {
+    fn rhs_into(&self, _t: f64, y: &State<N_LOOP>, dy: &mut State<N_LOOP>) {
         let (ym, n, yn) = self.split(y);
         let (dm, l) = self.model.derivative(&ym, &n);
         let dn = self.net.rhs(&yn, &self.receptor_input(&l));
-        let mut dy = State::<N_LOOP>::zeros();
         dy.fixed_rows_mut::<N_STATE>(0).copy_from(&dm);
         dy.fixed_rows_mut::<N_NET>(N_STATE).copy_from(&dn);
-        dy
     }
 
     /// The mill's own analytic linearisation (its stiff block: Theta, the CE

@@ -312,13 +312,13 @@ impl Isometric {
 
 impl OdeSystem<N_ISO> for Isometric {
     #[inline]
-    fn rhs(&self, t: f64, y: &State<N_ISO>) -> State<N_ISO> {
+    fn rhs_into(&self, t: f64, y: &State<N_ISO>, dy: &mut State<N_ISO>) {
         let n = self.drive.n(t);
         let s = [y[0], y[1], y[2], y[3]];
         let d = self.activation.derivative(&s, n);
         let rate = self
             .muscle
             .ce_length_rate(self.l_m, y[LC], y[activation::A]);
-        State::<N_ISO>::new(d[0], d[1], d[2], d[3], rate)
+        *dy = State::<N_ISO>::new(d[0], d[1], d[2], d[3], rate);
     }
 }

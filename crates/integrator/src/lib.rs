@@ -27,9 +27,23 @@ use std::ops::ControlFlow;
 pub type State<const N: usize> = SVector<f64, N>;
 
 /// An ordinary differential equation `dy/dt = f(t, y)` of fixed dimension `N`.
+///
+/// The right-hand side is written in place ([`OdeSystem::rhs_into`], the
+/// one method a system must have, as diffsol's `call_inplace`), so that a
+/// caller that holds its buffers (a stepper's stages, a composed system's
+/// halves, a heap-backed state) evaluates without a copy; [`OdeSystem::rhs`]
+/// is the allocating convenience on top of it.
 pub trait OdeSystem<const N: usize> {
-    /// The right-hand side `f(t, y)`.
-    fn rhs(&self, t: f64, y: &State<N>) -> State<N>;
+    /// Writes the right-hand side `f(t, y)` into `dy` (every component).
+    fn rhs_into(&self, t: f64, y: &State<N>, dy: &mut State<N>);
+
+    /// The right-hand side `f(t, y)`, as a new vector.
+    #[inline]
+    fn rhs(&self, t: f64, y: &State<N>) -> State<N> {
+        let mut dy = State::<N>::zeros();
+        self.rhs_into(t, y, &mut dy);
+        dy
+    }
 
     /// Writes an approximation of the Jacobian `df/dy` at `(t, y)` into the
     /// leading `stiff x stiff` block of `jac` and returns `stiff` (with the cost),
@@ -85,8 +99,8 @@ impl<const N: usize, F> OdeSystem<N> for F
 where
     F: Fn(f64, &State<N>) -> State<N>,
 {
-    fn rhs(&self, t: f64, y: &State<N>) -> State<N> {
-        self(t, y)
+    fn rhs_into(&self, t: f64, y: &State<N>, dy: &mut State<N>) {
+        *dy = self(t, y);
     }
 }
 

@@ -217,7 +217,7 @@ impl Tableau {
                     yi.axpy(*aij, uj, 1.0);
                 }
                 stats.rhs_evals += 1;
-                *ui = sys.rhs(t + self.t[i] * h, &yi);
+                sys.rhs_into(t + self.t[i] * h, &yi, ui);
             }
             // u_i = W^-1 (gamma h f_i + sum_j c_ij u_j), in place.
             *ui *= gh;

@@ -34,8 +34,8 @@ struct WrongJacobian<P> {
 }
 
 impl<const N: usize, P: Problem<N>> OdeSystem<N> for WrongJacobian<P> {
-    fn rhs(&self, t: f64, y: &State<N>) -> State<N> {
-        self.inner.rhs(t, y)
+    fn rhs_into(&self, t: f64, y: &State<N>, dy: &mut State<N>) {
+        *dy = self.inner.rhs(t, y);
     }
     fn linearize(
         &self,
@@ -123,8 +123,8 @@ struct ProtheroRobinson {
 }
 
 impl OdeSystem<1> for ProtheroRobinson {
-    fn rhs(&self, t: f64, y: &State<1>) -> State<1> {
-        State::<1>::new(self.lambda * (y[0] - t.sin()) + t.cos())
+    fn rhs_into(&self, t: f64, y: &State<1>, dy: &mut State<1>) {
+        *dy = State::<1>::new(self.lambda * (y[0] - t.sin()) + t.cos());
     }
 }
 
@@ -166,8 +166,8 @@ struct Partitioned {
 const FAST: f64 = 1e5;
 
 impl OdeSystem<3> for Partitioned {
-    fn rhs(&self, _t: f64, y: &State<3>) -> State<3> {
-        State::<3>::new(-FAST * (y[0] - y[1]), -y[1], y[0] - y[2])
+    fn rhs_into(&self, _t: f64, y: &State<3>, dy: &mut State<3>) {
+        *dy = State::<3>::new(-FAST * (y[0] - y[1]), -y[1], y[0] - y[2]);
     }
     fn linearize(
         &self,
@@ -291,8 +291,8 @@ struct Growth {
 }
 
 impl OdeSystem<1> for Growth {
-    fn rhs(&self, _t: f64, y: &State<1>) -> State<1> {
-        y * self.lambda
+    fn rhs_into(&self, _t: f64, y: &State<1>, dy: &mut State<1>) {
+        *dy = y * self.lambda;
     }
     fn linearize(
         &self,

@@ -118,8 +118,8 @@ impl MillSystem<'_> {
 
 impl OdeSystem<N_STATE> for MillSystem<'_> {
     #[inline]
-    fn rhs(&self, t: f64, y: &MillState) -> MillState {
-        self.model.derivative(y, &self.drive_at(t)).0
+    fn rhs_into(&self, t: f64, y: &MillState, dy: &mut MillState) {
+        self.model.derivative_into(y, &self.drive_at(t), dy);
     }
 
     fn linearize(
@@ -158,11 +158,21 @@ impl MillModel {
     /// [`NEURONS`] order), and the path lengths it was computed at.
     #[inline]
     pub fn derivative(&self, y: &MillState, n: &NeuronRates) -> (MillState, Lengths) {
+        let mut dy = MillState::zeros();
+        let l = self.derivative_into(y, n, &mut dy);
+        (dy, l)
+    }
+
+    /// [`MillModel::derivative`] written into `dy` (every component), in
+    /// place; returns the path lengths.
+    #[inline]
+    pub fn derivative_into(&self, y: &MillState, n: &NeuronRates, dy: &mut MillState) -> Lengths {
         let q: Config = y.fixed_rows::<DOF>(0).into_owned();
         let (l, jac) = self.skeleton.lengths_and_jacobian(&q);
         let muscles: [MuscleState; N_MUSCLES] =
             std::array::from_fn(|i| self.muscles[i].evaluate(l[i], y[LC + i], y[A + i]));
-        (self.assemble(y, n, &q, &l, &jac, &muscles), l)
+        self.assemble_into(y, n, &q, &l, &jac, &muscles, dy);
+        l
     }
 
     /// [`MillModel::derivative`] and [`MillModel::linearization`] at one state,
@@ -182,12 +192,15 @@ impl MillModel {
                 self.muscles[i].evaluate_with_partials(l[i], y[LC + i], y[A + i]);
         }
         self.fill_linearization(&q, &l, &jac, &partials, j);
-        self.assemble(y, n, &q, &l, &jac, &states)
+        let mut dy = MillState::zeros();
+        self.assemble_into(y, n, &q, &l, &jac, &states, &mut dy);
+        dy
     }
 
     /// Eqs. (1)-(8) from the kinematics and the muscle states at `y`.
     #[inline]
-    fn assemble(
+    #[allow(clippy::too_many_arguments)]
+    fn assemble_into(
         &self,
         y: &MillState,
         n: &NeuronRates,
@@ -195,8 +208,10 @@ impl MillModel {
         l: &Lengths,
         jac: &Jacobian,
         muscles: &[MuscleState; N_MUSCLES],
-    ) -> MillState {
-        let mut dy = MillState::zeros();
+        dy: &mut MillState,
+    ) {
+        // Every component of `dy` is written below: Theta's by the flow,
+        // the five per-muscle blocks in the loop.
         let mut f = Lengths::zeros();
         for (i, st) in muscles.iter().enumerate() {
             f[i] = st.tension;
@@ -215,7 +230,6 @@ impl MillModel {
         let total = self.generalized_total(q, jac, &f);
         dy.fixed_rows_mut::<DOF>(0)
             .copy_from(&self.skeleton.flow(&total));
-        dy
     }
 }
 

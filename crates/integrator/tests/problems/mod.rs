@@ -25,8 +25,8 @@ pub struct Decay {
 }
 
 impl OdeSystem<1> for Decay {
-    fn rhs(&self, _t: f64, y: &State<1>) -> State<1> {
-        -y * self.lambda
+    fn rhs_into(&self, _t: f64, y: &State<1>, dy: &mut State<1>) {
+        *dy = -y * self.lambda;
     }
 }
 
@@ -42,8 +42,8 @@ pub struct Oscillator {
 }
 
 impl OdeSystem<2> for Oscillator {
-    fn rhs(&self, _t: f64, y: &State<2>) -> State<2> {
-        State::<2>::new(y[1], -self.omega * self.omega * y[0])
+    fn rhs_into(&self, _t: f64, y: &State<2>, dy: &mut State<2>) {
+        *dy = State::<2>::new(y[1], -self.omega * self.omega * y[0]);
     }
 }
 
@@ -61,8 +61,8 @@ pub struct Forced {
 }
 
 impl OdeSystem<1> for Forced {
-    fn rhs(&self, t: f64, y: &State<1>) -> State<1> {
-        State::<1>::new((t.cos() - y[0]) / self.tau)
+    fn rhs_into(&self, t: f64, y: &State<1>, dy: &mut State<1>) {
+        *dy = State::<1>::new((t.cos() - y[0]) / self.tau);
     }
 }
 
