@@ -133,9 +133,17 @@ pub fn fuzz(args: &FuzzArgs) -> Result<()> {
 }
 
 pub fn run(args: &Args) -> Result<()> {
+    // Each phase's wall time, printed at the end (docs/performance.md, "CI").
+    let mut phases: Vec<(&str, f64)> = Vec::new();
+    let mut clock = std::time::Instant::now();
+    let mut lap = |name: &'static str, phases: &mut Vec<(&str, f64)>| {
+        phases.push((name, clock.elapsed().as_secs_f64()));
+        clock = std::time::Instant::now();
+    };
     if !args.no_install {
         install();
     }
+    lap("installing Debian packages", &mut phases);
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
     cmd.args(["test", "--workspace", "--locked"])
@@ -156,23 +164,32 @@ pub fn run(args: &Args) -> Result<()> {
     if !status.success() {
         bail!("cargo test failed ({status})");
     }
+    lap("cargo test (build and run)", &mut phases);
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .context("the workspace folder")?
         .to_path_buf();
     let runs = cli_runs(&root)?;
+    lap("the default runs", &mut phases);
     let python = if args.no_python {
         println!("python tests: not run (--no-python)");
         Ok(())
     } else {
         python_tests(&root, &runs, args.no_install)
     };
+    lap("python: venv, wheel, pytest", &mut phases);
     let browser = if args.no_browser {
         println!("browser tests: not run (--no-browser)");
         Ok(())
     } else {
         browser_tests(&root, &runs, args.no_install)
     };
+    lap("browser: npm ci, tests", &mut phases);
+    let line: Vec<String> = phases
+        .iter()
+        .map(|(name, s)| format!("{name} {s:.0} s"))
+        .collect();
+    println!("cargo xtask test: wall time by phase: {}", line.join("; "));
     python.and(browser)
 }
 
