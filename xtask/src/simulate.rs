@@ -36,8 +36,8 @@ pub struct Args {
     #[arg(long, default_value = "out")]
     out: PathBuf,
     /// Integrator [default: the model's].
-    #[arg(long, value_enum)]
-    integrator: Option<IntegratorArg>,
+    #[arg(long, value_parser = integrator_arg())]
+    integrator: Option<IntegratorKind>,
     /// RK4 step, s [default: the model's].
     #[arg(long)]
     dt: Option<f64>,
@@ -90,14 +90,13 @@ pub struct Args {
     limits: LimitArgs,
 }
 
-#[derive(Clone, Copy, clap::ValueEnum)]
-pub enum IntegratorArg {
-    /// Classical RK4 at a fixed step (the seed's).
-    Rk4,
-    /// Dormand-Prince 5(4), explicit, adaptive.
-    Adaptive,
-    /// ROS34PW2, linearly implicit (stiff), adaptive.
-    Rosenbrock,
+/// `--integrator`: one of the model's integrator names
+/// ([`IntegratorKind::NAMES`], the names model files and Python use).
+fn integrator_arg() -> impl clap::builder::TypedValueParser<Value = IntegratorKind> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(IntegratorKind::NAMES).try_map(|name: String| {
+        IntegratorKind::from_name(&name).ok_or_else(|| format!("unknown integrator `{name}`"))
+    })
 }
 
 /// A motor input, resolved.
@@ -139,11 +138,7 @@ fn load_model(args: &Args, set: &Overrides) -> Result<MillModel> {
     let model = gastric_mill::geometry::load_model(args.model.as_deref(), set)?;
     let mut solver = *model.solver();
     if let Some(i) = args.integrator {
-        solver.integrator = match i {
-            IntegratorArg::Rk4 => IntegratorKind::Rk4,
-            IntegratorArg::Adaptive => IntegratorKind::Adaptive,
-            IntegratorArg::Rosenbrock => IntegratorKind::Rosenbrock,
-        };
+        solver.integrator = i;
     }
     if let Some(dt) = args.dt {
         solver.dt = dt;

@@ -243,16 +243,13 @@ impl PyModel {
             }
         }
         if let Some(i) = integrator {
-            solver.integrator = match i {
-                "rk4" => IntegratorKind::Rk4,
-                "adaptive" => IntegratorKind::Adaptive,
-                "rosenbrock" => IntegratorKind::Rosenbrock,
-                other => {
-                    return Err(ConfigError::new_err(format!(
-                        "integrator={other:?}: expected \"rk4\", \"adaptive\" or \"rosenbrock\""
-                    )));
-                }
-            };
+            solver.integrator = IntegratorKind::from_name(i).ok_or_else(|| {
+                let names: Vec<String> = IntegratorKind::NAMES
+                    .iter()
+                    .map(|n| format!("{n:?}"))
+                    .collect();
+                ConfigError::new_err(format!("integrator={i:?}: expected {}", names.join(", ")))
+            })?;
         }
         let limits = settings.limits;
         let model = self

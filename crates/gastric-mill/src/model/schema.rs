@@ -27,6 +27,27 @@ pub enum IntegratorKind {
     Rosenbrock,
 }
 
+impl IntegratorKind {
+    /// Every integrator, in the order of [`IntegratorKind::NAMES`].
+    pub const ALL: [IntegratorKind; 3] = [Self::Rk4, Self::Adaptive, Self::Rosenbrock];
+    /// Their names, as model files (serde), the command line (`--integrator`)
+    /// and Python (`integrator=`) write them: one list for the three.
+    pub const NAMES: [&'static str; 3] = ["rk4", "adaptive", "rosenbrock"];
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// The integrator called `name`, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::NAMES
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| Self::ALL[i])
+    }
+}
+
 /// Solver settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -117,4 +138,23 @@ pub struct Source {
     pub name: String,
     /// Contents.
     pub text: String,
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    /// The names of the command line and Python are the model files' names.
+    #[test]
+    fn the_integrator_names_are_serdes() {
+        for k in IntegratorKind::ALL {
+            assert_eq!(
+                serde_json::to_string(&k).unwrap(),
+                format!("\"{}\"", k.name())
+            );
+            assert_eq!(IntegratorKind::from_name(k.name()), Some(k));
+        }
+        assert_eq!(IntegratorKind::from_name("euler"), None);
+    }
 }
