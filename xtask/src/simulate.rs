@@ -583,7 +583,9 @@ fn finish(
         if let Some(d) = &outcome.divergence {
             failed.get_or_insert(format!(
                 "{}: stopped at t = {} s: {}",
-                job.input.name, d.t, d.what
+                job.input.name,
+                d.t(),
+                d.what()
             ));
         }
         results.push((job, outcome));

@@ -71,13 +71,170 @@ pub struct RunOptions {
     pub trace: bool,
 }
 
-/// Where and why a run stopped early.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Divergence {
-    /// Time, s.
-    pub t: f64,
-    /// What went wrong, naming the quantity.
-    pub what: String,
+/// Where and why a run stopped early: one variant per check, carrying the
+/// facts (its message, [`Divergence::what`], names the quantity). In
+/// run.json it is `{"t": .., "what": ".."}`; read back from a file it is
+/// [`Divergence::Recorded`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum Divergence {
+    /// A component of Theta is NaN or infinite.
+    ThetaNonFinite {
+        /// Time, s.
+        t: f64,
+        /// The component (index into `idx::NAMES`).
+        index: usize,
+    },
+    /// A path's length is not positive.
+    PathLength {
+        /// Time, s.
+        t: f64,
+        /// The path (index into `PATH_NAMES`).
+        path: usize,
+        /// Its length, mm.
+        length: f64,
+    },
+    /// A path's tension is NaN or infinite.
+    PathTension {
+        /// Time, s.
+        t: f64,
+        /// The path (index into `PATH_NAMES`).
+        path: usize,
+    },
+    /// A muscle's CE length is not positive.
+    CeLength {
+        /// Time, s.
+        t: f64,
+        /// The muscle (index into `MUSCLES`).
+        muscle: usize,
+        /// Its CE length, mm.
+        length: f64,
+    },
+    /// A cusp left the model's box (`limits.cusp_box_*`).
+    CuspOutOfBox {
+        /// Time, s.
+        t: f64,
+        /// "medial cusp" or "left lateral cusp".
+        cusp: &'static str,
+        /// Where it was, mm.
+        at: [f64; 3],
+        /// The box, mm.
+        min: [f64; 3],
+        /// The box, mm.
+        max: [f64; 3],
+    },
+    /// A neuron type's drive is NaN or infinite (the motor input's fault).
+    DriveNonFinite {
+        /// Time, s.
+        t: f64,
+        /// The neuron type.
+        neuron: crate::model::Neuron,
+    },
+    /// A state component became NaN or infinite inside a step.
+    StateNonFinite {
+        /// Time, s.
+        t: f64,
+        /// The component.
+        index: usize,
+    },
+    /// The integrator gave up (its own message).
+    Integrator {
+        /// Time, s.
+        t: f64,
+        /// What it said.
+        message: String,
+    },
+    /// A divergence read back from a run.json: its time and message.
+    Recorded {
+        /// Time, s.
+        t: f64,
+        /// The message.
+        what: String,
+    },
+}
+
+impl Divergence {
+    /// When the run stopped, s.
+    pub fn t(&self) -> f64 {
+        match self {
+            Self::ThetaNonFinite { t, .. }
+            | Self::PathLength { t, .. }
+            | Self::PathTension { t, .. }
+            | Self::CeLength { t, .. }
+            | Self::CuspOutOfBox { t, .. }
+            | Self::DriveNonFinite { t, .. }
+            | Self::StateNonFinite { t, .. }
+            | Self::Integrator { t, .. }
+            | Self::Recorded { t, .. } => *t,
+        }
+    }
+
+    /// What went wrong, naming the quantity (run.json's `what`).
+    pub fn what(&self) -> String {
+        match self {
+            Self::ThetaNonFinite { index, .. } => format!(
+                "Theta component {} ({}) is non-finite",
+                index,
+                ossicle_kin::math::idx::NAMES[*index]
+            ),
+            Self::PathLength { path, length, .. } => format!(
+                "path {} has length {} mm",
+                ossicle_kin::PATH_NAMES[*path],
+                length
+            ),
+            Self::PathTension { path, .. } => format!(
+                "path {} has non-finite tension",
+                ossicle_kin::PATH_NAMES[*path]
+            ),
+            Self::CeLength { muscle, length, .. } => format!(
+                "CE length of {} is {} mm",
+                crate::model::MUSCLES[*muscle],
+                length
+            ),
+            Self::CuspOutOfBox {
+                cusp, at, min, max, ..
+            } => format!(
+                "{cusp} at ({:.3}, {:.3}, {:.3}) mm left the box {:?} .. {:?} (limits.cusp_box_*)",
+                at[0], at[1], at[2], min, max
+            ),
+            Self::DriveNonFinite { neuron, .. } => format!(
+                "the neural drive of {} is non-finite (the motor input, not the model: \
+                 too many spikes too close together?)",
+                neuron.name()
+            ),
+            Self::StateNonFinite { index, .. } => {
+                format!("state component {index} became non-finite")
+            }
+            Self::Integrator { message, .. } => message.clone(),
+            Self::Recorded { what, .. } => what.clone(),
+        }
+    }
+}
+
+/// run.json's shape of a divergence.
+#[derive(Serialize, Deserialize)]
+struct DivergenceRecord {
+    t: f64,
+    what: String,
+}
+
+impl Serialize for Divergence {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        DivergenceRecord {
+            t: self.t(),
+            what: self.what(),
+        }
+        .serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for Divergence {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let r = DivergenceRecord::deserialize(d)?;
+        Ok(Self::Recorded {
+            t: r.t,
+            what: r.what,
+        })
+    }
 }
 
 /// The result of a run (complete or not).
@@ -237,19 +394,15 @@ impl<'m> Recorder<'m> {
     ) -> ControlFlow<()> {
         let model = self.model;
         if let Some(k) = n.iter().position(|v| !v.is_finite()) {
-            self.divergence = Some(Divergence {
+            self.divergence = Some(Divergence::DriveNonFinite {
                 t,
-                what: format!(
-                    "the neural drive of {} is non-finite (the motor input, not the model: \
-                     too many spikes too close together?)",
-                    crate::model::NEURONS[k]
-                ),
+                neuron: crate::model::Neuron::ALL[k],
             });
             return ControlFlow::Break(());
         }
         let o = model.observe(t, y, n);
-        if let Some(what) = check(&o, model.limits()) {
-            self.divergence = Some(Divergence { t, what });
+        if let Some(d) = check(t, &o, model.limits()) {
+            self.divergence = Some(d);
             return ControlFlow::Break(());
         }
         self.t_end = t;
@@ -360,15 +513,12 @@ impl<'m> Recorder<'m> {
         match result {
             Ok(()) | Err(IntegratorError::Stopped { .. }) => {}
             Err(IntegratorError::NonFinite { t, index }) => {
-                self.divergence = Some(Divergence {
-                    t,
-                    what: format!("state component {index} became non-finite"),
-                });
+                self.divergence = Some(Divergence::StateNonFinite { t, index });
             }
             Err(source) => {
-                self.divergence = Some(Divergence {
+                self.divergence = Some(Divergence::Integrator {
                     t: self.t_end,
-                    what: source.to_string(),
+                    message: source.to_string(),
                 });
             }
         }
@@ -445,45 +595,41 @@ pub(crate) fn output_grid(model: &MillModel, opts: &RunOptions) -> Result<Output
 }
 
 /// The divergence checks on one observation.
-fn check(o: &Observation, limits: &crate::model::Limits) -> Option<String> {
-    if let Some(i) = o.theta.iter().position(|v| !v.is_finite()) {
-        return Some(format!(
-            "Theta component {} ({}) is non-finite",
-            i,
-            ossicle_kin::math::idx::NAMES[i]
-        ));
+fn check(t: f64, o: &Observation, limits: &crate::model::Limits) -> Option<Divergence> {
+    if let Some(index) = o.theta.iter().position(|v| !v.is_finite()) {
+        return Some(Divergence::ThetaNonFinite { t, index });
     }
-    for i in 0..ossicle_kin::N_PATHS {
-        if !(o.lengths[i] > 0.0) {
-            return Some(format!(
-                "path {} has length {} mm",
-                ossicle_kin::PATH_NAMES[i],
-                o.lengths[i]
-            ));
+    for path in 0..ossicle_kin::N_PATHS {
+        if !(o.lengths[path] > 0.0) {
+            return Some(Divergence::PathLength {
+                t,
+                path,
+                length: o.lengths[path],
+            });
         }
-        if !o.tensions[i].is_finite() {
-            return Some(format!(
-                "path {} has non-finite tension",
-                ossicle_kin::PATH_NAMES[i]
-            ));
+        if !o.tensions[path].is_finite() {
+            return Some(Divergence::PathTension { t, path });
         }
     }
-    for (i, lc) in o.ce.iter().enumerate() {
+    for (muscle, lc) in o.ce.iter().enumerate() {
         if !(*lc > 0.0) {
-            return Some(format!(
-                "CE length of {} is {} mm",
-                crate::model::MUSCLES[i],
-                lc
-            ));
+            return Some(Divergence::CeLength {
+                t,
+                muscle,
+                length: *lc,
+            });
         }
     }
-    for (name, p) in [("medial cusp", o.medial), ("left lateral cusp", o.lateral)] {
+    for (cusp, p) in [("medial cusp", o.medial), ("left lateral cusp", o.lateral)] {
         for k in 0..3 {
             if !(p[k] >= limits.cusp_box_min[k] && p[k] <= limits.cusp_box_max[k]) {
-                return Some(format!(
-                    "{name} at ({:.3}, {:.3}, {:.3}) mm left the box {:?} .. {:?} (limits.cusp_box_*)",
-                    p.x, p.y, p.z, limits.cusp_box_min, limits.cusp_box_max
-                ));
+                return Some(Divergence::CuspOutOfBox {
+                    t,
+                    cusp,
+                    at: [p.x, p.y, p.z],
+                    min: limits.cusp_box_min,
+                    max: limits.cusp_box_max,
+                });
             }
         }
     }
@@ -570,5 +716,44 @@ impl RunRecord {
             overrides: Vec::new(),
             muscle_modulators: model.modulators().to_vec(),
         }
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod divergence_tests {
+    use super::Divergence;
+
+    /// run.json keeps its `{"t", "what"}` shape; read back, the message is
+    /// the same.
+    #[test]
+    fn a_divergence_is_written_as_time_and_message_and_read_back() {
+        let d = Divergence::CuspOutOfBox {
+            t: 1.25,
+            cusp: "medial cusp",
+            at: [0.0, 1.0, 9.5],
+            min: [-30.0; 3],
+            max: [30.0, 30.0, 9.0],
+        };
+        let json = serde_json::to_string(&d).unwrap();
+        assert_eq!(
+            json,
+            format!(
+                "{{\"t\":1.25,\"what\":{}}}",
+                serde_json::to_string(&d.what()).unwrap()
+            )
+        );
+        assert!(
+            d.what()
+                .starts_with("medial cusp at (0.000, 1.000, 9.500) mm left the box")
+        );
+        let back: Divergence = serde_json::from_str(&json).unwrap();
+        assert_eq!(
+            back,
+            Divergence::Recorded {
+                t: 1.25,
+                what: d.what()
+            }
+        );
     }
 }

@@ -67,6 +67,17 @@ pub type Drives = [Drive; N_NEURONS];
 pub struct Neuron(u8);
 
 impl Neuron {
+    /// Every neuron type, in [`NEURONS`] order.
+    pub const ALL: [Neuron; N_NEURONS] = {
+        let mut all = [Neuron(0); N_NEURONS];
+        let mut i = 0;
+        while i < N_NEURONS {
+            all[i] = Neuron(i as u8);
+            i += 1;
+        }
+        all
+    };
+
     /// The neuron type called `name` (one of [`NEURONS`]).
     pub fn from_name(name: &str) -> Option<Self> {
         Self::from_const_name(name)

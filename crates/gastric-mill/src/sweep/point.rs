@@ -184,7 +184,7 @@ pub(super) fn metric_columns(out: &RunOutcome) -> Vec<String> {
         out.stats.steps.to_string(),
         out.stats.rhs_evals.to_string(),
         out.divergence.as_ref().map_or(String::new(), |d| {
-            format!("stopped at t = {} s: {}", d.t, d.what)
+            format!("stopped at t = {} s: {}", d.t(), d.what())
         }),
     ]
 }

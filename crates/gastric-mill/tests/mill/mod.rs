@@ -174,13 +174,24 @@ fn divergence_stops_the_run_naming_time_and_quantity() {
     let div = out
         .divergence
         .expect("the medial cusp leaves the shrunken box");
+    // Typed: which check, and where.
     assert!(
-        div.what.contains("medial cusp") && div.what.contains("cusp_box"),
-        "{}",
-        div.what
+        matches!(
+            div,
+            gastric_mill::simulate::Divergence::CuspOutOfBox {
+                cusp: "medial cusp",
+                ..
+            }
+        ),
+        "{div:?}"
     );
-    assert!(div.t > 0.0 && div.t < 2.0, "t = {}", div.t);
-    assert_eq!(out.t_end + model.solver().output_step, div.t);
+    assert!(
+        div.what().contains("medial cusp") && div.what().contains("cusp_box"),
+        "{}",
+        div.what()
+    );
+    assert!(div.t() > 0.0 && div.t() < 2.0, "t = {}", div.t());
+    assert_eq!(out.t_end + model.solver().output_step, div.t());
     assert_eq!(
         rows as f64,
         (out.t_end / model.solver().output_step).round() + 1.0
