@@ -13,8 +13,15 @@ mod common;
 use common::{ROOT, scratch, text, xtask};
 use std::path::Path;
 
-fn committed(name: &str) -> Vec<u8> {
-    std::fs::read(Path::new(ROOT).join("fixtures/sweeps").join(name)).unwrap()
+/// Fails unless the file `written` is, byte for byte, the committed
+/// `fixtures/sweeps/NAME`.
+fn assert_committed(written: &Path, name: &str) {
+    let committed = std::fs::read(Path::new(ROOT).join("fixtures/sweeps").join(name)).unwrap();
+    assert!(
+        std::fs::read(written).unwrap() == committed,
+        "{} differs from the committed fixtures/sweeps/{name}: a result moved",
+        written.display()
+    );
 }
 
 fn run(dir: &Path, args: &[&str]) {
@@ -27,10 +34,7 @@ fn a_grid_and_its_shards_merged_give_the_committed_results() {
     let dir = scratch();
     let sweep = format!("{ROOT}/fixtures/sweeps/grid.toml");
     run(&dir, &["sweep", &sweep, "--out", "out", "--threads", "2"]);
-    assert!(
-        std::fs::read(dir.join("out/grid.csv")).unwrap() == committed("grid.csv"),
-        "the grid's results moved"
-    );
+    assert_committed(&dir.join("out/grid.csv"), "grid.csv");
     for shard in ["0/2", "1/2"] {
         run(
             &dir,
@@ -50,10 +54,7 @@ fn a_grid_and_its_shards_merged_give_the_committed_results() {
             "merged.csv",
         ],
     );
-    assert!(
-        std::fs::read(dir.join("merged.csv")).unwrap() == committed("grid.csv"),
-        "the merged shards differ from the grid's results"
-    );
+    assert_committed(&dir.join("merged.csv"), "grid.csv");
 }
 
 #[test]
@@ -61,8 +62,5 @@ fn a_paired_hypercube_gives_the_committed_results() {
     let dir = scratch();
     let sweep = format!("{ROOT}/fixtures/sweeps/paired.toml");
     run(&dir, &["sweep", &sweep, "--out", "out", "--threads", "2"]);
-    assert!(
-        std::fs::read(dir.join("out/paired.csv")).unwrap() == committed("paired.csv"),
-        "the paired sweep's results moved"
-    );
+    assert_committed(&dir.join("out/paired.csv"), "paired.csv");
 }

@@ -392,6 +392,9 @@
   // The font of a scene of W x H px: large enough to read on a projector
   // at a talk's sizes (1/30 of the shorter side), never below 12 px.
   const sceneFont = (W, H, dpr) => Math.max(12 * dpr, Math.round(Math.min(W, H) / 30));
+  // The bands of a scene the legends (top) and the scale bar (bottom) take,
+  // px, at its font: the framing fits the mill between them.
+  const margins = (font) => [8 + 4.9 * font, 2.4 * font];
 
   // The labels switched on, drawn over the scene: muscles and tissues at
   // their middles, ossicles at their centres, the teeth beside them.
@@ -472,7 +475,7 @@
   // cycle, labels and the teeth's inset.
   function drawScene(run, ctx, W, H, t, font) {
     const s = run.stateAt(t, run.state);
-    const top = 8 + 4.9 * font, bottom = 2.4 * font;
+    const [top, bottom] = margins(font);
     const pr = projector(W, H, top, bottom);
     ctx.fillStyle = '#ffffff';
     ctx.fillRect(0, 0, W, H);
@@ -545,7 +548,7 @@
   function covering(i, tag, t, W = 800, H = 600) {
     const run = runs[i];
     const s = run.stateAt(t, new Float64Array(run.P));
-    const prims = scene(run, s, projector(W, H, 8 + 4.9 * 20, 2.4 * 20), t);
+    const prims = scene(run, s, projector(W, H, ...margins(sceneFont(W, H, 1))), t);
     const k = prims.findIndex((p) => p.tag === tag);
     const tooth = prims[k];
     const r = 0.5 * tooth.r;
@@ -817,7 +820,7 @@
     // scene canvas, and the band the framing fits it into.
     extentOnScreen: (i) => {
       const c = views[i || 0].scene, font = sceneFont(c.width, c.height, window.devicePixelRatio || 1);
-      const top = 8 + 4.9 * font, bottom = 2.4 * font;
+      const [top, bottom] = margins(font);
       const pr = projector(c.width, c.height, top, bottom);
       let x0 = Infinity, x1 = -Infinity, y0 = Infinity, y1 = -Infinity;
       for (const w of cloud) { const q = pr.p(w); x0 = Math.min(x0, q[0]); x1 = Math.max(x1, q[0]); y0 = Math.min(y0, q[1]); y1 = Math.max(y1, q[1]); }

@@ -33,12 +33,45 @@ pub struct RunWriter<'a> {
     csv_path: PathBuf,
     csv: BufWriter<File>,
     row: String,
-    stride: usize,
     rows: usize,
     hash: gastric_mill::model::Fnv1aStream,
-    frames: Vec<Frame>,
-    last: Option<Frame>,
+    frames: Frames,
     io_error: Option<std::io::Error>,
+}
+
+/// The view's frames of a run: every `stride`-th output row and the last
+/// (the one rule for a folder's view.html and a notebook's page).
+struct Frames {
+    stride: usize,
+    rows: usize,
+    kept: Vec<Frame>,
+    last: Option<Frame>,
+}
+
+impl Frames {
+    fn new(output_step: f64, duration: f64) -> Self {
+        Self {
+            stride: mill_view::stride(output_step, duration),
+            rows: 0,
+            kept: Vec::new(),
+            last: None,
+        }
+    }
+
+    fn push(&mut self, o: &Observation) {
+        if self.rows % self.stride == 0 {
+            self.kept.push(Frame::of(o));
+            self.last = None;
+        } else {
+            self.last = Some(Frame::of(o));
+        }
+        self.rows += 1;
+    }
+
+    fn finish(mut self) -> Vec<Frame> {
+        self.kept.extend(self.last.take());
+        self.kept
+    }
 }
 
 impl RunWriter<'static> {
@@ -91,11 +124,9 @@ impl<'a> RunWriter<'a> {
             csv_path,
             csv,
             row,
-            stride: mill_view::stride(output_step, duration),
             rows: 0,
             hash,
-            frames: Vec::new(),
-            last: None,
+            frames: Frames::new(output_step, duration),
             io_error: None,
         })
     }
@@ -109,12 +140,7 @@ impl<'a> RunWriter<'a> {
     /// (every `stride`-th row and the last). Breaks on a write error, which
     /// [`RunWriter::finish`] then reports.
     pub fn push(&mut self, o: &Observation) -> ControlFlow<()> {
-        if self.rows % self.stride == 0 {
-            self.frames.push(Frame::of(o));
-            self.last = None;
-        } else {
-            self.last = Some(Frame::of(o));
-        }
+        self.frames.push(o);
         self.rows += 1;
         self.row.clear();
         o.write_row(&mut self.row);
@@ -143,7 +169,6 @@ impl<'a> RunWriter<'a> {
         if let Some(e) = self.io_error.take() {
             return Err(FolderError::io("write", &self.csv_path, e));
         }
-        self.frames.extend(self.last.take());
         self.csv
             .flush()
             .map_err(|e| FolderError::io("write", &self.csv_path, e))?;
@@ -191,7 +216,7 @@ impl<'a> RunWriter<'a> {
         )?;
         let mut done = Finished {
             path: PathBuf::new(),
-            frames: std::mem::take(&mut self.frames),
+            frames: self.frames.finish(),
             info: record_info(record),
             rates,
         };
@@ -260,14 +285,13 @@ impl Finished {
         record: &RunRecord,
         drive: Drive<'_>,
     ) -> Self {
-        let stride = mill_view::stride(output_step, duration);
-        let mut frames: Vec<Frame> = rows.iter().step_by(stride).map(Frame::of).collect();
-        if rows.len() > 1 && (rows.len() - 1) % stride != 0 {
-            frames.extend(rows.last().map(Frame::of));
+        let mut frames = Frames::new(output_step, duration);
+        for o in rows {
+            frames.push(o);
         }
         Self {
             path: PathBuf::new(),
-            frames,
+            frames: frames.finish(),
             info: record_info(record),
             rates: match drive {
                 Drive::Network(net) => Some(rates_of(net)),

@@ -19,7 +19,7 @@ import json
 import math
 import warnings
 from collections import namedtuple
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Sequence, Union
 
@@ -195,13 +195,17 @@ class _Record(Mapping[str, Any]):
 
     def to_dict(self) -> Dict[str, Any]:
         """run.json's keys and values."""
-        return {self._renamed.get(k, k): v for k, v in asdict(self).items()}  # type: ignore[call-overload]
+        return {k: self[k] for k in self}
 
     def __getitem__(self, key: str) -> Any:
-        return self.to_dict()[key]
+        back = {v: k for k, v in self._renamed.items()}
+        attr = back.get(key, key)
+        if attr not in {f.name for f in fields(self)}:  # type: ignore[arg-type]
+            raise KeyError(key)
+        return getattr(self, attr)
 
     def __iter__(self) -> Iterator[str]:
-        return iter(self.to_dict())
+        return (self._renamed.get(f.name, f.name) for f in fields(self))  # type: ignore[arg-type]
 
     def __len__(self) -> int:
         return len(fields(self))  # type: ignore[arg-type]
