@@ -7,6 +7,7 @@
 //!   defined and used by name, so that a count changed cannot leave a
 //!   stale copy behind.
 //! * No `Result<_, String>` in a public trait: a trait's errors are typed.
+//! * The facade (`crates/gastric-mill`) only re-exports.
 //! * No source file over 1 000 lines, except those listed in [`LONG`]
 //!   (none today), which may not grow.
 
@@ -150,4 +151,37 @@ fn no_source_file_over_1000_lines_but_the_listed_ones_which_do_not_grow() {
         );
     }
     assert!(found.is_empty(), "{}", found.join("\n"));
+}
+
+/// The facade holds no code: `crates/gastric-mill/src` is one `lib.rs` of
+/// `pub use` items (and comments), so that a new feature lands in the crate
+/// whose job it is, not in the facade.
+#[test]
+fn the_facade_only_re_exports() {
+    let dir = Path::new(ROOT).join("crates/gastric-mill/src");
+    let files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(files, ["lib.rs"], "the facade's src holds only lib.rs");
+    let lib = text(Path::new("crates/gastric-mill/src/lib.rs"));
+    let mut in_use = false;
+    let mut found = Vec::new();
+    for (i, line) in lib.lines().enumerate() {
+        let c = code(line).trim();
+        if c.is_empty() || c.starts_with("//!") {
+            continue;
+        }
+        if !in_use && !c.starts_with("pub use ") {
+            found.push(format!("lib.rs:{}: {}", i + 1, line.trim()));
+            continue;
+        }
+        // A `pub use` may span lines (a braced list); it ends at its `;`.
+        in_use = !c.ends_with(';');
+    }
+    assert!(
+        found.is_empty(),
+        "the facade only re-exports; put code in its crate:\n{}",
+        found.join("\n")
+    );
 }

@@ -127,7 +127,7 @@ fn rhs_and_linearize(b: divan::Bencher) {
 fn bench_loop(b: divan::Bencher, multirate: bool) {
     use gastric_mill::closed_loop::{run_loop, run_loop_multirate};
     let model = shipped_model().unwrap();
-    let net = gastric_mill::geometry::shipped_network(None).unwrap();
+    let net = gastric_mill::closed_loop::shipped_network(None).unwrap();
     let opts = RunOptions {
         duration: 10.0,
         lag_every: None,

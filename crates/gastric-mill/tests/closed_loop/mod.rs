@@ -1,7 +1,8 @@
 //! The mill driven by the network, loop open and closed.
 
+use gastric_mill::closed_loop::shipped_network;
 use gastric_mill::closed_loop::{NetTrace, run_loop, run_loop_multirate};
-use gastric_mill::geometry::{shipped_model, shipped_network};
+use gastric_mill::geometry::shipped_model;
 use gastric_mill::simulate::{RunOptions, RunOutcome};
 use std::ops::ControlFlow;
 

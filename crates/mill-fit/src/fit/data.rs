@@ -1,0 +1,292 @@
+//! The data of a fit: the manifest, its units, and the tension traces
+//! read and checked (docs/fit.md).
+
+use super::*;
+
+/// Units of a data set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Units {
+    /// `s` or `ms`.
+    pub time: String,
+    /// `mN`, `N` or `g` (gram-force).
+    pub tension: String,
+    /// `mm`.
+    pub length: String,
+}
+
+/// One recorded trace.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TraceEntry {
+    /// CSV file, relative to the manifest.
+    pub file: String,
+    /// Muscle length held, in `units.length`.
+    pub muscle_length: f64,
+    /// Stimulus frequency, Hz.
+    pub frequency_hz: f64,
+    /// Train onset, in `units.time`.
+    pub train_start: f64,
+    /// Train end, in `units.time`.
+    pub train_stop: f64,
+    /// Number of trains (default 1): repeated every `train_period`.
+    #[serde(
+        default = "crate::isometric::one_train",
+        skip_serializing_if = "crate::isometric::is_one_train"
+    )]
+    pub trains: usize,
+    /// Onset-to-onset interval of repeated trains, in `units.time`.
+    #[serde(default, skip_serializing_if = "crate::isometric::is_zero")]
+    pub train_period: f64,
+}
+
+/// The manifest of a data set (`manifest.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// True for generated data.
+    pub synthetic: bool,
+    /// Where the data come from.
+    pub description: String,
+    /// Units of the traces and conditions.
+    pub units: Units,
+    /// The traces.
+    #[serde(rename = "trace")]
+    pub traces: Vec<TraceEntry>,
+}
+
+/// Scale factors to mm, mN, s, or an error naming the key.
+pub(super) fn unit_factors(file: &str, u: &Units) -> Result<(f64, f64, f64), ModelError> {
+    let time = match u.time.as_str() {
+        "s" => 1.0,
+        "ms" => 1e-3,
+        other => {
+            return Err(invalid(
+                file,
+                "units.time",
+                other,
+                "unknown unit (expected s or ms)",
+            ));
+        }
+    };
+    let tension = match u.tension.as_str() {
+        "mN" => 1.0,
+        "N" => 1e3,
+        "g" => 9.806_65,
+        other => {
+            return Err(invalid(
+                file,
+                "units.tension",
+                other,
+                "unknown unit (expected mN, N or g)",
+            ));
+        }
+    };
+    let length = match u.length.as_str() {
+        "mm" => 1.0,
+        other => {
+            return Err(invalid(
+                file,
+                "units.length",
+                other,
+                "unknown unit (expected mm)",
+            ));
+        }
+    };
+    Ok((time, tension, length))
+}
+
+/// A trace in model units (s, mN, mm).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trace {
+    /// File it came from.
+    pub file: String,
+    /// Muscle length, mm.
+    pub muscle_length: f64,
+    /// The train.
+    pub stimulus: Stimulus,
+    /// Sampling interval, s (samples start at 0).
+    pub step: f64,
+    /// Tension samples, mN.
+    pub tension: Vec<f64>,
+}
+
+impl Trace {
+    /// Sample times, s.
+    pub fn times(&self) -> impl Iterator<Item = f64> + '_ {
+        (0..self.tension.len()).map(|k| k as f64 * self.step)
+    }
+}
+
+/// Parses one trace CSV (`time,tension`, header required, `#` comments),
+/// converting to s and mN. Time must start at 0, be finite and uniformly
+/// sampled; tension finite. Errors name the file and the line.
+pub fn parse_trace(
+    file: &str,
+    text: &str,
+    time_scale: f64,
+    tension_scale: f64,
+) -> Result<(f64, Vec<f64>), ModelError> {
+    let bad = |line: usize, rule: String| invalid(&format!("{file}:{line}"), "row", "", &rule);
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+    let (hl, header) = lines
+        .next()
+        .ok_or_else(|| bad(1, "empty file: expected the header `time,tension`".into()))?;
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let (Some(ti), Some(fi)) = (
+        cols.iter().position(|c| *c == "time"),
+        cols.iter().position(|c| *c == "tension"),
+    ) else {
+        return Err(bad(
+            hl,
+            format!("missing column: the header `{header}` needs `time` and `tension`"),
+        ));
+    };
+    let mut t = Vec::new();
+    let mut f = Vec::new();
+    let mut line_of = Vec::new();
+    for (line, row) in lines {
+        let fields: Vec<&str> = row.split(',').map(str::trim).collect();
+        if fields.len() != cols.len() {
+            return Err(bad(
+                line,
+                format!("expected {} fields, found {}", cols.len(), fields.len()),
+            ));
+        }
+        let num = |k: usize, name: &str| -> Result<f64, ModelError> {
+            let v: f64 = fields[k]
+                .parse()
+                .map_err(|_| bad(line, format!("{name} `{}` is not a number", fields[k])))?;
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(bad(line, format!("{name} is {v}, not a finite number")))
+            }
+        };
+        let tv = num(ti, "time")? * time_scale;
+        let fv = num(fi, "tension")? * tension_scale;
+        if let Some(&prev) = t.last() {
+            if !(tv > prev) {
+                return Err(bad(
+                    line,
+                    format!("time {tv} s does not increase (previous {prev} s)"),
+                ));
+            }
+        } else if tv.abs() > 1e-12 {
+            return Err(bad(
+                line,
+                format!("the first sample must be at time 0, not {tv} s"),
+            ));
+        }
+        t.push(tv);
+        f.push(fv);
+        line_of.push(line);
+    }
+    if t.len() < 3 {
+        return Err(bad(hl, "need at least three samples".into()));
+    }
+    let step = t[1] - t[0];
+    for (k, &tv) in t.iter().enumerate() {
+        if (tv - k as f64 * step).abs() > 1e-6 * step.max(1e-9) * (1.0 + k as f64).sqrt() + 1e-9 {
+            return Err(bad(
+                line_of[k],
+                format!("time {tv} s breaks the uniform sampling of {step} s"),
+            ));
+        }
+    }
+    Ok((step, f))
+}
+
+/// The largest tension a trace may hold, mN: 100 N, some 500 times the
+/// largest force of a gastric muscle (biology.md); anything beyond is a
+/// units mistake or garbage.
+pub const MAX_TENSION_MN: f64 = 1e5;
+
+/// Validates a manifest and reads its traces; `read(file)` returns a trace
+/// file's text (relative to the manifest).
+pub fn load_data(
+    manifest_file: &str,
+    manifest_text: &str,
+    read: impl Fn(&str) -> Result<(String, String), ModelError>,
+) -> Result<(Manifest, Vec<Trace>), ModelError> {
+    let m: Manifest = mill_model::config::parse_toml(manifest_file, manifest_text)?;
+    let (ts, fs, ls) = unit_factors(manifest_file, &m.units)?;
+    if m.traces.is_empty() {
+        return Err(invalid(
+            manifest_file,
+            "trace",
+            "[]",
+            "needs at least one [[trace]]",
+        ));
+    }
+    let mut traces = Vec::new();
+    for (i, e) in m.traces.iter().enumerate() {
+        let key = |k: &str| format!("trace[{i}].{k}");
+        for (k, v) in [
+            ("muscle_length", e.muscle_length),
+            ("frequency_hz", e.frequency_hz),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(manifest_file, &key(k), v, "must be finite and > 0"));
+            }
+        }
+        if !(e.train_start.is_finite()
+            && e.train_start >= 0.0
+            && e.train_stop.is_finite()
+            && e.train_stop > e.train_start)
+        {
+            return Err(invalid(
+                manifest_file,
+                &key("train_stop"),
+                e.train_stop,
+                "the train needs 0 <= train_start < train_stop",
+            ));
+        }
+        let (name, text) = read(&e.file)?;
+        let (step, tension) = parse_trace(&name, &text, ts, fs)?;
+        let end = step * tension.len().saturating_sub(1) as f64;
+        if e.train_start * ts >= end {
+            return Err(invalid(
+                manifest_file,
+                &key("train_start"),
+                e.train_start,
+                &format!(
+                    "the stimulus train starts at {} s, not before the end of {name} ({end} s): \
+                     the train lies outside the trace (check [units] time = \"{}\")",
+                    e.train_start * ts,
+                    m.units.time
+                ),
+            ));
+        }
+        if let Some(k) = tension.iter().position(|v| v.abs() > MAX_TENSION_MN) {
+            return Err(invalid(
+                manifest_file,
+                &key("file"),
+                &e.file,
+                &format!(
+                    "{name}: sample {} has a tension of {:e} mN, beyond the {MAX_TENSION_MN} mN (100 N) \
+                     no gastric muscle comes near (check [units] tension = \"{}\")",
+                    k + 1,
+                    tension[k],
+                    m.units.tension
+                ),
+            ));
+        }
+        traces.push(Trace {
+            file: name,
+            muscle_length: e.muscle_length * ls,
+            stimulus: Stimulus {
+                trains: e.trains,
+                period: e.train_period * ts,
+                ..Stimulus::single(e.frequency_hz, e.train_start * ts, e.train_stop * ts)
+            },
+            step,
+            tension,
+        });
+    }
+    Ok((m, traces))
+}

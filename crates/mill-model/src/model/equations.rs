@@ -1,0 +1,322 @@
+//! The right-hand side of the mill (eqs. 1-8 assembled): the rest state,
+//! the path tensions, eq. 6's generalised force, eq. 8's gradient flow with
+//! the CE rates (eq. 1) and the activation states (eq. 4), and the analytic
+//! linearisation the Rosenbrock solver uses.
+
+use super::*;
+
+impl MillModel {
+    /// The rest state: `Theta_rest`, no activity, each CE at its passive
+    /// equilibrium at its rest length (bisection, then Newton).
+    pub fn rest_state(&self) -> Result<MillState, ModelError> {
+        let mut y = MillState::zeros();
+        let q = *self.skeleton.rest();
+        y.fixed_rows_mut::<DOF>(0).copy_from(&q);
+        let l = self.skeleton.lengths(&q);
+        for (i, m) in self.muscles.iter().enumerate() {
+            y[LC + i] =
+                m.equilibrium_ce_length(l[i], 0.0)
+                    .map_err(|source| ModelError::Muscle {
+                        file: format!("muscle {}", MUSCLES[i]),
+                        source,
+                    })?;
+        }
+        Ok(y)
+    }
+
+    /// Path tensions (mN) at configuration `q` with CE lengths and activations from `y`.
+    #[inline]
+    pub(super) fn tensions(&self, lengths: &Lengths, y: &MillState) -> Lengths {
+        let mut f = Lengths::zeros();
+        for i in 0..N_MUSCLES {
+            f[i] = self.muscles[i].tension(lengths[i], y[LC + i]);
+        }
+        for j in 0..N_TISSUES {
+            f[N_MUSCLES + j] = self.tissues[j].tension(lengths[N_MUSCLES + j]);
+        }
+        f
+    }
+
+    /// The total generalised force `J^T F_m + K (Theta - Theta_rest) + T_e` at the
+    /// skeleton configuration `q`, with CE lengths taken from `y` (eqs. 6-8).
+    pub fn total_force(&self, q: &Config, y: &MillState) -> Config {
+        let (l, jac) = self.skeleton.lengths_and_jacobian(q);
+        let f = self.tensions(&l, y);
+        self.generalized_total(q, &jac, &f)
+    }
+
+    /// Eq. (6)'s generalised force on the ossicles at configuration `q`:
+    /// `J^T F` of the path tensions `f` (eq. 7), the suspension `K (Theta -
+    /// Theta_rest)` and the external load `T_e`. The only place it is
+    /// written: the flow (eq. 8) and the quasi-static solver use it.
+    #[inline]
+    fn generalized_total(&self, q: &Config, jac: &Jacobian, f: &Lengths) -> Config {
+        self.skeleton.generalized_force(jac, f)
+            + self.skeleton.suspension_force(q)
+            + self.load.generalized_force(&self.skeleton, q)
+    }
+
+    /// Elastic energy of the passive elements at `q` with CE lengths from `y`
+    /// (SE, PE, tissues, suspension, load), mN mm. With CE lengths frozen the
+    /// gradient flow (eq. 8) never increases it.
+    pub fn elastic_energy(&self, q: &Config, y: &MillState) -> f64 {
+        let l = self.skeleton.lengths(q);
+        let mut e = 0.0;
+        for (i, p) in self.skeleton.paths().iter().enumerate() {
+            let u = if i < N_MUSCLES {
+                let m = &self.muscles[i];
+                m.series().energy(l[i] - y[LC + i])
+            } else {
+                self.tissues[i - N_MUSCLES].spring().energy(l[i])
+            };
+            e += p.multiplicity * u;
+        }
+        let k = self.skeleton.suspension_stiffness();
+        let d = q - self.skeleton.rest();
+        e + 0.5 * d.component_mul(&k).dot(&d) + self.load.energy(&self.skeleton, q)
+    }
+
+    /// The ODE system for one motor input: `drives[k]` is the drive of
+    /// neuron type `NEURONS[k]`.
+    pub fn system<'a>(&'a self, drives: &'a Drives) -> MillSystem<'a> {
+        let mut used = [usize::MAX; N_MUSCLES];
+        let mut n_used = 0;
+        for ni in self.innervation.iter().flatten() {
+            if !used[..n_used].contains(&ni.index()) {
+                used[n_used] = ni.index();
+                n_used += 1;
+            }
+        }
+        MillSystem {
+            model: self,
+            drives,
+            used,
+            n_used,
+        }
+    }
+}
+
+/// The model with its motor input: the ODE system that is integrated.
+pub struct MillSystem<'a> {
+    model: &'a MillModel,
+    drives: &'a Drives,
+    used: [usize; N_MUSCLES],
+    n_used: usize,
+}
+
+impl MillSystem<'_> {
+    /// The drive of every neuron type at `t` (zero for types no muscle uses).
+    #[inline]
+    pub fn drive_at(&self, t: f64) -> NeuronRates {
+        let mut n = [0.0; N_NEURONS];
+        for &k in &self.used[..self.n_used] {
+            n[k] = self.drives[k].n(t);
+        }
+        n
+    }
+}
+
+impl OdeSystem<N_STATE> for MillSystem<'_> {
+    #[inline]
+    fn rhs_into(&self, t: f64, y: &MillState, dy: &mut MillState) {
+        self.model.derivative_into(y, &self.drive_at(t), dy);
+    }
+
+    fn linearize(
+        &self,
+        _t: f64,
+        y: &MillState,
+        _f: &MillState,
+        jac: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>,
+    ) -> Linearization {
+        self.model.linearization(y, jac);
+        MILL_LINEARIZATION
+    }
+
+    fn rhs_and_linearize(
+        &self,
+        t: f64,
+        y: &MillState,
+        jac: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>,
+    ) -> (MillState, Linearization) {
+        let f = self
+            .model
+            .derivative_and_linearization(y, &self.drive_at(t), jac);
+        (f, MILL_LINEARIZATION)
+    }
+
+    fn controlled(&self) -> usize {
+        // The electrical activities reach the mechanics only through the
+        // activations (tau_a = 0.2 s), which are controlled; their own local
+        // errors at every spike's kink would otherwise set the step.
+        E
+    }
+}
+
+impl MillModel {
+    /// The state derivative (eqs. 1-8) for neuron-type drives `n` (in
+    /// [`NEURONS`] order), and the path lengths it was computed at.
+    #[inline]
+    pub fn derivative(&self, y: &MillState, n: &NeuronRates) -> (MillState, Lengths) {
+        let mut dy = MillState::zeros();
+        let l = self.derivative_into(y, n, &mut dy);
+        (dy, l)
+    }
+
+    /// [`MillModel::derivative`] written into `dy` (every component), in
+    /// place; returns the path lengths.
+    #[inline]
+    pub fn derivative_into(&self, y: &MillState, n: &NeuronRates, dy: &mut MillState) -> Lengths {
+        let q: Config = y.fixed_rows::<DOF>(0).into_owned();
+        let (l, jac) = self.skeleton.lengths_and_jacobian(&q);
+        let muscles: [MuscleState; N_MUSCLES] =
+            std::array::from_fn(|i| self.muscles[i].evaluate(l[i], y[LC + i], y[A + i]));
+        self.assemble_into(y, n, &q, &l, &jac, &muscles, dy);
+        l
+    }
+
+    /// [`MillModel::derivative`] and [`MillModel::linearization`] at one state,
+    /// sharing the kinematics and the muscle evaluations.
+    pub fn derivative_and_linearization(
+        &self,
+        y: &MillState,
+        n: &NeuronRates,
+        j: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>,
+    ) -> MillState {
+        let q: Config = y.fixed_rows::<DOF>(0).into_owned();
+        let (l, jac) = self.skeleton.lengths_and_jacobian(&q);
+        let mut states = [MuscleState::default(); N_MUSCLES];
+        let mut partials = [MusclePartials::default(); N_MUSCLES];
+        for i in 0..N_MUSCLES {
+            (states[i], partials[i]) =
+                self.muscles[i].evaluate_with_partials(l[i], y[LC + i], y[A + i]);
+        }
+        self.fill_linearization(&q, &l, &jac, &partials, j);
+        let mut dy = MillState::zeros();
+        self.assemble_into(y, n, &q, &l, &jac, &states, &mut dy);
+        dy
+    }
+
+    /// Eqs. (1)-(8) from the kinematics and the muscle states at `y`.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn assemble_into(
+        &self,
+        y: &MillState,
+        n: &NeuronRates,
+        q: &Config,
+        l: &Lengths,
+        jac: &Jacobian,
+        muscles: &[MuscleState; N_MUSCLES],
+        dy: &mut MillState,
+    ) {
+        // Every component of `dy` is written below: Theta's by the flow,
+        // the five per-muscle blocks in the loop.
+        let mut f = Lengths::zeros();
+        for (i, st) in muscles.iter().enumerate() {
+            f[i] = st.tension;
+            dy[LC + i] = -st.shortening_speed;
+            let drive = self.innervation[i].map_or(0.0, |k| n[k.index()]);
+            let s = [y[E + i], y[A + i], y[F + i], y[X + i]];
+            let d = self.activation[i].derivative(&s, drive);
+            dy[E + i] = d[activation::E];
+            dy[A + i] = d[activation::A];
+            dy[F + i] = d[activation::F];
+            dy[X + i] = d[activation::X];
+        }
+        for j in 0..N_TISSUES {
+            f[N_MUSCLES + j] = self.tissues[j].tension(l[N_MUSCLES + j]);
+        }
+        let total = self.generalized_total(q, jac, &f);
+        dy.fixed_rows_mut::<DOF>(0)
+            .copy_from(&self.skeleton.flow(&total));
+    }
+}
+
+/// The shape of [`MillModel::linearization`]: `Theta` dense; each CE length
+/// coupled to `Theta` and to its own activation only; each activation to
+/// itself only.
+pub const MILL_LINEARIZATION: Linearization = Linearization {
+    stiff: N_STIFF,
+    structure: Structure::Arrow {
+        dense: LC,
+        diagonal: N_MUSCLES,
+    },
+    rhs_evals: 0,
+};
+
+/// Number of leading state components the linearly implicit integrator treats
+/// implicitly: `Theta`, the CE lengths and the activations. The activations
+/// are not stiff themselves, but the stiff CE rates depend strongly on them,
+/// and a strong coupling from an explicit component into a stiff one costs a
+/// W-method its order (tests/rosenbrock.rs in the integrator crate). The
+/// electrical activities (driven by `n(t)` alone, 50 ms) stay explicit.
+pub const N_STIFF: usize = E;
+
+impl MillModel {
+    /// The Jacobian of [`MillModel::derivative`] in `Theta`, the CE lengths and
+    /// the activations, for linearly implicit integrators (see [`N_STIFF`]). Exact in the muscle
+    /// and tissue terms; leaves out the curvature of the muscle paths
+    /// (`sum_i F_i d2 l_i / dTheta2`, about `F / l` against SE stiffnesses of
+    /// about `k2 F / l_s0`) and of the food load. A W-method keeps its order with
+    /// any approximation; this one only has to capture the stiff modes.
+    ///
+    /// Writes the leading `N_STIFF x N_STIFF` block of `j`; the rest is untouched.
+    pub fn linearization(&self, y: &MillState, j: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>) {
+        let q: Config = y.fixed_rows::<DOF>(0).into_owned();
+        let (l, jac) = self.skeleton.lengths_and_jacobian(&q);
+        let partials: [MusclePartials; N_MUSCLES] = std::array::from_fn(|i| {
+            self.muscles[i]
+                .evaluate_with_partials(l[i], y[LC + i], y[A + i])
+                .1
+        });
+        self.fill_linearization(&q, &l, &jac, &partials, j);
+    }
+
+    fn fill_linearization(
+        &self,
+        q: &Config,
+        l: &Lengths,
+        jac: &Jacobian,
+        partials: &[MusclePartials; N_MUSCLES],
+        j: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>,
+    ) {
+        use ossicle_kin::math::DOF;
+        const N: usize = N_STATE;
+        let w = j.as_mut_slice(); // column-major: w[row + N col]
+        for col in w.chunks_exact_mut(N).take(N_STIFF) {
+            col[..N_STIFF].fill(0.0);
+        }
+        // Path stiffness dF/dl, weighted by multiplicity.
+        let mut k = Lengths::zeros();
+        let paths = self.skeleton.paths();
+        let mobility = self.skeleton.flow(&Config::repeat(1.0));
+        for (i, d) in partials.iter().enumerate() {
+            k[i] = paths[i].multiplicity * d.tension_dl;
+            for c in 0..DOF {
+                w[LC + i + N * c] = -d.speed_dl * jac[(i, c)];
+                // dTheta/dt = flow(J^T w F), dF_i/dl_c = -dF_i/dl.
+                w[c + N * (LC + i)] = -mobility[c] * jac[(i, c)] * k[i];
+            }
+            w[LC + i + N * (LC + i)] = -d.speed_dlc;
+            w[LC + i + N * (A + i)] = -d.speed_da;
+            w[A + i + N * (A + i)] = -(1.0 / self.activation[i].tau_a());
+        }
+        for t in 0..N_TISSUES {
+            let i = N_MUSCLES + t;
+            k[i] = paths[i].multiplicity * self.tissues[t].spring().stiffness(l[i]);
+        }
+        let susp = self.skeleton.suspension_stiffness();
+        let kj = Jacobian::from_fn(|i, c| k[i] * jac[(i, c)]);
+        let mut h = jac.tr_mul(&kj);
+        if !matches!(self.load.config(), LoadConfig::None) {
+            h += self.load.stiffness(&self.skeleton, q);
+        }
+        for c in 0..DOF {
+            for r in 0..DOF {
+                let diag = if r == c { susp[r] } else { 0.0 };
+                w[r + N * c] = mobility[r] * (h[(r, c)] + diag);
+            }
+        }
+    }
+}

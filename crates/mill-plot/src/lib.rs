@@ -1,0 +1,4 @@
+//! Figures of the gastric mill as SVG text (no plotting dependency): runs
+//! (the seed's Figure 5), comparisons, fits, sweeps and robustness.
+
+pub mod figures;

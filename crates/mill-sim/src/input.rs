@@ -1,0 +1,163 @@
+//! Motor inputs resolved to spike trains, checked against the limits before
+//! anything is generated: a burst pattern (TOML), a spike table read from a
+//! CSV text, or a table built by a caller (the Python package's dict of
+//! neuron -> spike times). One place for the command line and the Python
+//! package, so that both run the same input the same way.
+
+use crate::pattern::{BurstPattern, detect_cycles, parse_spikes};
+use activation::SpikeTable;
+use mill_model::ModelError;
+use mill_model::config::{check_name, parse_toml};
+use mill_model::limits::Limits;
+use mill_model::model::{Source, fnv1a};
+
+/// A motor input as spike trains, ready to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpikeInput {
+    /// The run's name (it names the output folder).
+    pub name: String,
+    /// Where it came from (a file, or a preset), for messages and run.json.
+    pub source_name: String,
+    /// Hash of the input's text and duration.
+    pub hash: u64,
+    /// The spike trains.
+    pub table: SpikeTable,
+    /// Cycle starts for the analysis, s.
+    pub cycles: Vec<f64>,
+    /// Simulated time, s.
+    pub duration: f64,
+}
+
+/// Checks a duration; `duration_name` is how the caller spells the
+/// argument (`--duration`, `duration=`), `default_from` what the default was.
+fn check(
+    duration: f64,
+    limits: &Limits,
+    duration_name: &str,
+    default_from: &str,
+) -> Result<(), ModelError> {
+    limits.check_duration(
+        duration,
+        &format!("{duration_name}, or by default {default_from}"),
+    )
+}
+
+/// A burst pattern's input: 5 periods unless `duration` is given; the
+/// pattern's limits are checked before its spikes are generated.
+pub fn from_pattern(
+    src: &Source,
+    duration: Option<f64>,
+    limits: &Limits,
+    duration_name: &str,
+) -> Result<SpikeInput, ModelError> {
+    let pattern: BurstPattern = parse_toml(&src.name, &src.text)?;
+    pattern.validate(&src.name)?;
+    let duration = duration.unwrap_or(5.0 * pattern.period);
+    check(
+        duration,
+        limits,
+        duration_name,
+        &format!("5 periods of {}", src.name),
+    )?;
+    // Before generating anything: a period of 1e-9 s or a duration of 1e12 s
+    // must not fill the memory with spikes.
+    pattern.check_limits(&src.name, duration, limits)?;
+    Ok(SpikeInput {
+        name: pattern.name.clone(),
+        source_name: src.name.clone(),
+        hash: fnv1a(&[&src.text, &duration.to_string()]),
+        table: pattern.generate(duration),
+        cycles: pattern.cycle_starts(duration),
+        duration,
+    })
+}
+
+/// A spike CSV's input (`src.name` names the file, `stem` the run): until
+/// the last spike + 2 s unless `duration` is given.
+pub fn from_spike_csv(
+    src: &Source,
+    stem: &str,
+    duration: Option<f64>,
+    limits: &Limits,
+    duration_name: &str,
+) -> Result<SpikeInput, ModelError> {
+    let name = &src.name;
+    limits.check_spikes(name, src.text.lines().count().saturating_sub(1) as f64)?;
+    let table = parse_spikes(name, &src.text)?;
+    check_name(name, "(the file name, which names the output folder)", stem)?;
+    table_input(
+        stem,
+        name,
+        table,
+        fnv1a(&[&src.text]),
+        duration,
+        limits,
+        duration_name,
+    )
+}
+
+/// A spike table built by the caller, named `name` (from `source_name`):
+/// until the last spike + 2 s unless `duration` is given; cycles are the
+/// burst onsets of the first power-stroke type present (docs/simulate.md).
+pub fn from_table(
+    name: &str,
+    source_name: &str,
+    table: SpikeTable,
+    duration: Option<f64>,
+    limits: &Limits,
+    duration_name: &str,
+) -> Result<SpikeInput, ModelError> {
+    let hash = fnv1a(&[&activation::spikes::to_csv(&table)]);
+    table_input(
+        name,
+        source_name,
+        table,
+        hash,
+        duration,
+        limits,
+        duration_name,
+    )
+}
+
+/// [`from_table`] with the input's hash given (a file's: its text's).
+fn table_input(
+    name: &str,
+    source_name: &str,
+    table: SpikeTable,
+    hash: u64,
+    duration: Option<f64>,
+    limits: &Limits,
+    duration_name: &str,
+) -> Result<SpikeInput, ModelError> {
+    let spikes: usize = table
+        .neurons
+        .values()
+        .flat_map(|cells| cells.values())
+        .map(|t| t.len())
+        .sum();
+    if spikes == 0 {
+        return Err(mill_model::config::invalid(
+            source_name,
+            "spikes",
+            0,
+            "no spike times: a run needs at least one spike of a neuron type",
+        ));
+    }
+    limits.check_spikes(source_name, spikes as f64)?;
+    let last = table.last_time().unwrap_or(0.0);
+    let duration = duration.unwrap_or(last + 2.0);
+    check(
+        duration,
+        limits,
+        duration_name,
+        &format!("the last spike of {source_name} (t = {last} s) + 2 s"),
+    )?;
+    Ok(SpikeInput {
+        name: name.to_owned(),
+        source_name: source_name.to_owned(),
+        hash,
+        cycles: detect_cycles(&table, 1.0),
+        table,
+        duration,
+    })
+}

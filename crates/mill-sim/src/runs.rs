@@ -1,0 +1,309 @@
+//! Reading back the run folders `simulate` writes (run.json,
+//! trajectory.csv, spikes.csv), so that any runs can be compared after the
+//! fact, and the differences of their chewing metrics.
+
+use crate::simulate::{Divergence, LagStats, TRACE_POINTS, Trace};
+use chewing::{ChewingSummary, CycleMetrics};
+use mill_model::ModelError;
+use mill_model::model::MUSCLES;
+use serde::Deserialize;
+
+/// The parts of a run.json a comparison needs (other keys are ignored, so
+/// that records of older versions still read).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct SavedRecord {
+    /// Input name.
+    pub input: String,
+    /// Model hash.
+    pub model_hash: String,
+    /// Input hash.
+    pub input_hash: String,
+    /// Integrator.
+    pub integrator: String,
+    /// Simulated time asked for, s (absent in records of older versions).
+    #[serde(default)]
+    pub duration: Option<f64>,
+    /// False when the run stopped early.
+    pub complete: bool,
+    /// Why it stopped early.
+    #[serde(default)]
+    pub divergence: Option<Divergence>,
+    /// Means over the steady cycles (absent: no steady cycle).
+    pub summary: Option<ChewingSummary>,
+    /// Every cycle.
+    #[serde(default)]
+    pub cycles: Vec<CycleMetrics>,
+    /// Quasi-static lag.
+    #[serde(default)]
+    pub quasi_static_lag: LagStats,
+    /// Closed threshold, mm (absent in records of older versions).
+    #[serde(default)]
+    pub closed_gap_below_mm: Option<f64>,
+    /// `--set` overrides.
+    #[serde(default)]
+    pub overrides: Vec<String>,
+    /// Modulators acting on the muscles (absent: none).
+    #[serde(default)]
+    pub muscle_modulators: Vec<String>,
+    /// Time reached, s (absent in records of older versions).
+    #[serde(default)]
+    pub t_end: Option<f64>,
+    /// What trajectory.csv held when it was written (absent in records of
+    /// older versions).
+    #[serde(default)]
+    pub trajectory: Option<TrajectoryStamp>,
+}
+
+/// The stamp of a trajectory.csv in its run.json: its data rows and the
+/// FNV-1a hash of its bytes, so that a reader can tell a file cut, edited or
+/// reordered after the run.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, Deserialize)]
+pub struct TrajectoryStamp {
+    /// Data rows (the header not counted).
+    pub rows: u64,
+    /// FNV-1a (64 bit) of the file's bytes, 16 hex digits.
+    pub fnv1a: String,
+}
+
+/// Checks a trajectory.csv text (`file`) against the run.json it came with:
+/// times strictly increasing, the last row at the time the run reached, and
+/// (records that carry it) the row count and the hash. A file cut at a row
+/// boundary, or with rows shuffled, is refused by name.
+pub fn check_trajectory(file: &str, record: &SavedRecord, text: &str) -> Result<(), ModelError> {
+    let bad = |rule: String| ModelError::Read {
+        file: file.to_owned(),
+        rule,
+    };
+    let mut last: Option<f64> = None;
+    let mut rows = 0u64;
+    for (i, line) in text.lines().enumerate().skip(1) {
+        rows += 1;
+        let t: f64 = line
+            .split(',')
+            .next()
+            .and_then(|v| v.parse().ok())
+            .ok_or_else(|| bad(format!("line {}: no time in the first column", i + 1)))?;
+        if let Some(prev) = last {
+            if !(t > prev) {
+                return Err(bad(format!(
+                    "line {}: t = {t} s does not follow the previous row's {prev} s: rows out of \
+                     order, not as the run wrote them",
+                    i + 1
+                )));
+            }
+        }
+        last = Some(t);
+    }
+    if let Some(stamp) = &record.trajectory {
+        if stamp.rows != rows {
+            return Err(bad(format!(
+                "has {rows} rows, but its run.json recorded {}: the file was cut or extended \
+                 after the run",
+                stamp.rows
+            )));
+        }
+        let mut h = mill_model::model::Fnv1aStream::default();
+        h.update(text.as_bytes());
+        if h.hex() != stamp.fnv1a {
+            return Err(bad(format!(
+                "its contents are not the ones its run.json recorded (hash {} against {}): the \
+                 file was edited after the run",
+                h.hex(),
+                stamp.fnv1a
+            )));
+        }
+    }
+    if let (Some(t_end), Some(t)) = (record.t_end, last) {
+        if (t - t_end).abs() > 1e-9 * t_end.abs().max(1.0) {
+            return Err(bad(format!(
+                "ends at t = {t} s, but the run reached {t_end} s (run.json): the file was cut"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Parses a run.json text (`file` names it in errors).
+pub fn parse_record(file: &str, text: &str) -> Result<SavedRecord, ModelError> {
+    serde_json::from_str(text).map_err(|e| ModelError::Parse {
+        file: file.to_owned(),
+        message: format!("not a run record of gastric-mill: {e}"),
+    })
+}
+
+/// The figure trace of a trajectory.csv text: the columns the figures use,
+/// every k-th row so that at most [`TRACE_POINTS`] are kept.
+pub fn trace_from_csv(file: &str, text: &str) -> Result<Trace, ModelError> {
+    let mut lines = text.lines().enumerate();
+    let columns: Vec<&str> = lines.next().map_or(vec![], |(_, h)| h.split(',').collect());
+    let col = |name: &str| {
+        columns
+            .iter()
+            .position(|c| *c == name)
+            .ok_or_else(|| mill_model::config::invalid(file, "header", name, "column missing"))
+    };
+    let (t, my, mz, lx, ly) = (
+        col("t")?,
+        col("medial_y")?,
+        col("medial_z")?,
+        col("lateral_x")?,
+        col("lateral_y")?,
+    );
+    let act: Vec<usize> = MUSCLES
+        .iter()
+        .map(|m| col(&format!("{m}_activation")))
+        .collect::<Result<_, _>>()?;
+    let rows = text.lines().count().saturating_sub(1);
+    let stride = rows.div_ceil(TRACE_POINTS).max(1);
+    let mut trace = Trace::default();
+    for (k, (line_no, line)) in lines.enumerate() {
+        if k % stride != 0 || line.is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').collect();
+        let num = |i: usize| -> Result<f64, ModelError> {
+            f.get(i).and_then(|v| v.parse::<f64>().ok()).ok_or_else(|| {
+                mill_model::config::invalid(
+                    &format!("{file}:{}", line_no + 1),
+                    columns.get(i).copied().unwrap_or("?"),
+                    f.get(i).copied().unwrap_or(""),
+                    "is not a number",
+                )
+            })
+        };
+        trace.t.push(num(t)?);
+        trace.medial_y.push(num(my)?);
+        trace.medial_z.push(num(mz)?);
+        trace.lateral_x.push(num(lx)?);
+        trace.lateral_y.push(num(ly)?);
+        for (v, &i) in trace.activation.iter_mut().zip(&act) {
+            v.push(num(i)?);
+        }
+    }
+    Ok(trace)
+}
+
+/// A compared metric: its name, its unit, and how to read it from a summary.
+pub type Metric = (&'static str, &'static str, fn(&ChewingSummary) -> f64);
+
+/// The metrics a comparison reports.
+pub const COMPARED: [Metric; 8] = [
+    ("forward excursion", "mm", |s| s.forward_excursion),
+    ("gap open", "mm", |s| s.gap_open),
+    ("gap closed", "mm", |s| s.gap_closed),
+    ("closure phase", "cycles", |s| s.closure_phase),
+    ("forward while closed", "mm", |s| s.forward_while_closed),
+    ("cut-and-grind cycles", "", |s| s.cut_and_grind as f64),
+    ("squeeze cycles", "", |s| s.squeeze as f64),
+    ("steady cycles", "", |s| s.cycles as f64),
+];
+
+/// One metric of a comparison: each run's value and its difference from the
+/// first run's (absolute and relative); `None` where a run has no steady
+/// cycle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MetricRow {
+    /// The metric.
+    pub name: &'static str,
+    /// Its unit.
+    pub unit: &'static str,
+    /// Per run.
+    pub values: Vec<Option<f64>>,
+    /// Per run, minus the first run's.
+    pub diffs: Vec<Option<f64>>,
+    /// Per run, relative to the first run's (`None` also where that is 0).
+    pub rel: Vec<Option<f64>>,
+}
+
+/// Every [`COMPARED`] metric of `summaries` against the first one.
+pub fn differences(summaries: &[Option<ChewingSummary>]) -> Vec<MetricRow> {
+    COMPARED
+        .iter()
+        .map(|(name, unit, f)| {
+            let values: Vec<Option<f64>> = summaries.iter().map(|s| s.as_ref().map(f)).collect();
+            let base = values.first().copied().flatten();
+            let diffs = values.iter().map(|v| Some(v.as_ref()? - base?)).collect();
+            // A relative change only of a size (mm): a phase is signed, so
+            // its ratio to the first run's means nothing, and a count's
+            // difference says all.
+            let sized = *unit == "mm";
+            let rel = values
+                .iter()
+                .map(|v| {
+                    let (b, v) = (base?, (*v)?);
+                    (sized && b != 0.0).then(|| (v - b) / b.abs())
+                })
+                .collect();
+            MetricRow {
+                name,
+                unit,
+                values,
+                diffs,
+                rel,
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn differences_are_against_the_first_run_and_absent_stays_absent() {
+        let a = ChewingSummary {
+            cycles: 3,
+            forward_while_closed: 2.0,
+            ..Default::default()
+        };
+        let b = ChewingSummary {
+            forward_while_closed: 2.5,
+            ..a
+        };
+        let rows = differences(&[Some(a), Some(b), None]);
+        let fwc = rows
+            .iter()
+            .find(|r| r.name == "forward while closed")
+            .unwrap();
+        assert_eq!(fwc.values, vec![Some(2.0), Some(2.5), None]);
+        assert_eq!(fwc.diffs, vec![Some(0.0), Some(0.5), None]);
+        assert_eq!(fwc.rel, vec![Some(0.0), Some(0.25), None]);
+        // a zero base has no relative difference
+        let gap = rows.iter().find(|r| r.name == "gap open").unwrap();
+        assert_eq!(gap.rel, vec![None, None, None]);
+        // No percentage of a signed phase or of a count.
+        let c = ChewingSummary {
+            closure_phase: -0.2,
+            ..a
+        };
+        let d = ChewingSummary {
+            closure_phase: 0.1,
+            cycles: 4,
+            ..a
+        };
+        let rows = differences(&[Some(c), Some(d)]);
+        for name in ["closure phase", "steady cycles", "squeeze cycles"] {
+            let r = rows.iter().find(|r| r.name == name).unwrap();
+            assert_eq!(r.rel, vec![None, None], "{name}");
+        }
+    }
+
+    #[test]
+    fn a_trajectory_reads_back_and_bad_numbers_are_named() {
+        let mut text = mill_model::model::Observation::header();
+        let cols = text.split(',').count();
+        text.push('\n');
+        for k in 0..3 {
+            let row: Vec<String> = (0..cols).map(|i| format!("{}", k * 100 + i)).collect();
+            text.push_str(&row.join(","));
+            text.push('\n');
+        }
+        let tr = trace_from_csv("t.csv", &text).unwrap();
+        assert_eq!(tr.t, vec![0.0, 100.0, 200.0]);
+        assert_eq!(tr.medial_y.len(), 3);
+        let bad = text.replacen("100,", "x,", 1);
+        let e = trace_from_csv("t.csv", &bad).unwrap_err().to_string();
+        assert!(e.contains("t.csv:3") && e.contains("not a number"), "{e}");
+    }
+}

@@ -1,0 +1,253 @@
+//! One point of a sweep: its configs with the point's values, its run (or
+//! the paired runs), and its row of metrics.
+
+use super::*;
+
+/// `x` to 12 significant digits: grid values computed from a range print
+/// as the numbers meant (0.45, not 0.45000000000000007).
+pub(super) fn round12(x: f64) -> f64 {
+    format!("{x:.11e}").parse().unwrap_or(x)
+}
+
+/// Where a run's observations go besides the analysis (a per-run trajectory).
+pub type Sink<'a> = Option<&'a mut dyn FnMut(&Observation) -> ControlFlow<()>>;
+
+/// Runs one point of a sweep and formats its CSV row (no newline).
+pub fn run_point(spec: &SweepSpec, base: &BaseConfigs, index: usize, values: &[f64]) -> String {
+    run_point_with(spec, base, index, values, None)
+}
+
+/// [`run_point`], with every observation of the run also given to `sink`
+/// (a per-run trajectory; `Break` stops the run, e.g. on a write error).
+pub fn run_point_with(
+    spec: &SweepSpec,
+    base: &BaseConfigs,
+    index: usize,
+    values: &[f64],
+    sink: Sink<'_>,
+) -> String {
+    let mut row = format!("{index}");
+    for v in values {
+        row.push_str(&format!(",{v:?}"));
+    }
+    let cols = match &base.input {
+        InputConfig::Paired(first, second) => paired_columns(spec, base, values, [first, second]),
+        _ => outcome_columns(&simulate_point(spec, base, values, sink)),
+    };
+    for c in cols {
+        row.push(',');
+        row.push_str(&c.replace([',', '\n', '\r'], ";"));
+    }
+    row
+}
+
+/// The [`METRICS`] columns of a run, or of a run that could not be set up:
+/// complete = false, the metrics empty, the reason in the last column.
+pub(super) fn outcome_columns(out: &Result<RunOutcome, ModelError>) -> Vec<String> {
+    match out {
+        Ok(out) => metric_columns(out),
+        Err(e) => {
+            let mut cols = vec![String::new(); METRICS.len()];
+            cols[0] = "false".into();
+            cols[METRICS.len() - 1] = e.to_string();
+            cols
+        }
+    }
+}
+
+/// The model of one point of a sweep (`set`: its values and ties).
+pub(super) fn point_model(
+    spec: &SweepSpec,
+    base: &BaseConfigs,
+    set: &Overrides,
+) -> Result<MillModel, ModelError> {
+    let geometry = set.apply("geometry", &base.geometry)?;
+    let mut muscles = set.apply("muscles", &base.muscles)?;
+    if spec.lengths_follow_paths {
+        muscles = span_paths(&geometry, &muscles)?;
+    }
+    load_model(spec, &set.apply("model", &base.model)?, &geometry, &muscles)
+}
+
+/// `muscles` with every muscle scaled to span its path at rest in
+/// `geometry` ([`SweepSpec::lengths_follow_paths`]).
+pub(super) fn span_paths(geometry: &Source, muscles: &Source) -> Result<Source, ModelError> {
+    let skeleton = mill_model::geometry::load_geometry(&geometry.name, &geometry.text)?;
+    let rest = skeleton.lengths(skeleton.rest());
+    let mut set: BTreeMap<String, muscle_hill::HillParams> =
+        parse_toml(&muscles.name, &muscles.text)?;
+    for (i, name) in mill_model::model::MUSCLES.iter().enumerate() {
+        if let Some(p) = set.get_mut(*name) {
+            *p = mill_model::scaling::scale(p, rest[i], 1.0);
+        }
+    }
+    let text = toml::to_string(&set).map_err(|e| invalid(&muscles.name, "", "", &e.to_string()))?;
+    Ok(Source {
+        name: format!("{} (lengths fitted to the paths at rest)", muscles.name),
+        text,
+    })
+}
+
+pub(super) fn run_options(spec: &SweepSpec) -> RunOptions {
+    RunOptions {
+        duration: spec.duration,
+        lag_every: None,
+        trace: false,
+    }
+}
+
+/// One run of `model` under the burst pattern `input`.
+pub(super) fn run_pattern(
+    spec: &SweepSpec,
+    model: &MillModel,
+    input: &Source,
+    sink: Sink<'_>,
+) -> Result<RunOutcome, ModelError> {
+    let mut ignore = |_: &Observation| ControlFlow::Continue(());
+    let sink = sink.unwrap_or(&mut ignore);
+    let pattern: BurstPattern = parse_toml(&input.name, &input.text)?;
+    pattern.validate(&input.name)?;
+    let d = drives(
+        &pattern.generate(spec.duration),
+        model.drive_params(),
+        &input.name,
+    )?;
+    run(
+        model,
+        &d,
+        pattern.cycle_starts(spec.duration),
+        &run_options(spec),
+        sink,
+        |_| {},
+    )
+}
+
+/// One run of a sweep at `values` (with its ties).
+pub(super) fn simulate_point(
+    spec: &SweepSpec,
+    base: &BaseConfigs,
+    values: &[f64],
+    sink: Sink<'_>,
+) -> Result<RunOutcome, ModelError> {
+    let set = spec.overrides(values);
+    let model = point_model(spec, base, &set)?;
+    let input = set.apply(base.input.head(), base.input.source())?;
+    match &base.input {
+        InputConfig::Pattern(_) | InputConfig::Paired(..) => {
+            run_pattern(spec, &model, &input, sink)
+        }
+        InputConfig::Network(_) => {
+            let mut ignore = |_: &Observation| ControlFlow::Continue(());
+            let sink = sink.unwrap_or(&mut ignore);
+            let opts = run_options(spec);
+            let net = mill_sim::closed_loop::load_network(&input, spec.modulator.as_deref())?;
+            mill_sim::closed_loop::run_loop_multirate(
+                &model,
+                &net,
+                spec.closed_loop,
+                &opts,
+                sink,
+                |_| {},
+            )
+            .map(|(out, _)| out)
+        }
+    }
+}
+
+/// The [`METRICS`] columns of an outcome: the chewing metrics empty when the
+/// run has no steady cycle (absent, not zero), the reason in `error` when it
+/// stopped early, the steps actually taken in either case.
+pub(super) fn metric_columns(out: &RunOutcome) -> Vec<String> {
+    let s = &out.summary;
+    // A run that stopped early has no metrics (docs/guarantees.md): its
+    // cycles before the stop are not a steady rhythm.
+    let have = s.cycles > 0 && out.divergence.is_none();
+    let num = |v: f64| {
+        if have {
+            format!("{v:?}")
+        } else {
+            String::new()
+        }
+    };
+    let count = |v: usize| if have { v.to_string() } else { String::new() };
+    vec![
+        (out.divergence.is_none()).to_string(),
+        s.cycles.to_string(),
+        num(s.forward_excursion),
+        num(s.gap_open),
+        num(s.gap_closed),
+        num(s.closure_phase),
+        num(s.forward_while_closed),
+        count(s.cut_and_grind),
+        count(s.squeeze),
+        count(s.other),
+        out.stats.steps.to_string(),
+        out.stats.rhs_evals.to_string(),
+        out.divergence.as_ref().map_or(String::new(), |d| {
+            format!("stopped at t = {} s: {}", d.t(), d.what())
+        }),
+    ]
+}
+
+/// Checks the cost of one run of `spec` (at the base values, no trajectory
+/// written) against `limits`; returns its estimate (the bytes are those of
+/// its trajectory, were it kept).
+pub fn check_run_cost(
+    spec: &SweepSpec,
+    base: &BaseConfigs,
+    limits: &mill_model::limits::Limits,
+) -> Result<mill_model::limits::RunEstimate, ModelError> {
+    let model = load_model(spec, &base.model, &base.geometry, &base.muscles)?;
+    limits.check_run(&model, spec.duration, false)
+}
+
+/// The model of a sweep run from its (edited) texts, with the sweep's solver.
+pub(super) fn load_model(
+    spec: &SweepSpec,
+    model: &Source,
+    geometry: &Source,
+    muscles: &Source,
+) -> Result<MillModel, ModelError> {
+    let mut model = MillModel::load(model, |key, _| match key {
+        "geometry" => Ok(geometry.clone()),
+        _ => Ok(muscles.clone()),
+    })?;
+    if let Some(solver) = spec.solver {
+        model = model.with_solver(solver);
+    }
+    Ok(model)
+}
+
+/// The number at a dotted `path` in a TOML text (lists of tables by
+/// position, as [`mill_model::overrides`] addresses them).
+pub fn get_value(file: &str, text: &str, path: &str) -> Result<f64, ModelError> {
+    let doc: toml::Value = toml::Value::Table(parse_toml(file, text)?);
+    let mut node = &doc;
+    for k in path.split('.') {
+        node = match node {
+            toml::Value::Table(t) => t.get(k),
+            toml::Value::Array(a) => k.parse::<usize>().ok().and_then(|i| a.get(i)),
+            _ => None,
+        }
+        .ok_or_else(|| invalid(file, path, "", &format!("no key `{k}`")))?;
+    }
+    match node {
+        toml::Value::Float(f) => Ok(*f),
+        toml::Value::Integer(i) => Ok(*i as f64),
+        _ => Err(invalid(file, path, "", "is not a number")),
+    }
+}
+
+/// The base configs' value of each swept parameter.
+pub fn base_values(spec: &SweepSpec, base: &BaseConfigs) -> Result<Vec<f64>, ModelError> {
+    spec.parameters
+        .iter()
+        .map(|p| {
+            let (head, rest) = split(&p.path);
+            let src = base.file(head).ok_or_else(|| {
+                invalid("sweep", &p.path, "", "no such config file in this sweep")
+            })?;
+            get_value(&src.name, &src.text, rest)
+        })
+        .collect()
+}
