@@ -1,0 +1,2 @@
+//! Empty: a build script only so that the build-dependencies (host features) count.
+fn main() {}
