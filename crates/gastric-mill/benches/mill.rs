@@ -4,7 +4,7 @@
 
 use gastric_mill::config::parse_toml;
 use gastric_mill::geometry::{shipped_model, shipped_pattern};
-use gastric_mill::integrator::OdeSystem;
+use gastric_mill::integrator::{Linearize, OdeSystem};
 use gastric_mill::model::{A, E, IntegratorKind, MillModel, MillState, N_STATE};
 use gastric_mill::pattern::{BurstPattern, drives};
 use gastric_mill::simulate::{RunOptions, run};

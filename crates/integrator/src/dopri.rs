@@ -5,8 +5,7 @@
 //! Ordinary Differential Equations I*, section II.4-II.6 (code DOPRI5).
 
 use crate::{
-    ErrorControl, IntegratorError, Method, OdeSystem, OutputGrid, State, Stats, StepObserver,
-    Stepper, adaptive_steps,
+    ErrorControl, IntegratorError, Method, OdeSystem, Run, State, Stats, Stepper, adaptive_steps,
 };
 use std::ops::ControlFlow;
 
@@ -231,20 +230,22 @@ impl<const N: usize, S: OdeSystem<N>> Stepper<N> for DopriStepper<'_, N, S> {
     }
 }
 
-impl Method for DormandPrince54 {
-    fn integrate_stepping<const N: usize, S, O>(
+impl<const N: usize, S: OdeSystem<N>> Method<N, S> for DormandPrince54 {
+    fn integrate_run<O>(
         &self,
-        sys: &S,
-        grid: &OutputGrid,
-        y0: State<N>,
+        run: Run<'_, '_, N, S>,
         mut observer: O,
-        on_step: Option<StepObserver<'_, N>>,
         stats: &mut Stats,
     ) -> Result<(), IntegratorError>
     where
-        S: OdeSystem<N>,
         O: FnMut(f64, &State<N>) -> ControlFlow<()>,
     {
+        let Run {
+            sys,
+            grid,
+            y0,
+            on_step,
+        } = run;
         let mut stepper = DopriStepper {
             method: self,
             sys,

@@ -5,8 +5,12 @@
 //! [`Method`]: [`Rk4`] (the seed's classical Runge-Kutta at a fixed step, section 4)
 //! or [`DormandPrince54`] (adaptive, embedded 5(4) pair with 4th-order dense output),
 //! both explicit, and [`Rosenbrock`] (linearly implicit W-methods, for stiff systems: steps far
-//! beyond the explicit stability limit, with a Jacobian the system supplies).
-//! The two meet in [`Method::integrate`], which reports the solution at the
+//! beyond the explicit stability limit, with the Jacobian of a [`Linearize`]d system:
+//! the system's own, or forward differences through the explicit
+//! [`FiniteDifference`] adapter). A method is generic over the system it
+//! integrates (`Method<N, S>`), so a method that needs a Jacobian says so in
+//! its bounds. The two meet in [`Method::integrate`] (or
+//! [`Method::integrate_run`] with a [`Run`]), which reports the solution at the
 //! times of an [`OutputGrid`] through an observer callback and returns [`Stats`].
 //!
 //! Nothing here allocates inside the step loop: states are `nalgebra::SVector`s
@@ -45,47 +49,6 @@ pub trait OdeSystem<const N: usize> {
         dy
     }
 
-    /// Writes an approximation of the Jacobian `df/dy` at `(t, y)` into the
-    /// leading `stiff x stiff` block of `jac` and returns `stiff` (with the cost),
-    /// for linearly implicit methods ([`Rosenbrock`]); `f` is `f(t, y)`. Only that block
-    /// is read: the remaining components are integrated explicitly. The
-    /// approximation decides stability, not the order of a W-method, so a system
-    /// may leave out weak couplings or keep its non-stiff components explicit.
-    ///
-    /// Default: forward differences in every component (`N` extra evaluations).
-    fn linearize(
-        &self,
-        t: f64,
-        y: &State<N>,
-        f: &State<N>,
-        jac: &mut SMatrix<f64, N, N>,
-    ) -> Linearization {
-        for k in 0..N {
-            let h = f64::EPSILON.sqrt() * (1.0 + y[k].abs());
-            let mut yk = *y;
-            yk[k] += h;
-            jac.set_column(k, &((self.rhs(t, &yk) - f) / h));
-        }
-        Linearization {
-            stiff: N,
-            structure: Structure::Dense,
-            rhs_evals: N as u64,
-        }
-    }
-
-    /// `f(t, y)` and [`OdeSystem::linearize`] at the same point, for systems
-    /// that share work between the two (default: one after the other).
-    fn rhs_and_linearize(
-        &self,
-        t: f64,
-        y: &State<N>,
-        jac: &mut SMatrix<f64, N, N>,
-    ) -> (State<N>, Linearization) {
-        let f = self.rhs(t, y);
-        let lin = self.linearize(t, y, &f, jac);
-        (f, lin)
-    }
-
     /// How many leading components the error control of adaptive methods
     /// watches (default: all). A system may leave out intermediate states
     /// whose errors reach the others only through states that are controlled
@@ -104,7 +67,94 @@ where
     }
 }
 
-/// What [`OdeSystem::linearize`] wrote.
+/// The Jacobian of an [`OdeSystem`], for the linearly implicit methods
+/// ([`Rosenbrock`]): a capability of its own (as diffsol's and argmin's
+/// traits are), so that a system without one is integrated by them only
+/// through the explicit [`FiniteDifference`] adapter, never by a silent
+/// default.
+pub trait Linearize<const N: usize>: OdeSystem<N> {
+    /// Writes an approximation of the Jacobian `df/dy` at `(t, y)` into the
+    /// leading `stiff x stiff` block of `jac` and returns `stiff` (with the
+    /// sparsity promised and the cost); `f` is `f(t, y)`. Only that block
+    /// is read: the remaining components are integrated explicitly. The
+    /// approximation decides stability, not the order of a W-method, so a
+    /// system may leave out weak couplings or keep its non-stiff components
+    /// explicit.
+    fn linearize(
+        &self,
+        t: f64,
+        y: &State<N>,
+        f: &State<N>,
+        jac: &mut SMatrix<f64, N, N>,
+    ) -> Linearization;
+
+    /// `f(t, y)` and [`Linearize::linearize`] at the same point, for systems
+    /// that share work between the two (default: one after the other).
+    fn rhs_and_linearize(
+        &self,
+        t: f64,
+        y: &State<N>,
+        jac: &mut SMatrix<f64, N, N>,
+    ) -> (State<N>, Linearization) {
+        let f = self.rhs(t, y);
+        let lin = self.linearize(t, y, &f, jac);
+        (f, lin)
+    }
+}
+
+/// Forward differences of `sys` in every component at `(t, y)` (`f` is
+/// `f(t, y)`), written into `jac`: `N` extra evaluations, a dense block.
+pub fn forward_difference<const N: usize, S: OdeSystem<N> + ?Sized>(
+    sys: &S,
+    t: f64,
+    y: &State<N>,
+    f: &State<N>,
+    jac: &mut SMatrix<f64, N, N>,
+) -> Linearization {
+    let mut fk = State::<N>::zeros();
+    for k in 0..N {
+        let h = f64::EPSILON.sqrt() * (1.0 + y[k].abs());
+        let mut yk = *y;
+        yk[k] += h;
+        sys.rhs_into(t, &yk, &mut fk);
+        jac.set_column(k, &((fk - f) / h));
+    }
+    Linearization {
+        stiff: N,
+        structure: Structure::Dense,
+        rhs_evals: N as u64,
+    }
+}
+
+/// Any [`OdeSystem`] with the [`forward_difference`] Jacobian, for the
+/// linearly implicit methods: `Rosenbrock.integrate(&FiniteDifference(&sys), ...)`.
+#[derive(Debug, Clone, Copy)]
+pub struct FiniteDifference<'a, S: ?Sized>(pub &'a S);
+
+impl<const N: usize, S: OdeSystem<N> + ?Sized> OdeSystem<N> for FiniteDifference<'_, S> {
+    #[inline]
+    fn rhs_into(&self, t: f64, y: &State<N>, dy: &mut State<N>) {
+        self.0.rhs_into(t, y, dy);
+    }
+
+    fn controlled(&self) -> usize {
+        self.0.controlled()
+    }
+}
+
+impl<const N: usize, S: OdeSystem<N> + ?Sized> Linearize<N> for FiniteDifference<'_, S> {
+    fn linearize(
+        &self,
+        t: f64,
+        y: &State<N>,
+        f: &State<N>,
+        jac: &mut SMatrix<f64, N, N>,
+    ) -> Linearization {
+        forward_difference(self.0, t, y, f, jac)
+    }
+}
+
+/// What [`Linearize::linearize`] wrote.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Linearization {
     /// The leading components treated implicitly (the size of the Jacobian
@@ -298,48 +348,78 @@ impl OutputGrid {
 pub type StepObserver<'a, const N: usize> =
     &'a mut dyn FnMut(f64, f64, &State<N>, &dyn Fn(f64) -> State<N>);
 
-/// A method that integrates an [`OdeSystem`] over an [`OutputGrid`].
-pub trait Method {
-    /// Integrates `sys` from `y0` at `grid.t0()` to `grid.t_end()`, calling
-    /// `observer(t, y)` at every grid time in order (including `t0`), and
-    /// adding the work done to `stats`, also when the run fails or is
-    /// stopped (so a caller can say how far it got).
+/// One integration's arguments: the system, the output grid, the initial
+/// state at `grid.t0()`, and an optional [`StepObserver`] (borrowed for
+/// `'o`, which may be shorter than the system's `'a`).
+pub struct Run<'a, 'o, const N: usize, S> {
+    /// What is integrated.
+    pub sys: &'a S,
+    /// Where the solution is reported.
+    pub grid: &'a OutputGrid,
+    /// The state at `grid.t0()`.
+    pub y0: State<N>,
+    /// Called after every accepted step, before the grid times the step
+    /// reached. The steps, and so the solution, are the same with or
+    /// without it.
+    pub on_step: Option<StepObserver<'o, N>>,
+}
+
+impl<'a, 'o, const N: usize, S> Run<'a, 'o, N, S> {
+    /// A run of `sys` from `y0` over `grid`, without a step observer.
+    pub fn new(sys: &'a S, grid: &'a OutputGrid, y0: State<N>) -> Self {
+        Self {
+            sys,
+            grid,
+            y0,
+            on_step: None,
+        }
+    }
+
+    /// The same run, with `on_step` called after every accepted step.
+    pub fn with_step_observer(mut self, on_step: StepObserver<'o, N>) -> Self {
+        self.on_step = Some(on_step);
+        self
+    }
+}
+
+/// A method that integrates systems `S` over an [`OutputGrid`]: generic over
+/// the system (as diffsol's `OdeSolverMethod<Eqn>`), so that a method's
+/// needs are bounds on `S` ([`Rk4`] and [`DormandPrince54`] take any
+/// [`OdeSystem`]; [`Rosenbrock`] and [`AnyMethod`] a [`Linearize`]d one).
+pub trait Method<const N: usize, S: OdeSystem<N>> {
+    /// Integrates `run.sys` from `run.y0` at `run.grid.t0()` to its
+    /// `t_end()`, calling `observer(t, y)` at every grid time in order
+    /// (including `t0`), and adding the work done to `stats`, also when the
+    /// run fails or is stopped (so a caller can say how far it got).
     ///
     /// The observer may stop the run by returning `ControlFlow::Break(())`,
     /// which gives [`IntegratorError::Stopped`].
-    fn integrate_counting<const N: usize, S, O>(
+    fn integrate_run<O>(
         &self,
-        sys: &S,
-        grid: &OutputGrid,
-        y0: State<N>,
+        run: Run<'_, '_, N, S>,
         observer: O,
         stats: &mut Stats,
     ) -> Result<(), IntegratorError>
     where
-        S: OdeSystem<N>,
-        O: FnMut(f64, &State<N>) -> ControlFlow<()>,
-    {
-        self.integrate_stepping(sys, grid, y0, observer, None, stats)
-    }
-
-    /// [`Method::integrate_counting`], with `on_step` (if any) also called
-    /// after every accepted step, before the grid times the step reached.
-    /// The steps, and so the solution, are the same with or without it.
-    fn integrate_stepping<const N: usize, S, O>(
-        &self,
-        sys: &S,
-        grid: &OutputGrid,
-        y0: State<N>,
-        observer: O,
-        on_step: Option<StepObserver<'_, N>>,
-        stats: &mut Stats,
-    ) -> Result<(), IntegratorError>
-    where
-        S: OdeSystem<N>,
         O: FnMut(f64, &State<N>) -> ControlFlow<()>;
 
+    /// [`Method::integrate_run`] without a step observer.
+    fn integrate_counting<O>(
+        &self,
+        sys: &S,
+        grid: &OutputGrid,
+        y0: State<N>,
+        observer: O,
+        stats: &mut Stats,
+    ) -> Result<(), IntegratorError>
+    where
+        O: FnMut(f64, &State<N>) -> ControlFlow<()>,
+    {
+        self.integrate_run(Run::new(sys, grid, y0), observer, stats)
+    }
+
     /// [`Method::integrate_counting`] from zero statistics, returning them.
-    fn integrate<const N: usize, S, O>(
+    fn integrate<O>(
         &self,
         sys: &S,
         grid: &OutputGrid,
@@ -347,7 +427,6 @@ pub trait Method {
         observer: O,
     ) -> Result<Stats, IntegratorError>
     where
-        S: OdeSystem<N>,
         O: FnMut(f64, &State<N>) -> ControlFlow<()>,
     {
         let mut stats = Stats::default();
@@ -367,28 +446,20 @@ pub enum AnyMethod {
     Rosenbrock(Rosenbrock),
 }
 
-impl Method for AnyMethod {
-    fn integrate_stepping<const N: usize, S, O>(
+impl<const N: usize, S: Linearize<N>> Method<N, S> for AnyMethod {
+    fn integrate_run<O>(
         &self,
-        sys: &S,
-        grid: &OutputGrid,
-        y0: State<N>,
+        run: Run<'_, '_, N, S>,
         observer: O,
-        on_step: Option<StepObserver<'_, N>>,
         stats: &mut Stats,
     ) -> Result<(), IntegratorError>
     where
-        S: OdeSystem<N>,
         O: FnMut(f64, &State<N>) -> ControlFlow<()>,
     {
         match self {
-            AnyMethod::Rk4(m) => m.integrate_stepping(sys, grid, y0, observer, on_step, stats),
-            AnyMethod::DormandPrince54(m) => {
-                m.integrate_stepping(sys, grid, y0, observer, on_step, stats)
-            }
-            AnyMethod::Rosenbrock(m) => {
-                m.integrate_stepping(sys, grid, y0, observer, on_step, stats)
-            }
+            AnyMethod::Rk4(m) => m.integrate_run(run, observer, stats),
+            AnyMethod::DormandPrince54(m) => m.integrate_run(run, observer, stats),
+            AnyMethod::Rosenbrock(m) => m.integrate_run(run, observer, stats),
         }
     }
 }

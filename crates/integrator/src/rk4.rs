@@ -1,9 +1,6 @@
 //! The classical fourth-order Runge-Kutta method at a fixed step (the seed, section 4).
 
-use crate::{
-    IntegratorError, Method, OdeSystem, OutputGrid, State, Stats, StepObserver, check_positive,
-    fixed_steps,
-};
+use crate::{IntegratorError, Method, OdeSystem, Run, State, Stats, check_positive, fixed_steps};
 use std::ops::ControlFlow;
 
 /// Classical RK4 with a fixed step `dt` (s); the seed used 1 ms.
@@ -44,20 +41,22 @@ impl Rk4 {
     }
 }
 
-impl Method for Rk4 {
-    fn integrate_stepping<const N: usize, S, O>(
+impl<const N: usize, S: OdeSystem<N>> Method<N, S> for Rk4 {
+    fn integrate_run<O>(
         &self,
-        sys: &S,
-        grid: &OutputGrid,
-        y0: State<N>,
+        run: Run<'_, '_, N, S>,
         mut observer: O,
-        on_step: Option<StepObserver<'_, N>>,
         stats: &mut Stats,
     ) -> Result<(), IntegratorError>
     where
-        S: OdeSystem<N>,
         O: FnMut(f64, &State<N>) -> ControlFlow<()>,
     {
+        let Run {
+            sys,
+            grid,
+            y0,
+            on_step,
+        } = run;
         fixed_steps(
             self.dt,
             4,

@@ -5,7 +5,7 @@
 //! A Rosenbrock method solves one linear system with `W = I - gamma h J` per
 //! stage instead of iterating, so its step is set by accuracy alone. Both
 //! schemes here are W-methods: they keep their order for any `J`, so the
-//! system's [`crate::OdeSystem::linearize`] may approximate.
+//! system's [`crate::Linearize::linearize`] may approximate.
 //!
 //! Form and notation: Hairer & Wanner, *Solving Ordinary Differential
 //! Equations II*, section IV.7: with `k_i` the stage increments,
@@ -19,8 +19,8 @@
 //! products with `J`.
 
 use crate::{
-    ErrorControl, IntegratorError, Linearization, Method, OdeSystem, OutputGrid, State, Stats,
-    StepObserver, Stepper, Structure, adaptive_steps, check_positive, fixed_steps,
+    ErrorControl, IntegratorError, Linearization, Linearize, Method, OdeSystem, Run, State, Stats,
+    Stepper, Structure, adaptive_steps, check_positive, fixed_steps,
 };
 use nalgebra::SMatrix;
 use std::ops::ControlFlow;
@@ -299,20 +299,22 @@ impl Rosenbrock {
     }
 }
 
-impl Method for Rosenbrock {
-    fn integrate_stepping<const N: usize, S, O>(
+impl<const N: usize, S: Linearize<N>> Method<N, S> for Rosenbrock {
+    fn integrate_run<O>(
         &self,
-        sys: &S,
-        grid: &OutputGrid,
-        y0: State<N>,
+        run: Run<'_, '_, N, S>,
         mut observer: O,
-        on_step: Option<StepObserver<'_, N>>,
         stats: &mut Stats,
     ) -> Result<(), IntegratorError>
     where
-        S: OdeSystem<N>,
         O: FnMut(f64, &State<N>) -> ControlFlow<()>,
     {
+        let Run {
+            sys,
+            grid,
+            y0,
+            on_step,
+        } = run;
         let tab = Tableau::new(self.scheme);
         let mut w = WFactor::new();
         match self.control {
@@ -376,7 +378,7 @@ struct RosenbrockStepper<'a, const N: usize, S> {
     last: Option<(f64, f64, State<N>, State<N>, State<N>, State<N>)>,
 }
 
-impl<const N: usize, S: OdeSystem<N>> Stepper<N> for RosenbrockStepper<'_, N, S> {
+impl<const N: usize, S: Linearize<N>> Stepper<N> for RosenbrockStepper<'_, N, S> {
     const FAC_MAX: f64 = FAC_MAX;
 
     fn error_order(&self) -> f64 {
@@ -438,7 +440,7 @@ impl<const N: usize, S: OdeSystem<N>> Stepper<N> for RosenbrockStepper<'_, N, S>
 }
 
 /// `f(t, y)` and the Jacobian (into `w`), counted in `stats`.
-fn linearize<const N: usize, S: OdeSystem<N>>(
+fn linearize<const N: usize, S: Linearize<N>>(
     sys: &S,
     t: f64,
     y: &State<N>,
@@ -472,13 +474,13 @@ fn hermite<const N: usize>(
 }
 
 /// The iteration matrix `W = I - c J` of a linearly implicit method, factorised
-/// in place on the implicit block that [`OdeSystem::linearize`] wrote (`W` is
+/// in place on the implicit block that [`Linearize::linearize`] wrote (`W` is
 /// the identity on the other components), exploiting its [`Structure`]: dense
 /// LU with partial pivoting, or for [`Structure::Arrow`] the LU of the Schur
 /// complement on the dense part. On the stack, allocation-free.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WFactor<const N: usize> {
-    /// `J`, as [`OdeSystem::linearize`] wrote it; kept, so that a new step
+    /// `J`, as [`Linearize::linearize`] wrote it; kept, so that a new step
     /// size needs a new factorisation but no new Jacobian.
     jac: SMatrix<f64, N, N>,
     /// `W`, with the factors of its dense part, after [`WFactor::factor`].
@@ -517,7 +519,7 @@ impl<const N: usize> WFactor<N> {
         }
     }
 
-    /// The buffer [`OdeSystem::linearize`] writes the Jacobian into.
+    /// The buffer [`Linearize::linearize`] writes the Jacobian into.
     pub fn jacobian_mut(&mut self) -> &mut SMatrix<f64, N, N> {
         &mut self.jac
     }

@@ -203,20 +203,21 @@ proptest! {
 /// must be the same bits and the steps tile the run; returns the number of
 /// steps and the largest error of the step ends and of the solution inside
 /// the steps.
-fn steps_seen<M: Method>(m: &M) -> (usize, f64) {
+fn steps_seen<M: Method<2, Oscillator>>(m: &M) -> (usize, f64) {
     let p = Oscillator { omega: 1.0 };
     let grid = OutputGrid::new(0.0, 6.0, 0.1).unwrap();
     let outputs = |on_step: Option<integrator::StepObserver<'_, 2>>| {
         let mut out = Vec::new();
-        m.integrate_stepping(
-            &p,
-            &grid,
-            p.exact(0.0),
+        let run = integrator::Run {
+            on_step,
+            ..integrator::Run::new(&p, &grid, p.exact(0.0))
+        };
+        m.integrate_run(
+            run,
             |t, y| {
                 out.push((t, *y));
                 ControlFlow::Continue(())
             },
-            on_step,
             &mut Default::default(),
         )
         .unwrap();

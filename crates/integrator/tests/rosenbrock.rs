@@ -6,8 +6,8 @@
 mod problems;
 
 use integrator::{
-    IntegratorError, Linearization, Method, OdeSystem, OutputGrid, Rk4, Rosenbrock,
-    RosenbrockScheme, State, Structure, WFactor,
+    IntegratorError, Linearization, Linearize, Method, OdeSystem, OutputGrid, Rk4, Rosenbrock,
+    RosenbrockScheme, State, Structure, WFactor, forward_difference,
 };
 use nalgebra::SMatrix;
 use problems::{Decay, Forced, Oscillator, Problem, max_error};
@@ -37,6 +37,9 @@ impl<const N: usize, P: Problem<N>> OdeSystem<N> for WrongJacobian<P> {
     fn rhs_into(&self, t: f64, y: &State<N>, dy: &mut State<N>) {
         *dy = self.inner.rhs(t, y);
     }
+}
+
+impl<const N: usize, P: Problem<N>> Linearize<N> for WrongJacobian<P> {
     fn linearize(
         &self,
         t: f64,
@@ -128,6 +131,19 @@ impl OdeSystem<1> for ProtheroRobinson {
     }
 }
 
+/// By forward differences, as before `Linearize` was a trait of its own.
+impl Linearize<1> for ProtheroRobinson {
+    fn linearize(
+        &self,
+        t: f64,
+        y: &State<1>,
+        f: &State<1>,
+        jac: &mut SMatrix<f64, 1, 1>,
+    ) -> Linearization {
+        forward_difference(self, t, y, f, jac)
+    }
+}
+
 impl Problem<1> for ProtheroRobinson {
     fn exact(&self, t: f64) -> State<1> {
         State::<1>::new(t.sin())
@@ -169,6 +185,9 @@ impl OdeSystem<3> for Partitioned {
     fn rhs_into(&self, _t: f64, y: &State<3>, dy: &mut State<3>) {
         *dy = State::<3>::new(-FAST * (y[0] - y[1]), -y[1], y[0] - y[2]);
     }
+}
+
+impl Linearize<3> for Partitioned {
     fn linearize(
         &self,
         _t: f64,
@@ -294,6 +313,9 @@ impl OdeSystem<1> for Growth {
     fn rhs_into(&self, _t: f64, y: &State<1>, dy: &mut State<1>) {
         *dy = y * self.lambda;
     }
+}
+
+impl Linearize<1> for Growth {
     fn linearize(
         &self,
         _t: f64,
@@ -402,4 +424,52 @@ proptest! {
         let x = w.solve(&b);
         prop_assert!((x - expect).amax() < 1e-7 * (1.0 + expect.amax()), "{x} vs {expect}");
     }
+}
+
+/// A system without a Jacobian of its own is integrated by a linearly
+/// implicit method through the explicit `FiniteDifference` adapter: the
+/// same steps, to the bit, as the system with `forward_difference` as its
+/// `Linearize`, and `N` right-hand sides per linearisation in the stats.
+#[test]
+fn finite_differences_are_an_explicit_adapter_with_their_cost_counted() {
+    let p = Oscillator { omega: 3.0 };
+    let closure = |_t: f64, y: &State<2>| State::<2>::new(y[1], -9.0 * y[0]);
+    let grid = OutputGrid::new(0.0, 2.0, 0.1).unwrap();
+    let m = Rosenbrock::fixed(RosenbrockScheme::Ros34pw2, 0.01).unwrap();
+    let run = |sys: &dyn Fn(&mut Vec<State<2>>) -> integrator::Stats| {
+        let mut out = Vec::new();
+        let stats = sys(&mut out);
+        (out, stats)
+    };
+    let (a, sa) = run(&|out| {
+        m.integrate(&p, &grid, p.exact(0.0), |_, y| {
+            out.push(*y);
+            ControlFlow::Continue(())
+        })
+        .unwrap()
+    });
+    let (b, sb) = run(&|out| {
+        m.integrate(
+            &integrator::FiniteDifference(&closure),
+            &grid,
+            p.exact(0.0),
+            |_, y| {
+                out.push(*y);
+                ControlFlow::Continue(())
+            },
+        )
+        .unwrap()
+    });
+    assert_eq!(a, b);
+    assert_eq!(sa, sb);
+    // Per step: one linearisation (1 + N right-hand sides) and the stages
+    // after the first.
+    assert_eq!(sb.linearizations, sb.steps);
+    assert!(sb.rhs_evals >= sb.linearizations * 3, "{sb:?}");
+    // The forward differences of a linear system are its matrix.
+    let mut jac = SMatrix::<f64, 2, 2>::zeros();
+    let y = State::<2>::new(0.3, -0.2);
+    let lin = forward_difference(&closure, 0.0, &y, &closure(0.0, &y), &mut jac);
+    assert_eq!(lin.rhs_evals, 2);
+    assert!((jac - SMatrix::<f64, 2, 2>::new(0.0, 1.0, -9.0, 0.0)).amax() < 1e-6);
 }

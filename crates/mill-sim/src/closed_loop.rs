@@ -8,7 +8,7 @@
 //! `max(0, (L - L_rest) / L_rest)` times a gain into chosen cells.
 
 use crate::simulate::{Cycles, Recorder, RunOptions, RunOutcome, output_grid, theta_of};
-use integrator::{Linearization, OdeSystem, State};
+use integrator::{Linearization, Linearize, OdeSystem, State};
 use mill_model::ModelError;
 use mill_model::model::{MILL_LINEARIZATION, N_STIFF};
 use mill_model::model::{
@@ -176,7 +176,9 @@ impl OdeSystem<N_LOOP> for LoopSystem<'_> {
         dy.fixed_rows_mut::<N_STATE>(0).copy_from(&dm);
         dy.fixed_rows_mut::<N_NET>(N_STATE).copy_from(&dn);
     }
+}
 
+impl Linearize<N_LOOP> for LoopSystem<'_> {
     /// The mill's own analytic linearisation (its stiff block: Theta, the CE
     /// lengths and the activations, [`MillModel::linearization`]) at the
     /// mill's part of the state; the network (fastest time constant 50 ms)
@@ -285,10 +287,10 @@ pub fn run_loop(
         rec.borrow_mut()
             .sample_step(t0, t1, &theta_of(y1), &|s| theta_of(&within(s)), Some(&n1));
     };
-    let result = model.method()?.integrate_stepping(
-        &sys,
-        &grid,
-        sys.initial_state()?,
+    let run =
+        integrator::Run::new(&sys, &grid, sys.initial_state()?).with_step_observer(&mut on_step);
+    let result = model.method()?.integrate_run(
+        run,
         |t, y| {
             let (ym, n, yn) = sys.split(y);
             let mut rec = rec.borrow_mut();
@@ -298,7 +300,6 @@ pub fn run_loop(
             k += 1;
             rec.observe(t, &ym, &n, &mut sink, &mut progress)
         },
-        Some(&mut on_step),
         &mut stats,
     );
     Ok((
@@ -390,15 +391,13 @@ pub fn run_loop_multirate(
                         Some(&at(t1)),
                     );
                 };
-            if let Err(e) = method.integrate_stepping(
-                &mill,
-                &sub,
-                ym,
+            let run = integrator::Run::new(&mill, &sub, ym).with_step_observer(&mut on_step);
+            if let Err(e) = method.integrate_run(
+                run,
                 |_, y| {
                     end = *y;
                     ControlFlow::Continue(())
                 },
-                Some(&mut on_step),
                 &mut stats,
             ) {
                 result = Err(e);

@@ -4,7 +4,7 @@
 //! trace (at most [`TRACE_POINTS`] points) and one row per cycle.
 
 use chewing::{ChewingSummary, CuspSample, CycleAnalyser, CycleMetrics, summarise};
-use integrator::{IntegratorError, Method, OdeSystem, OutputGrid, State, Stats};
+use integrator::{IntegratorError, Method, OutputGrid, State, Stats};
 use mill_model::ModelError;
 use mill_model::model::{
     Drives, MillModel, MillState, N_MUSCLES, Neuron, NeuronRates, Observation,
@@ -546,7 +546,7 @@ impl<'m> Recorder<'m> {
 /// The run loop for any system whose state contains the mill's: `split(t, y)`
 /// gives the mill state and the neuron-type drives at `t`.
 #[allow(clippy::too_many_arguments)]
-pub fn run_system<const N: usize, S: OdeSystem<N>>(
+pub fn run_system<const N: usize, S: integrator::Linearize<N>>(
     model: &MillModel,
     system: &S,
     y0: State<N>,
@@ -564,16 +564,14 @@ pub fn run_system<const N: usize, S: OdeSystem<N>>(
         rec.borrow_mut()
             .sample_step(t0, t1, &theta_of(y1), &|s| theta_of(&within(s)), None);
     };
-    let result = method.integrate_stepping(
-        system,
-        &grid,
-        y0,
+    let run = integrator::Run::new(system, &grid, y0).with_step_observer(&mut on_step);
+    let result = method.integrate_run(
+        run,
         |t, yy: &State<N>| {
             let (y, n) = split(t, yy);
             rec.borrow_mut()
                 .observe(t, &y, &n, &mut sink, &mut progress)
         },
-        Some(&mut on_step),
         &mut stats,
     );
     rec.into_inner().finish(result, stats, &mut progress)

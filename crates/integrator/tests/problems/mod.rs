@@ -1,10 +1,17 @@
 //! Test problems with closed-form solutions, shared by every method test.
 
-use integrator::{Method, OdeSystem, OutputGrid, State};
+use integrator::{
+    Linearization, Linearize, Method, OdeSystem, OutputGrid, State, forward_difference,
+};
+use nalgebra::SMatrix;
 use std::ops::ControlFlow;
 
 /// Largest error over the grid against the closed form.
-pub fn max_error<const N: usize, P: Problem<N>, M: Method>(p: &P, m: &M, grid: &OutputGrid) -> f64 {
+pub fn max_error<const N: usize, P: Problem<N>, M: Method<N, P>>(
+    p: &P,
+    m: &M,
+    grid: &OutputGrid,
+) -> f64 {
     let mut worst: f64 = 0.0;
     m.integrate(p, grid, p.exact(grid.t0()), |t, y| {
         worst = worst.max((y - p.exact(t)).amax());
@@ -15,7 +22,7 @@ pub fn max_error<const N: usize, P: Problem<N>, M: Method>(p: &P, m: &M, grid: &
 }
 
 /// A problem that knows its exact solution.
-pub trait Problem<const N: usize>: OdeSystem<N> {
+pub trait Problem<const N: usize>: Linearize<N> {
     fn exact(&self, t: f64) -> State<N>;
 }
 
@@ -72,3 +79,23 @@ impl Problem<1> for Forced {
         State::<1>::new((t.cos() + k * t.sin()) / (1.0 + k * k))
     }
 }
+
+/// The test problems' Jacobians, by forward differences (as the linearly
+/// implicit methods saw them before `Linearize` was a trait of its own).
+macro_rules! by_forward_difference {
+    ($($p:ty, $n:literal);*) => {$(
+        impl Linearize<$n> for $p {
+            fn linearize(
+                &self,
+                t: f64,
+                y: &State<$n>,
+                f: &State<$n>,
+                jac: &mut SMatrix<f64, $n, $n>,
+            ) -> Linearization {
+                forward_difference(self, t, y, f, jac)
+            }
+        }
+    )*};
+}
+
+by_forward_difference!(Decay, 1; Oscillator, 2; Forced, 1);

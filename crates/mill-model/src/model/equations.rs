@@ -122,6 +122,17 @@ impl OdeSystem<N_STATE> for MillSystem<'_> {
         self.model.derivative_into(y, &self.drive_at(t), dy);
     }
 
+    fn controlled(&self) -> usize {
+        // The electrical activities reach the mechanics only through the
+        // activations (tau_a = 0.2 s), which are controlled; their own local
+        // errors at every spike's kink would otherwise set the step.
+        E
+    }
+}
+
+/// The mill's analytic linearisation ([`MillModel::linearization`]), for the
+/// linearly implicit methods: no right-hand side spent on it.
+impl Linearize<N_STATE> for MillSystem<'_> {
     fn linearize(
         &self,
         _t: f64,
@@ -143,13 +154,6 @@ impl OdeSystem<N_STATE> for MillSystem<'_> {
             .model
             .derivative_and_linearization(y, &self.drive_at(t), jac);
         (f, MILL_LINEARIZATION)
-    }
-
-    fn controlled(&self) -> usize {
-        // The electrical activities reach the mechanics only through the
-        // activations (tau_a = 0.2 s), which are controlled; their own local
-        // errors at every spike's kink would otherwise set the step.
-        E
     }
 }
 

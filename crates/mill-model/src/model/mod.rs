@@ -27,8 +27,8 @@ use crate::config::{invalid, parse_toml};
 use crate::scaling;
 use activation::{Activation, ActivationParams, ActivationPatch, Drive, DriveParams, Modulation};
 use integrator::{
-    AnyMethod, DormandPrince54, Linearization, OdeSystem, Rk4, Rosenbrock, RosenbrockScheme, State,
-    Structure,
+    AnyMethod, DormandPrince54, Linearization, Linearize, OdeSystem, Rk4, Rosenbrock,
+    RosenbrockScheme, State, Structure,
 };
 use muscle_hill::{
     ConnectiveTissue, HillMuscle, HillParams, MusclePartials, MuscleState, SpringParams,
