@@ -6,8 +6,10 @@
 //! first, the Python package's tests (its wheel built by maturin into a
 //! virtual environment under target/, pytest) and the browser tests of the 3-D
 //! view (tests/browser: Node's test runner driving Debian's Chromium through
-//! playwright-core, installed by `npm ci` from the lock file). Tests whose
-//! tools are missing say that they were skipped.
+//! playwright-core, installed by `npm ci` from the lock file). The Python
+//! environment and `npm ci` are installed beside `cargo test`, on threads of
+//! their own, since they need nothing of the Rust build. Tests whose tools
+//! are missing say that they were skipped.
 
 use anyhow::{Context, Result, bail};
 use std::path::Path;
@@ -140,10 +142,23 @@ pub fn run(args: &Args) -> Result<()> {
         phases.push((name, clock.elapsed().as_secs_f64()));
         clock = std::time::Instant::now();
     };
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .context("the workspace folder")?
+        .to_path_buf();
     if !args.no_install {
         install();
     }
     lap("installing Debian packages", &mut phases);
+    // The Python and Node installs (downloads, unpacking) need nothing of
+    // the Rust build: they run beside it instead of after it.
+    let no_install = args.no_install;
+    let python_root = root.clone();
+    let python_env =
+        (!args.no_python).then(|| std::thread::spawn(move || python_env(&python_root, no_install)));
+    let browser_root = root.clone();
+    let browser_env = (!args.no_browser)
+        .then(|| std::thread::spawn(move || browser_env(&browser_root, no_install)));
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
     cmd.args(["test", "--workspace", "--locked"])
@@ -164,27 +179,20 @@ pub fn run(args: &Args) -> Result<()> {
     if !status.success() {
         bail!("cargo test failed ({status})");
     }
-    lap("cargo test (build and run)", &mut phases);
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .context("the workspace folder")?
-        .to_path_buf();
+    lap(
+        "cargo test (build and run; the installs beside it)",
+        &mut phases,
+    );
     let runs = cli_runs(&root)?;
     lap("the default runs", &mut phases);
-    let python = if args.no_python {
-        println!("python tests: not run (--no-python)");
-        Ok(())
-    } else {
-        python_tests(&root, &runs, args.no_install)
-    };
-    lap("python: venv, wheel, pytest", &mut phases);
-    let browser = if args.no_browser {
-        println!("browser tests: not run (--no-browser)");
-        Ok(())
-    } else {
-        browser_tests(&root, &runs, args.no_install)
-    };
-    lap("browser: npm ci, tests", &mut phases);
+    let python = family("python", "--no-python", joined(python_env), || {
+        python_tests(&root, &runs)
+    });
+    lap("python: wheel, pytest", &mut phases);
+    let browser = family("browser", "--no-browser", joined(browser_env), || {
+        browser_tests(&root, &runs)
+    });
+    lap("browser tests", &mut phases);
     let line: Vec<String> = phases
         .iter()
         .map(|(name, s)| format!("{name} {s:.0} s"))
@@ -227,40 +235,65 @@ fn cli_runs(root: &Path) -> Result<std::path::PathBuf> {
     Ok(runs)
 }
 
-/// The Python package's tests: its wheel built by maturin into a virtual
-/// environment under target/ (made with this machine's python3; maturin,
-/// numpy and pytest from PyPI, pinned in requirements-test.txt), installed
-/// there, and pytest run on crates/gastric-mill-py/tests.
-fn python_tests(root: &Path, runs: &Path, no_install: bool) -> Result<()> {
-    let ok = |c: &mut Command| c.output().is_ok_and(|o| o.status.success());
-    if !ok(Command::new("python3").arg("--version")) {
-        println!("python tests: SKIPPED (no python3)");
-        return Ok(());
+/// What a test family needs installed, prepared while the Rust tests build.
+enum Prepared {
+    /// Ready to run.
+    Ready,
+    /// Not run, and why (printed with the family's result).
+    Skipped(String),
+}
+
+/// The Python test environment: a virtual environment in target/ made with
+/// this machine's python3, with maturin, numpy, pytest and the rest pinned
+/// in requirements-test.txt (from PyPI). Its output is captured (it runs
+/// beside `cargo test`) and shown only if it fails.
+fn python_env(root: &Path, no_install: bool) -> Result<Prepared> {
+    let quiet_ok = |c: &mut Command| c.output().is_ok_and(|o| o.status.success());
+    if !quiet_ok(Command::new("python3").arg("--version")) {
+        return Ok(Prepared::Skipped("no python3".into()));
     }
     let venv = root.join("target/python-venv");
     let bin = venv.join("bin");
-    let crate_dir = root.join("crates/gastric-mill-py");
-    if !bin.join("maturin").exists() || !bin.join("pytest").exists() {
-        if no_install {
-            println!(
-                "python tests: SKIPPED (--no-install, and target/python-venv has no maturin and pytest)"
-            );
-            return Ok(());
-        }
-        eprintln!(
-            "cargo xtask test: a virtual environment in target/python-venv (maturin, numpy, pytest from PyPI)"
-        );
-        let made = ok(Command::new("python3").args(["-m", "venv"]).arg(&venv))
-            && ok(Command::new(bin.join("pip"))
-                .args(["install", "-q", "--disable-pip-version-check", "-r"])
-                .arg(crate_dir.join("requirements-test.txt")));
-        if !made {
-            bail!(
+    if bin.join("maturin").exists() && bin.join("pytest").exists() {
+        return Ok(Prepared::Ready);
+    }
+    if no_install {
+        return Ok(Prepared::Skipped(
+            "--no-install, and target/python-venv has no maturin and pytest".into(),
+        ));
+    }
+    let requirements = root.join("crates/gastric-mill-py/requirements-test.txt");
+    let steps: [(&str, Command); 2] = [
+        ("python3 -m venv", {
+            let mut c = Command::new("python3");
+            c.args(["-m", "venv"]).arg(&venv);
+            c
+        }),
+        ("pip install -r requirements-test.txt", {
+            let mut c = Command::new(bin.join("pip"));
+            c.args(["install", "-q", "--disable-pip-version-check", "-r"])
+                .arg(&requirements);
+            c
+        }),
+    ];
+    for (what, mut cmd) in steps {
+        quietly(&mut cmd, what).with_context(|| {
+            format!(
                 "cannot make the Python test environment in {}",
                 venv.display()
-            );
-        }
+            )
+        })?;
     }
+    Ok(Prepared::Ready)
+}
+
+/// The Python package's tests, in the environment [`python_env`] made: its
+/// wheel built by maturin, installed there, and pytest run on
+/// crates/gastric-mill-py/tests.
+fn python_tests(root: &Path, runs: &Path) -> Result<()> {
+    let ok = |c: &mut Command| c.output().is_ok_and(|o| o.status.success());
+    let bin = root.join("target/python-venv/bin");
+    let crate_dir = root.join("crates/gastric-mill-py");
     let wheels = root.join("target/wheels");
     let _ = std::fs::remove_dir_all(&wheels);
     let built = Command::new(bin.join("maturin"))
@@ -323,11 +356,11 @@ fn python_tests(root: &Path, runs: &Path, no_install: bool) -> Result<()> {
     Ok(())
 }
 
-/// The browser tests of tests/browser, on the default runs in `runs`; skipped, with the reason, where Node,
-/// npm or Chromium is missing.
-fn browser_tests(root: &Path, runs: &Path, no_install: bool) -> Result<()> {
+/// The browser tests' tools: Node, npm and Chromium found, and
+/// playwright-core installed by `npm ci` from the lock file (output
+/// captured, shown only if it fails).
+fn browser_env(root: &Path, no_install: bool) -> Result<Prepared> {
     let dir = root.join("tests/browser");
-    let chromium = std::env::var("GM_BROWSER").unwrap_or_else(|_| "/usr/bin/chromium".into());
     let have = |prog: &str| {
         Command::new(prog)
             .arg("--version")
@@ -336,36 +369,43 @@ fn browser_tests(root: &Path, runs: &Path, no_install: bool) -> Result<()> {
     };
     let missing: Vec<&str> = [("node", have("node")), ("npm", have("npm"))]
         .into_iter()
-        .chain([("chromium", Path::new(&chromium).exists())])
+        .chain([("chromium", Path::new(&chromium()).exists())])
         .filter(|(_, ok)| !ok)
         .map(|(n, _)| n)
         .collect();
     if !missing.is_empty() {
-        println!(
-            "browser tests: SKIPPED ({} not found; on Debian: apt-get install nodejs npm chromium)",
+        return Ok(Prepared::Skipped(format!(
+            "{} not found; on Debian: apt-get install nodejs npm chromium",
             missing.join(", ")
-        );
-        return Ok(());
+        )));
     }
-    if !dir.join("node_modules/playwright-core").exists() {
-        if no_install {
-            println!(
-                "browser tests: SKIPPED (--no-install, and tests/browser has no node_modules)"
-            );
-            return Ok(());
-        }
-        eprintln!(
-            "cargo xtask test: npm ci in tests/browser (playwright-core, from the lock file)"
-        );
-        let ok = Command::new("npm")
+    if dir.join("node_modules/playwright-core").exists() {
+        return Ok(Prepared::Ready);
+    }
+    if no_install {
+        return Ok(Prepared::Skipped(
+            "--no-install, and tests/browser has no node_modules".into(),
+        ));
+    }
+    quietly(
+        Command::new("npm")
             .args(["ci", "--no-audit", "--no-fund", "--loglevel=error"])
-            .current_dir(&dir)
-            .status()
-            .is_ok_and(|s| s.success());
-        if !ok {
-            bail!("npm ci in {} failed", dir.display());
-        }
-    }
+            .current_dir(&dir),
+        "npm ci in tests/browser",
+    )?;
+    Ok(Prepared::Ready)
+}
+
+/// The Chromium the browser tests drive (`GM_BROWSER`, or Debian's).
+fn chromium() -> String {
+    std::env::var("GM_BROWSER").unwrap_or_else(|_| "/usr/bin/chromium".into())
+}
+
+/// The browser tests of tests/browser, on the default runs in `runs`, with
+/// the tools [`browser_env`] found.
+fn browser_tests(root: &Path, runs: &Path) -> Result<()> {
+    let dir = root.join("tests/browser");
+    let chromium = chromium();
     let work = root.join("target/browser-test");
     let artifacts = work.join("artifacts");
     let mut cmd = Command::new("node");
@@ -392,6 +432,51 @@ fn browser_tests(root: &Path, runs: &Path, no_install: bool) -> Result<()> {
         bail!("browser tests failed ({status})");
     }
     Ok(())
+}
+
+/// Runs `cmd` with its output captured (it runs beside `cargo test`): an
+/// error with that output if it fails.
+fn quietly(cmd: &mut Command, what: &str) -> Result<()> {
+    let out = cmd.output().with_context(|| format!("cannot run {what}"))?;
+    if !out.status.success() {
+        bail!(
+            "{what} failed ({}):\n{}{}",
+            out.status,
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    Ok(())
+}
+
+/// Runs a family of tests whose tools were `prepared` (`None`: not
+/// started, because of `flag`), or says why it did not.
+fn family(
+    name: &str,
+    flag: &str,
+    prepared: Option<Result<Prepared>>,
+    tests: impl FnOnce() -> Result<()>,
+) -> Result<()> {
+    match prepared {
+        None => {
+            println!("{name} tests: not run ({flag})");
+            Ok(())
+        }
+        Some(Ok(Prepared::Skipped(why))) => {
+            println!("{name} tests: SKIPPED ({why})");
+            Ok(())
+        }
+        Some(Ok(Prepared::Ready)) => tests(),
+        Some(Err(e)) => Err(e),
+    }
+}
+
+/// The result of a preparation thread (`None`: none was started).
+fn joined(handle: Option<std::thread::JoinHandle<Result<Prepared>>>) -> Option<Result<Prepared>> {
+    handle.map(|h| {
+        h.join()
+            .unwrap_or_else(|_| Err(anyhow::anyhow!("the preparation thread panicked")))
+    })
 }
 
 /// Runs `cmd`, printing its standard output line by line and handing each

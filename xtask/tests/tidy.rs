@@ -8,6 +8,8 @@
 //!   stale copy behind.
 //! * No `Result<_, String>` in a public trait: a trait's errors are typed.
 //! * The facade (`crates/gastric-mill`) only re-exports.
+//! * No test hides in a target built without its harness (`test = false`,
+//!   `doctest = false`).
 //! * No source file over 1 000 lines, except those listed in [`LONG`]
 //!   (none today), which may not grow.
 
@@ -184,4 +186,51 @@ fn the_facade_only_re_exports() {
         "the facade only re-exports; put code in its crate:\n{}",
         found.join("\n")
     );
+}
+
+/// A target built without its test harness (`test = false`, which saves CI
+/// a compile of the crate) has no tests in its sources, and one without
+/// doctests (`doctest = false`) no code block in its docs that rustdoc
+/// would run: a test added there later would otherwise silently never run.
+#[test]
+fn no_tests_hide_in_targets_built_without_them() {
+    let root = Path::new(ROOT);
+    let mut found = Vec::new();
+    let mut manifests = vec![root.join("xtask")];
+    for c in std::fs::read_dir(root.join("crates")).unwrap() {
+        manifests.push(c.unwrap().path());
+    }
+    for dir in manifests {
+        let manifest = std::fs::read_to_string(dir.join("Cargo.toml")).unwrap();
+        let no_tests = manifest.lines().any(|l| l.trim() == "test = false");
+        let no_doctests = manifest.lines().any(|l| l.trim() == "doctest = false");
+        let rel = dir.strip_prefix(root).unwrap().join("src");
+        for f in sources().into_iter().filter(|f| f.starts_with(&rel)) {
+            let mut in_fence = false;
+            for (i, line) in text(&f).lines().enumerate() {
+                let l = line.trim();
+                if no_tests && (l.starts_with("#[test]") || l.starts_with("#[cfg(test)]")) {
+                    found.push(format!(
+                        "{}:{}: a test, but `test = false`",
+                        f.display(),
+                        i + 1
+                    ));
+                }
+                let doc = l.strip_prefix("///").or_else(|| l.strip_prefix("//!"));
+                let Some(fence) = doc.and_then(|d| d.trim().strip_prefix("```")) else {
+                    continue;
+                };
+                // An opening fence is a doctest unless its language is not Rust.
+                if !in_fence && no_doctests && !["text", "ignore", "toml", "sh"].contains(&fence) {
+                    found.push(format!(
+                        "{}:{}: a doctest, but `doctest = false`",
+                        f.display(),
+                        i + 1
+                    ));
+                }
+                in_fence = !in_fence;
+            }
+        }
+    }
+    assert!(found.is_empty(), "{}", found.join("\n"));
 }
