@@ -212,10 +212,7 @@ impl ProtocolConfig {
                             "needs `muscle_name` (which muscle this is) to pick the preset's action",
                         )
                     })?;
-                    let i = mill_model::model::MUSCLES
-                        .iter()
-                        .position(|n| *n == muscle)
-                        .ok_or_else(|| invalid(file, "muscle_name", muscle, "unknown muscle"))?;
+                    let i = mill_model::model::MUSCLE_NAMES.index_of(file, "muscle_name", muscle)?;
                     m = m.and(&preset.action[i]);
                 }
                 Ok((

@@ -23,6 +23,59 @@ pub fn invalid(file: &str, key: &str, value: impl ToString, rule: &str) -> Model
     }
 }
 
+/// The names a config may use for one kind of thing (the model's muscles,
+/// tissues, neuron types), with the one error for a name outside them:
+/// it names the file, the key, the name and the names allowed.
+#[derive(Debug, Clone, Copy)]
+pub struct Names {
+    kind: &'static str,
+    all: &'static [&'static str],
+}
+
+impl Names {
+    /// The names `all` of things of `kind` ("muscle", "neuron type").
+    pub const fn new(kind: &'static str, all: &'static [&'static str]) -> Self {
+        Self { kind, all }
+    }
+
+    /// Every name, in order.
+    pub fn all(&self) -> &'static [&'static str] {
+        self.all
+    }
+
+    /// The index of `name`, the value of `key` in `file`.
+    pub fn index_of(&self, file: &str, key: &str, name: &str) -> Result<usize, ModelError> {
+        self.all
+            .iter()
+            .position(|n| *n == name)
+            .ok_or_else(|| self.unknown(file, key, name))
+    }
+
+    /// An error unless every key of a table in `file` is one of the names;
+    /// `key(name)` is the key an unknown one is reported under (its value
+    /// shown as `(table)`).
+    pub fn check_keys<'k>(
+        &self,
+        file: &str,
+        keys: impl IntoIterator<Item = &'k String>,
+        key: impl Fn(&str) -> String,
+    ) -> Result<(), ModelError> {
+        match keys.into_iter().find(|k| !self.all.contains(&k.as_str())) {
+            Some(unknown) => Err(self.unknown(file, &key(unknown), "(table)")),
+            None => Ok(()),
+        }
+    }
+
+    fn unknown(&self, file: &str, key: &str, value: &str) -> ModelError {
+        invalid(
+            file,
+            key,
+            value,
+            &format!("unknown {} (expected {})", self.kind, self.all.join(", ")),
+        )
+    }
+}
+
 /// Checks that `name` (the value of `key` in `file`) can be used as one
 /// file or folder name inside an output folder: not empty, not `.` or `..`,
 /// no path separator, no leading dot (hidden names are the commands' own
@@ -49,5 +102,52 @@ pub fn check_name(file: &str, key: &str, name: &str) -> Result<(), ModelError> {
     match rule {
         None => Ok(()),
         Some(rule) => Err(invalid(file, key, format!("{name:?}"), rule)),
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod names_tests {
+    use crate::model::{MODULATOR_TARGET_NAMES, MUSCLE_NAMES, NEURON_NAMES};
+
+    #[test]
+    fn a_name_is_found_by_its_index_and_an_unknown_one_named_with_the_choices() {
+        assert_eq!(MUSCLE_NAMES.index_of("f.toml", "k", "gm1").unwrap(), 0);
+        assert_eq!(NEURON_NAMES.index_of("f.toml", "k", "Int1").unwrap(), 6);
+        let e = NEURON_NAMES
+            .index_of("p.toml", "neurons.XX", "XX")
+            .unwrap_err()
+            .to_string();
+        for part in [
+            "p.toml",
+            "neurons.XX",
+            "XX",
+            "unknown neuron type",
+            "GM, DG, LG",
+        ] {
+            assert!(e.contains(part), "{part} not in {e}");
+        }
+    }
+
+    #[test]
+    fn a_table_with_an_unknown_key_is_refused_under_that_key() {
+        let keys: Vec<String> = ["gm1", "gm9", "gm4"].map(String::from).into();
+        let e = MUSCLE_NAMES
+            .check_keys("m.toml", &keys, |k| format!("muscles.{k}"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("muscles.gm9") && e.contains("(table)"), "{e}");
+        assert!(e.contains("unknown muscle (expected gm1, "), "{e}");
+        let all = vec!["all".to_string()];
+        assert!(
+            MUSCLE_NAMES
+                .check_keys("m.toml", &all, str::to_owned)
+                .is_err()
+        );
+        assert!(
+            MODULATOR_TARGET_NAMES
+                .check_keys("m.toml", &all, str::to_owned)
+                .is_ok()
+        );
     }
 }

@@ -5,7 +5,7 @@
 //! an [`activation::Modulation`].
 
 use crate::ModelError;
-use crate::config::{invalid, parse_toml};
+use crate::config::parse_toml;
 use crate::model::{MUSCLES, MillModel, N_MUSCLES, Source};
 use activation::Modulation;
 use serde::{Deserialize, Serialize};
@@ -55,14 +55,8 @@ impl Modulator {
         let config: ModulatorConfig = parse_toml(&src.name, &src.text)?;
         crate::config::check_name(&src.name, "name", &config.name)?;
         for (key, m) in &config.muscles {
-            if key != "all" && !MUSCLES.contains(&key.as_str()) {
-                return Err(invalid(
-                    &src.name,
-                    &format!("muscles.{key}"),
-                    "(table)",
-                    &format!("unknown muscle (expected all, {})", MUSCLES.join(", ")),
-                ));
-            }
+            crate::model::MODULATOR_TARGET_NAMES
+                .check_keys(&src.name, [key], |k| format!("muscles.{k}"))?;
             m.validate(&format!("muscles.{key}"))
                 .map_err(|source| ModelError::Activation {
                     file: src.name.clone(),

@@ -11,9 +11,7 @@ use crate::simulate::{Cycles, Recorder, RunOptions, RunOutcome, output_grid, the
 use integrator::{Linearization, Linearize, OdeSystem, State};
 use mill_model::ModelError;
 use mill_model::model::{MILL_LINEARIZATION, N_STIFF};
-use mill_model::model::{
-    MUSCLES, MillModel, MillState, N_NEURONS, N_STATE, NEURONS, Neuron, NeuronRates,
-};
+use mill_model::model::{MillModel, MillState, N_NEURONS, N_STATE, NEURONS, Neuron, NeuronRates};
 use nalgebra::SMatrix;
 use ossicle_kin::{DOF, Lengths};
 use std::ops::ControlFlow;
@@ -88,14 +86,11 @@ impl<'a> LoopSystem<'a> {
     pub fn new(model: &'a MillModel, net: &'a Network, closed: bool) -> Result<Self, ModelError> {
         let mut receptors = Vec::new();
         for (k, (muscle, cells, gain)) in net.receptors().iter().enumerate() {
-            let i = MUSCLES.iter().position(|m| m == muscle).ok_or_else(|| {
-                mill_model::config::invalid(
-                    "network",
-                    &format!("receptor[{k}].muscle"),
-                    muscle,
-                    &format!("unknown muscle (expected {})", MUSCLES.join(", ")),
-                )
-            })?;
+            let i = mill_model::model::MUSCLE_NAMES.index_of(
+                "network",
+                &format!("receptor[{k}].muscle"),
+                muscle,
+            )?;
             receptors.push((i, cells.clone(), *gain));
         }
         let type_of = network_types()?;

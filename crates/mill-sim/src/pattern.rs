@@ -5,7 +5,7 @@ use activation::{Drive, DriveParams, SpikeDrive, SpikeTable, SpikeTrain};
 use mill_model::ModelError;
 use mill_model::config::invalid;
 use mill_model::limits::Limits;
-use mill_model::model::NEURONS;
+use mill_model::model::{NEURON_NAMES, NEURONS};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -76,14 +76,7 @@ impl BurstPattern {
         }
         for (name, b) in &self.neurons {
             let key = |k: &str| format!("neurons.{name}.{k}");
-            if !NEURONS.contains(&name.as_str()) {
-                return Err(invalid(
-                    file,
-                    &format!("neurons.{name}"),
-                    name,
-                    &format!("unknown neuron type (expected {})", NEURONS.join(", ")),
-                ));
-            }
+            NEURON_NAMES.index_of(file, &format!("neurons.{name}"), name)?;
             if !(b.onset >= 0.0 && b.onset < 1.0) {
                 return Err(invalid(
                     file,
@@ -268,17 +261,8 @@ pub fn drives(
     params: &DriveParams,
     file: &str,
 ) -> Result<mill_model::model::Drives, ModelError> {
-    if let Some(unknown) = table
-        .neurons
-        .keys()
-        .find(|k| !NEURONS.contains(&k.as_str()))
-    {
-        return Err(invalid(
-            file,
-            "neuron",
-            unknown,
-            &format!("unknown neuron type (expected {})", NEURONS.join(", ")),
-        ));
+    for name in table.neurons.keys() {
+        NEURON_NAMES.index_of(file, "neuron", name)?;
     }
     let mut out: mill_model::model::Drives = std::array::from_fn(|_| Drive::Constant(0.0));
     for (k, name) in NEURONS.iter().enumerate() {

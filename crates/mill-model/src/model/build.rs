@@ -39,14 +39,7 @@ impl MillModel {
         hash: u64,
     ) -> Result<Self, ModelError> {
         let rest = skeleton.lengths(skeleton.rest());
-        if let Some(unknown) = muscles_cfg.keys().find(|k| !MUSCLES.contains(&k.as_str())) {
-            return Err(invalid(
-                muscles_file,
-                unknown,
-                "(table)",
-                &format!("unknown muscle (expected {})", MUSCLES.join(", ")),
-            ));
-        }
+        MUSCLE_NAMES.check_keys(muscles_file, muscles_cfg.keys(), str::to_owned)?;
         let mut params = Vec::with_capacity(N_MUSCLES);
         let mut muscles = Vec::with_capacity(N_MUSCLES);
         for (i, name) in MUSCLES.iter().enumerate() {
@@ -80,14 +73,7 @@ impl MillModel {
         let muscles: [HillMuscle; N_MUSCLES] = muscles.try_into().map_err(|_| count())?;
         let muscle_params: [HillParams; N_MUSCLES] = params.try_into().map_err(|_| count())?;
 
-        if let Some(unknown) = cfg.tissues.keys().find(|k| !TISSUES.contains(&k.as_str())) {
-            return Err(invalid(
-                file,
-                &format!("tissues.{unknown}"),
-                "(table)",
-                &format!("unknown tissue (expected {})", TISSUES.join(", ")),
-            ));
-        }
+        TISSUE_NAMES.check_keys(file, cfg.tissues.keys(), |k| format!("tissues.{k}"))?;
         let mut tissues = Vec::with_capacity(N_TISSUES);
         for (j, name) in TISSUES.iter().enumerate() {
             let t = cfg.tissues.get(*name).ok_or_else(|| {
@@ -118,23 +104,10 @@ impl MillModel {
 
         let mut innervation: [Option<Neuron>; N_MUSCLES] = [None; N_MUSCLES];
         for (neuron, targets) in &cfg.innervation {
-            let ni = Neuron::from_name(neuron).ok_or_else(|| {
-                invalid(
-                    file,
-                    &format!("innervation.{neuron}"),
-                    neuron,
-                    &format!("unknown neuron type (expected {})", NEURONS.join(", ")),
-                )
-            })?;
+            let key = format!("innervation.{neuron}");
+            let ni = Neuron::ALL[NEURON_NAMES.index_of(file, &key, neuron)?];
             for m in targets {
-                let mi = MUSCLES.iter().position(|x| x == m).ok_or_else(|| {
-                    invalid(
-                        file,
-                        &format!("innervation.{neuron}"),
-                        m,
-                        &format!("unknown muscle (expected {})", MUSCLES.join(", ")),
-                    )
-                })?;
+                let mi = MUSCLE_NAMES.index_of(file, &key, m)?;
                 if let Some(prev) = innervation[mi] {
                     return Err(invalid(
                         file,
@@ -150,18 +123,9 @@ impl MillModel {
             file: file.to_owned(),
             source,
         };
-        if let Some(unknown) = cfg
-            .muscle_activation
-            .keys()
-            .find(|k| !MUSCLES.contains(&k.as_str()))
-        {
-            return Err(invalid(
-                file,
-                &format!("muscle_activation.{unknown}"),
-                "(table)",
-                &format!("unknown muscle (expected {})", MUSCLES.join(", ")),
-            ));
-        }
+        MUSCLE_NAMES.check_keys(file, cfg.muscle_activation.keys(), |k| {
+            format!("muscle_activation.{k}")
+        })?;
         let activation_params: [ActivationParams; N_MUSCLES] = std::array::from_fn(|i| {
             cfg.muscle_activation
                 .get(MUSCLES[i])

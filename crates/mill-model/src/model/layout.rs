@@ -2,6 +2,7 @@
 //! names, and the neuron-type index.
 
 use super::*;
+use crate::config::Names;
 
 /// Number of muscles.
 pub const N_MUSCLES: usize = 7;
@@ -49,6 +50,16 @@ const _: () = assert!(
 pub const MUSCLES: [&str; N_MUSCLES] = [P[0], P[1], P[2], P[3], P[4], P[5], P[6]];
 /// Tissue names.
 pub const TISSUES: [&str; N_TISSUES] = [P[7], P[8], P[9]];
+/// What a modulator file may act on: every muscle at once, or one.
+const MODULATOR_TARGETS: [&str; N_MUSCLES + 1] = ["all", P[0], P[1], P[2], P[3], P[4], P[5], P[6]];
+/// The muscles' names as config keys and values may use them.
+pub const MUSCLE_NAMES: Names = Names::new("muscle", &MUSCLES);
+/// The tissues' names as config keys may use them.
+pub const TISSUE_NAMES: Names = Names::new("tissue", &TISSUES);
+/// The neuron types' names as config keys and values may use them.
+pub const NEURON_NAMES: Names = Names::new("neuron type", &NEURONS);
+/// A modulator's targets: `all`, or a muscle.
+pub const MODULATOR_TARGET_NAMES: Names = Names::new("muscle", &MODULATOR_TARGETS);
 /// The skeleton's paths: muscles first, then tissues (one list, in ossicle-kin).
 const P: [&str; ossicle_kin::N_PATHS] = PATH_NAMES;
 /// Number of neuron types of the gastric circuit.

@@ -126,9 +126,7 @@ pub fn scaled_muscles(
     table_file: &str,
 ) -> Result<BTreeMap<String, HillParams>, ModelError> {
     let rest = skeleton.lengths(skeleton.rest());
-    if let Some(unknown) = table.keys().find(|k| !MUSCLES.contains(&k.as_str())) {
-        return Err(invalid(table_file, unknown, "(table)", "unknown muscle"));
-    }
+    MUSCLE_NAMES.check_keys(table_file, table.keys(), str::to_owned)?;
     let mut out = BTreeMap::new();
     for (i, name) in MUSCLES.iter().enumerate() {
         let e = table.get(*name).ok_or_else(|| {
