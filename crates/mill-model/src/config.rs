@@ -23,6 +23,24 @@ pub fn invalid(file: &str, key: &str, value: impl ToString, rule: &str) -> Model
     }
 }
 
+/// `v`, the value of `key` in `file`, if it is finite and above zero; else
+/// the one error for that rule, with the value's unit (`"s"`, or `""` for
+/// a number without one) in its message.
+pub fn positive(file: &str, key: &str, v: f64, unit: &str) -> Result<f64, ModelError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else if unit.is_empty() {
+        Err(invalid(file, key, v, "must be finite and > 0"))
+    } else {
+        Err(invalid(
+            file,
+            key,
+            v,
+            &format!("must be finite and > 0 ({unit})"),
+        ))
+    }
+}
+
 /// The names a config may use for one kind of thing (the model's muscles,
 /// tissues, neuron types), with the one error for a name outside them:
 /// it names the file, the key, the name and the names allowed.
@@ -107,7 +125,7 @@ pub fn check_name(file: &str, key: &str, name: &str) -> Result<(), ModelError> {
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
-mod names_tests {
+mod helper_tests {
     use crate::model::{MODULATOR_TARGET_NAMES, MUSCLE_NAMES, NEURON_NAMES};
 
     #[test]
@@ -126,6 +144,24 @@ mod names_tests {
             "GM, DG, LG",
         ] {
             assert!(e.contains(part), "{part} not in {e}");
+        }
+    }
+
+    #[test]
+    fn a_positive_value_passes_and_anything_else_is_refused_with_its_unit() {
+        assert_eq!(super::positive("f", "k", 0.5, "s").unwrap(), 0.5);
+        for v in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let e = super::positive("f.toml", "run.duration", v, "s")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("run.duration") && e.ends_with("must be finite and > 0 (s)"),
+                "{e}"
+            );
+            let e = super::positive("f.toml", "x", v, "")
+                .unwrap_err()
+                .to_string();
+            assert!(e.ends_with("must be finite and > 0"), "{e}");
         }
     }
 

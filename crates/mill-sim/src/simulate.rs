@@ -338,14 +338,7 @@ impl<'m> Recorder<'m> {
         cycles: Cycles,
         opts: &RunOptions,
     ) -> Result<Self, ModelError> {
-        if !(opts.duration.is_finite() && opts.duration > 0.0) {
-            return Err(mill_model::config::invalid(
-                "run",
-                "duration",
-                opts.duration,
-                "must be finite and > 0 (s)",
-            ));
-        }
+        mill_model::config::positive("run", "duration", opts.duration, "s")?;
         let step = model.solver().output_step;
         let outputs = output_grid(model, opts)?.len() as usize;
         let rest_cusps = model.skeleton().cusps(model.skeleton().rest());

@@ -230,9 +230,7 @@ pub fn load_data(
             ("muscle_length", e.muscle_length),
             ("frequency_hz", e.frequency_hz),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(manifest_file, &key(k), v, "must be finite and > 0"));
-            }
+            mill_model::config::positive(manifest_file, &key(k), v, "")?;
         }
         if !(e.train_start.is_finite()
             && e.train_start >= 0.0

@@ -154,9 +154,7 @@ impl MillModel {
             ("analysis.squeeze_phase", an.squeeze_phase),
             ("analysis.sample_step", an.sample_step),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(file, key, v, "must be finite and > 0"));
-            }
+            crate::config::positive(file, key, v, "")?;
         }
         let l = &cfg.limits;
         for k in 0..3 {

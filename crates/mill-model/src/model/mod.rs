@@ -137,14 +137,7 @@ pub fn scaled_muscles(
                 "every muscle needs a thickness",
             )
         })?;
-        if !(e.thickness.is_finite() && e.thickness > 0.0) {
-            return Err(invalid(
-                table_file,
-                &format!("{name}.thickness"),
-                e.thickness,
-                "must be finite and > 0",
-            ));
-        }
+        crate::config::positive(table_file, &format!("{name}.thickness"), e.thickness, "")?;
         out.insert(name.to_string(), scaling::scale(gm1, rest[i], e.thickness));
     }
     Ok(out)

@@ -77,14 +77,7 @@ impl SolverConfig {
             ("h_max", self.h_max),
             ("output_step", self.output_step),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(
-                    file,
-                    &format!("{table}.{key}"),
-                    v,
-                    "must be finite and > 0",
-                ));
-            }
+            crate::config::positive(file, &format!("{table}.{key}"), v, "")?;
         }
         Ok(())
     }

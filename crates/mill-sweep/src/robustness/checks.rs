@@ -4,16 +4,13 @@
 use super::{Columns, Robustness, Sample, fields};
 use crate::sweep::{Plan, Scale, SweepSpec};
 use mill_model::ModelError;
-use mill_model::config::invalid;
 
 /// The same analysis with every range scaled by `k` about its middle on its
 /// own scale (a log range's log-width, a linear one's width), with
 /// `samples` samples, named `<name>-ranges-x<k>`: how much the fraction
 /// owes to the ranges chosen. `spec` is a resolved one ([`Plan::spec`]).
 pub fn ranges_scaled(spec: &SweepSpec, k: f64, samples: usize) -> Result<SweepSpec, ModelError> {
-    if !(k.is_finite() && k > 0.0) {
-        return Err(invalid("ranges", "scale", k, "must be finite and > 0"));
-    }
+    mill_model::config::positive("ranges", "scale", k, "")?;
     let mut out = spec.clone();
     out.name = format!("{}-ranges-x{k}", spec.name);
     out.samples = Some(samples);

@@ -303,14 +303,7 @@ impl SweepSpec {
     /// Checks the spec; errors name `file` and the key.
     pub fn validate(&self, file: &str) -> Result<(), ModelError> {
         mill_model::config::check_name(file, "name", &self.name)?;
-        if !(self.duration.is_finite() && self.duration > 0.0) {
-            return Err(invalid(
-                file,
-                "duration",
-                self.duration,
-                "must be finite and > 0 (s)",
-            ));
-        }
+        mill_model::config::positive(file, "duration", self.duration, "s")?;
         if self.parameters.is_empty() {
             return Err(invalid(
                 file,
