@@ -248,8 +248,7 @@ enum Prepared {
 /// in requirements-test.txt (from PyPI). Its output is captured (it runs
 /// beside `cargo test`) and shown only if it fails.
 fn python_env(root: &Path, no_install: bool) -> Result<Prepared> {
-    let quiet_ok = |c: &mut Command| c.output().is_ok_and(|o| o.status.success());
-    if !quiet_ok(Command::new("python3").arg("--version")) {
+    if !responds("python3") {
         return Ok(Prepared::Skipped("no python3".into()));
     }
     let venv = root.join("target/python-venv");
@@ -263,27 +262,24 @@ fn python_env(root: &Path, no_install: bool) -> Result<Prepared> {
         ));
     }
     let requirements = root.join("crates/gastric-mill-py/requirements-test.txt");
-    let steps: [(&str, Command); 2] = [
-        ("python3 -m venv", {
-            let mut c = Command::new("python3");
-            c.args(["-m", "venv"]).arg(&venv);
-            c
-        }),
-        ("pip install -r requirements-test.txt", {
-            let mut c = Command::new(bin.join("pip"));
-            c.args(["install", "-q", "--disable-pip-version-check", "-r"])
-                .arg(&requirements);
-            c
-        }),
-    ];
-    for (what, mut cmd) in steps {
-        quietly(&mut cmd, what).with_context(|| {
-            format!(
-                "cannot make the Python test environment in {}",
-                venv.display()
-            )
-        })?;
-    }
+    quietly(
+        Command::new("python3").args(["-m", "venv"]).arg(&venv),
+        "python3 -m venv",
+    )
+    .and_then(|()| {
+        quietly(
+            Command::new(bin.join("pip"))
+                .args(["install", "-q", "--disable-pip-version-check", "-r"])
+                .arg(&requirements),
+            "pip install -r requirements-test.txt",
+        )
+    })
+    .with_context(|| {
+        format!(
+            "cannot make the Python test environment in {}",
+            venv.display()
+        )
+    })?;
     Ok(Prepared::Ready)
 }
 
@@ -291,7 +287,6 @@ fn python_env(root: &Path, no_install: bool) -> Result<Prepared> {
 /// wheel built by maturin, installed there, and pytest run on
 /// crates/gastric-mill-py/tests.
 fn python_tests(root: &Path, runs: &Path) -> Result<()> {
-    let ok = |c: &mut Command| c.output().is_ok_and(|o| o.status.success());
     let bin = root.join("target/python-venv/bin");
     let crate_dir = root.join("crates/gastric-mill-py");
     let wheels = root.join("target/wheels");
@@ -311,18 +306,18 @@ fn python_tests(root: &Path, runs: &Path) -> Result<()> {
     let Some(wheel) = wheel.filter(|_| built) else {
         bail!("maturin could not build the wheel of crates/gastric-mill-py");
     };
-    if !ok(Command::new(bin.join("pip"))
-        .args([
-            "install",
-            "-q",
-            "--disable-pip-version-check",
-            "--force-reinstall",
-            "--no-deps",
-        ])
-        .arg(&wheel))
-    {
-        bail!("cannot install {}", wheel.display());
-    }
+    quietly(
+        Command::new(bin.join("pip"))
+            .args([
+                "install",
+                "-q",
+                "--disable-pip-version-check",
+                "--force-reinstall",
+                "--no-deps",
+            ])
+            .arg(&wheel),
+        &format!("pip install {}", wheel.display()),
+    )?;
     let mut cmd = Command::new(bin.join("python"));
     cmd.args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
         .arg(crate_dir.join("tests"))
@@ -361,13 +356,7 @@ fn python_tests(root: &Path, runs: &Path) -> Result<()> {
 /// captured, shown only if it fails).
 fn browser_env(root: &Path, no_install: bool) -> Result<Prepared> {
     let dir = root.join("tests/browser");
-    let have = |prog: &str| {
-        Command::new(prog)
-            .arg("--version")
-            .output()
-            .is_ok_and(|o| o.status.success())
-    };
-    let missing: Vec<&str> = [("node", have("node")), ("npm", have("npm"))]
+    let missing: Vec<&str> = [("node", responds("node")), ("npm", responds("npm"))]
         .into_iter()
         .chain([("chromium", Path::new(&chromium()).exists())])
         .filter(|(_, ok)| !ok)
@@ -432,6 +421,14 @@ fn browser_tests(root: &Path, runs: &Path) -> Result<()> {
         bail!("browser tests failed ({status})");
     }
     Ok(())
+}
+
+/// Whether `prog --version` runs and succeeds: the tool is there.
+fn responds(prog: &str) -> bool {
+    Command::new(prog)
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
 }
 
 /// Runs `cmd` with its output captured (it runs beside `cargo test`): an

@@ -432,40 +432,33 @@ proptest! {
 /// `Linearize`, and `N` right-hand sides per linearisation in the stats.
 #[test]
 fn finite_differences_are_an_explicit_adapter_with_their_cost_counted() {
+    fn trajectory<S: Linearize<2>>(
+        m: &Rosenbrock,
+        sys: &S,
+        grid: &OutputGrid,
+    ) -> (Vec<State<2>>, integrator::Stats) {
+        let mut out = Vec::new();
+        let stats = m
+            .integrate(sys, grid, State::<2>::new(1.0, 0.0), |_, y| {
+                out.push(*y);
+                ControlFlow::Continue(())
+            })
+            .unwrap();
+        (out, stats)
+    }
     let p = Oscillator { omega: 3.0 };
     let closure = |_t: f64, y: &State<2>| State::<2>::new(y[1], -9.0 * y[0]);
     let grid = OutputGrid::new(0.0, 2.0, 0.1).unwrap();
     let m = Rosenbrock::fixed(RosenbrockScheme::Ros34pw2, 0.01).unwrap();
-    let run = |sys: &dyn Fn(&mut Vec<State<2>>) -> integrator::Stats| {
-        let mut out = Vec::new();
-        let stats = sys(&mut out);
-        (out, stats)
-    };
-    let (a, sa) = run(&|out| {
-        m.integrate(&p, &grid, p.exact(0.0), |_, y| {
-            out.push(*y);
-            ControlFlow::Continue(())
-        })
-        .unwrap()
-    });
-    let (b, sb) = run(&|out| {
-        m.integrate(
-            &integrator::FiniteDifference(&closure),
-            &grid,
-            p.exact(0.0),
-            |_, y| {
-                out.push(*y);
-                ControlFlow::Continue(())
-            },
-        )
-        .unwrap()
-    });
+    let (a, sa) = trajectory(&m, &p, &grid);
+    let (b, sb) = trajectory(&m, &integrator::FiniteDifference(&closure), &grid);
     assert_eq!(a, b);
     assert_eq!(sa, sb);
-    // Per step: one linearisation (1 + N right-hand sides) and the stages
-    // after the first.
+    // Per step of ROS34PW2 (4 stages): f and its N = 2 differences for the
+    // linearisation, then one evaluation per stage after the first.
+    assert_eq!(sb.steps, 200);
     assert_eq!(sb.linearizations, sb.steps);
-    assert!(sb.rhs_evals >= sb.linearizations * 3, "{sb:?}");
+    assert_eq!(sb.rhs_evals, sb.steps * (1 + 2 + 3), "{sb:?}");
     // The forward differences of a linear system are its matrix.
     let mut jac = SMatrix::<f64, 2, 2>::zeros();
     let y = State::<2>::new(0.3, -0.2);

@@ -56,11 +56,6 @@ impl Names {
         Self { kind, all }
     }
 
-    /// Every name, in order.
-    pub fn all(&self) -> &'static [&'static str] {
-        self.all
-    }
-
     /// The index of `name`, the value of `key` in `file`.
     pub fn index_of(&self, file: &str, key: &str, name: &str) -> Result<usize, ModelError> {
         self.all
