@@ -112,34 +112,21 @@ fn run_protocol(args: &Args, file: &str, text: &str) -> Result<()> {
             }
         }
     })?;
-    let mut traces = csv::Writer::from_writer(Vec::new());
-    traces.write_record(
-        ["variant", "run"]
-            .iter()
-            .chain(IsometricSample::COLUMNS.iter()),
-    )?;
-    let mut peaks = csv::Writer::from_writer(Vec::new());
-    peaks.write_record([
-        "variant",
-        "run",
-        "frequency_hz",
-        "interval_s",
-        "spikes",
-        "train",
-        "onset_s",
-        "peak_mN",
-        "active_mN",
-        "active_over_first",
-    ])?;
+    let trace_columns: Vec<&str> = ["variant", "run"]
+        .into_iter()
+        .chain(IsometricSample::COLUMNS)
+        .collect();
+    let mut traces: Vec<Vec<String>> = Vec::new();
+    let mut peaks: Vec<Vec<String>> = Vec::new();
     for r in &runs {
         for s in &r.samples {
             let mut row = vec![r.variant.clone(), r.label.clone()];
             row.extend(s.values().iter().map(|v| format!("{v:.6}")));
-            traces.write_record(&row)?;
+            traces.push(row);
         }
         let active = r.active_peaks();
         for (k, (p, a)) in r.peaks.iter().zip(&active).enumerate() {
-            peaks.write_record([
+            peaks.push(vec![
                 r.variant.clone(),
                 r.label.clone(),
                 r.frequency_hz.to_string(),
@@ -155,11 +142,29 @@ fn run_protocol(args: &Args, file: &str, text: &str) -> Result<()> {
                 p.to_string(),
                 a.to_string(),
                 (a / active[0]).to_string(),
-            ])?;
+            ]);
         }
     }
-    dir.write("traces.csv", &traces.into_inner()?)?;
-    dir.write("peaks.csv", &peaks.into_inner()?)?;
+    let peak_columns = [
+        "variant",
+        "run",
+        "frequency_hz",
+        "interval_s",
+        "spikes",
+        "train",
+        "onset_s",
+        "peak_mN",
+        "active_mN",
+        "active_over_first",
+    ];
+    dir.write(
+        "traces.csv",
+        csv_table::write(&trace_columns, &traces).as_bytes(),
+    )?;
+    dir.write(
+        "peaks.csv",
+        csv_table::write(&peak_columns, &peaks).as_bytes(),
+    )?;
     dir.write(
         "protocol.svg",
         figures::protocol_figure(&stem(args), &cfg.protocol, &runs).as_bytes(),

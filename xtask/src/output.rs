@@ -59,18 +59,6 @@ pub fn atomic_dir(target: &Path, kind: OutputKind, inputs: &[&Path]) -> Result<A
 
 /// A CSV text from a header and rows of numbers.
 pub fn csv(columns: &[&str], rows: impl IntoIterator<Item = impl AsRef<[f64]>>) -> String {
-    let mut out = columns.join(",");
-    out.push('\n');
-    for row in rows {
-        let mut first = true;
-        for v in row.as_ref() {
-            if !first {
-                out.push(',');
-            }
-            first = false;
-            out.push_str(&format!("{v:?}"));
-        }
-        out.push('\n');
-    }
-    out
+    let rows: Vec<_> = rows.into_iter().collect();
+    csv_table::write(columns, rows.iter().map(|r| r.as_ref().iter().copied()))
 }

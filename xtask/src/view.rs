@@ -118,11 +118,10 @@ fn read_folder(dir: &Path, model_file: Option<&Path>) -> Result<Folder> {
     let model = gastric_mill::geometry::load_model(model_file, &set)?;
     let csv = dir.join("trajectory.csv");
     let text = crate::output::read_output(&csv, &Default::default())?;
-    gastric_mill::runs::check_trajectory(&csv.display().to_string(), &record, &text)?;
+    let times = gastric_mill::runs::check_trajectory(&csv.display().to_string(), &record, &text)?;
     // The frames simulate kept: by the rows' own interval (which --output-step
     // may have changed) and the run's duration (an incomplete run ends early).
-    let (interval, last) = row_times(&text);
-    let stride = mill_view::stride(interval, record.duration.unwrap_or(last));
+    let stride = mill_view::stride(times.interval, record.duration.unwrap_or(times.last));
     let frames = frames_from_csv(&csv.display().to_string(), &text, stride)?;
     let (off, at) = cusp_mismatch(model.skeleton(), &frames);
     if !(off <= 1e-9) {
@@ -161,19 +160,6 @@ fn read_folder(dir: &Path, model_file: Option<&Path>) -> Result<Folder> {
         rates,
         info,
     })
-}
-
-/// The interval between a trajectory text's first two rows and its last
-/// row's time (`t` is the first column), s; 0 where there are too few rows.
-fn row_times(text: &str) -> (f64, f64) {
-    let t = |l: &str| l.split(',').next().and_then(|v| v.parse::<f64>().ok());
-    let mut rows = text.lines().skip(1).filter(|l| !l.is_empty());
-    let (first, second) = (rows.next().and_then(t), rows.next().and_then(t));
-    let last = text.lines().rev().find(|l| !l.is_empty()).and_then(t);
-    match (first, second) {
-        (Some(a), Some(b)) => (b - a, last.unwrap_or(b)),
-        _ => (0.0, first.unwrap_or(0.0)),
-    }
 }
 
 fn view_run(f: &Folder) -> mill_view::Run<'_> {

@@ -215,7 +215,7 @@ fn bad_view_requests_are_refused_before_anything_is_written() {
     assert!(!dir.join("a.png").exists() && !dir.join("a.gif").exists());
     // A truncated trajectory names the file and what is wrong: against
     // its run.json (the rows it recorded), and, for a record of an older
-    // version without that stamp, the line.
+    // version without that stamp, the line and the rule its last row breaks.
     let csv = dir.join("out/proctolin/trajectory.csv");
     let t = std::fs::read_to_string(&csv).unwrap();
     let cut: Vec<&str> = t.lines().take(50).collect();
@@ -238,7 +238,10 @@ fn bad_view_requests_are_refused_before_anything_is_written() {
     fails(
         &dir,
         &["view", "out/proctolin"],
-        &["trajectory.csv", "ends at t = 1 s"],
+        &[
+            "trajectory.csv:51:",
+            "expected 50 fields (the header's), found 2",
+        ],
     );
     assert_eq!(std::fs::read(&page).unwrap(), before);
 }

@@ -11,6 +11,10 @@ pub enum ActivationError {
         /// The rule it broke.
         rule: &'static str,
     },
+    /// A spike-time table is not one (a missing column, a row too short, a
+    /// field not a number) or breaks a rule of spike times (named by line).
+    #[error(transparent)]
+    Table(#[from] csv_table::TableError),
     /// A spike time or sample breaks a rule.
     #[error("{source_name}:{line}: {rule}")]
     BadRow {

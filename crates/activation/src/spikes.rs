@@ -131,56 +131,19 @@ pub fn parse_csv_of(
     text: &str,
     known: Option<&[&str]>,
 ) -> Result<SpikeTable, ActivationError> {
-    let bad = |line: usize, rule: String| ActivationError::BadRow {
-        source_name: source_name.to_owned(),
-        line,
-        rule,
-    };
-    // A byte-order mark (spreadsheet exports write one) is not part of the header.
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let (header_line, header) = lines
-        .next()
-        .ok_or_else(|| bad(1, "empty file: expected a header `neuron,time_s`".into()))?;
-    let columns: Vec<&str> = header.split(',').map(str::trim).collect();
-    let find = |name: &str| columns.iter().position(|c| *c == name);
-    let neuron_col = find("neuron").ok_or_else(|| {
-        bad(
-            header_line,
-            format!("missing column `neuron` in header {header:?}"),
-        )
-    })?;
-    let time_col = find("time_s").ok_or_else(|| {
-        bad(
-            header_line,
-            format!("missing column `time_s` in header {header:?}"),
-        )
-    })?;
-    let cell_col = find("cell");
-    if let Some(extra) = columns
-        .iter()
-        .find(|c| !matches!(**c, "neuron" | "time_s" | "cell"))
-    {
-        return Err(bad(
-            header_line,
-            format!("unknown column `{extra}` (expected neuron, time_s, optional cell)"),
-        ));
-    }
+    let table = csv_table::Table::parse(source_name, text, "neuron,time_s")?;
+    let bad = |line: usize, rule: String| ActivationError::from(table.rule(line, rule));
+    let header_line = table.header_line();
+    let neuron_col = table.column("neuron")?;
+    let time_col = table.column("time_s")?;
+    let cell_col = table.find("cell");
+    table.only_columns(&["neuron", "time_s", "cell"])?;
 
     let mut raw: BTreeMap<String, BTreeMap<String, Vec<f64>>> = BTreeMap::new();
-    for (line, row) in lines {
-        let fields: Vec<&str> = row.split(',').map(str::trim).collect();
-        if fields.len() != columns.len() {
-            return Err(bad(
-                line,
-                format!("expected {} fields, found {}", columns.len(), fields.len()),
-            ));
-        }
-        let neuron = fields[neuron_col];
+    for row in table.rows() {
+        let row = &row?;
+        let line = row.line();
+        let neuron = row.get(neuron_col);
         if neuron.is_empty() {
             return Err(bad(line, "empty neuron name".into()));
         }
@@ -199,19 +162,14 @@ pub fn parse_csv_of(
                 ),
             ));
         }
-        let cell = cell_col.map_or("1", |c| fields[c]);
+        let cell = cell_col.map_or("1", |c| row.get(c));
         if cell.is_empty() {
             return Err(bad(
                 line,
                 "empty cell id (give every row of a `cell` column an id, e.g. 1)".into(),
             ));
         }
-        let time: f64 = fields[time_col].parse().map_err(|_| {
-            bad(
-                line,
-                format!("`{}` is not a number (time_s)", fields[time_col]),
-            )
-        })?;
+        let time = table.number(row, time_col)?;
         let times = raw
             .entry(neuron.to_owned())
             .or_default()
@@ -256,9 +214,12 @@ pub fn to_csv(table: &SpikeTable) -> String {
         })
         .collect();
     rows.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(b.1)).then(a.2.cmp(b.2)));
-    let mut out = String::from("neuron,cell,time_s\n");
-    for (t, n, c) in rows {
-        out.push_str(&format!("{n},{c},{t}\n"));
-    }
-    out
+    // Times as `{t}` prints them (the format of the run folders' spikes.csv).
+    let rows = rows
+        .into_iter()
+        .map(|(t, n, c)| [n.to_owned(), c.to_owned(), t.to_string()]);
+    csv_table::write(
+        &["neuron", "cell", "time_s"],
+        rows.collect::<Vec<_>>().iter(),
+    )
 }

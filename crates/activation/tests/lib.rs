@@ -119,6 +119,10 @@ fn csv_error(text: &str) -> (usize, String) {
             assert_eq!(source_name, "spikes.csv");
             (line, rule)
         }
+        Err(ActivationError::Table(e)) => {
+            assert_eq!(e.file(), "spikes.csv");
+            (e.line().unwrap_or(0), e.to_string())
+        }
         other => panic!("expected a row error, got {other:?}"),
     }
 }
@@ -133,6 +137,25 @@ fn spike_csv_parses_types_and_cells() {
     // Round trip through the writer.
     let again = spikes::parse_csv("y.csv", &spikes::to_csv(&table)).unwrap();
     assert_eq!(again, table);
+}
+
+#[test]
+fn a_spreadsheet_export_reads_as_written_by_hand() {
+    // Quoted fields, CRLF line ends and a byte-order mark, as spreadsheets write.
+    let by_hand = "neuron,cell,time_s\nGM,1,0.1\nGM,1,0.2\nDG,a b,0.3\n";
+    let export = "\u{feff}\"neuron\",\"cell\",\"time_s\"\r\n\"GM\",\"1\",\"0.1\"\r\n\
+                  \"GM\",1,0.2\r\n\"DG\",\"a b\",\"0.3\"\r\n";
+    assert_eq!(
+        spikes::parse_csv("export.csv", export).unwrap(),
+        spikes::parse_csv("by_hand.csv", by_hand).unwrap()
+    );
+    // A quoted cell id with a comma survives the writer and the reader.
+    let comma = spikes::parse_csv("c.csv", "neuron,cell,time_s\nGM,\"left, 2\",0.5\n").unwrap();
+    assert_eq!(comma.cells("GM").unwrap()["left, 2"].times(), &[0.5]);
+    assert_eq!(
+        spikes::parse_csv("again.csv", &spikes::to_csv(&comma)).unwrap(),
+        comma
+    );
 }
 
 #[test]

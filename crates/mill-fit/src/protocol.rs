@@ -373,12 +373,14 @@ impl ProtocolConfig {
                         "the spike file was not read",
                     )
                 })?;
-                let table = activation::spikes::parse_csv(spike_file, text).map_err(|source| {
-                    ModelError::Activation {
-                        file: spike_file.clone(),
-                        source,
-                    }
-                })?;
+                let table =
+                    activation::spikes::parse_csv(spike_file, text).map_err(|e| match e {
+                        activation::ActivationError::Table(e) => ModelError::Table(e),
+                        source => ModelError::Activation {
+                            file: spike_file.clone(),
+                            source,
+                        },
+                    })?;
                 let cells = table.cells(neuron).ok_or_else(|| {
                     invalid(
                         file,

@@ -14,6 +14,9 @@ pub enum ModelError {
         /// The parser's message, with line, column and key.
         message: String,
     },
+    /// A table (CSV) is not one, or a row breaks a rule: file, line, column.
+    #[error(transparent)]
+    Table(#[from] csv_table::TableError),
     /// A config value breaks a rule of the model.
     #[error("{file}: {source}")]
     Muscle {

@@ -247,6 +247,7 @@ pub fn parse_spikes(file: &str, text: &str) -> Result<SpikeTable, ModelError> {
             file: format!("{source_name}:{line}"),
             message: rule,
         },
+        activation::ActivationError::Table(e) => ModelError::Table(e),
         source => ModelError::Activation {
             file: file.to_owned(),
             source,

@@ -65,36 +65,61 @@ pub struct TrajectoryStamp {
     pub fnv1a: String,
 }
 
+/// The header an empty trajectory.csv is told it lacks (its start).
+const TRAJECTORY_HEADER: &str = "t,<the 10 coordinates>,medial_y,...";
+
+/// The times of a trajectory.csv's rows that a reader needs.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RowTimes {
+    /// The interval between the first two rows, s (0 with fewer rows).
+    pub interval: f64,
+    /// The last row's time, s (0 without rows).
+    pub last: f64,
+}
+
 /// Checks a trajectory.csv text (`file`) against the run.json it came with:
 /// times strictly increasing, the last row at the time the run reached, and
 /// (records that carry it) the row count and the hash. A file cut at a row
-/// boundary, or with rows shuffled, is refused by name.
-pub fn check_trajectory(file: &str, record: &SavedRecord, text: &str) -> Result<(), ModelError> {
+/// boundary, or with rows shuffled, is refused by name. Returns the rows'
+/// interval and last time.
+pub fn check_trajectory(
+    file: &str,
+    record: &SavedRecord,
+    text: &str,
+) -> Result<RowTimes, ModelError> {
     let bad = |rule: String| ModelError::Read {
         file: file.to_owned(),
         rule,
     };
+    let table = csv_table::Table::parse(file, text, TRAJECTORY_HEADER)?;
+    let tc = table.column("t")?;
     let mut last: Option<f64> = None;
-    let mut rows = 0u64;
-    for (i, line) in text.lines().enumerate().skip(1) {
-        rows += 1;
-        let t: f64 = line
-            .split(',')
-            .next()
-            .and_then(|v| v.parse().ok())
-            .ok_or_else(|| bad(format!("line {}: no time in the first column", i + 1)))?;
+    let mut times = RowTimes::default();
+    let mut row_error = None;
+    for (k, row) in table.rows().enumerate() {
+        let Ok(row) = row.map_err(|e| row_error = Some(e)) else {
+            break;
+        };
+        let t = table.number(&row, tc)?;
+        if k == 1 {
+            times.interval = t - last.unwrap_or(t);
+        }
         if let Some(prev) = last {
             if !(t > prev) {
-                return Err(bad(format!(
-                    "line {}: t = {t} s does not follow the previous row's {prev} s: rows out of \
-                     order, not as the run wrote them",
-                    i + 1
+                return Err(ModelError::Table(table.rule(
+                    row.line(),
+                    format!(
+                        "t = {t} s does not follow the previous row's {prev} s: rows out of \
+                         order, not as the run wrote them"
+                    ),
                 )));
             }
         }
         last = Some(t);
     }
+    // The stamp before a bad row: a file cut inside a row is told it was cut.
     if let Some(stamp) = &record.trajectory {
+        let rows = text.lines().count().saturating_sub(1) as u64;
         if stamp.rows != rows {
             return Err(bad(format!(
                 "has {rows} rows, but its run.json recorded {}: the file was cut or extended \
@@ -113,6 +138,9 @@ pub fn check_trajectory(file: &str, record: &SavedRecord, text: &str) -> Result<
             )));
         }
     }
+    if let Some(e) = row_error {
+        return Err(e.into());
+    }
     if let (Some(t_end), Some(t)) = (record.t_end, last) {
         if (t - t_end).abs() > 1e-9 * t_end.abs().max(1.0) {
             return Err(bad(format!(
@@ -120,7 +148,8 @@ pub fn check_trajectory(file: &str, record: &SavedRecord, text: &str) -> Result<
             )));
         }
     }
-    Ok(())
+    times.last = last.unwrap_or(0.0);
+    Ok(times)
 }
 
 /// Parses a run.json text (`file` names it in errors).
@@ -134,14 +163,8 @@ pub fn parse_record(file: &str, text: &str) -> Result<SavedRecord, ModelError> {
 /// The figure trace of a trajectory.csv text: the columns the figures use,
 /// every k-th row so that at most [`TRACE_POINTS`] are kept.
 pub fn trace_from_csv(file: &str, text: &str) -> Result<Trace, ModelError> {
-    let mut lines = text.lines().enumerate();
-    let columns: Vec<&str> = lines.next().map_or(vec![], |(_, h)| h.split(',').collect());
-    let col = |name: &str| {
-        columns
-            .iter()
-            .position(|c| *c == name)
-            .ok_or_else(|| mill_model::config::invalid(file, "header", name, "column missing"))
-    };
+    let table = csv_table::Table::parse(file, text, TRAJECTORY_HEADER)?;
+    let col = |name: &str| table.column(name);
     let (t, my, mz, lx, ly) = (
         col("t")?,
         col("medial_y")?,
@@ -156,21 +179,12 @@ pub fn trace_from_csv(file: &str, text: &str) -> Result<Trace, ModelError> {
     let rows = text.lines().count().saturating_sub(1);
     let stride = rows.div_ceil(TRACE_POINTS).max(1);
     let mut trace = Trace::default();
-    for (k, (line_no, line)) in lines.enumerate() {
-        if k % stride != 0 || line.is_empty() {
+    for (k, row) in table.rows().enumerate() {
+        let row = row?;
+        if k % stride != 0 {
             continue;
         }
-        let f: Vec<&str> = line.split(',').collect();
-        let num = |i: usize| -> Result<f64, ModelError> {
-            f.get(i).and_then(|v| v.parse::<f64>().ok()).ok_or_else(|| {
-                mill_model::config::invalid(
-                    &format!("{file}:{}", line_no + 1),
-                    columns.get(i).copied().unwrap_or("?"),
-                    f.get(i).copied().unwrap_or(""),
-                    "is not a number",
-                )
-            })
-        };
+        let num = |i: usize| table.number(&row, i);
         trace.t.push(num(t)?);
         trace.medial_y.push(num(my)?);
         trace.medial_z.push(num(mz)?);
@@ -305,5 +319,8 @@ mod tests {
         let bad = text.replacen("100,", "x,", 1);
         let e = trace_from_csv("t.csv", &bad).unwrap_err().to_string();
         assert!(e.contains("t.csv:3") && e.contains("not a number"), "{e}");
+        let short = text.replacen(",1,", ",", 1);
+        let e = trace_from_csv("t.csv", &short).unwrap_err().to_string();
+        assert!(e.contains("t.csv:2") && e.contains("fields"), "{e}");
     }
 }

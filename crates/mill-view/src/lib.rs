@@ -69,14 +69,9 @@ pub enum ViewError {
         /// The first out-of-order time.
         t: f64,
     },
-    /// A trajectory.csv that cannot be read.
-    #[error("{file}: {what}")]
-    Csv {
-        /// File (and line).
-        file: String,
-        /// What is wrong.
-        what: String,
-    },
+    /// A trajectory.csv or network.csv that cannot be read: file, line, column.
+    #[error(transparent)]
+    Csv(#[from] csv_table::TableError),
     /// The browser's capture could not be read.
     #[error("the browser's capture: {0}")]
     Capture(String),
@@ -157,46 +152,12 @@ pub fn stride(output_step: f64, duration: f64) -> usize {
     by_rate.max(rows.div_ceil(MAX_FRAMES)).max(1)
 }
 
-/// Field `i` of a CSV row as a number; the error names the file and line,
-/// the column and the text.
-fn field(
-    file: &str,
-    line_no: usize,
-    header: &[&str],
-    fields: &[&str],
-    i: usize,
-) -> Result<f64, ViewError> {
-    fields
-        .get(i)
-        .and_then(|v| v.trim().parse::<f64>().ok())
-        .filter(|v| v.is_finite())
-        .ok_or_else(|| ViewError::Csv {
-            file: format!("{file}:{}", line_no + 1),
-            what: format!(
-                "column `{}`: `{}` is not a finite number",
-                header.get(i).copied().unwrap_or("?"),
-                fields.get(i).copied().unwrap_or("")
-            ),
-        })
-}
-
 /// The frames of a trajectory.csv text (every `stride`-th row, and the last):
 /// `t`, `Theta` and each path's `_force` and muscle's `_activation` column;
 /// errors name the file, the line and the column.
 pub fn frames_from_csv(file: &str, text: &str, stride: usize) -> Result<Vec<Frame>, ViewError> {
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.is_empty());
-    let header: Vec<&str> = lines.next().map_or(vec![], |(_, h)| h.split(',').collect());
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|c| *c == name)
-            .ok_or_else(|| ViewError::Csv {
-                file: file.to_owned(),
-                what: format!(
-                    "header: column `{name}` missing (not a trajectory.csv of simulate?)"
-                ),
-            })
-    };
+    let table = csv_table::Table::parse(file, text, "t,<the 10 coordinates>,...")?;
+    let col = |name: &str| table.column(name);
     let t = col("t")?;
     let theta: Vec<usize> = idx::NAMES
         .iter()
@@ -220,15 +181,14 @@ pub fn frames_from_csv(file: &str, text: &str, stride: usize) -> Result<Vec<Fram
     .iter()
     .map(|n| col(n))
     .collect::<Result<_, _>>()?;
-    let rows: Vec<(usize, &str)> = lines.collect();
-    let mut frames = Vec::with_capacity(rows.len() / stride.max(1) + 2);
-    let last = rows.len().saturating_sub(1);
-    for (k, (line_no, line)) in rows.iter().enumerate() {
-        if k % stride.max(1) != 0 && k != last {
+    let mut frames = Vec::new();
+    let mut rows = table.rows().enumerate().peekable();
+    while let Some((k, row)) = rows.next() {
+        let row = row?;
+        if k % stride.max(1) != 0 && rows.peek().is_some() {
             continue;
         }
-        let f: Vec<&str> = line.split(',').collect();
-        let num = |i: usize| field(file, *line_no, &header, &f, i);
+        let num = |i: usize| table.finite(&row, i);
         let mut frame = Frame {
             t: num(t)?,
             theta: Config::zeros(),
@@ -267,15 +227,14 @@ impl Rates {
     /// The `t` and `rate_X` columns of a network.csv text; errors name the
     /// file and line.
     pub fn from_csv(file: &str, text: &str) -> Result<Self, ViewError> {
-        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.is_empty());
-        let header: Vec<&str> = lines.next().map_or(vec![], |(_, h)| h.split(',').collect());
-        if header.first() != Some(&"t") {
-            return Err(ViewError::Csv {
-                file: file.to_owned(),
-                what: "header: the first column must be `t`".into(),
-            });
+        let table = csv_table::Table::parse(file, text, "t,rate_<neuron>,...")?;
+        if table.columns().first().map(String::as_str) != Some("t") {
+            return Err(table
+                .rule(table.header_line(), "the first column must be `t`")
+                .into());
         }
-        let cols: Vec<(usize, &str)> = header
+        let cols: Vec<(usize, &str)> = table
+            .columns()
             .iter()
             .enumerate()
             .filter_map(|(i, c)| c.strip_prefix("rate_").map(|n| (i, n)))
@@ -287,9 +246,9 @@ impl Rates {
                 .map(|(_, n)| (n.to_string(), Vec::new()))
                 .collect(),
         };
-        for (line_no, line) in lines {
-            let f: Vec<&str> = line.split(',').collect();
-            let num = |i: usize| field(file, line_no, &header, &f, i);
+        for row in table.rows() {
+            let row = row?;
+            let num = |i: usize| table.finite(&row, i);
             out.t.push(num(0)?);
             for (k, (i, _)) in cols.iter().enumerate() {
                 out.types[k].1.push(num(*i)?);

@@ -136,7 +136,7 @@ fn frames_read_back_from_csv_are_the_frames_written() {
     let err = frames_from_csv("t.csv", "t,y0\n0.0,0.0\n", 1).unwrap_err();
     assert!(
         err.to_string()
-            .contains("t.csv: header: column `z0` missing"),
+            .contains("t.csv:1: missing column `z0` in the header `t,y0`"),
         "{err}"
     );
 }

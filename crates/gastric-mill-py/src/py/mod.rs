@@ -91,6 +91,7 @@ fn py_err(e: ModelError) -> PyErr {
         // is a motor input (input_err).
         ModelError::Parse { .. }
         | ModelError::Read { .. }
+        | ModelError::Table(_)
         | ModelError::Invalid { .. }
         | ModelError::Muscle { .. }
         | ModelError::Geometry { .. } => ConfigError::new_err(msg),

@@ -127,48 +127,18 @@ pub fn parse_trace(
     time_scale: f64,
     tension_scale: f64,
 ) -> Result<(f64, Vec<f64>), ModelError> {
-    let bad = |line: usize, rule: String| invalid(&format!("{file}:{line}"), "row", "", &rule);
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let (hl, header) = lines
-        .next()
-        .ok_or_else(|| bad(1, "empty file: expected the header `time,tension`".into()))?;
-    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
-    let (Some(ti), Some(fi)) = (
-        cols.iter().position(|c| *c == "time"),
-        cols.iter().position(|c| *c == "tension"),
-    ) else {
-        return Err(bad(
-            hl,
-            format!("missing column: the header `{header}` needs `time` and `tension`"),
-        ));
-    };
+    let table = csv_table::Table::parse(file, text, "time,tension")?;
+    let bad = |line: usize, rule: String| ModelError::Table(table.rule(line, rule));
+    let hl = table.header_line();
+    let (ti, fi) = (table.column("time")?, table.column("tension")?);
     let mut t = Vec::new();
     let mut f = Vec::new();
     let mut line_of = Vec::new();
-    for (line, row) in lines {
-        let fields: Vec<&str> = row.split(',').map(str::trim).collect();
-        if fields.len() != cols.len() {
-            return Err(bad(
-                line,
-                format!("expected {} fields, found {}", cols.len(), fields.len()),
-            ));
-        }
-        let num = |k: usize, name: &str| -> Result<f64, ModelError> {
-            let v: f64 = fields[k]
-                .parse()
-                .map_err(|_| bad(line, format!("{name} `{}` is not a number", fields[k])))?;
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(bad(line, format!("{name} is {v}, not a finite number")))
-            }
-        };
-        let tv = num(ti, "time")? * time_scale;
-        let fv = num(fi, "tension")? * tension_scale;
+    for row in table.rows() {
+        let row = &row?;
+        let line = row.line();
+        let tv = table.finite(row, ti)? * time_scale;
+        let fv = table.finite(row, fi)? * tension_scale;
         if let Some(&prev) = t.last() {
             if !(tv > prev) {
                 return Err(bad(

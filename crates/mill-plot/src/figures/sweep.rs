@@ -30,21 +30,17 @@ pub fn sweep_plot(
     if !PLOTTABLE.contains(&metric) {
         return Err(bad(format!("must be one of {}", PLOTTABLE.join(", "))));
     }
-    let mut lines = text.lines();
-    let columns: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let col = columns
-        .iter()
-        .position(|h| *h == metric)
+    let table = csv_table::Table::parse("the sweep's results", text, "run,...")?;
+    let col = table
+        .find(metric)
         .ok_or_else(|| bad("is not a column of these results".into()))?;
     let np = spec.parameters.len();
     let mut points: Vec<(Vec<f64>, f64)> = Vec::new();
     let mut missing = 0usize;
-    for line in lines {
-        let f: Vec<&str> = line.split(',').collect();
-        let params: Option<Vec<f64>> = (1..=np)
-            .map(|k| f.get(k).and_then(|v| v.parse().ok()))
-            .collect();
-        match (params, f.get(col).and_then(|v| v.parse::<f64>().ok())) {
+    for row in table.rows() {
+        let row = row?;
+        let params: Option<Vec<f64>> = (1..=np).map(|k| row.get(k).parse().ok()).collect();
+        match (params, row.get(col).parse::<f64>().ok()) {
             (Some(p), Some(v)) if v.is_finite() => points.push((p, v)),
             _ => missing += 1,
         }

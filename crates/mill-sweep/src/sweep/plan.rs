@@ -209,15 +209,15 @@ impl Plan {
         Ok(*self.base_model()?.solver())
     }
 
-    /// Checks one line of a results file: the run index it is a valid row
+    /// Checks one row of a results file: the run index it is a valid row
     /// of, or why it is not one. `shard`: `(i, n)`, rows must have
     /// `index % n == i`. A row of another plan is `Err(Ok(fingerprint))`.
     pub(super) fn check_row(
         &self,
-        line: &str,
+        row: &csv_table::Row,
         shard: (usize, usize),
     ) -> Result<usize, Result<String, String>> {
-        let fields: Vec<&str> = line.split(',').collect();
+        let fields: Vec<&str> = row.fields().collect();
         let np = self.spec.parameters.len();
         let names = self.spec.metric_names();
         let expected = 1 + np + names.len() + 1;
@@ -321,44 +321,46 @@ impl Plan {
         text: &str,
         shard: (usize, usize),
     ) -> Result<CheckedResults, ModelError> {
-        let (mut lines, partial_tail) = complete_lines(text);
+        let header = self.header();
+        let (table, partial_tail) = results_table(file, text, &header)?;
         let mut out = CheckedResults {
             partial_tail,
             ..CheckedResults::default()
         };
-        let header = self.header();
-        match lines.next() {
-            None => return Ok(out),
-            Some((_, h)) if h == header => {}
-            Some((_, h)) => {
-                return Err(invalid(
-                    file,
-                    "header",
-                    h,
-                    &format!(
-                        "is not this sweep's header `{header}` (another sweep's results, or a file of an older version)"
-                    ),
-                ));
-            }
+        let Some(table) = table else {
+            return Ok(out);
+        };
+        let h = table.columns().join(",");
+        if h != header {
+            return Err(invalid(
+                file,
+                "header",
+                h,
+                &format!(
+                    "is not this sweep's header `{header}` (another sweep's results, or a file of an older version)"
+                ),
+            ));
         }
         let mut seen: std::collections::BTreeMap<usize, usize> = std::collections::BTreeMap::new();
-        for (line_no, line) in lines {
-            match self.check_row(line, shard) {
-                Ok(index) => match out.rows.get(&index) {
+        let rows = &mut out.rows;
+        visit_rows(&table, &mut out.invalid, |row, line, bad_rows| {
+            let line_no = row.line();
+            match self.check_row(row, shard) {
+                Ok(index) => match rows.get(&index) {
                     Some(prev) if prev == line => {}
                     Some(_) => {
-                        out.invalid.push((
+                        bad_rows.push((
                             line_no,
                             format!(
                                 "run {index} appears again with other values (first on line {})",
                                 seen.get(&index).copied().unwrap_or(0)
                             ),
                         ));
-                        out.rows.remove(&index);
+                        rows.remove(&index);
                     }
                     None => {
                         seen.insert(index, line_no);
-                        out.rows.insert(index, line.to_owned());
+                        rows.insert(index, line.to_owned());
                     }
                 },
                 Err(Ok(other)) => {
@@ -374,9 +376,10 @@ impl Plan {
                         ),
                     ));
                 }
-                Err(Err(reason)) => out.invalid.push((line_no, reason)),
+                Err(Err(reason)) => bad_rows.push((line_no, reason)),
             }
-        }
+            Ok(())
+        })?;
         Ok(out)
     }
 

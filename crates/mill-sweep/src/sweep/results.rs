@@ -77,15 +77,42 @@ pub(super) fn is_fingerprint(field: &str) -> bool {
     field.len() == 16 && field.bytes().all(|b| b.is_ascii_hexdigit())
 }
 
-/// The complete lines of a results file (numbered from 1) and whether an
-/// unfinished last line (no newline) was left out.
-pub(super) fn complete_lines(text: &str) -> (impl Iterator<Item = (usize, &str)>, bool) {
+/// A results file's table of its complete lines (`None`: no header yet)
+/// and whether an unfinished last line (no newline: a run killed while
+/// writing) was left out.
+pub(super) fn results_table<'t>(
+    file: &str,
+    text: &'t str,
+    expected: &str,
+) -> Result<(Option<csv_table::Table<'t>>, bool), ModelError> {
     let complete_len = text.rfind('\n').map_or(0, |i| i + 1);
-    let lines = text[..complete_len]
-        .lines()
-        .enumerate()
-        .map(|(k, l)| (k + 1, l));
-    (lines, complete_len < text.len())
+    let partial = complete_len < text.len();
+    match csv_table::Table::parse(file, &text[..complete_len], expected) {
+        Err(csv_table::TableError::Empty { .. }) => Ok((None, partial)),
+        t => Ok((Some(t?), partial)),
+    }
+}
+
+/// Calls `each` with every row of a results table as it was written (its
+/// fields, its line's text); a row of the wrong width goes to `invalid`.
+pub(super) fn visit_rows(
+    table: &csv_table::Table,
+    invalid: &mut Vec<(usize, String)>,
+    mut each: impl FnMut(&csv_table::Row, &str, &mut Vec<(usize, String)>) -> Result<(), ModelError>,
+) -> Result<(), ModelError> {
+    for row in table.rows() {
+        match row {
+            Ok(row) => each(&row, table.raw(&row), invalid)?,
+            Err(csv_table::TableError::Width {
+                line,
+                expected,
+                found,
+                ..
+            }) => invalid.push((line, format!("{found} fields, expected {expected}"))),
+            Err(e) => return Err(e.into()),
+        }
+    }
+    Ok(())
 }
 
 impl CheckedResults {
@@ -94,44 +121,39 @@ impl CheckedResults {
     /// run index below `total` and a plan fingerprint; their values cannot
     /// be checked. The same run twice with different rows is an error.
     pub fn without_plan(file: &str, text: &str, total: usize) -> Result<Self, ModelError> {
-        let (mut lines, partial_tail) = complete_lines(text);
+        let (table, partial_tail) = results_table(file, text, "run,...")?;
         let mut out = Self {
             partial_tail,
             ..Self::default()
         };
-        let Some((_, header)) = lines.next() else {
+        let Some(table) = table else {
             return Ok(out);
         };
-        let width = header.split(',').count();
-        for (line_no, line) in lines {
-            let fields: Vec<&str> = line.split(',').collect();
-            let fp = fields.last().copied().unwrap_or("");
-            let reason = if fields.len() != width {
-                format!("{} fields, expected {width}", fields.len())
-            } else if !is_fingerprint(fp) {
-                format!("`{fp}` is not a plan fingerprint")
-            } else {
-                match fields[0].parse::<usize>() {
-                    Ok(i) if i < total => {
-                        if out
-                            .rows
-                            .insert(i, line.to_owned())
-                            .is_some_and(|p| p != line)
-                        {
-                            return Err(invalid(
-                                &format!("{file}:{line_no}"),
-                                "run",
-                                i,
-                                "appears twice with different values",
-                            ));
-                        }
-                        continue;
+        let rows = &mut out.rows;
+        visit_rows(&table, &mut out.invalid, |row, line, bad_rows| {
+            let fp = row.get(row.len().saturating_sub(1));
+            if !is_fingerprint(fp) {
+                bad_rows.push((row.line(), format!("`{fp}` is not a plan fingerprint")));
+                return Ok(());
+            }
+            match row.get(0).parse::<usize>() {
+                Ok(i) if i < total => {
+                    if rows.insert(i, line.to_owned()).is_some_and(|p| p != line) {
+                        return Err(invalid(
+                            &format!("{file}:{}", row.line()),
+                            "run",
+                            i,
+                            "appears twice with different values",
+                        ));
                     }
-                    _ => format!("`{}` is not a run index below {total}", fields[0]),
                 }
-            };
-            out.invalid.push((line_no, reason));
-        }
+                _ => bad_rows.push((
+                    row.line(),
+                    format!("`{}` is not a run index below {total}", row.get(0)),
+                )),
+            }
+            Ok(())
+        })?;
         Ok(out)
     }
 }
