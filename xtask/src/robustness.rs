@@ -86,7 +86,7 @@ fn report(args: &Args, file: &Path, plan: &Plan) -> Result<()> {
         "uncertainty.svg",
         &gastric_mill::figures::robustness_uncertainty(&r),
     )?;
-    let mut csv = String::from("metric,parameter,index,value,ci_low,ci_high\n");
+    let mut csv = gastric_mill::sweep::INDEX_COLUMNS.join(",") + "\n";
     for a in &r.indices {
         // The chart names parameters as a reader does; the CSV by path.
         let mut readable = a.clone();

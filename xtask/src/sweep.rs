@@ -7,6 +7,7 @@ use crate::limits::LimitArgs;
 use crate::output::{holder, lock_folder, warn, write_atomic};
 use anyhow::{Context, Result, bail};
 use gastric_mill::limits::Limits;
+use gastric_mill::overrides::Overrides;
 use gastric_mill::sweep::{
     CheckedResults, PLAN_COLUMN, Plan, SENSITIVITY_METRICS, load_sweep, results_text, sensitivity,
 };
@@ -81,7 +82,7 @@ pub struct SensitivityArgs {
 }
 
 pub(crate) fn load_plan(sweep: &Path, set: &[String], limits: &Limits) -> Result<Plan> {
-    let (spec, base) = load_sweep(sweep, set)?;
+    let (spec, base) = load_sweep(sweep, &Overrides::parse(set)?)?;
     Ok(Plan::new(&sweep.display().to_string(), spec, base, limits)?)
 }
 
@@ -613,7 +614,7 @@ fn analyse(args: &Args) -> Result<()> {
     } else {
         args.metric.clone()
     };
-    let mut csv = String::from("metric,parameter,index,value,ci_low,ci_high\n");
+    let mut csv = gastric_mill::sweep::INDEX_COLUMNS.join(",") + "\n";
     for m in &metrics {
         let a = plan.analyse(&sweep.display().to_string(), &rows, m, 1000)?;
         print!("{}", a.table());
@@ -639,7 +640,7 @@ pub fn run_sensitivity(args: &SensitivityArgs) -> Result<()> {
             args.step
         );
     }
-    let (spec, base) = load_sweep(&args.sweep, &args.set)?;
+    let (spec, base) = load_sweep(&args.sweep, &Overrides::parse(&args.set)?)?;
     // The size of each run (the sweep's own design is not run here, only its
     // parameters at the base values and their neighbours).
     gastric_mill::sweep::check_run_cost(&spec, &base, &Limits::default())?;

@@ -93,6 +93,16 @@ def test_overrides_change_the_model_and_are_recorded():
     assert not np.array_equal(a.theta, c.theta)
 
 
+def test_a_set_dict_crosses_typed_and_means_what_its_text_means():
+    typed = gm.Model(set={"muscles.gm1.v0": np.float32(2.5), "muscles.gm1.f_max": np.int64(3)})
+    text = gm.Model(set=["muscles.gm1.v0=2.5", "muscles.gm1.f_max=3"])
+    assert typed.hash == text.hash
+    for bad, says in [(float("nan"), "finite"), (float("inf"), "finite"), (object(), "expected a number"),
+                      ([1.0, float("nan")], "finite")]:
+        with pytest.raises(gm.ConfigError, match=says):
+            gm.Model(set={"muscles.gm1.v0": bad})
+
+
 def test_integrators_can_be_chosen():
     rk4 = gm.Model().run("proctolin", duration=12.0, lag_check=False)
     ros = gm.Model().run("proctolin", duration=12.0, lag_check=False, integrator="rosenbrock")

@@ -55,16 +55,28 @@ def test_a_sweep_gives_the_command_lines_rows(tmp_path):
     assert list(table.dtype.names) == header.split(",")
     assert len(table) == 12 and list(table["run"]) == list(range(12))
     assert table["complete"].dtype == bool and table["muscles.gm1.f_max"].dtype == float
-    # Every cell, as the results file has it.
+    # Types by the column, not by the values: counts are float, NaN where absent.
+    assert table["run"].dtype == np.int64 and table["cycles"].dtype == float
+    assert table["error"].dtype == object and table["plan"].dtype == object
+    # Every cell, as the results file has it (an empty one NaN here).
     for rec, line in zip(table, rows):
         for name, w in zip(header.split(","), line.split(",")):
             v = rec[name]
             kind = table.dtype[name].kind
-            got = {"f": lambda: float(w) == v, "i": lambda: int(w) == v, "b": lambda: (w == "true") == v}
+            number = lambda: (np.isnan(v) if w == "" else float(w) == v)
+            got = {"f": number, "i": lambda: int(w) == v, "b": lambda: (w == "true") == v}
             assert got.get(kind, lambda: str(v) == w)(), (name, w, v)
     # One thread gives the same rows as all cores.
     one = gm.sweep(path, threads=1)
     assert np.array_equal(one["forward_while_closed"], table["forward_while_closed"])
+
+
+def test_runs_without_metrics_leave_the_columns_numbers(tmp_path):
+    # 2 s runs have no steady cycle: every chewing metric is absent.
+    table = gm.sweep(write(tmp_path, samples=3, duration=2.0))
+    for name in ("forward_excursion", "cut_and_grind", "squeeze"):
+        assert table[name].dtype == float and np.all(np.isnan(table[name])), name
+    assert table["complete"].dtype == bool and table["steps"].dtype == float
 
 
 def test_sweep_errors_name_the_file(tmp_path):

@@ -79,6 +79,33 @@ impl Override {
         })
     }
 
+    /// `path` set to a value given typed, not as text (a program's: the
+    /// Python package's `set={"muscles.gm1.v0": 5.06}`); `origin` names
+    /// where it came from. Numbers must be finite.
+    pub fn value(origin: &str, path: &str, value: toml::Value) -> Result<Self, ModelError> {
+        let path = path.trim();
+        check_path(origin, path)?;
+        fn finite(v: &toml::Value) -> bool {
+            match v {
+                toml::Value::Float(x) => x.is_finite(),
+                toml::Value::Array(a) => a.iter().all(finite),
+                _ => true,
+            }
+        }
+        if !finite(&value) {
+            return Err(invalid(origin, path, &value, "must be a finite number"));
+        }
+        let typed = match &value {
+            toml::Value::String(s) => Some(s.clone()),
+            _ => None,
+        };
+        Ok(Self {
+            path: path.to_owned(),
+            value,
+            typed,
+        })
+    }
+
     /// A number at `path`.
     pub fn number(path: &str, value: f64) -> Self {
         Self {
@@ -133,6 +160,11 @@ impl Overrides {
             .iter()
             .map(|a| Override::parse("--set", a))
             .collect::<Result<Vec<_>, _>>()?;
+        Self::new(list)
+    }
+
+    /// A set of overrides; each path at most once.
+    pub fn new(list: Vec<Override>) -> Result<Self, ModelError> {
         for (i, a) in list.iter().enumerate() {
             if list[..i].iter().any(|b| b.path == a.path) {
                 return Err(invalid(

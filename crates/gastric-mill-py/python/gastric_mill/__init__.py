@@ -15,8 +15,6 @@ file/key/rule messages. The GIL is released during a run; Ctrl-C stops it.
 
 from __future__ import annotations
 
-import json
-import math
 import warnings
 from collections import namedtuple
 from dataclasses import dataclass, fields
@@ -70,28 +68,13 @@ SpikeTimes = Union[Sequence[float], np.ndarray]
 SpikeInput = Mapping[str, Union[SpikeTimes, Sequence[SpikeTimes], Mapping[str, SpikeTimes]]]
 
 
-def _toml_value(v: Any) -> str:
-    """A Python value as the TOML text of an override."""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float, np.integer, np.floating)):
-        x = float(v)
-        if not math.isfinite(x):
-            raise ConfigError(f"override value {v!r}: must be a finite number")
-        return repr(int(v)) if isinstance(v, (int, np.integer)) else repr(x)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise ConfigError(f"override value {v!r}: expected a number, a string, a bool or a list")
-
-
-def _overrides(set: Union[None, Mapping[str, Any], Sequence[str]]) -> list:
-    """`{"muscles.gm1.v0": 5.06}` or `["muscles.gm1.v0=5.06"]` as PATH=VALUE texts."""
+def _overrides(set: Union[None, Mapping[str, Any], Sequence[str]]) -> Union[None, Dict[str, Any], List[str]]:
+    """`{"muscles.gm1.v0": 5.06}` (the values cross typed; the core checks
+    them) or `["muscles.gm1.v0=5.06"]` (PATH=VALUE texts, as `--set`)."""
     if set is None:
-        return []
+        return None
     if isinstance(set, Mapping):
-        return [f"{k}={_toml_value(v)}" for k, v in set.items()]
+        return {str(k): (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in set.items()}
     if isinstance(set, str):
         return [set]
     return [str(s) for s in set]
@@ -284,7 +267,7 @@ class Run:
         self.force: np.ndarray = raw["force"]
         self.ce_length: np.ndarray = raw["ce_length"]
         self.activation: np.ndarray = raw["activation"]
-        self.record: dict = json.loads(raw["record_json"])
+        self.record: dict = raw["record"]
         self._data = raw["data"]
 
     def save(self, out: Union[str, Path] = "out") -> Path:
@@ -536,28 +519,11 @@ class Model:
         return Run(raw)
 
 
-def _column(values: list, empty_is_nan: bool = False):
-    """A results column as the narrowest of int, float, bool, str; with
-    `empty_is_nan`, an empty cell of a number column is NaN (an interval the
-    method does not give)."""
-    for kind in (int, float):
-        try:
-            if empty_is_nan and kind is float:
-                return np.array([float(v) if v != "" else np.nan for v in values])
-            return np.array([kind(v) for v in values])
-        except ValueError:
-            pass
-    if all(v in ("true", "false") for v in values):
-        return np.array([v == "true" for v in values])
-    return np.array(values, dtype=object)
-
-
-def _table(header: str, rows: Sequence[str], as_frame: bool, empty_is_nan: bool = False):
-    """CSV rows as a structured array (or a DataFrame), each column as the
-    narrowest of int, float, bool and text."""
-    names = header.split(",")
-    cells = [r.split(",") for r in rows]
-    return _records({n: _column([c[i] for c in cells], empty_is_nan) for i, n in enumerate(names)}, as_frame)
+def _table(columns: Mapping[str, Any], as_frame: bool):
+    """Typed columns from the core (NumPy arrays; text as lists of str) as a
+    structured array (or a DataFrame)."""
+    return _records({k: v if isinstance(v, np.ndarray) else np.array(v, dtype=object)
+                     for k, v in columns.items()}, as_frame)
 
 
 def _records(cols: Dict[str, np.ndarray], as_frame: bool):
@@ -582,7 +548,7 @@ def _run_sweep(path, set, threads, progress, analyse=None, bootstrap=1000, out=N
     except KeyboardInterrupt as e:
         partial = getattr(e, "partial", None)
         if isinstance(partial, dict):
-            e.partial = _table(partial["header"], partial["rows"], as_frame)
+            e.partial = _table(partial, as_frame)
         raise
     finally:
         if bar is not None:
@@ -605,8 +571,13 @@ def sweep(
     """Runs a sweep file (grid, Latin hypercube, Sobol or Morris design;
     docs/sweep.md) on all cores with the GIL released, and returns its results
     as a NumPy structured array, one record per run in run order, with the
-    columns of `cargo xtask sweep`'s results file (the same rows, text for
-    text); a pandas DataFrame with `as_frame=True`. `set` changes the base
+    columns of `cargo xtask sweep`'s results file (the same values, typed
+    by the core, no text parsed here); a pandas DataFrame with
+    `as_frame=True`. Every column has its
+    type whatever the runs did: `run` int, `complete` (and `holds`) bool,
+    parameters and metrics float, counts too (`cycles`, `steps`, ...), NaN
+    where a run has no value (no steady cycle, not set up); `error` and
+    `plan` text. `set` changes the base
     configs (`{"muscles.gm1.v0": 5.06}`); `threads` the number of threads
     (default: all cores). `out` a results file written as the runs finish,
     the command line's (`cargo xtask sweep` and `sweep status`, `merge`,
@@ -616,7 +587,7 @@ def sweep(
     the finished records in `e.partial`; `out` keeps them too, for a resume.
     `progress=True` counts runs (`7/12 runs`)."""
     raw = _run_sweep(path, set, threads, progress, out=out, resume=resume, as_frame=as_frame)
-    return _table(raw["header"], raw["rows"], as_frame)
+    return _table(raw["columns"], as_frame)
 
 
 Sensitivity = namedtuple("Sensitivity", ["results", "indices"])
@@ -646,8 +617,8 @@ def sensitivity(
     p-value, Morris's mu and sigma)."""
     raw = _run_sweep(path, set, threads, progress, list(metrics or []), int(bootstrap), as_frame=as_frame)
     return Sensitivity(
-        _table(raw["header"], raw["rows"], as_frame),
-        _table(raw["indices_header"], raw["indices"], as_frame, empty_is_nan=True),
+        _table(raw["columns"], as_frame),
+        _table(raw["indices"], as_frame),
     )
 
 
@@ -669,20 +640,12 @@ _TRACE_KEYS = {"tension", "dt", "t", "muscle_length", "frequency_hz", "train_sta
                "trains", "train_period", "name"}
 
 
-def _traces_manifest(traces: Sequence[Mapping[str, Any]]):
-    """The manifest text and the trace CSV texts of traces given as arrays
-    (s, mN, mm), for the fit; every value is written exactly (repr)."""
+def _traces_arrays(traces: Sequence[Mapping[str, Any]]) -> List[Dict[str, Any]]:
+    """Traces given as arrays (s, mN, mm), their keys checked and defaults
+    filled, as the core takes them (numbers, no text)."""
     if isinstance(traces, Mapping) or not isinstance(traces, Sequence) or not traces:
         raise InputError("traces: expected a non-empty list of dicts, one per trace")
-    lines = [
-        "synthetic = false",
-        'description = "traces given to gastric_mill.fit_gm1 as arrays"',
-        "[units]",
-        'time = "s"',
-        'tension = "mN"',
-        'length = "mm"',
-    ]
-    files: Dict[str, str] = {}
+    out: List[Dict[str, Any]] = []
     for i, tr in enumerate(traces):
         where = f"trace[{i}]"
         if not isinstance(tr, Mapping):
@@ -705,16 +668,15 @@ def _traces_manifest(traces: Sequence[Mapping[str, Any]]):
             t = np.arange(tension.size) * float(tr["dt"])
         else:
             raise InputError(f"{where}: missing 'dt' (the sampling interval, s) or 't' (sample times, s)")
-        name = str(tr.get("name", f"trace{i}"))
-        file = f"{i}-{name}.csv"
-        files[file] = "time,tension\n" + "".join(f"{a!r},{b!r}\n" for a, b in zip(t.tolist(), tension.tolist()))
-        lines += ["[[trace]]", f"file = {json.dumps(file)}"]
-        for k in ("muscle_length", "frequency_hz", "train_start", "train_stop", "train_period"):
-            if k in tr:
-                lines.append(f"{k} = {_toml_value(tr[k])}")
-        if "trains" in tr:
-            lines.append(f"trains = {int(tr['trains'])}")
-    return "\n".join(lines) + "\n", files
+        out.append({
+            "name": str(tr.get("name", f"trace{i}")),
+            "t": t.tolist(),
+            "tension": tension.tolist(),
+            **{k: float(tr[k]) for k in ("muscle_length", "frequency_hz", "train_start", "train_stop")},
+            "trains": int(tr.get("trains", 1)),
+            "train_period": float(tr.get("train_period", 0.0)),
+        })
+    return out
 
 
 def fit_gm1(
@@ -737,9 +699,9 @@ def fit_gm1(
     if isinstance(data, (str, Path)):
         raw = _core.fit_gm1(str(data), str(config), _overrides(set), progress)
     else:
-        manifest, files = _traces_manifest(data)
-        raw = _core.fit_gm1_traces("the traces given to fit_gm1", manifest, files, str(config), _overrides(set), progress)
-    report = json.loads(raw["report_json"])
+        raw = _core.fit_gm1_traces("the traces given to fit_gm1", _traces_arrays(data), str(config),
+                                   _overrides(set), progress)
+    report = raw["report"]
     report["warnings"] = list(raw["warnings"])
     report["problems"] = list(raw["problems"])
     return report

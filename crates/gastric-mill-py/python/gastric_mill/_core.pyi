@@ -1,5 +1,5 @@
 # Type stubs of the extension module gastric_mill._core (crates/gastric-mill-py/src/py/).
-from typing import Any, Callable, Dict, List, Optional, Tuple, final
+from typing import Any, Callable, Dict, List, Optional, Tuple, Union, final
 
 import numpy as np
 
@@ -32,7 +32,7 @@ class RunData:
 
 def sweep(
     path: str,
-    set: Optional[List[str]] = None,
+    set: Union[None, Dict[str, Any], List[str]] = None,
     threads: Optional[int] = None,
     progress: Optional[Callable[[int, int], Any]] = None,
     analyse: Optional[List[str]] = None,
@@ -41,30 +41,29 @@ def sweep(
     resume: bool = False,
 ) -> Dict[str, Any]: ...
 def view_page(title: str, runs: List[RunData]) -> str: ...
-def local_sensitivity(path: str, set: Optional[List[str]] = None, step: float = 0.01) -> Dict[str, Any]: ...
+def local_sensitivity(path: str, set: Union[None, Dict[str, Any], List[str]] = None, step: float = 0.01) -> Dict[str, Any]: ...
 
 def fit_gm1(
     data: str,
     config: str,
-    set: Optional[List[str]] = None,
+    set: Union[None, Dict[str, Any], List[str]] = None,
     progress: Optional[Callable[[int, int, float], Any]] = None,
 ) -> Dict[str, Any]: ...
 
 def fit_gm1_traces(
-    name: str,
-    manifest: str,
-    files: Dict[str, str],
+    source: str,
+    traces: List[Dict[str, Any]],
     config: str,
-    set: Optional[List[str]] = None,
+    set: Union[None, Dict[str, Any], List[str]] = None,
     progress: Optional[Callable[[int, int, float], Any]] = None,
 ) -> Dict[str, Any]: ...
 def default_limits() -> Dict[str, float]: ...
-def isometric(path: str, set: Optional[List[str]] = None) -> Dict[str, np.ndarray]: ...
-def isometric_protocol(path: str, set: Optional[List[str]] = None) -> List[Dict[str, Any]]: ...
+def isometric(path: str, set: Union[None, Dict[str, Any], List[str]] = None) -> Dict[str, np.ndarray]: ...
+def isometric_protocol(path: str, set: Union[None, Dict[str, Any], List[str]] = None) -> List[Dict[str, Any]]: ...
 
 @final
 class Model:
-    def __new__(cls, path: Optional[str] = None, set: Optional[List[str]] = None) -> Model: ...
+    def __new__(cls, path: Optional[str] = None, set: Union[None, Dict[str, Any], List[str]] = None) -> Model: ...
     @property
     def hash(self) -> str: ...
     @property
@@ -77,7 +76,7 @@ class Model:
         duration: Optional[float] = None,
         integrator: Optional[str] = None,
         lag_check: bool = True,
-        set: Optional[List[str]] = None,
+        set: Union[None, Dict[str, Any], List[str]] = None,
         progress: Optional[Callable[[float, float], Any]] = None,
         settings: Optional[Dict[str, float]] = None,
     ) -> Dict[str, Any]: ...

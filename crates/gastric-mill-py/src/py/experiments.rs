@@ -6,10 +6,10 @@ use super::*;
 /// `experiment.` overrides of `command` applied.
 pub(super) fn experiment_file(
     path: &Path,
-    set: Option<Vec<String>>,
+    set: Option<&Bound<'_, PyAny>>,
     command: &str,
 ) -> PyResult<gastric_mill::model::Source> {
-    let set = Overrides::parse(&set.unwrap_or_default()).map_err(py_err)?;
+    let set = overrides(set)?;
     set.check_heads(command, &["experiment"]).map_err(py_err)?;
     set.apply("experiment", &read_source(path).map_err(py_err)?)
         .map_err(py_err)
@@ -27,67 +27,76 @@ pub(super) fn fit_gm1<'py>(
     py: Python<'py>,
     data: std::path::PathBuf,
     config: std::path::PathBuf,
-    set: Option<Vec<String>>,
+    set: Option<Bound<'py, PyAny>>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let manifest = read_source(&data.join("manifest.toml")).map_err(input_err)?;
-    fit_data(py, &manifest, config, set, progress, |f| {
-        read_source(&data.join(f)).map(|s| (s.name, s.text))
-    })
-}
-
-/// The fit of traces given in memory: a manifest text (`[units]`, one
-/// `[[trace]]` per trace, as manifest.toml) and each trace's CSV text by its
-/// `file` name; `name` names the data in messages. The Python layer builds
-/// both from arrays.
-#[pyfunction]
-#[pyo3(signature = (name, manifest, files, config, set = None, progress = None))]
-pub(super) fn fit_gm1_traces<'py>(
-    py: Python<'py>,
-    name: String,
-    manifest: String,
-    files: BTreeMap<String, String>,
-    config: std::path::PathBuf,
-    set: Option<Vec<String>>,
-    progress: Option<Py<PyAny>>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let manifest = gastric_mill::model::Source {
-        name: name.clone(),
-        text: manifest,
-    };
-    fit_data(py, &manifest, config, set, progress, |f| {
-        files
-            .get(f)
-            .map(|t| (format!("{name}: {f}"), t.clone()))
-            .ok_or_else(|| ModelError::Invalid {
-                file: name.clone(),
-                key: "file".into(),
+    let (_, traces) = gastric_mill::fit::load_data(&manifest.name, &manifest.text, |f| {
+        read_source(&data.join(f))
+            .map(|s| (s.name, s.text))
+            .map_err(|e| ModelError::Invalid {
+                file: manifest.name.clone(),
+                key: "trace.file".into(),
                 value: f.into(),
-                rule: "no such trace".into(),
+                rule: e.to_string(),
             })
     })
+    .map_err(input_err)?;
+    fit_data(py, &traces, config, set, progress)
 }
 
-/// Reads the traces of `manifest` through `read` and fits them.
+/// The fit of traces given as arrays (s, mN, mm): one dict per trace with
+/// `name`, `t`, `tension`, `muscle_length`, `frequency_hz`, `train_start`,
+/// `train_stop`, `trains` and `train_period` (the Python layer checks the
+/// keys and fills the defaults); `source` names them in messages. The
+/// samples cross as numbers: no manifest or CSV text is written.
+#[pyfunction]
+#[pyo3(signature = (source, traces, config, set = None, progress = None))]
+pub(super) fn fit_gm1_traces<'py>(
+    py: Python<'py>,
+    source: String,
+    traces: Vec<Bound<'py, PyDict>>,
+    config: std::path::PathBuf,
+    set: Option<Bound<'py, PyAny>>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let given = traces
+        .iter()
+        .map(|d| {
+            let get = |k: &str| {
+                d.get_item(k)?
+                    .ok_or_else(|| InputError::new_err(format!("{source}: a trace without `{k}`")))
+            };
+            Ok(gastric_mill::fit::SampledTrace {
+                name: get("name")?.extract()?,
+                t: get("t")?.extract()?,
+                tension: get("tension")?.extract()?,
+                entry: gastric_mill::fit::TraceEntry {
+                    file: String::new(),
+                    muscle_length: get("muscle_length")?.extract()?,
+                    frequency_hz: get("frequency_hz")?.extract()?,
+                    train_start: get("train_start")?.extract()?,
+                    train_stop: get("train_stop")?.extract()?,
+                    trains: get("trains")?.extract()?,
+                    train_period: get("train_period")?.extract()?,
+                },
+            })
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    let traces = gastric_mill::fit::traces_from_samples(&source, given).map_err(input_err)?;
+    fit_data(py, &traces, config, set, progress)
+}
+
+/// Fits `traces` under the fit file `config` (with `set`).
 pub(super) fn fit_data<'py>(
     py: Python<'py>,
-    manifest: &gastric_mill::model::Source,
+    traces: &[gastric_mill::fit::Trace],
     config: std::path::PathBuf,
-    set: Option<Vec<String>>,
+    set: Option<Bound<'py, PyAny>>,
     progress: Option<Py<PyAny>>,
-    read: impl Fn(&str) -> Result<(String, String), ModelError>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use gastric_mill::fit::{FitConfig, fit_until, load_data, warnings};
-    let (_, traces) = load_data(&manifest.name, &manifest.text, |f| {
-        read(f).map_err(|e| ModelError::Invalid {
-            file: manifest.name.clone(),
-            key: "trace.file".into(),
-            value: f.into(),
-            rule: e.to_string(),
-        })
-    })
-    .map_err(input_err)?;
-    let cfg_src = experiment_file(&config, set, "fit_gm1")?;
+    use gastric_mill::fit::{FitConfig, fit_until, warnings};
+    let cfg_src = experiment_file(&config, set.as_ref(), "fit_gm1")?;
     let cfg = FitConfig::parse(&cfg_src.name, &cfg_src.text).map_err(py_err)?;
     // Ctrl-C is looked for before every evaluation of the residuals (some
     // 40 ms of work here), at most every 50 ms; progress after iterations.
@@ -118,7 +127,7 @@ pub(super) fn fit_data<'py>(
     let mut last = Instant::now();
     let report = py.detach(|| {
         fit_until(
-            &traces,
+            traces,
             &cfg,
             |start, it, cost| {
                 if let Some(cb) = &progress
@@ -140,10 +149,7 @@ pub(super) fn fit_data<'py>(
     }
     let report = report.map_err(py_err)?;
     let out = PyDict::new(py);
-    out.set_item(
-        "report_json",
-        serde_json::to_string(&report).map_err(|e| GastricMillError::new_err(e.to_string()))?,
-    )?;
+    out.set_item("report", to_py(py, &report)?)?;
     out.set_item("warnings", warnings(&report.estimates))?;
     out.set_item("problems", report.problems())?;
     Ok(out)
@@ -158,10 +164,10 @@ pub(super) fn fit_data<'py>(
 pub(super) fn isometric<'py>(
     py: Python<'py>,
     path: std::path::PathBuf,
-    set: Option<Vec<String>>,
+    set: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use gastric_mill::isometric::{Isometric, IsometricConfig};
-    let src = experiment_file(&path, set, "isometric")?;
+    let src = experiment_file(&path, set.as_ref(), "isometric")?;
     let doc: toml::Table =
         gastric_mill::config::parse_toml(&src.name, &src.text).map_err(py_err)?;
     if doc.contains_key("protocol") {
@@ -220,10 +226,10 @@ pub(super) fn sample_columns(
 pub(super) fn isometric_protocol<'py>(
     py: Python<'py>,
     path: std::path::PathBuf,
-    set: Option<Vec<String>>,
+    set: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     use gastric_mill::protocol::{Protocol, ProtocolConfig, check_protocol_size, run_protocol};
-    let src = experiment_file(&path, set, "isometric_protocol")?;
+    let src = experiment_file(&path, set.as_ref(), "isometric_protocol")?;
     let cfg: ProtocolConfig =
         gastric_mill::config::parse_toml(&src.name, &src.text).map_err(py_err)?;
     let spikes = match &cfg.protocol {

@@ -80,6 +80,100 @@ fn folder_err(e: run_folder::FolderError) -> PyErr {
     }
 }
 
+/// The overrides of a `set=` argument: a dict `{"muscles.gm1.v0": 5.06}`
+/// whose values cross typed (numbers, bools, str, lists of them), or
+/// `PATH=VALUE` texts as on the command line (one str or a list).
+pub(super) fn overrides(set: Option<&Bound<'_, PyAny>>) -> PyResult<Overrides> {
+    let Some(set) = set.filter(|s| !s.is_none()) else {
+        return Ok(Overrides::default());
+    };
+    if let Ok(d) = set.cast::<PyDict>() {
+        let mut list = Vec::new();
+        for (k, v) in d.iter() {
+            let path: String = k.extract()?;
+            let value = toml_value(&path, &v)?;
+            list.push(
+                gastric_mill::overrides::Override::value("set", &path, value).map_err(py_err)?,
+            );
+        }
+        return Overrides::new(list).map_err(py_err);
+    }
+    let texts: Vec<String> = match set.extract::<String>() {
+        Ok(one) => vec![one],
+        Err(_) => set.extract().map_err(|_| {
+            ConfigError::new_err(
+                "set: expected a dict {path: value} or PATH=VALUE texts (a str or a list of str)",
+            )
+        })?,
+    };
+    Overrides::parse(&texts).map_err(py_err)
+}
+
+/// A Python value of a `set=` dict as the config value it sets.
+fn toml_value(path: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    use pyo3::types::{PyBool, PyFloat, PyString};
+    if v.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(v.extract()?));
+    }
+    if v.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(v.extract()?));
+    }
+    if v.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(v.extract()?));
+    }
+    if let Ok(i) = v.extract::<i64>() {
+        return Ok(toml::Value::Integer(i));
+    }
+    if let Ok(x) = v.extract::<f64>() {
+        return Ok(toml::Value::Float(x));
+    }
+    if let Ok(items) = v.try_iter() {
+        return items
+            .map(|x| toml_value(path, &x?))
+            .collect::<PyResult<Vec<_>>>()
+            .map(toml::Value::Array);
+    }
+    Err(ConfigError::new_err(format!(
+        "set: {path} = {v}: expected a number, a string, a bool or a list"
+    )))
+}
+
+/// A record or report as Python objects (dicts, lists, floats, ints, str,
+/// None): the data run.json and fit.json hold, in serde's JSON data model
+/// (a pair a list, a NaN None, keys sorted), and no JSON text crosses.
+fn to_py<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound<'py, PyAny>> {
+    let value = serde_json::to_value(v).map_err(|e| GastricMillError::new_err(e.to_string()))?;
+    json_to_py(py, &value)
+}
+
+fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    use serde_json::Value;
+    Ok(match v {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => b.into_pyobject(py)?.to_owned().into_any(),
+        Value::Number(n) => match (n.as_i64(), n.as_u64()) {
+            (Some(i), _) => i.into_pyobject(py)?.into_any(),
+            (None, Some(u)) => u.into_pyobject(py)?.into_any(),
+            _ => n.as_f64().unwrap_or(f64::NAN).into_pyobject(py)?.into_any(),
+        },
+        Value::String(s) => s.into_pyobject(py)?.into_any(),
+        Value::Array(a) => {
+            let list = PyList::empty(py);
+            for x in a {
+                list.append(json_to_py(py, x)?)?;
+            }
+            list.into_any()
+        }
+        Value::Object(m) => {
+            let dict = PyDict::new(py);
+            for (k, x) in m {
+                dict.set_item(k, json_to_py(py, x)?)?;
+            }
+            dict.into_any()
+        }
+    })
+}
+
 /// The Python exception of a library error: same message, class by kind.
 fn py_err(e: ModelError) -> PyErr {
     let msg = e.to_string();

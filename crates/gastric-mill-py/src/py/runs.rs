@@ -14,15 +14,16 @@ pub(super) struct PyModel {
 
 #[pymethods]
 impl PyModel {
-    /// `Model(path=None, set=None)`: `set` is a list of `PATH=VALUE` texts.
+    /// `Model(path=None, set=None)`: `set` a dict `{path: value}` or
+    /// `PATH=VALUE` texts.
     #[new]
     #[pyo3(signature = (path = None, set = None))]
     pub(super) fn new(
         path: Option<std::path::PathBuf>,
-        set: Option<Vec<String>>,
+        set: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let texts = set.unwrap_or_default();
-        let overrides = Overrides::parse(&texts).map_err(py_err)?;
+        let overrides = overrides(set)?;
+        let texts = overrides.texts();
         overrides
             .check_heads("Model", &["model", "geometry", "muscles"])
             .map_err(py_err)?;
@@ -62,13 +63,13 @@ impl PyModel {
         duration: Option<f64>,
         integrator: Option<&str>,
         lag_check: bool,
-        set: Option<Vec<String>>,
+        set: Option<Bound<'py, PyAny>>,
         progress: Option<Py<PyAny>>,
         settings: Option<BTreeMap<String, f64>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let settings = Settings::from_py(settings)?;
-        let texts = set.unwrap_or_default();
-        let set = Overrides::parse(&texts).map_err(py_err)?;
+        let set = overrides(set.as_ref())?;
+        let texts = set.texts();
         set.check_heads("run_pattern", &["pattern"])
             .map_err(py_err)?;
         let src = match shipped_pattern(pattern) {
@@ -320,10 +321,7 @@ impl PyModel {
         record.overrides.append(&mut run.overrides);
         let out = PyDict::new(py);
         out.set_item("name", &run.name)?;
-        out.set_item(
-            "record_json",
-            serde_json::to_string(&record).map_err(|e| GastricMillError::new_err(e.to_string()))?,
-        )?;
+        out.set_item("record", to_py(py, &record)?)?;
         rows.to_dict(py, &out)?;
         out.set_item(
             "data",

@@ -1,13 +1,41 @@
 //! Sweeps (with their resumable results file) and local sensitivities.
 
 use super::*;
+use gastric_mill::sweep::{Column, Columns};
+
+/// Typed columns as a dict of NumPy arrays in header order: bools as
+/// `bool`, numbers and counts as `float64` with NaN where a run has none
+/// (the run index, never absent, as `int64`), text as a list of str.
+fn columns_to_py<'py>(py: Python<'py>, c: &Columns) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    for (name, col) in c.names.iter().zip(&c.columns) {
+        match col {
+            Column::Bool(v) => out.set_item(name, Array1::from_vec(v.clone()).into_pyarray(py))?,
+            Column::Index(v) => out.set_item(
+                name,
+                Array1::from_iter(v.iter().map(|&i| i as i64)).into_pyarray(py),
+            )?,
+            Column::Count(v) => out.set_item(
+                name,
+                Array1::from_iter(v.iter().map(|x| x.map_or(f64::NAN, |n| n as f64)))
+                    .into_pyarray(py),
+            )?,
+            Column::Number(v) => out.set_item(
+                name,
+                Array1::from_iter(v.iter().map(|x| x.unwrap_or(f64::NAN))).into_pyarray(py),
+            )?,
+            Column::Text(v) => out.set_item(name, PyList::new(py, v)?)?,
+        }
+    }
+    Ok(out)
+}
 
 /// Runs every run of a sweep file (`cargo xtask sweep`'s rows, in run
 /// order) on all cores with the GIL released; with `out`, each finished row
 /// is appended to that results file as the command line writes it (and
 /// `resume` keeps the valid rows of an existing one). Ctrl-C stops it (runs
 /// under way finish, no new one starts) and raises KeyboardInterrupt whose
-/// `partial` holds the finished rows (`header`, `rows`); the file keeps them
+/// `partial` holds the finished rows (typed columns); the file keeps them
 /// too. `progress(done, total)` counts runs. With `analyse` (metric names;
 /// empty: the four chewing metrics), also the indices of `cargo xtask sweep
 /// analyse` (Sobol, Morris or PRCC by the design; `bootstrap` resamples for
@@ -18,7 +46,7 @@ use super::*;
 pub(super) fn sweep<'py>(
     py: Python<'py>,
     path: std::path::PathBuf,
-    set: Option<Vec<String>>,
+    set: Option<Bound<'py, PyAny>>,
     threads: Option<usize>,
     progress: Option<Py<PyAny>>,
     analyse: Option<Vec<String>>,
@@ -29,7 +57,7 @@ pub(super) fn sweep<'py>(
     use rayon::prelude::*;
     use std::sync::atomic::AtomicBool;
     use std::sync::mpsc::RecvTimeoutError;
-    let (spec, base) = load_sweep(&path, &set.unwrap_or_default()).map_err(py_err)?;
+    let (spec, base) = load_sweep(&path, &overrides(set.as_ref())?).map_err(py_err)?;
     let plan =
         Plan::new(&path.display().to_string(), spec, base, &Limits::default()).map_err(py_err)?;
     let metrics: Option<Vec<String>> = analyse.map(|m| {
@@ -127,12 +155,10 @@ pub(super) fn sweep<'py>(
     if let Some(f) = file.take() {
         f.finish().map_err(folder_err)?;
     }
-    let header = plan.header();
+    let columns = plan.columns(rows.values().map(String::as_str));
     if let Some(e) = interrupted {
-        let partial = PyDict::new(py);
-        partial.set_item("header", &header)?;
-        partial.set_item("rows", rows.into_values().collect::<Vec<_>>())?;
-        e.value(py).setattr("partial", partial)?;
+        e.value(py)
+            .setattr("partial", columns_to_py(py, &columns)?)?;
         return Err(e);
     }
     if let Some(cb) = &progress {
@@ -141,24 +167,19 @@ pub(super) fn sweep<'py>(
     let result = PyDict::new(py);
     if let Some(metrics) = metrics {
         let file = path.display().to_string();
-        let lines = py
-            .detach(|| -> Result<Vec<String>, ModelError> {
-                let mut lines = Vec::new();
-                for m in &metrics {
-                    lines.extend(plan.analyse(&file, &rows, m, bootstrap)?.csv_rows());
-                }
-                Ok(lines)
+        let analyses = py
+            .detach(|| -> Result<Vec<_>, ModelError> {
+                metrics
+                    .iter()
+                    .map(|m| plan.analyse(&file, &rows, m, bootstrap))
+                    .collect()
             })
             .map_err(py_err)?;
-        result.set_item(
-            "indices_header",
-            "metric,parameter,index,value,ci_low,ci_high",
-        )?;
-        result.set_item("indices", lines)?;
+        let indices = gastric_mill::sweep::index_columns(&analyses);
+        result.set_item("indices", columns_to_py(py, &indices)?)?;
     }
     result.set_item("name", &plan.spec.name)?;
-    result.set_item("header", header)?;
-    result.set_item("rows", rows.into_values().collect::<Vec<_>>())?;
+    result.set_item("columns", columns_to_py(py, &columns)?)?;
     result.set_item("warnings", warnings)?;
     result.set_item("fingerprint", &plan.fingerprint)?;
     result.set_item("wall_time_s", started.elapsed().as_secs_f64())?;
@@ -174,10 +195,10 @@ pub(super) fn sweep<'py>(
 pub(super) fn local_sensitivity<'py>(
     py: Python<'py>,
     path: std::path::PathBuf,
-    set: Option<Vec<String>>,
+    set: Option<Bound<'py, PyAny>>,
     step: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (spec, base) = load_sweep(&path, &set.unwrap_or_default()).map_err(py_err)?;
+    let (spec, base) = load_sweep(&path, &overrides(set.as_ref())?).map_err(py_err)?;
     gastric_mill::sweep::check_run_cost(&spec, &base, &Limits::default()).map_err(py_err)?;
     let rows = py
         .detach(|| gastric_mill::sweep::sensitivity(&spec, &base, step))

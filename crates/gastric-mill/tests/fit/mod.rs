@@ -425,3 +425,58 @@ mod activation_models {
         assert_eq!(s.information.k, 1 + 2 * data.len());
     }
 }
+
+#[test]
+fn traces_given_as_samples_are_the_traces_of_their_folder_and_break_its_rules_alike() {
+    use gastric_mill::fit::{SampledTrace, TraceEntry, traces_from_samples};
+    let folder = read_fixtures();
+    let dir = format!("{ROOT}/fixtures/gm1");
+    let manifest: gastric_mill::fit::Manifest = parse_toml(
+        "manifest.toml",
+        &std::fs::read_to_string(format!("{dir}/manifest.toml")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(manifest.units.time, "s", "the fixtures are in s, mN, mm");
+    let sampled: Vec<SampledTrace> = folder
+        .iter()
+        .zip(&manifest.traces)
+        .map(|(tr, e)| SampledTrace {
+            name: e.file.clone(),
+            entry: TraceEntry {
+                file: String::new(),
+                ..e.clone()
+            },
+            t: tr.times().collect(),
+            tension: tr.tension.clone(),
+        })
+        .collect();
+    let given = traces_from_samples("arrays", sampled.clone()).unwrap();
+    assert_eq!(given.len(), folder.len());
+    for (a, b) in given.iter().zip(&folder) {
+        assert_eq!(
+            (a.step, &a.tension, &a.stimulus),
+            (b.step, &b.tension, &b.stimulus)
+        );
+        assert_eq!(a.muscle_length, b.muscle_length);
+    }
+    let broken = |edit: &dyn Fn(&mut SampledTrace)| {
+        let mut s = sampled.clone();
+        edit(&mut s[1]);
+        traces_from_samples("arrays", s).unwrap_err().to_string()
+    };
+    let e = broken(&|s| s.t[4] = s.t[3]);
+    assert!(
+        e.contains("trace[1]") && e.contains("t[4]") && e.contains("does not increase"),
+        "{e}"
+    );
+    let e = broken(&|s| s.tension[7] = f64::NAN);
+    assert!(e.contains("tension[7]") && e.contains("finite"), "{e}");
+    let e = broken(&|s| s.t[2] += 1e-4);
+    assert!(e.contains("uniform sampling"), "{e}");
+    let e = broken(&|s| {
+        s.tension.pop();
+    });
+    assert!(e.contains("samples"), "{e}");
+    let e = broken(&|s| s.entry.train_stop = s.entry.train_start);
+    assert!(e.contains("trace[1].train_stop"), "{e}");
+}

@@ -208,3 +208,58 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn results_rows_become_columns_typed_by_the_column_not_the_values() {
+    use gastric_mill::limits::Limits;
+    use gastric_mill::sweep::{CellKind, Column, Plan};
+    let base = BaseConfigs::shipped(shipped_pattern("proctolin").unwrap()).unwrap();
+    let plan = Plan::new("g.toml", spec(GRID), base, &Limits::default()).unwrap();
+    let kinds = plan.column_kinds();
+    assert_eq!(kinds.len(), plan.header().split(',').count());
+    assert_eq!(kinds[0], CellKind::Index);
+    assert_eq!(*kinds.last().unwrap(), CellKind::Text);
+    // A run with metrics, and one that could not be set up (every metric
+    // empty, the reason in `error`).
+    let full = [
+        "true", "3", "1.5", "0.2", "0.1", "0.4", "0.9", "2", "1", "0", "100", "400", "",
+    ];
+    let failed = [
+        "false",
+        "",
+        "",
+        "",
+        "",
+        "",
+        "",
+        "",
+        "",
+        "",
+        "",
+        "",
+        "no model: bad",
+    ];
+    assert_eq!(full.len(), METRICS.len());
+    let fp = "0123456789abcdef";
+    let rows = [
+        format!("0,1.0,8.0,{},{fp}", full.join(",")),
+        format!("5,2.0,10.0,{},{fp}", failed.join(",")),
+    ];
+    let c = plan.columns(rows.iter().map(String::as_str));
+    assert_eq!(c.names.join(","), plan.header());
+    let col = |name: &str| &c.columns[c.names.iter().position(|n| n == name).unwrap()];
+    assert_eq!(col("run"), &Column::Index(vec![0, 5]));
+    assert_eq!(col("complete"), &Column::Bool(vec![true, false]));
+    assert_eq!(col("cycles"), &Column::Count(vec![Some(3), None]));
+    assert_eq!(col("squeeze"), &Column::Count(vec![Some(1), None]));
+    assert_eq!(col("gap_open"), &Column::Number(vec![Some(0.2), None]));
+    assert_eq!(
+        col("pattern.period"),
+        &Column::Number(vec![Some(8.0), Some(10.0)])
+    );
+    assert_eq!(
+        col("error"),
+        &Column::Text(vec![String::new(), "no model: bad".into()])
+    );
+    assert_eq!(col("plan"), &Column::Text(vec![fp.into(), fp.into()]));
+}

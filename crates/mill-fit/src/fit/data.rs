@@ -139,36 +139,48 @@ pub fn parse_trace(
         let line = row.line();
         let tv = table.finite(row, ti)? * time_scale;
         let fv = table.finite(row, fi)? * tension_scale;
-        if let Some(&prev) = t.last() {
-            if !(tv > prev) {
-                return Err(bad(
-                    line,
-                    format!("time {tv} s does not increase (previous {prev} s)"),
-                ));
-            }
-        } else if tv.abs() > 1e-12 {
-            return Err(bad(
-                line,
-                format!("the first sample must be at time 0, not {tv} s"),
-            ));
-        }
         t.push(tv);
         f.push(fv);
         line_of.push(line);
     }
+    let step = sampling_step(&t, |k, rule| bad(k.map_or(hl, |k| line_of[k]), rule))?;
+    Ok((step, f))
+}
+
+/// The interval of sample times `t` (s): at least three samples, the first
+/// at 0, increasing, uniform. `bad(k, rule)` is the error at sample `k`
+/// (`None`: the trace as a whole).
+fn sampling_step(
+    t: &[f64],
+    bad: impl Fn(Option<usize>, String) -> ModelError,
+) -> Result<f64, ModelError> {
+    for (k, &tv) in t.iter().enumerate() {
+        if k == 0 && tv.abs() > 1e-12 {
+            return Err(bad(
+                Some(0),
+                format!("the first sample must be at time 0, not {tv} s"),
+            ));
+        }
+        if k > 0 && !(tv > t[k - 1]) {
+            return Err(bad(
+                Some(k),
+                format!("time {tv} s does not increase (previous {} s)", t[k - 1]),
+            ));
+        }
+    }
     if t.len() < 3 {
-        return Err(bad(hl, "need at least three samples".into()));
+        return Err(bad(None, "need at least three samples".into()));
     }
     let step = t[1] - t[0];
     for (k, &tv) in t.iter().enumerate() {
         if (tv - k as f64 * step).abs() > 1e-6 * step.max(1e-9) * (1.0 + k as f64).sqrt() + 1e-9 {
             return Err(bad(
-                line_of[k],
+                Some(k),
                 format!("time {tv} s breaks the uniform sampling of {step} s"),
             ));
         }
     }
-    Ok((step, f))
+    Ok(step)
 }
 
 /// The largest tension a trace may hold, mN: 100 N, some 500 times the
@@ -184,7 +196,88 @@ pub fn load_data(
     read: impl Fn(&str) -> Result<(String, String), ModelError>,
 ) -> Result<(Manifest, Vec<Trace>), ModelError> {
     let m: Manifest = mill_model::config::parse_toml(manifest_file, manifest_text)?;
-    let (ts, fs, ls) = unit_factors(manifest_file, &m.units)?;
+    let (ts, fs, _) = unit_factors(manifest_file, &m.units)?;
+    let traces = build_traces(manifest_file, &m, |_, e| {
+        let (name, text) = read(&e.file)?;
+        let (step, tension) = parse_trace(&name, &text, ts, fs)?;
+        Ok((name, step, tension))
+    })?;
+    Ok((m, traces))
+}
+
+/// A trace given as arrays, in s, mN and mm (what the Python package
+/// passes: no manifest or CSV text is written for it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampledTrace {
+    /// Its name, in messages (`entry.file` is not read).
+    pub name: String,
+    /// The length held and the stimulus, in s, mm and Hz.
+    pub entry: TraceEntry,
+    /// Sample times, s: from 0, uniform.
+    pub t: Vec<f64>,
+    /// Tension samples, mN.
+    pub tension: Vec<f64>,
+}
+
+/// The traces of `given` (named `source` in errors) under the rules of
+/// [`load_data`]: each sample finite, the times from 0 and uniform.
+pub fn traces_from_samples(
+    source: &str,
+    given: Vec<SampledTrace>,
+) -> Result<Vec<Trace>, ModelError> {
+    let m = Manifest {
+        synthetic: false,
+        description: format!("traces given as arrays ({source})"),
+        units: Units {
+            time: "s".into(),
+            tension: "mN".into(),
+            length: "mm".into(),
+        },
+        traces: given.iter().map(|g| g.entry.clone()).collect(),
+    };
+    build_traces(source, &m, |i, _| {
+        let g = &given[i];
+        let name = format!("{source}: trace[{i}] ({})", g.name);
+        let bad = |k: Option<usize>, rule: String| {
+            invalid(
+                &name,
+                &k.map_or("t".into(), |k| format!("t[{k}]")),
+                "",
+                &rule,
+            )
+        };
+        if g.t.len() != g.tension.len() {
+            return Err(bad(
+                None,
+                format!("has {} samples, tension {}", g.t.len(), g.tension.len()),
+            ));
+        }
+        if let Some(k) = g.t.iter().chain(&g.tension).position(|v| !v.is_finite()) {
+            let (what, k) = if k < g.t.len() {
+                ("t", k)
+            } else {
+                ("tension", k - g.t.len())
+            };
+            return Err(invalid(
+                &name,
+                &format!("{what}[{k}]"),
+                "",
+                "is not a finite number",
+            ));
+        }
+        let step = sampling_step(&g.t, bad)?;
+        Ok((name, step, g.tension.clone()))
+    })
+}
+
+/// The traces of manifest `m` (named `manifest_file`), each entry checked,
+/// its samples from `samples(i, entry)`: (name, step s, tension mN).
+fn build_traces(
+    manifest_file: &str,
+    m: &Manifest,
+    samples: impl Fn(usize, &TraceEntry) -> Result<(String, f64, Vec<f64>), ModelError>,
+) -> Result<Vec<Trace>, ModelError> {
+    let (ts, _, ls) = unit_factors(manifest_file, &m.units)?;
     if m.traces.is_empty() {
         return Err(invalid(
             manifest_file,
@@ -214,8 +307,7 @@ pub fn load_data(
                 "the train needs 0 <= train_start < train_stop",
             ));
         }
-        let (name, text) = read(&e.file)?;
-        let (step, tension) = parse_trace(&name, &text, ts, fs)?;
+        let (name, step, tension) = samples(i, e)?;
         let end = step * tension.len().saturating_sub(1) as f64;
         if e.train_start * ts >= end {
             return Err(invalid(
@@ -256,5 +348,5 @@ pub fn load_data(
             tension,
         });
     }
-    Ok((m, traces))
+    Ok(traces)
 }

@@ -205,6 +205,40 @@ impl Plan {
     }
 }
 
+/// The rows of [`Analysis::csv_rows`] of every analysis, one after the
+/// other, as typed columns ([`INDEX_COLUMNS`]; the interval absent where
+/// the method gives none).
+pub fn index_columns<'a>(analyses: impl IntoIterator<Item = &'a Analysis>) -> Columns {
+    let (mut metric, mut parameter, mut index) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut value, mut low, mut high) = (Vec::new(), Vec::new(), Vec::new());
+    for a in analyses {
+        for (name, vals) in a.entries() {
+            for (p, (v, ci)) in a.parameters.iter().zip(vals) {
+                metric.push(a.metric.clone());
+                parameter.push(p.clone());
+                index.push(name.to_string());
+                value.push(Some(v));
+                low.push(ci.map(|c| c[0]));
+                high.push(ci.map(|c| c[1]));
+            }
+        }
+    }
+    Columns {
+        names: INDEX_COLUMNS.iter().map(|c| c.to_string()).collect(),
+        columns: vec![
+            Column::Text(metric),
+            Column::Text(parameter),
+            Column::Text(index),
+            Column::Number(value),
+            Column::Number(low),
+            Column::Number(high),
+        ],
+    }
+}
+
+/// The columns of indices.csv (and of [`index_columns`]).
+pub const INDEX_COLUMNS: [&str; 6] = ["metric", "parameter", "index", "value", "ci_low", "ci_high"];
+
 /// One kind of index of every parameter: its name, and per parameter the
 /// value with its 95 % interval (`None` where the method gives none).
 pub type IndexColumn = (&'static str, Vec<(f64, Option<[f64; 2]>)>);
@@ -235,7 +269,7 @@ impl Analysis {
         }
     }
 
-    /// The indices as rows `metric,parameter,index,value,ci_low,ci_high`
+    /// The indices as rows of [`INDEX_COLUMNS`]
     /// (the interval's cells empty where the method gives none).
     pub fn csv_rows(&self) -> Vec<String> {
         let mut out = Vec::new();

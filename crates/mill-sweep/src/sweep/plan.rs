@@ -28,7 +28,7 @@ pub struct Plan {
 /// the model files and the input.
 pub fn load_sweep(
     sweep: &std::path::Path,
-    set: &[String],
+    set: &Overrides,
 ) -> Result<(SweepSpec, BaseConfigs), ModelError> {
     use mill_model::geometry::{read_source, shipped_network_file, shipped_pattern};
     let name = sweep.display().to_string();
@@ -59,7 +59,6 @@ pub fn load_sweep(
         }
     };
     let mut base = BaseConfigs::shipped_with(input)?;
-    let set = Overrides::parse(set)?;
     // A --set on a swept or tied path would be overwritten in every run.
     let covers = |a: &str, b: &str| {
         a == b || b.starts_with(&format!("{a}.")) || a.starts_with(&format!("{b}."))
@@ -183,6 +182,27 @@ impl Plan {
     /// The header of the results file.
     pub fn header(&self) -> String {
         format!("{},{PLAN_COLUMN}", self.spec.header())
+    }
+
+    /// The kind of each column of [`Plan::header`].
+    pub fn column_kinds(&self) -> Vec<CellKind> {
+        let mut kinds = vec![CellKind::Index];
+        kinds.extend(self.spec.parameters.iter().map(|_| CellKind::Number));
+        kinds.extend(
+            self.spec
+                .metric_names()
+                .iter()
+                .map(|n| CellKind::of_metric(bare_name(n))),
+        );
+        kinds.push(CellKind::Text);
+        kinds
+    }
+
+    /// Rows of this plan's results (as [`Plan::row`] writes them, or as
+    /// [`Plan::check_results`] kept them) as typed columns.
+    pub fn columns<'r>(&self, rows: impl IntoIterator<Item = &'r str>) -> Columns {
+        let names = self.header().split(',').map(str::to_owned).collect();
+        Columns::from_rows(names, &self.column_kinds(), rows)
     }
 
     /// Runs run `index` and formats its row (no newline).

@@ -48,28 +48,128 @@ pub(super) fn bare_name(name: &str) -> &str {
     name.rsplit('.').next().unwrap_or(name)
 }
 
+/// What a results column holds: the one place a column's type is decided,
+/// for the check of a row and for the typed columns given to callers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CellKind {
+    /// The run index (the first column), never empty.
+    Index,
+    /// `true` or `false`, never empty.
+    Bool,
+    /// A count; empty where the run has none (no steady cycle, not set up).
+    Count,
+    /// A finite number; empty where the run has none.
+    Number,
+    /// A solver setting (`rosenbrock 2e-4`), or empty.
+    Solver,
+    /// Any text (the error, the plan's fingerprint).
+    Text,
+}
+
+impl CellKind {
+    /// The kind of the metric column `bare` (its name without a pattern's
+    /// prefix).
+    pub fn of_metric(bare: &str) -> Self {
+        match bare {
+            "complete" | "holds" => Self::Bool,
+            "cycles" | "steps" | "rhs_evals" | "cut_and_grind" | "squeeze" | "other" => Self::Count,
+            "error" => Self::Text,
+            "solver" => Self::Solver,
+            _ => Self::Number,
+        }
+    }
+}
+
 /// Whether `v` is a valid value of the metric column `bare` (its name
 /// without a pattern's prefix), or else what the column holds.
 pub(super) fn check_cell(bare: &str, v: &str) -> Result<(), &'static str> {
-    let (ok, kind) = match bare {
-        "complete" | "holds" => (matches!(v, "true" | "false"), "true or false"),
-        "cycles" | "steps" | "rhs_evals" | "cut_and_grind" | "squeeze" | "other" => {
-            (v.is_empty() || v.parse::<u64>().is_ok(), "a count")
-        }
-        "error" => (true, ""),
-        "solver" => (
+    let (ok, kind) = match CellKind::of_metric(bare) {
+        CellKind::Bool => (matches!(v, "true" | "false"), "true or false"),
+        CellKind::Index => (v.parse::<usize>().is_ok(), "a run index"),
+        CellKind::Count => (v.is_empty() || v.parse::<u64>().is_ok(), "a count"),
+        CellKind::Text => (true, ""),
+        CellKind::Solver => (
             v.is_empty()
                 || v.split_once(' ').is_some_and(|(k, x)| {
                     matches!(k, "rk4" | "adaptive" | "rosenbrock") && x.parse::<f64>().is_ok()
                 }),
             "a solver setting (`rosenbrock 2e-4`)",
         ),
-        _ => (
+        CellKind::Number => (
             v.is_empty() || v.parse::<f64>().is_ok_and(f64::is_finite),
             "a finite number",
         ),
     };
     if ok { Ok(()) } else { Err(kind) }
+}
+
+/// One column of a sweep's results, typed by its [`CellKind`]; `None` where
+/// a run has no value (a run without steady cycles has no metrics).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Column {
+    /// The run index.
+    Index(Vec<usize>),
+    /// A `Bool` column.
+    Bool(Vec<bool>),
+    /// A `Count` column.
+    Count(Vec<Option<u64>>),
+    /// A parameter, or a `Number` column.
+    Number(Vec<Option<f64>>),
+    /// A `Solver` or `Text` column.
+    Text(Vec<String>),
+}
+
+impl Column {
+    fn empty(kind: CellKind) -> Self {
+        match kind {
+            CellKind::Index => Self::Index(Vec::new()),
+            CellKind::Bool => Self::Bool(Vec::new()),
+            CellKind::Count => Self::Count(Vec::new()),
+            CellKind::Number => Self::Number(Vec::new()),
+            CellKind::Solver | CellKind::Text => Self::Text(Vec::new()),
+        }
+    }
+
+    /// Appends one cell (already checked by the results reader, or written
+    /// by this program): what does not parse is absent.
+    fn push(&mut self, cell: &str) {
+        match self {
+            Self::Index(v) => v.push(cell.parse().unwrap_or(usize::MAX)),
+            Self::Bool(v) => v.push(cell == "true"),
+            Self::Count(v) => v.push(cell.parse().ok()),
+            Self::Number(v) => v.push(cell.parse().ok()),
+            Self::Text(v) => v.push(cell.to_owned()),
+        }
+    }
+}
+
+/// A sweep's results as typed columns, in header order: what the Python
+/// package and any other caller get instead of CSV text.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Columns {
+    /// The header's names.
+    pub names: Vec<String>,
+    /// One column per name, each as long as there are rows.
+    pub columns: Vec<Column>,
+}
+
+impl Columns {
+    /// Columns of the given names and kinds, from rows of comma-separated
+    /// cells as this program writes them (a cell never holds a comma).
+    pub fn from_rows<'r>(
+        names: Vec<String>,
+        kinds: &[CellKind],
+        rows: impl IntoIterator<Item = &'r str>,
+    ) -> Self {
+        let mut columns: Vec<Column> = kinds.iter().map(|&k| Column::empty(k)).collect();
+        for row in rows {
+            let mut cells = row.split(',');
+            for c in &mut columns {
+                c.push(cells.next().unwrap_or(""));
+            }
+        }
+        Self { names, columns }
+    }
 }
 
 /// Whether a field is a plan fingerprint (16 hex digits).
