@@ -11,6 +11,7 @@ use gastric_mill::limits::Limits;
 use gastric_mill::model::{IntegratorKind, MillModel, Observation, Source, fnv1a};
 use gastric_mill::overrides::Overrides;
 use gastric_mill::pattern::drives;
+use gastric_mill::run_config::RunConfig;
 use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run};
 use gastric_mill::stg_network::Network;
 use gastric_mill::{activation::SpikeTable, figures};
@@ -133,10 +134,11 @@ struct Job {
     overrides: Vec<String>,
 }
 
-/// The model of `--model` (or the shipped one) with `set` applied.
-fn load_model(args: &Args, set: &Overrides) -> Result<MillModel> {
-    let model = gastric_mill::geometry::load_model(args.model.as_deref(), set)?;
-    let mut solver = *model.solver();
+/// The model of `--model` (or the shipped one) with `set` applied, and its
+/// run settings with the command's solver options.
+fn load_model(args: &Args, set: &Overrides) -> Result<Setup> {
+    let (model, cfg) = gastric_mill::geometry::load_model(args.model.as_deref(), set)?;
+    let mut solver = cfg.solver;
     if let Some(i) = args.integrator {
         solver.integrator = i;
     }
@@ -162,8 +164,11 @@ fn load_model(args: &Args, set: &Overrides) -> Result<MillModel> {
             bail!("{name} must be a positive number of seconds, not {v}");
         }
     }
-    Ok(model.with_solver(solver))
+    Ok((model, cfg.with_solver(solver)))
 }
+
+/// A model and the settings it is run with.
+type Setup = (MillModel, RunConfig);
 
 fn load_pattern(
     spec: &str,
@@ -345,7 +350,7 @@ pub fn run_cmd(args: &Args) -> Result<()> {
         "pattern"
     };
     set.check_heads("simulate", &["model", "geometry", "muscles", input_head])?;
-    let model = load_model(args, &set)?;
+    let (model, cfg) = load_model(args, &set)?;
     let modulator = match &args.on_muscles {
         None => None,
         Some(spec) => Some(gastric_mill::modulator::Modulator::resolve(spec, |p| {
@@ -366,12 +371,12 @@ pub fn run_cmd(args: &Args) -> Result<()> {
                      give --pattern, --spikes or --network to use --compare"
                 );
             }
-            return modulator_variants(args, &set, &model, m, &limits);
+            return modulator_variants(args, &set, (&model, &cfg), m, &limits);
         }
         let suffix = format!("+{}-on-muscles", m.config.name);
-        return run_inputs(args, &set, m.apply(&model)?, &suffix, &limits);
+        return run_inputs(args, &set, (m.apply(&model)?, cfg), &suffix, &limits);
     }
-    run_inputs(args, &set, model, "", &limits)
+    run_inputs(args, &set, (model, cfg), "", &limits)
 }
 
 /// The seed's comparison with a modulator on the muscles: spontaneous, the
@@ -380,7 +385,7 @@ pub fn run_cmd(args: &Args) -> Result<()> {
 fn modulator_variants(
     args: &Args,
     set: &Overrides,
-    model: &MillModel,
+    (model, cfg): (&MillModel, &RunConfig),
     m: &gastric_mill::modulator::Modulator,
     limits: &Limits,
 ) -> Result<()> {
@@ -408,7 +413,7 @@ fn modulator_variants(
             overrides: set.texts(),
         });
     }
-    let models = vec![model.clone(), m.apply(model)?];
+    let models = vec![(model.clone(), cfg.clone()), (m.apply(model)?, cfg.clone())];
     finish(&models, &jobs, &[(0, 1), (0, 2), (0, 3)], args, true)
 }
 
@@ -416,7 +421,7 @@ fn modulator_variants(
 fn run_inputs(
     args: &Args,
     set: &Overrides,
-    model: MillModel,
+    (model, cfg): Setup,
     name_suffix: &str,
     limits: &Limits,
 ) -> Result<()> {
@@ -498,9 +503,9 @@ fn run_inputs(
         pairs.push((0, 1));
     }
     let models = if compare_default {
-        vec![model, load_model_plain(args)?]
+        vec![(model, cfg), load_model_plain(args)?]
     } else {
-        vec![model]
+        vec![(model, cfg)]
     };
     finish(&models, &jobs, &pairs, args, false)
 }
@@ -515,7 +520,7 @@ fn model_overrides(set: &Overrides) -> Vec<String> {
 }
 
 /// The shipped model (with the command's solver options), for `--compare default`.
-fn load_model_plain(args: &Args) -> Result<MillModel> {
+fn load_model_plain(args: &Args) -> Result<Setup> {
     let plain = Args {
         model: None,
         ..args.clone()
@@ -529,7 +534,7 @@ fn load_model_plain(args: &Args) -> Result<MillModel> {
 /// table of all of them and a figure of their cycles, instead of a table
 /// per pair.
 fn finish(
-    models: &[MillModel],
+    models: &[Setup],
     jobs: &[Job],
     pairs: &[(usize, usize)],
     args: &Args,
@@ -539,7 +544,8 @@ fn finish(
     let mut names = std::collections::BTreeSet::new();
     let mut bytes = 0u64;
     for job in jobs {
-        let est = limits.check_run(&models[job.model], job.input.duration, true)?;
+        let (model, cfg) = &models[job.model];
+        let est = limits.check_run(model, &cfg.solver, job.input.duration, true)?;
         bytes += est.bytes;
         check_name("the run", "folder name", &job.input.name)?;
         if !names.insert(job.input.name.as_str()) {
@@ -558,9 +564,9 @@ fn finish(
             gastric_mill::limits::human_bytes(bytes as f64)
         );
     }
-    let models: Vec<MillModel> = models
+    let models: Vec<Setup> = models
         .iter()
-        .map(|m| m.clone().with_step_budget(limits.max_steps))
+        .map(|(m, c)| (m.clone(), c.clone().with_step_budget(limits.max_steps)))
         .collect();
     let lock = crate::output::lock_folder(&args.out)?;
     // Every folder this command would replace is checked before the first
@@ -577,7 +583,8 @@ fn finish(
     let mut failed = None;
     let mut records = Vec::new();
     for job in jobs {
-        let done = simulate_one(&models[job.model], job, args, &lock)?;
+        let (model, cfg) = &models[job.model];
+        let done = simulate_one(model, cfg, job, args, &lock)?;
         let outcome = done.outcome;
         records.push(done.folder);
         if let Some(d) = &outcome.divergence {
@@ -602,7 +609,8 @@ fn finish(
         println!("wrote {}", path.display());
         let view_of = |k: usize| {
             let (j, o) = &results[k];
-            records[k].view(&models[j.model], &j.input.name, o, spikes_of(&j.input))
+            let (model, cfg) = &models[j.model];
+            records[k].view(model, cfg, &j.input.name, o, spikes_of(&j.input))
         };
         let page = mill_view::page(
             &format!("{} and {}", ra.name, rb.name),
@@ -653,12 +661,13 @@ fn finish(
 }
 
 /// A finished job as a run of a comparison figure.
-fn compare_run<'a>(j: &'a Job, o: &'a RunOutcome, models: &[MillModel]) -> CompareRun<'a> {
+fn compare_run<'a>(j: &'a Job, o: &'a RunOutcome, models: &[Setup]) -> CompareRun<'a> {
+    let (model, cfg) = &models[j.model];
     CompareRun {
         name: &j.input.name,
         trace: &o.trace,
         spikes: spikes_of(&j.input),
-        closed_below: Some(models[j.model].closed_gap_below()),
+        closed_below: Some(cfg.closed_gap_below(model)),
         cycles: &o.cycles,
     }
 }
@@ -684,6 +693,7 @@ struct Finished {
 
 fn simulate_one(
     model: &MillModel,
+    cfg: &RunConfig,
     job: &Job,
     args: &Args,
     lock: &run_folder::OutLock,
@@ -692,7 +702,7 @@ fn simulate_one(
     let mut writer = run_folder::RunWriter::create_under(
         lock,
         &args.out.join(&input.name),
-        model.solver().output_step,
+        cfg.solver.output_step,
         input.duration,
     )?;
     let show = std::io::stderr().is_terminal();
@@ -730,7 +740,7 @@ fn simulate_one(
     let outcome = match &input.drive {
         DriveSource::Spikes { table, cycles } => {
             let drives = drives(table, model.drive_params(), &input.source_name)?;
-            run(model, &drives, cycles.clone(), &opts, sink, progress)?
+            run(model, cfg, &drives, cycles.clone(), &opts, sink, progress)?
         }
         DriveSource::Network {
             net,
@@ -738,9 +748,9 @@ fn simulate_one(
             monolithic,
         } => {
             let (outcome, trace) = if *monolithic {
-                run_loop(model, net, *closed, &opts, sink, progress)?
+                run_loop(model, cfg, net, *closed, &opts, sink, progress)?
             } else {
-                run_loop_multirate(model, net, *closed, &opts, sink, progress)?
+                run_loop_multirate(model, cfg, net, *closed, &opts, sink, progress)?
             };
             net_trace = trace;
             outcome
@@ -755,6 +765,7 @@ fn simulate_one(
     let wall = started.elapsed().as_secs_f64();
     let mut record = RunRecord::new(
         model,
+        cfg,
         &input.source_name,
         input.hash,
         input.duration,
@@ -766,7 +777,7 @@ fn simulate_one(
         DriveSource::Spikes { table, .. } => run_folder::Drive::Spikes(table),
         DriveSource::Network { .. } => run_folder::Drive::Network(&net_trace),
     };
-    let folder = writer.finish(model, &input.name, &record, &outcome, drive)?;
+    let folder = writer.finish(model, cfg, &input.name, &record, &outcome, drive)?;
     println!(
         "wrote {} ({} steps, {} RHS evaluations, {:.3} s wall{})",
         folder.path.display(),

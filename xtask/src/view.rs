@@ -99,6 +99,8 @@ struct Folder {
     name: String,
     record: SavedRecord,
     model: MillModel,
+    /// The lateral gap below which the teeth count as closed, mm.
+    closed_below: f64,
     frames: Vec<Frame>,
     spikes: Option<SpikeTable>,
     rates: Option<mill_view::Rates>,
@@ -115,7 +117,12 @@ fn read_folder(dir: &Path, model_file: Option<&Path>) -> Result<Folder> {
     // of its input are not applied to a model file).
     let set = Overrides::parse(&record.overrides)
         .with_context(|| format!("{}: its overrides", dir.join("run.json").display()))?;
-    let model = gastric_mill::geometry::load_model(model_file, &set)?;
+    let (model, cfg) = gastric_mill::geometry::load_model(model_file, &set)?;
+    // Records of older versions do not carry the closed threshold: the
+    // model file's.
+    let closed_below = record
+        .closed_gap_below_mm
+        .unwrap_or_else(|| cfg.closed_gap_below(&model));
     let csv = dir.join("trajectory.csv");
     let text = crate::output::read_output(&csv, &Default::default())?;
     let times = gastric_mill::runs::check_trajectory(&csv.display().to_string(), &record, &text)?;
@@ -155,6 +162,7 @@ fn read_folder(dir: &Path, model_file: Option<&Path>) -> Result<Folder> {
         name,
         record,
         model,
+        closed_below,
         frames,
         spikes,
         rates,
@@ -172,10 +180,7 @@ fn view_run(f: &Folder) -> mill_view::Run<'_> {
         spikes: f.spikes.as_ref(),
         rates: f.rates.as_ref(),
         cycles: &f.record.cycles,
-        closed_below: f
-            .record
-            .closed_gap_below_mm
-            .unwrap_or(f.model.closed_gap_below()),
+        closed_below: f.closed_below,
     }
 }
 

@@ -7,6 +7,7 @@ use gastric_mill::geometry::{shipped_model, shipped_pattern};
 use gastric_mill::integrator::{Linearize, OdeSystem};
 use gastric_mill::model::{A, E, IntegratorKind, MillModel, MillState, N_STATE};
 use gastric_mill::pattern::{BurstPattern, drives};
+use gastric_mill::run_config::RunConfig;
 use gastric_mill::simulate::{RunOptions, run};
 use std::ops::ControlFlow;
 
@@ -15,7 +16,7 @@ fn main() {
 }
 
 fn setup(duration: f64) -> (MillModel, gastric_mill::model::Drives, Vec<f64>) {
-    let model = shipped_model().unwrap();
+    let (model, _) = shipped_model().unwrap();
     let src = shipped_pattern("proctolin").unwrap();
     let p: BurstPattern = parse_toml(&src.name, &src.text).unwrap();
     let d = drives(&p.generate(duration), model.drive_params(), "proctolin").unwrap();
@@ -44,12 +45,13 @@ fn rhs(b: divan::Bencher) {
     b.bench(|| sys.rhs(divan::black_box(1.234), divan::black_box(&y)));
 }
 
-/// `duration` simulated seconds of the proctolin rhythm with `model`'s
-/// solver, output every 10 ms to a sink that only reads the row (no lag
-/// check, no file); `trace`: keep the figure trace, as `simulate` does (a
-/// sweep does not).
-fn bench_run(b: divan::Bencher, model: &MillModel, duration: f64, trace: bool) {
-    let (_, d, cycles) = setup(duration);
+/// `duration` simulated seconds of the proctolin rhythm of the shipped
+/// model under `cfg`, output every 10 ms to a sink that only reads the row
+/// (no lag check, no file); `trace`: keep the figure trace, as `simulate`
+/// does (a sweep does not).
+fn bench_run(b: divan::Bencher, cfg: &RunConfig, duration: f64, trace: bool) {
+    let (model, d, cycles) = setup(duration);
+    let model = &model;
     let opts = RunOptions {
         duration,
         lag_every: None,
@@ -59,6 +61,7 @@ fn bench_run(b: divan::Bencher, model: &MillModel, duration: f64, trace: bool) {
         let mut last = 0.0;
         run(
             model,
+            cfg,
             &d,
             cycles.clone(),
             &opts,
@@ -73,20 +76,21 @@ fn bench_run(b: divan::Bencher, model: &MillModel, duration: f64, trace: bool) {
     });
 }
 
-/// The shipped model with the adaptive Rosenbrock solver at rtol = atol = `tol`.
-fn rosenbrock(tol: f64) -> MillModel {
-    let model = shipped_model().unwrap();
-    let mut s = *model.solver();
+/// The shipped model's run settings with the adaptive Rosenbrock solver at
+/// rtol = atol = `tol`.
+fn rosenbrock(tol: f64) -> RunConfig {
+    let (_, cfg) = shipped_model().unwrap();
+    let mut s = cfg.solver;
     s.integrator = IntegratorKind::Rosenbrock;
     s.rtol = tol;
     s.atol = tol;
-    model.with_solver(s)
+    cfg.with_solver(s)
 }
 
 /// RK4 at the seed's 1 ms, 10 simulated s.
 #[divan::bench(sample_count = 20)]
 fn simulate_10s_rk4_1ms(b: divan::Bencher) {
-    bench_run(b, &shipped_model().unwrap(), 10.0, true);
+    bench_run(b, &shipped_model().unwrap().1, 10.0, true);
 }
 
 /// Adaptive ROS34PW2 at 1e-4, 10 simulated s.
@@ -126,7 +130,7 @@ fn rhs_and_linearize(b: divan::Bencher) {
 /// 10 simulated s on one core: monolithic or multirate.
 fn bench_loop(b: divan::Bencher, multirate: bool) {
     use gastric_mill::closed_loop::{run_loop, run_loop_multirate};
-    let model = shipped_model().unwrap();
+    let (model, cfg) = shipped_model().unwrap();
     let net = gastric_mill::closed_loop::shipped_network(None).unwrap();
     let opts = RunOptions {
         duration: 10.0,
@@ -140,7 +144,7 @@ fn bench_loop(b: divan::Bencher, multirate: bool) {
         } else {
             run_loop
         };
-        run(&model, &net, true, &opts, sink, |_| {})
+        run(&model, &cfg, &net, true, &opts, sink, |_| {})
             .unwrap()
             .0
             .t_end

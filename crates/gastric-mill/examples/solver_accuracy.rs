@@ -15,7 +15,7 @@ use gastric_mill::simulate::{RunOptions, run};
 use std::ops::ControlFlow;
 
 fn main() {
-    let model = shipped_model().unwrap();
+    let (model, cfg) = shipped_model().unwrap();
     let dur = 60.0;
     println!(
         "| preset | method | fwc | excursion | gap closed | max cusp error | RHS evals | Jacobians | steps (rejected) | wall |"
@@ -31,16 +31,17 @@ fn main() {
             trace: true,
         };
         let go = |kind, dt: f64, tol: f64| {
-            let mut s = *model.solver();
+            let mut s = cfg.solver;
             s.integrator = kind;
             s.dt = dt;
             s.rtol = tol;
             s.atol = tol;
-            let m = model.clone().with_solver(s);
+            let c = cfg.clone().with_solver(s);
             let mut rows = vec![];
             let t0 = std::time::Instant::now();
             let out = run(
-                &m,
+                &model,
+                &c,
                 &d,
                 p.cycle_starts(dur),
                 &opts,

@@ -20,7 +20,8 @@
 
 pub use mill_fit::{fit, isometric, protocol};
 pub use mill_model::{
-    ModelError, config, geometry, limits, model, modulator, overrides, quasistatic, scaling,
+    ModelError, config, geometry, limits, model, modulator, overrides, quasistatic, run_config,
+    scaling,
 };
 pub use mill_plot::figures;
 pub use mill_sim::{closed_loop, input, pattern, runs, simulate};

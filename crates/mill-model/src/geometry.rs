@@ -53,8 +53,9 @@ pub fn shipped_file(name: &str) -> Result<crate::model::Source, ModelError> {
         })
 }
 
-/// The shipped model, validated.
-pub fn shipped_model() -> Result<crate::model::MillModel, ModelError> {
+/// The shipped model, validated, and the settings its runs take from its file.
+pub fn shipped_model() -> Result<(crate::model::MillModel, crate::run_config::RunConfig), ModelError>
+{
     crate::model::MillModel::load(&shipped_file("default.toml")?, |_, name| shipped_file(name))
 }
 
@@ -76,7 +77,7 @@ pub fn read_source(path: &std::path::Path) -> Result<crate::model::Source, Model
 pub fn load_model(
     path: Option<&std::path::Path>,
     set: &crate::overrides::Overrides,
-) -> Result<crate::model::MillModel, ModelError> {
+) -> Result<(crate::model::MillModel, crate::run_config::RunConfig), ModelError> {
     use crate::model::MillModel;
     match path {
         None => MillModel::load(

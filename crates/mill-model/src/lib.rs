@@ -22,6 +22,7 @@ pub mod model;
 pub mod modulator;
 pub mod overrides;
 pub mod quasistatic;
+pub mod run_config;
 pub mod scaling;
 
 pub use error::ModelError;

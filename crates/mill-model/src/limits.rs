@@ -199,17 +199,17 @@ fn refuse(what: &str, rule: String) -> ModelError {
 }
 
 impl Limits {
-    /// Checks a run of `duration` seconds of `model` that writes its
-    /// trajectory when `writes_trajectory`; the estimate, or an error that
-    /// gives it and says which flag or setting changes the outcome.
+    /// Checks a run of `duration` seconds of `model` under `solver` that
+    /// writes its trajectory when `writes_trajectory`; the estimate, or an
+    /// error that gives it and says which flag or setting changes the outcome.
     pub fn check_run(
         &self,
         model: &MillModel,
+        solver: &crate::model::SolverConfig,
         duration: f64,
         writes_trajectory: bool,
     ) -> Result<RunEstimate, ModelError> {
         self.check_duration(duration, "")?;
-        let solver = model.solver();
         let fixed = match solver.integrator {
             IntegratorKind::Rk4 => true,
             IntegratorKind::Adaptive | IntegratorKind::Rosenbrock => false,

@@ -12,6 +12,7 @@ use integrator::{Linearization, Linearize, OdeSystem, State};
 use mill_model::ModelError;
 use mill_model::model::{MILL_LINEARIZATION, N_STIFF};
 use mill_model::model::{MillModel, MillState, N_NEURONS, N_STATE, NEURONS, Neuron, NeuronRates};
+use mill_model::run_config::RunConfig;
 use nalgebra::SMatrix;
 use ossicle_kin::{DOF, Lengths};
 use std::ops::ControlFlow;
@@ -261,6 +262,7 @@ impl NetTrace {
 /// of the analysis start at LG's burst onsets.
 pub fn run_loop(
     model: &MillModel,
+    cfg: &RunConfig,
     net: &Network,
     closed: bool,
     opts: &RunOptions,
@@ -269,8 +271,8 @@ pub fn run_loop(
 ) -> Result<(RunOutcome, NetTrace), ModelError> {
     use integrator::Method;
     let sys = LoopSystem::new(model, net, closed)?;
-    let rec = std::cell::RefCell::new(Recorder::new(model, sys.cycles(), opts)?);
-    let grid = output_grid(model, opts)?;
+    let rec = std::cell::RefCell::new(Recorder::new(model, cfg, sys.cycles(), opts)?);
+    let grid = output_grid(cfg, opts)?;
     let mut trace = NetTrace::default();
     let mut k = 0usize;
     let mut stats = integrator::Stats::default();
@@ -284,7 +286,7 @@ pub fn run_loop(
     };
     let run =
         integrator::Run::new(&sys, &grid, sys.initial_state()?).with_step_observer(&mut on_step);
-    let result = model.method()?.integrate_run(
+    let result = cfg.method()?.integrate_run(
         run,
         |t, y| {
             let (ym, n, yn) = sys.split(y);
@@ -312,6 +314,7 @@ pub fn run_loop(
 /// step; docs/network.md gives the difference to [`run_loop`].
 pub fn run_loop_multirate(
     model: &MillModel,
+    cfg: &RunConfig,
     net: &Network,
     closed: bool,
     opts: &RunOptions,
@@ -321,9 +324,9 @@ pub fn run_loop_multirate(
     use activation::{Drive, SampledDrive};
     use integrator::{IntegratorError, Method, OutputGrid, Rk4, Stats};
     let sys = LoopSystem::new(model, net, closed)?;
-    let mut rec = Recorder::new(model, sys.cycles(), opts)?;
-    let grid = output_grid(model, opts)?;
-    let method = model.method()?;
+    let mut rec = Recorder::new(model, cfg, sys.cycles(), opts)?;
+    let grid = output_grid(cfg, opts)?;
+    let method = cfg.method()?;
     let y0 = sys.initial_state()?;
     let mut ym: MillState = y0.fixed_rows::<N_STATE>(0).into_owned();
     let mut yn: NetState = y0.fixed_rows::<N_NET>(N_STATE).into_owned();

@@ -10,6 +10,7 @@ use mill_model::model::{
     Drives, MillModel, MillState, N_MUSCLES, Neuron, NeuronRates, Observation,
 };
 use mill_model::quasistatic;
+use mill_model::run_config::RunConfig;
 use ossicle_kin::Config;
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
@@ -259,7 +260,7 @@ pub struct RunOutcome {
     /// Last time reached, s.
     pub t_end: f64,
     /// The mean forward movement while closed over the steady cycles at each
-    /// of the model's extra closed criteria ([`MillModel::criteria`]), mm.
+    /// of the run's extra closed criteria ([`RunConfig::criteria`]), mm.
     pub at_criteria: Vec<f64>,
 }
 
@@ -269,6 +270,7 @@ pub struct RunOutcome {
 /// `progress` receives the fraction done.
 pub fn run(
     model: &MillModel,
+    cfg: &RunConfig,
     drives: &Drives,
     cycle_starts: Vec<f64>,
     opts: &RunOptions,
@@ -279,6 +281,7 @@ pub fn run(
     let y0 = model.rest_state()?;
     run_system(
         model,
+        cfg,
         &system,
         y0,
         |t, y| (*y, system.drive_at(t)),
@@ -310,6 +313,7 @@ pub enum Cycles {
 /// of integrating a run ([`run_system`], multirate loops).
 pub struct Recorder<'m> {
     model: &'m MillModel,
+    cfg: &'m RunConfig,
     duration: f64,
     rest_cusps: ossicle_kin::Cusps,
     /// Every how many outputs the trace takes a point (`None`: no trace).
@@ -332,15 +336,16 @@ pub struct Recorder<'m> {
 
 impl<'m> Recorder<'m> {
     /// A recorder for a run of `opts.duration` seconds with outputs every
-    /// `model.solver().output_step`.
+    /// `cfg.solver.output_step`.
     pub fn new(
         model: &'m MillModel,
+        cfg: &'m RunConfig,
         cycles: Cycles,
         opts: &RunOptions,
     ) -> Result<Self, ModelError> {
         mill_model::config::positive("run", "duration", opts.duration, "s")?;
-        let step = model.solver().output_step;
-        let outputs = output_grid(model, opts)?.len() as usize;
+        let step = cfg.solver.output_step;
+        let outputs = output_grid(cfg, opts)?.len() as usize;
         let rest_cusps = model.skeleton().cusps(model.skeleton().rest());
         let (starts, onset) = match cycles {
             Cycles::Starts(s) => (s, None),
@@ -348,13 +353,14 @@ impl<'m> Recorder<'m> {
         };
         Ok(Self {
             model,
+            cfg,
             duration: opts.duration,
             rest_cusps,
             stride: opts.trace.then(|| outputs.div_ceil(TRACE_POINTS).max(1)),
             lag_stride: opts.lag_every.map(|e| ((e / step).round() as u64).max(1)),
             onset,
-            analyser: CycleAnalyser::new(starts, model.rest_gap(), *model.analysis())
-                .with_criteria(model.criteria().to_vec()),
+            analyser: CycleAnalyser::new(starts, model.rest_gap(), cfg.analysis)
+                .with_criteria(cfg.criteria.clone()),
             prev_drive: f64::INFINITY,
             trace: Trace {
                 drivers: model.innervation().map(|n| n.map(Neuron::name)),
@@ -396,7 +402,7 @@ impl<'m> Recorder<'m> {
             return ControlFlow::Break(());
         }
         let o = model.observe(t, y, n);
-        if let Some(d) = check(t, &o, model.limits()) {
+        if let Some(d) = check(t, &o, &self.cfg.limits) {
             self.divergence = Some(d);
             return ControlFlow::Break(());
         }
@@ -453,7 +459,7 @@ impl<'m> Recorder<'m> {
         drives: Option<&NeuronRates>,
     ) {
         let h = t1 - t0;
-        let m = (h / self.model.analysis().sample_step * (1.0 - 1e-9))
+        let m = (h / self.cfg.analysis.sample_step * (1.0 - 1e-9))
             .ceil()
             .max(1.0) as usize;
         let mut onset = match (self.onset, drives) {
@@ -541,6 +547,7 @@ impl<'m> Recorder<'m> {
 #[allow(clippy::too_many_arguments)]
 pub fn run_system<const N: usize, S: integrator::Linearize<N>>(
     model: &MillModel,
+    cfg: &RunConfig,
     system: &S,
     y0: State<N>,
     split: impl Fn(f64, &State<N>) -> (MillState, NeuronRates),
@@ -549,9 +556,9 @@ pub fn run_system<const N: usize, S: integrator::Linearize<N>>(
     mut sink: impl FnMut(&Observation) -> ControlFlow<()>,
     mut progress: impl FnMut(f64),
 ) -> Result<RunOutcome, ModelError> {
-    let rec = std::cell::RefCell::new(Recorder::new(model, cycles, opts)?);
-    let grid = output_grid(model, opts)?;
-    let method = model.method()?;
+    let rec = std::cell::RefCell::new(Recorder::new(model, cfg, cycles, opts)?);
+    let grid = output_grid(cfg, opts)?;
+    let method = cfg.method()?;
     let mut stats = Stats::default();
     let mut on_step = |t0: f64, t1: f64, y1: &State<N>, within: &dyn Fn(f64) -> State<N>| {
         rec.borrow_mut()
@@ -576,10 +583,10 @@ pub(crate) fn theta_of<const N: usize>(y: &State<N>) -> Config {
     Config::from_fn(|i, _| y[i])
 }
 
-/// The output times of a run: every `output_step` of the model's solver
-/// from 0 to the run's duration.
-pub(crate) fn output_grid(model: &MillModel, opts: &RunOptions) -> Result<OutputGrid, ModelError> {
-    OutputGrid::new(0.0, opts.duration, model.solver().output_step).map_err(|source| {
+/// The output times of a run: every `output_step` of the solver from 0 to
+/// the run's duration.
+pub(crate) fn output_grid(cfg: &RunConfig, opts: &RunOptions) -> Result<OutputGrid, ModelError> {
+    OutputGrid::new(0.0, opts.duration, cfg.solver.output_step).map_err(|source| {
         ModelError::Integrator {
             context: "output grid".into(),
             source,
@@ -678,9 +685,10 @@ pub struct RunRecord {
 }
 
 impl RunRecord {
-    /// The record of an outcome.
+    /// The record of an outcome of `model` run under `cfg`.
     pub fn new(
         model: &MillModel,
+        cfg: &RunConfig,
         input: &str,
         input_hash: u64,
         duration: f64,
@@ -692,7 +700,7 @@ impl RunRecord {
             model_hash: format!("{:016x}", model.hash()),
             input_hash: format!("{input_hash:016x}"),
             input: input.to_owned(),
-            integrator: format!("{:?}", model.solver().integrator).to_lowercase(),
+            integrator: format!("{:?}", cfg.solver.integrator).to_lowercase(),
             duration,
             t_end: outcome.t_end,
             complete: outcome.divergence.is_none(),
@@ -705,7 +713,7 @@ impl RunRecord {
             motion_mm: outcome.motion_mm,
             summary: (outcome.summary.cycles > 0).then_some(outcome.summary),
             cycles: outcome.cycles.clone(),
-            closed_gap_below_mm: model.closed_gap_below(),
+            closed_gap_below_mm: cfg.closed_gap_below(model),
             overrides: Vec::new(),
             muscle_modulators: model.modulators().to_vec(),
         }

@@ -6,6 +6,7 @@ use gastric_mill::activation::{SpikeTable, spikes};
 use gastric_mill::closed_loop::NetTrace;
 use gastric_mill::figures;
 use gastric_mill::model::{MillModel, Observation};
+use gastric_mill::run_config::RunConfig;
 use gastric_mill::simulate::{RunOutcome, RunRecord};
 use mill_view::{Frame, Rates};
 use std::fs::File;
@@ -161,6 +162,7 @@ impl<'a> RunWriter<'a> {
     pub fn finish(
         mut self,
         model: &MillModel,
+        cfg: &RunConfig,
         name: &str,
         record: &RunRecord,
         outcome: &RunOutcome,
@@ -208,7 +210,7 @@ impl<'a> RunWriter<'a> {
         dir.write("figure5.svg", figure.as_bytes())?;
         dir.write(
             "cycles.svg",
-            figures::cycles(name, &outcome.trace, &outcome.cycles, model.analysis()).as_bytes(),
+            figures::cycles(name, &outcome.trace, &outcome.cycles, &cfg.analysis).as_bytes(),
         )?;
         dir.write(
             "cusp-paths.svg",
@@ -220,7 +222,10 @@ impl<'a> RunWriter<'a> {
             info: record_info(record),
             rates,
         };
-        let page = mill_view::page(name, &[done.view(model, name, outcome, drive.spikes())])?;
+        let page = mill_view::page(
+            name,
+            &[done.view(model, cfg, name, outcome, drive.spikes())],
+        )?;
         dir.write("view.html", page.as_bytes())?;
         drop(self.csv);
         done.path = self.dir.commit()?;
@@ -304,6 +309,7 @@ impl Finished {
     pub fn view<'a>(
         &'a self,
         model: &'a MillModel,
+        cfg: &RunConfig,
         name: &'a str,
         outcome: &'a RunOutcome,
         spikes: Option<&'a SpikeTable>,
@@ -317,7 +323,7 @@ impl Finished {
             spikes,
             rates: self.rates.as_ref(),
             cycles: &outcome.cycles,
-            closed_below: model.closed_gap_below(),
+            closed_below: cfg.closed_gap_below(model),
         }
     }
 }

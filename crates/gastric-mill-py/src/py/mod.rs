@@ -11,6 +11,7 @@ use gastric_mill::model::{IntegratorKind, MUSCLES, MillModel, Observation, fnv1a
 use gastric_mill::ossicle_kin::{PATH_NAMES, math::idx};
 use gastric_mill::overrides::Overrides;
 use gastric_mill::pattern::drives;
+use gastric_mill::run_config::RunConfig;
 use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run};
 use gastric_mill::sweep::{Plan, SENSITIVITY_METRICS, load_sweep};
 use numpy::IntoPyArray;

@@ -9,6 +9,8 @@ use super::*;
 #[pyclass(name = "Model", module = "gastric_mill._core", frozen)]
 pub(super) struct PyModel {
     pub(super) model: MillModel,
+    /// The settings its runs take from its file.
+    pub(super) cfg: RunConfig,
     pub(super) overrides: Vec<String>,
 }
 
@@ -27,9 +29,10 @@ impl PyModel {
         overrides
             .check_heads("Model", &["model", "geometry", "muscles"])
             .map_err(py_err)?;
-        let model = load_model(path.as_deref(), &overrides).map_err(py_err)?;
+        let (model, cfg) = load_model(path.as_deref(), &overrides).map_err(py_err)?;
         Ok(Self {
             model,
+            cfg,
             overrides: texts,
         })
     }
@@ -194,18 +197,19 @@ impl PyModel {
             .limits
             .check_duration(duration, "duration=, or by default 60 s for a network")
             .map_err(py_err)?;
-        let model = self.prepared(integrator, duration, &settings)?;
+        let cfg = self.prepared(integrator, duration, &settings)?;
+        let model = &self.model;
         let suffix = modulator.map_or(String::new(), |m| format!("-{m}"));
         let which = if closed { "closed" } else { "open" };
         // With the figure trace: the network's rates are kept at its points.
         let opts = options(duration, lag_check);
         let ((outcome, trace), rows, wall) =
             detached(py, progress.as_ref(), duration, |sink, prog| {
-                run_loop_multirate(&model, &net, closed, &opts, sink, prog)
+                run_loop_multirate(model, &cfg, &net, closed, &opts, sink, prog)
             })?;
         self.results(
             py,
-            model,
+            cfg,
             Run {
                 name: format!("{stem}{suffix}-{which}"),
                 source_name: format!("{} ({which} loop)", src.name),
@@ -222,15 +226,15 @@ impl PyModel {
 }
 
 impl PyModel {
-    /// The model with the chosen integrator and the step budget, and the
-    /// run's cost checked against the limits.
+    /// The model's run settings with the chosen integrator and the step
+    /// budget, and the run's cost checked against the limits.
     pub(super) fn prepared(
         &self,
         integrator: Option<&str>,
         duration: f64,
         settings: &Settings,
-    ) -> PyResult<MillModel> {
-        let mut solver = *self.model.solver();
+    ) -> PyResult<RunConfig> {
+        let mut solver = self.cfg.solver;
         if let Some(step) = settings.output_step {
             solver.output_step = step;
         }
@@ -253,13 +257,15 @@ impl PyModel {
             })?;
         }
         let limits = settings.limits;
-        let model = self
-            .model
+        let cfg = self
+            .cfg
             .clone()
             .with_solver(solver)
             .with_step_budget(limits.max_steps);
-        limits.check_run(&model, duration, true).map_err(py_err)?;
-        Ok(model)
+        limits
+            .check_run(&self.model, &cfg.solver, duration, true)
+            .map_err(py_err)?;
+        Ok(cfg)
     }
 
     /// One run of a spike input with the GIL released.
@@ -274,17 +280,18 @@ impl PyModel {
         progress: Option<Py<PyAny>>,
         settings: &Settings,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let model = self.prepared(integrator, input.duration, settings)?;
+        let cfg = self.prepared(integrator, input.duration, settings)?;
+        let model = &self.model;
         let drive =
             drives(&input.table, model.drive_params(), &input.source_name).map_err(input_err)?;
         let opts = options(input.duration, lag_check);
         let (outcome, rows, wall) =
             detached(py, progress.as_ref(), input.duration, |sink, prog| {
-                run(&model, &drive, input.cycles.clone(), &opts, sink, prog)
+                run(model, &cfg, &drive, input.cycles.clone(), &opts, sink, prog)
             })?;
         self.results(
             py,
-            model,
+            cfg,
             Run {
                 name: input.name,
                 source_name: input.source_name,
@@ -304,13 +311,15 @@ impl PyModel {
     pub(super) fn results<'py>(
         &self,
         py: Python<'py>,
-        model: MillModel,
+        cfg: RunConfig,
         mut run: Run,
         rows: Rows,
         wall: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let model = self.model.clone();
         let mut record = RunRecord::new(
             &model,
+            &cfg,
             &run.source_name,
             run.hash,
             run.duration,
@@ -327,6 +336,7 @@ impl PyModel {
             "data",
             RunData {
                 model,
+                cfg,
                 record,
                 run,
                 rows: rows.0,
@@ -359,6 +369,7 @@ pub(super) enum Driven {
 #[pyclass(name = "RunData", module = "gastric_mill._core", frozen)]
 pub(super) struct RunData {
     pub(super) model: MillModel,
+    pub(super) cfg: RunConfig,
     pub(super) record: RunRecord,
     pub(super) run: Run,
     pub(super) rows: Vec<Observation>,
@@ -412,7 +423,7 @@ impl RunData {
             let mut w = run_folder::RunWriter::create(
                 &out.join(&self.run.name),
                 "Python gastric_mill (Run.save)",
-                self.model.solver().output_step,
+                self.cfg.solver.output_step,
                 self.run.duration,
             )?;
             let notes = w.notes().to_vec();
@@ -424,6 +435,7 @@ impl RunData {
             let drive = self.drive();
             w.finish(
                 &self.model,
+                &self.cfg,
                 &self.run.name,
                 &self.record,
                 &self.run.outcome,
@@ -455,7 +467,7 @@ pub(super) fn view_page(title: &str, runs: Vec<Bound<'_, RunData>>) -> PyResult<
         .map(|r| {
             run_folder::Finished::in_memory(
                 &r.rows,
-                r.model.solver().output_step,
+                r.cfg.solver.output_step,
                 r.run.duration,
                 &r.record,
                 r.drive(),
@@ -465,7 +477,15 @@ pub(super) fn view_page(title: &str, runs: Vec<Bound<'_, RunData>>) -> PyResult<
     let views: Vec<_> = runs
         .iter()
         .zip(&finished)
-        .map(|(r, f)| f.view(&r.model, &r.run.name, &r.run.outcome, r.drive().spikes()))
+        .map(|(r, f)| {
+            f.view(
+                &r.model,
+                &r.cfg,
+                &r.run.name,
+                &r.run.outcome,
+                r.drive().spikes(),
+            )
+        })
         .collect();
     mill_view::page(title, &views).map_err(|e| OutputError::new_err(e.to_string()))
 }

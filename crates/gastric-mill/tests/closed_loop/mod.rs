@@ -9,7 +9,7 @@ use std::ops::ControlFlow;
 /// The shipped model and network for `duration` s, loop open or closed,
 /// monolithic or multirate.
 fn run(duration: f64, closed: bool, multirate: bool) -> (RunOutcome, NetTrace) {
-    let model = shipped_model().unwrap();
+    let (model, cfg) = shipped_model().unwrap();
     let net = shipped_network(None).unwrap();
     let opts = RunOptions {
         duration,
@@ -22,7 +22,7 @@ fn run(duration: f64, closed: bool, multirate: bool) -> (RunOutcome, NetTrace) {
     } else {
         run_loop
     };
-    f(&model, &net, closed, &opts, sink, |_| {}).unwrap()
+    f(&model, &cfg, &net, closed, &opts, sink, |_| {}).unwrap()
 }
 
 #[test]
@@ -92,8 +92,8 @@ fn the_network_cycles_start_where_the_drive_rises_not_at_output_rows() {
     // often rows are written: RK4 takes the same 1 ms steps under either grid.
     let net = shipped_network(None).unwrap();
     let starts = |output_step: f64| {
-        let base = shipped_model().unwrap();
-        let mut s = *base.solver();
+        let (base, cfg) = shipped_model().unwrap();
+        let mut s = cfg.solver;
         s.output_step = output_step;
         let opts = RunOptions {
             duration: 30.0,
@@ -101,7 +101,8 @@ fn the_network_cycles_start_where_the_drive_rises_not_at_output_rows() {
             trace: false,
         };
         let sink = |_: &gastric_mill::model::Observation| ControlFlow::Continue(());
-        let (out, _) = run_loop(&base.with_solver(s), &net, true, &opts, sink, |_| {}).unwrap();
+        let cfg = cfg.with_solver(s);
+        let (out, _) = run_loop(&base, &cfg, &net, true, &opts, sink, |_| {}).unwrap();
         out.cycles.iter().map(|c| c.start).collect::<Vec<f64>>()
     };
     let (coarse, fine) = (starts(0.02), starts(0.001));
@@ -126,20 +127,20 @@ fn the_rosenbrock_loop_uses_the_mills_linearisation_and_follows_rk4() {
     // right-hand side, so a step costs about its stages only.
     use gastric_mill::model::IntegratorKind;
     let net = shipped_network(None).unwrap();
-    let base = shipped_model().unwrap();
-    let mut s = *base.solver();
+    let (model, base) = shipped_model().unwrap();
+    let mut s = base.solver;
     s.integrator = IntegratorKind::Rosenbrock;
     s.rtol = 1e-4;
     s.atol = 1e-4;
-    let model = base.clone().with_solver(s);
+    let ros_cfg = base.clone().with_solver(s);
     let opts = RunOptions {
         duration: 20.0,
         lag_every: None,
         trace: true,
     };
     let sink = |_: &gastric_mill::model::Observation| ControlFlow::Continue(());
-    let (ros, _) = run_loop(&model, &net, true, &opts, sink, |_| {}).unwrap();
-    let (rk4, _) = run_loop(&base, &net, true, &opts, sink, |_| {}).unwrap();
+    let (ros, _) = run_loop(&model, &ros_cfg, &net, true, &opts, sink, |_| {}).unwrap();
+    let (rk4, _) = run_loop(&model, &base, &net, true, &opts, sink, |_| {}).unwrap();
     let st = ros.stats;
     let attempts = st.steps + st.rejected;
     eprintln!("rosenbrock loop: {st:?}; rk4 {:?}", rk4.stats);

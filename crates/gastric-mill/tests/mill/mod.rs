@@ -12,6 +12,7 @@ use gastric_mill::model::{
 use gastric_mill::muscle_hill::HillParams;
 use gastric_mill::ossicle_kin::Config;
 use gastric_mill::pattern::{BurstPattern, drives};
+use gastric_mill::run_config::RunConfig;
 use gastric_mill::scaling::ScaleEntry;
 use gastric_mill::simulate::{RunOptions, RunOutcome, run};
 use proptest::prelude::*;
@@ -25,7 +26,7 @@ fn preset(name: &str) -> BurstPattern {
     p
 }
 
-fn run_pattern(model: &MillModel, p: &BurstPattern, duration: f64) -> RunOutcome {
+fn run_pattern(model: &MillModel, cfg: &RunConfig, p: &BurstPattern, duration: f64) -> RunOutcome {
     let d = drives(&p.generate(duration), model.drive_params(), &p.name).unwrap();
     let opts = RunOptions {
         duration,
@@ -34,6 +35,7 @@ fn run_pattern(model: &MillModel, p: &BurstPattern, duration: f64) -> RunOutcome
     };
     run(
         model,
+        cfg,
         &d,
         p.cycle_starts(duration),
         &opts,
@@ -48,7 +50,10 @@ fn constant_drives(n: gastric_mill::model::NeuronRates) -> gastric_mill::model::
 }
 
 /// Loads the shipped model with one file's text edited.
-fn edited_model(file: &str, edit: impl Fn(&str) -> String) -> Result<MillModel, ModelError> {
+fn edited_model(
+    file: &str,
+    edit: impl Fn(&str) -> String,
+) -> Result<(MillModel, RunConfig), ModelError> {
     let patch = |name: &str| -> Result<Source, ModelError> {
         let mut s = shipped_file(name)?;
         if name == file {
@@ -63,10 +68,10 @@ fn edited_model(file: &str, edit: impl Fn(&str) -> String) -> Result<MillModel, 
 fn proctolin_rhythm_moves_the_medial_tooth_further_forward_while_the_lateral_teeth_are_closed() {
     // Seed, section 4: the proctolin rhythm gives a larger forward movement of
     // the medial tooth while the lateral teeth are closed (cut-and-grind-like).
-    let model = shipped_model().unwrap();
+    let (model, cfg) = shipped_model().unwrap();
     let (sp, pr) = (preset("spontaneous"), preset("proctolin"));
-    let a = run_pattern(&model, &sp, 5.0 * sp.period);
-    let b = run_pattern(&model, &pr, 5.0 * pr.period);
+    let a = run_pattern(&model, &cfg, &sp, 5.0 * sp.period);
+    let b = run_pattern(&model, &cfg, &pr, 5.0 * pr.period);
     assert!(a.divergence.is_none() && b.divergence.is_none());
     assert!(a.summary.cycles >= 3 && b.summary.cycles >= 3);
     let (fa, fb) = (
@@ -91,7 +96,7 @@ fn proctolin_rhythm_moves_the_medial_tooth_further_forward_while_the_lateral_tee
 
 #[test]
 fn rest_state_is_a_fixed_point_without_drive() {
-    let model = shipped_model().unwrap();
+    let (model, cfg) = shipped_model().unwrap();
     let d = constant_drives([0.0; 7]);
     let y = model.rest_state().unwrap();
     // The CE rest lengths are solved to 1e-10 of the muscle length, which
@@ -105,6 +110,7 @@ fn rest_state_is_a_fixed_point_without_drive() {
     };
     let out = run(
         &model,
+        &cfg,
         &d,
         vec![],
         &opts,
@@ -119,13 +125,13 @@ fn rest_state_is_a_fixed_point_without_drive() {
 fn constant_drive_settles_into_equilibrium() {
     // Bound: every generalised force below 1e-3 mN (mN mm for angles),
     // against muscle forces of order 100 mN.
-    let model = shipped_model().unwrap();
+    let (model, cfg) = shipped_model().unwrap();
     let d = constant_drives([0.8, 0.6, 0.7, 0.5, 0.0, 0.0, 0.0]);
     let mut last: Option<MillState> = None;
     let sys = model.system(&d);
     let grid = gastric_mill::integrator::OutputGrid::new(0.0, 20.0, 1.0).unwrap();
     gastric_mill::integrator::Method::integrate(
-        &model.method().unwrap(),
+        &cfg.method().unwrap(),
         &sys,
         &grid,
         model.rest_state().unwrap(),
@@ -144,7 +150,7 @@ fn constant_drive_settles_into_equilibrium() {
 
 #[test]
 fn divergence_stops_the_run_naming_time_and_quantity() {
-    let model = edited_model("default.toml", |t| {
+    let (model, cfg) = edited_model("default.toml", |t| {
         t.replace(
             "cusp_box_min = [-15.0, -25.0, -25.0]",
             "cusp_box_min = [-15.0, 0.0, -25.0]",
@@ -161,6 +167,7 @@ fn divergence_stops_the_run_naming_time_and_quantity() {
     };
     let out = run(
         &model,
+        &cfg,
         &d,
         p.cycle_starts(10.0),
         &opts,
@@ -191,21 +198,21 @@ fn divergence_stops_the_run_naming_time_and_quantity() {
         div.what()
     );
     assert!(div.t() > 0.0 && div.t() < 2.0, "t = {}", div.t());
-    assert_eq!(out.t_end + model.solver().output_step, div.t());
+    assert_eq!(out.t_end + cfg.solver.output_step, div.t());
     assert_eq!(
         rows as f64,
-        (out.t_end / model.solver().output_step).round() + 1.0
+        (out.t_end / cfg.solver.output_step).round() + 1.0
     );
 }
 
 #[test]
 fn adaptive_integration_matches_rk4_within_a_micrometre() {
-    let model = shipped_model().unwrap();
+    let (model, cfg) = shipped_model().unwrap();
     let p = preset("proctolin");
-    let rk4 = run_pattern(&model, &p, 12.0);
-    let mut solver = *model.solver();
+    let rk4 = run_pattern(&model, &cfg, &p, 12.0);
+    let mut solver = cfg.solver;
     solver.integrator = IntegratorKind::Adaptive;
-    let ad = run_pattern(&model.clone().with_solver(solver), &p, 12.0);
+    let ad = run_pattern(&model, &cfg.clone().with_solver(solver), &p, 12.0);
     let err = rk4
         .trace
         .medial_y
@@ -317,7 +324,7 @@ fn bad_model_input_names_file_and_key() {
 
 #[test]
 fn bad_motor_input_names_file_and_key() {
-    let model = shipped_model().unwrap();
+    let (model, cfg) = shipped_model().unwrap();
     let bad = |edit: &dyn Fn(&str) -> String| {
         let src = shipped_pattern("spontaneous").unwrap();
         let p: BurstPattern = parse_toml("p.toml", &edit(&src.text))?;
@@ -359,6 +366,7 @@ fn bad_motor_input_names_file_and_key() {
     };
     let e = run(
         &model,
+        &cfg,
         &constant_drives([0.0; 7]),
         vec![],
         &opts,
@@ -381,7 +389,7 @@ proptest! {
         // With CE lengths frozen the total generalised force is the gradient of
         // the elastic energy E, so along the flow r = -eps s T (eq. 8),
         // dE/dt = T . r = -sum eps_k s_k T_k^2 <= 0.
-        let model = shipped_model().unwrap();
+        let (model, _) = shipped_model().unwrap();
         let mut y = model.rest_state().unwrap();
         for i in 0..10 {
             y[i] += dq[i] * if i < 2 { 0.5 } else { 0.05 };
@@ -401,11 +409,11 @@ proptest! {
 
     #[test]
     fn every_output_is_finite_for_any_drive_in_range(n in proptest::collection::vec(0.0..2.0f64, 4)) {
-        let model = shipped_model().unwrap();
+        let (model, cfg) = shipped_model().unwrap();
         let d = constant_drives([n[0], n[1], n[2], n[3], 0.0, 0.0, 0.0]);
         let opts = RunOptions { duration: 3.0, lag_every: None, trace: true };
         let mut finite = true;
-        let out = run(&model, &d, vec![], &opts, |o| {
+        let out = run(&model, &cfg, &d, vec![], &opts, |o| {
             finite &= o.theta.iter().chain(o.tensions.iter()).chain(o.activation.iter()).all(|v| v.is_finite());
             ControlFlow::Continue(())
         }, |_| {}).unwrap();
@@ -418,7 +426,7 @@ proptest! {
 /// which to test the linearisation.
 fn states_along_run(duration: f64, every: f64) -> Vec<(f64, MillState)> {
     use gastric_mill::integrator::{Method, OutputGrid, Rk4};
-    let model = shipped_model().unwrap();
+    let (model, _) = shipped_model().unwrap();
     let p = preset("proctolin");
     let d = drives(&p.generate(duration), model.drive_params(), &p.name).unwrap();
     let grid = OutputGrid::new(0.0, duration, every).unwrap();
@@ -447,7 +455,7 @@ fn linearization_is_the_jacobian_up_to_the_path_curvature() {
     use gastric_mill::model::{E, N_STATE, N_STIFF};
     use gastric_mill::ossicle_kin::Lengths;
     use nalgebra::SMatrix;
-    let model = shipped_model().unwrap();
+    let (model, _) = shipped_model().unwrap();
     let n = [0.0; 7]; // the block does not depend on the drives
     let skel = model.skeleton();
     // From 1.5 s: at rest every path sits exactly at its slack length, the
@@ -517,15 +525,15 @@ fn linearization_is_the_jacobian_up_to_the_path_curvature() {
 
 #[test]
 fn rosenbrock_matches_a_fine_reference_with_a_fraction_of_the_work() {
-    let model = shipped_model().unwrap();
+    let (model, cfg) = shipped_model().unwrap();
     let p = preset("proctolin");
     let with = |integrator, dt: f64, tol: f64| {
-        let mut s = *model.solver();
+        let mut s = cfg.solver;
         s.integrator = integrator;
         s.dt = dt;
         s.rtol = tol;
         s.atol = tol;
-        run_pattern(&model.clone().with_solver(s), &p, 20.0)
+        run_pattern(&model, &cfg.clone().with_solver(s), &p, 20.0)
     };
     let reference = with(IntegratorKind::Rk4, 2.5e-4, 1e-6);
     let rk4 = with(IntegratorKind::Rk4, 1e-3, 1e-6);
@@ -555,7 +563,7 @@ fn rosenbrock_matches_a_fine_reference_with_a_fraction_of_the_work() {
 
 #[test]
 fn a_run_without_the_figure_trace_has_the_same_metrics() {
-    let model = shipped_model().unwrap();
+    let (model, cfg) = shipped_model().unwrap();
     let p = preset("proctolin");
     let d = drives(&p.generate(12.0), model.drive_params(), &p.name).unwrap();
     let go = |trace| {
@@ -565,7 +573,7 @@ fn a_run_without_the_figure_trace_has_the_same_metrics() {
             trace,
         };
         let sink = |_: &gastric_mill::model::Observation| ControlFlow::Continue(());
-        run(&model, &d, p.cycle_starts(12.0), &opts, sink, |_| {}).unwrap()
+        run(&model, &cfg, &d, p.cycle_starts(12.0), &opts, sink, |_| {}).unwrap()
     };
     let (with, without) = (go(true), go(false));
     assert!(with.trace.t.len() > 100);
@@ -584,15 +592,16 @@ fn rosenbrock_handles_food_between_the_teeth_like_rk4() {
         stiffness: 50.0,
     })
     .unwrap();
-    let model = shipped_model().unwrap().with_load(food);
+    let (model, cfg) = shipped_model().unwrap();
+    let model = model.with_load(food);
     let p = preset("proctolin");
     let with = |integrator, dt: f64| {
-        let mut s = *model.solver();
+        let mut s = cfg.solver;
         s.integrator = integrator;
         s.dt = dt;
         s.rtol = 1e-6;
         s.atol = 1e-6;
-        run_pattern(&model.clone().with_solver(s), &p, 12.0)
+        run_pattern(&model, &cfg.clone().with_solver(s), &p, 12.0)
     };
     let (rk4, ros) = (
         with(IntegratorKind::Rk4, 2.5e-4),
@@ -616,13 +625,13 @@ fn the_chewing_metrics_do_not_depend_on_the_output_step() {
     let p = preset("proctolin");
     for integrator in [IntegratorKind::Rk4, IntegratorKind::Rosenbrock] {
         let summary = |output_step: f64| {
-            let base = shipped_model().unwrap();
-            let mut s = *base.solver();
+            let (base, cfg) = shipped_model().unwrap();
+            let mut s = cfg.solver;
             s.integrator = integrator;
             s.rtol = 2e-4;
             s.atol = 2e-4;
             s.output_step = output_step;
-            run_pattern(&base.with_solver(s), &p, 40.0).summary
+            run_pattern(&base, &cfg.with_solver(s), &p, 40.0).summary
         };
         let (coarse, fine) = (summary(0.01), summary(0.001));
         for (name, a, b) in [
@@ -696,8 +705,8 @@ fn the_closed_share_of_an_interval_follows_the_crossing() {
 
 #[test]
 fn per_muscle_activation_changes_only_its_muscle_and_unknown_muscles_are_named() {
-    let shipped = shipped_model().unwrap();
-    let m = edited_model("default.toml", |t| {
+    let (shipped, _) = shipped_model().unwrap();
+    let (m, _) = edited_model("default.toml", |t| {
         format!("{t}\n[muscle_activation.gm4]\nfacilitation = 1.0\naugmentation = {{ gain = 2.0, tau = 6.0, half_drive = 0.05 }}\n")
     })
     .unwrap();
@@ -744,7 +753,7 @@ fn per_muscle_activation_changes_only_its_muscle_and_unknown_muscles_are_named()
 #[test]
 fn a_modulator_scales_the_transform_of_the_muscles_it_names() {
     use gastric_mill::modulator::Modulator;
-    let shipped = shipped_model().unwrap();
+    let (shipped, _) = shipped_model().unwrap();
     let m = Modulator::resolve("proctolin", |_| unreachable!()).unwrap();
     assert_eq!(m.config.pattern.as_deref(), Some("proctolin"));
     let modulated = m.apply(&shipped).unwrap();

@@ -339,7 +339,7 @@ fn a_muscle_resting_below_its_optimum_spans_its_path_once_scaled() {
     assert!((spans - path).abs() < 1e-12 * path);
     assert!((scaled.v0 / scaled.l_c0 - gm1.v0 / gm1.l_c0).abs() < 1e-14);
     set.insert("gm1".into(), scaled);
-    let model = load(&set).unwrap();
+    let (model, _) = load(&set).unwrap();
     // At rest the CE sits at 0.8 of its optimum, the SE just taut.
     let y = model.rest_state().unwrap();
     assert!(

@@ -1,16 +1,17 @@
 //! Building a [`MillModel`] from its files (model, geometry, muscles), with
-//! every check a config must pass; its accessors and run settings.
+//! every check a config must pass; its accessors.
 
 use super::*;
 
 impl MillModel {
-    /// Loads a model from its file; `resolve(key, name)` reads the file it
-    /// names under `key` (`geometry` or `muscles`; the name is relative to
-    /// the model file). Every error names the file and the key.
+    /// Loads a model from its file, and the settings its runs take from it
+    /// ([`RunConfig`]); `resolve(key, name)` reads the file it names under
+    /// `key` (`geometry` or `muscles`; the name is relative to the model
+    /// file). Every error names the file and the key.
     pub fn load(
         model: &Source,
         resolve: impl Fn(&str, &str) -> Result<Source, ModelError>,
-    ) -> Result<Self, ModelError> {
+    ) -> Result<(Self, RunConfig), ModelError> {
         let cfg: ModelConfig = parse_toml(&model.name, &model.text)?;
         let geo_src = resolve("geometry", &cfg.geometry)?;
         let mus_src = resolve("muscles", &cfg.muscles)?;
@@ -20,14 +21,15 @@ impl MillModel {
             source,
         })?;
         let muscles_cfg: BTreeMap<String, HillParams> = parse_toml(&mus_src.name, &mus_src.text)?;
-        Self::build(
+        let mill = Self::build(
             &cfg,
             &model.name,
             skeleton,
             &mus_src.name,
             &muscles_cfg,
             fnv1a(&[&model.text, &geo_src.text, &mus_src.text]),
-        )
+        )?;
+        Ok((mill, RunConfig::from_config(&cfg, &model.name)?))
     }
 
     fn build(
@@ -145,31 +147,6 @@ impl MillModel {
             file: file.to_owned(),
             source,
         })?;
-        cfg.solver.validate(file, "solver")?;
-        let an = &cfg.analysis;
-        for (key, v) in [
-            ("analysis.closed_gap_change", an.closed_gap_change),
-            ("analysis.min_motion", an.min_motion),
-            ("analysis.grind_fraction", an.grind_fraction),
-            ("analysis.squeeze_phase", an.squeeze_phase),
-            ("analysis.sample_step", an.sample_step),
-        ] {
-            crate::config::positive(file, key, v, "")?;
-        }
-        let l = &cfg.limits;
-        for k in 0..3 {
-            if !(l.cusp_box_min[k].is_finite()
-                && l.cusp_box_max[k].is_finite()
-                && l.cusp_box_min[k] < l.cusp_box_max[k])
-            {
-                return Err(invalid(
-                    file,
-                    "limits",
-                    format!("{:?} .. {:?}", l.cusp_box_min, l.cusp_box_max),
-                    "the box needs finite corners with min < max",
-                ));
-            }
-        }
         Ok(Self {
             skeleton,
             muscles,
@@ -181,11 +158,6 @@ impl MillModel {
             drive: cfg.drive,
             innervation,
             load,
-            solver: cfg.solver,
-            limits: cfg.limits,
-            step_budget: 100_000_000,
-            analysis: cfg.analysis,
-            criteria: Vec::new(),
             hash,
         })
     }
@@ -250,56 +222,9 @@ impl MillModel {
         &self.drive
     }
 
-    /// Solver settings.
-    pub fn solver(&self) -> &SolverConfig {
-        &self.solver
-    }
-
-    /// Replaces the solver settings (CLI overrides).
-    pub fn with_solver(mut self, solver: SolverConfig) -> Self {
-        self.solver = solver;
-        self
-    }
-
-    /// Caps the steps (accepted plus rejected) of an adaptive run: a run
-    /// that needs more stops, marked incomplete, instead of running on
-    /// (default 10^8; see [`crate::limits::Limits::max_steps`]).
-    pub fn with_step_budget(mut self, steps: u64) -> Self {
-        self.step_budget = steps;
-        self
-    }
-
-    /// Divergence limits.
-    pub fn limits(&self) -> &Limits {
-        &self.limits
-    }
-
-    /// The extra closed criteria of [`Self::with_criteria`], mm.
-    pub fn criteria(&self) -> &[f64] {
-        &self.criteria
-    }
-
-    /// This model, its runs also measuring the forward movement while closed
-    /// at each of `criteria` (`closed_gap_change` values, mm): the claim as
-    /// a function of its criterion, without rerunning.
-    pub fn with_criteria(mut self, criteria: Vec<f64>) -> Self {
-        self.criteria = criteria;
-        self
-    }
-
-    /// Chewing-analysis thresholds.
-    pub fn analysis(&self) -> &chewing::AnalysisParams {
-        &self.analysis
-    }
-
     /// The lateral gap at rest, mm (twice the left cusp's distance from the midline).
     pub fn rest_gap(&self) -> f64 {
         2.0 * self.skeleton.cusps(self.skeleton.rest()).left.x
-    }
-
-    /// The lateral gap below which the teeth count as closed, mm.
-    pub fn closed_gap_below(&self) -> f64 {
-        self.rest_gap() - self.analysis.closed_gap_change
     }
 
     /// The external load.
@@ -321,32 +246,6 @@ impl MillModel {
     /// FNV-1a hash of the model, geometry and muscle texts.
     pub fn hash(&self) -> u64 {
         self.hash
-    }
-
-    /// The integrator chosen by the solver settings.
-    pub fn method(&self) -> Result<AnyMethod, ModelError> {
-        let s = &self.solver;
-        let err = |source| ModelError::Integrator {
-            context: "solver".into(),
-            source,
-        };
-        Ok(match s.integrator {
-            IntegratorKind::Rk4 => AnyMethod::Rk4(Rk4::new(s.dt).map_err(err)?),
-            IntegratorKind::Rosenbrock => AnyMethod::Rosenbrock(
-                Rosenbrock::adaptive(RosenbrockScheme::Ros34pw2, s.rtol, s.atol)
-                    .map_err(err)?
-                    .with_step_limits(1e-9, s.h_max)
-                    .map_err(err)?
-                    .with_max_steps(self.step_budget),
-            ),
-            IntegratorKind::Adaptive => AnyMethod::DormandPrince54(
-                DormandPrince54::new(s.rtol, s.atol)
-                    .map_err(err)?
-                    .with_step_limits(1e-9, s.h_max)
-                    .map_err(err)?
-                    .with_max_steps(self.step_budget),
-            ),
-        })
     }
 }
 

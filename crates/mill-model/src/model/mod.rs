@@ -24,12 +24,10 @@
 
 use crate::ModelError;
 use crate::config::{invalid, parse_toml};
+use crate::run_config::RunConfig;
 use crate::scaling;
 use activation::{Activation, ActivationParams, ActivationPatch, Drive, DriveParams, Modulation};
-use integrator::{
-    AnyMethod, DormandPrince54, Linearization, Linearize, OdeSystem, Rk4, Rosenbrock,
-    RosenbrockScheme, State, Structure,
-};
+use integrator::{Linearization, Linearize, OdeSystem, State, Structure};
 use muscle_hill::{
     ConnectiveTissue, HillMuscle, HillParams, MusclePartials, MuscleState, SpringParams,
 };
@@ -52,7 +50,8 @@ pub use layout::*;
 pub use observation::Observation;
 pub use schema::*;
 
-/// The validated model.
+/// The validated model: the physics only; how it is run (solver, divergence
+/// box, analysis) is its file's [`RunConfig`].
 #[derive(Debug, Clone)]
 pub struct MillModel {
     skeleton: Skeleton,
@@ -67,14 +66,6 @@ pub struct MillModel {
     /// Index into [`NEURONS`] of each muscle's motor neuron, if any.
     innervation: [Option<Neuron>; N_MUSCLES],
     load: ExternalLoad,
-    solver: SolverConfig,
-    limits: Limits,
-    /// Most accepted plus rejected steps of an adaptive run.
-    step_budget: u64,
-    analysis: chewing::AnalysisParams,
-    /// Extra closed criteria (mm) the analysis also measures the forward
-    /// movement while closed at (robustness analyses; none by default).
-    criteria: Vec<f64>,
     hash: u64,
 }
 

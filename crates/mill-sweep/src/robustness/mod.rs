@@ -270,8 +270,8 @@ impl Robustness {
             ));
         }
         let cols = Columns::of(file, plan, &labels)?;
-        let base = plan.base_model()?;
-        let sweep_solver = crate::sweep::solver_label(base.solver());
+        let (_, base) = plan.base_model()?;
+        let sweep_solver = crate::sweep::solver_label(&base.solver);
         let shipped = {
             let values = crate::sweep::base_values(spec, &plan.base)?;
             let row = crate::sweep::run_point(spec, &plan.base, 0, &values);
@@ -290,7 +290,7 @@ impl Robustness {
             sweep_solver,
             not_chewing: 0,
             classes: [[0.0; 3]; 2],
-            criterion: base.analysis().closed_gap_change,
+            criterion: base.analysis.closed_gap_change,
             shipped,
             flips: Vec::new(),
             indices: Vec::new(),

@@ -22,6 +22,7 @@ use mill_model::ModelError;
 use mill_model::config::{invalid, parse_toml};
 use mill_model::model::{MillModel, Observation, SolverConfig, Source};
 use mill_model::overrides::{Override, Overrides, check_path, split};
+use mill_model::run_config::RunConfig;
 use mill_sim::pattern::{BurstPattern, SplitMix64, drives};
 use mill_sim::simulate::{RunOptions, RunOutcome, run};
 use serde::{Deserialize, Serialize};

@@ -78,8 +78,8 @@ pub(super) fn paired_columns(
             cols.extend([String::new(), "false".to_owned()]);
         }
     };
-    let model = match point_model(spec, base, &spec.overrides(values)) {
-        Ok(m) => m.with_criteria(claim.criteria.clone()),
+    let (model, cfg) = match point_model(spec, base, &spec.overrides(values)) {
+        Ok((m, cfg)) => (m, cfg.with_criteria(claim.criteria.clone())),
         Err(e) => {
             let mut cols = outcome_columns(&Err(e));
             cols.extend(cols.clone());
@@ -90,15 +90,18 @@ pub(super) fn paired_columns(
     let failed =
         |o: &Result<RunOutcome, ModelError>| o.as_ref().map_or(true, |o| o.divergence.is_some());
     // The sweep's own setting, then down the ladder while a run fails.
-    let mut solver = *model.solver();
-    let mut outs = patterns.map(|p| run_pattern(spec, &model, p, None));
+    let mut solver = cfg.solver;
+    let mut outs = patterns.map(|p| run_pattern(spec, &model, &cfg, p, None));
     if spec.retry {
         for tighter in retry_ladder(solver).into_iter().skip(1) {
             if !outs.iter().any(failed) {
                 break;
             }
-            let m = model.clone().with_solver(tighter);
-            (solver, outs) = (tighter, patterns.map(|p| run_pattern(spec, &m, p, None)));
+            let c = cfg.clone().with_solver(tighter);
+            (solver, outs) = (
+                tighter,
+                patterns.map(|p| run_pattern(spec, &model, &c, p, None)),
+            );
         }
     }
     let mut cols: Vec<String> = outs.iter().flat_map(outcome_columns).collect();

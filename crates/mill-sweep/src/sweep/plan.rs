@@ -218,15 +218,16 @@ impl Plan {
         row
     }
 
-    /// The base model (every parameter at its base value) with the sweep's solver.
-    pub fn base_model(&self) -> Result<MillModel, ModelError> {
+    /// The base model (every parameter at its base value) and its run
+    /// settings with the sweep's solver.
+    pub fn base_model(&self) -> Result<(MillModel, RunConfig), ModelError> {
         let b = &self.base;
         load_model(&self.spec, &b.model, &b.geometry, &b.muscles)
     }
 
     /// The solver setting every run starts at.
     pub fn solver(&self) -> Result<SolverConfig, ModelError> {
-        Ok(*self.base_model()?.solver())
+        Ok(self.base_model()?.1.solver)
     }
 
     /// Checks one row of a results file: the run index it is a valid row

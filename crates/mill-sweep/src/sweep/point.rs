@@ -60,7 +60,7 @@ pub(super) fn point_model(
     spec: &SweepSpec,
     base: &BaseConfigs,
     set: &Overrides,
-) -> Result<MillModel, ModelError> {
+) -> Result<(MillModel, RunConfig), ModelError> {
     let geometry = set.apply("geometry", &base.geometry)?;
     let mut muscles = set.apply("muscles", &base.muscles)?;
     if spec.lengths_follow_paths {
@@ -96,10 +96,11 @@ pub(super) fn run_options(spec: &SweepSpec) -> RunOptions {
     }
 }
 
-/// One run of `model` under the burst pattern `input`.
+/// One run of `model` (under `cfg`) and the burst pattern `input`.
 pub(super) fn run_pattern(
     spec: &SweepSpec,
     model: &MillModel,
+    cfg: &RunConfig,
     input: &Source,
     sink: Sink<'_>,
 ) -> Result<RunOutcome, ModelError> {
@@ -114,6 +115,7 @@ pub(super) fn run_pattern(
     )?;
     run(
         model,
+        cfg,
         &d,
         pattern.cycle_starts(spec.duration),
         &run_options(spec),
@@ -130,11 +132,11 @@ pub(super) fn simulate_point(
     sink: Sink<'_>,
 ) -> Result<RunOutcome, ModelError> {
     let set = spec.overrides(values);
-    let model = point_model(spec, base, &set)?;
+    let (model, cfg) = point_model(spec, base, &set)?;
     let input = set.apply(base.input.head(), base.input.source())?;
     match &base.input {
         InputConfig::Pattern(_) | InputConfig::Paired(..) => {
-            run_pattern(spec, &model, &input, sink)
+            run_pattern(spec, &model, &cfg, &input, sink)
         }
         InputConfig::Network(_) => {
             let mut ignore = |_: &Observation| ControlFlow::Continue(());
@@ -143,6 +145,7 @@ pub(super) fn simulate_point(
             let net = mill_sim::closed_loop::load_network(&input, spec.modulator.as_deref())?;
             mill_sim::closed_loop::run_loop_multirate(
                 &model,
+                &cfg,
                 &net,
                 spec.closed_loop,
                 &opts,
@@ -197,25 +200,26 @@ pub fn check_run_cost(
     base: &BaseConfigs,
     limits: &mill_model::limits::Limits,
 ) -> Result<mill_model::limits::RunEstimate, ModelError> {
-    let model = load_model(spec, &base.model, &base.geometry, &base.muscles)?;
-    limits.check_run(&model, spec.duration, false)
+    let (model, cfg) = load_model(spec, &base.model, &base.geometry, &base.muscles)?;
+    limits.check_run(&model, &cfg.solver, spec.duration, false)
 }
 
-/// The model of a sweep run from its (edited) texts, with the sweep's solver.
+/// The model of a sweep run from its (edited) texts, and its run settings
+/// with the sweep's solver.
 pub(super) fn load_model(
     spec: &SweepSpec,
     model: &Source,
     geometry: &Source,
     muscles: &Source,
-) -> Result<MillModel, ModelError> {
-    let mut model = MillModel::load(model, |key, _| match key {
+) -> Result<(MillModel, RunConfig), ModelError> {
+    let (model, mut cfg) = MillModel::load(model, |key, _| match key {
         "geometry" => Ok(geometry.clone()),
         _ => Ok(muscles.clone()),
     })?;
     if let Some(solver) = spec.solver {
-        model = model.with_solver(solver);
+        cfg = cfg.with_solver(solver);
     }
-    Ok(model)
+    Ok((model, cfg))
 }
 
 /// The number at a dotted `path` in a TOML text (lists of tables by
