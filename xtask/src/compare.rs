@@ -8,7 +8,8 @@ use anyhow::{Result, bail};
 use gastric_mill::activation::SpikeTable;
 use gastric_mill::chewing::ChewingSummary;
 use gastric_mill::figures::{self, CompareRun};
-use gastric_mill::runs::{SavedRecord, differences, parse_record, trace_from_csv};
+use gastric_mill::runs::{differences, parse_record, trace_from_csv};
+use gastric_mill::simulate::RunRecord;
 use gastric_mill::simulate::Trace;
 use std::path::{Path, PathBuf};
 
@@ -26,7 +27,7 @@ pub struct Args {
 /// One run folder, read back.
 struct Folder {
     name: String,
-    record: SavedRecord,
+    record: RunRecord,
     trace: Trace,
     spikes: Option<SpikeTable>,
 }
@@ -37,7 +38,7 @@ pub struct RunFiles {
     /// The folder's name.
     pub name: String,
     /// run.json.
-    pub record: SavedRecord,
+    pub record: RunRecord,
     /// spikes.csv.
     pub spikes: Option<SpikeTable>,
 }

@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use gastric_mill::activation::SpikeTable;
 use gastric_mill::model::MillModel;
 use gastric_mill::overrides::Overrides;
-use gastric_mill::runs::SavedRecord;
+use gastric_mill::simulate::RunRecord;
 use mill_view::render::{Capture, captured_pngs, decode_png, gif};
 use mill_view::{Frame, cusp_mismatch, frames_from_csv};
 use std::path::{Path, PathBuf};
@@ -97,7 +97,7 @@ enum Colour {
 struct Folder {
     dir: PathBuf,
     name: String,
-    record: SavedRecord,
+    record: RunRecord,
     model: MillModel,
     /// The lateral gap below which the teeth count as closed, mm.
     closed_below: f64,

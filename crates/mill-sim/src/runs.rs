@@ -2,57 +2,11 @@
 //! trajectory.csv, spikes.csv), so that any runs can be compared after the
 //! fact, and the differences of their chewing metrics.
 
-use crate::simulate::{Divergence, LagStats, TRACE_POINTS, Trace};
-use chewing::{ChewingSummary, CycleMetrics};
+use crate::simulate::{RunRecord, TRACE_POINTS, Trace};
+use chewing::ChewingSummary;
 use mill_model::ModelError;
 use mill_model::model::MUSCLES;
 use serde::Deserialize;
-
-/// The parts of a run.json a comparison needs (other keys are ignored, so
-/// that records of older versions still read).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct SavedRecord {
-    /// Input name.
-    pub input: String,
-    /// Model hash.
-    pub model_hash: String,
-    /// Input hash.
-    pub input_hash: String,
-    /// Integrator.
-    pub integrator: String,
-    /// Simulated time asked for, s (absent in records of older versions).
-    #[serde(default)]
-    pub duration: Option<f64>,
-    /// False when the run stopped early.
-    pub complete: bool,
-    /// Why it stopped early.
-    #[serde(default)]
-    pub divergence: Option<Divergence>,
-    /// Means over the steady cycles (absent: no steady cycle).
-    pub summary: Option<ChewingSummary>,
-    /// Every cycle.
-    #[serde(default)]
-    pub cycles: Vec<CycleMetrics>,
-    /// Quasi-static lag.
-    #[serde(default)]
-    pub quasi_static_lag: LagStats,
-    /// Closed threshold, mm (absent in records of older versions).
-    #[serde(default)]
-    pub closed_gap_below_mm: Option<f64>,
-    /// `--set` overrides.
-    #[serde(default)]
-    pub overrides: Vec<String>,
-    /// Modulators acting on the muscles (absent: none).
-    #[serde(default)]
-    pub muscle_modulators: Vec<String>,
-    /// Time reached, s (absent in records of older versions).
-    #[serde(default)]
-    pub t_end: Option<f64>,
-    /// What trajectory.csv held when it was written (absent in records of
-    /// older versions).
-    #[serde(default)]
-    pub trajectory: Option<TrajectoryStamp>,
-}
 
 /// The stamp of a trajectory.csv in its run.json: its data rows and the
 /// FNV-1a hash of its bytes, so that a reader can tell a file cut, edited or
@@ -84,7 +38,7 @@ pub struct RowTimes {
 /// interval and last time.
 pub fn check_trajectory(
     file: &str,
-    record: &SavedRecord,
+    record: &RunRecord,
     text: &str,
 ) -> Result<RowTimes, ModelError> {
     let bad = |rule: String| ModelError::Read {
@@ -153,7 +107,7 @@ pub fn check_trajectory(
 }
 
 /// Parses a run.json text (`file` names it in errors).
-pub fn parse_record(file: &str, text: &str) -> Result<SavedRecord, ModelError> {
+pub fn parse_record(file: &str, text: &str) -> Result<RunRecord, ModelError> {
     serde_json::from_str(text).map_err(|e| ModelError::Parse {
         file: file.to_owned(),
         message: format!("not a run record of gastric-mill: {e}"),
@@ -301,6 +255,26 @@ mod tests {
             let r = rows.iter().find(|r| r.name == name).unwrap();
             assert_eq!(r.rel, vec![None, None], "{name}");
         }
+    }
+
+    #[test]
+    fn a_record_of_an_older_version_reads_and_a_record_reads_back_as_written() {
+        let old = r#"{"version": "0.0.9", "model_hash": "00000000000000aa", "input_hash": "00000000000000bb",
+            "input": "proctolin", "integrator": "rk4", "complete": true, "summary": null, "future_key": 1}"#;
+        let r = parse_record("old/run.json", old).unwrap();
+        assert_eq!(
+            (r.duration, r.t_end, r.closed_gap_below_mm),
+            (None, None, None)
+        );
+        assert_eq!((r.steps, r.trajectory.as_ref()), (0, None));
+        let written = serde_json::to_string_pretty(&r).unwrap();
+        assert!(!written.contains("trajectory") && !written.contains("muscle_modulators"));
+        assert_eq!(parse_record("new/run.json", &written).unwrap(), r);
+        let e = parse_record("bad/run.json", "{}").unwrap_err().to_string();
+        assert!(
+            e.contains("bad/run.json") && e.contains("not a run record"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -636,52 +636,73 @@ fn check(t: f64, o: &Observation, limits: &mill_model::model::Limits) -> Option<
     None
 }
 
-/// The JSON record of one run.
-#[derive(Debug, Clone, Serialize)]
+/// The record of one run: what run.json holds, written by a run and read
+/// back by `compare` and `view` (one type both ways). Keys that records of
+/// older versions lack read as absent (`None`, empty, 0); other keys are
+/// ignored, so that those records still read.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunRecord {
-    /// Crate version.
-    pub version: &'static str,
+    /// Version of the program that wrote it.
+    #[serde(default)]
+    pub version: String,
     /// Model (with geometry and muscles) hash, FNV-1a, hex.
     pub model_hash: String,
     /// Motor input hash, FNV-1a, hex.
     pub input_hash: String,
     /// Input name (pattern or spike file).
     pub input: String,
-    /// `rk4` or `adaptive`.
+    /// `rk4`, `adaptive` or `rosenbrock`.
     pub integrator: String,
-    /// Simulated time asked for, s.
-    pub duration: f64,
-    /// Time reached, s.
-    pub t_end: f64,
+    /// Simulated time asked for, s (absent in records of older versions).
+    #[serde(default)]
+    pub duration: Option<f64>,
+    /// Time reached, s (absent in records of older versions).
+    #[serde(default)]
+    pub t_end: Option<f64>,
     /// False when the run stopped early.
     pub complete: bool,
     /// Why it stopped early.
+    #[serde(default)]
     pub divergence: Option<Divergence>,
     /// Accepted steps.
+    #[serde(default)]
     pub steps: u64,
     /// Rejected steps.
+    #[serde(default)]
     pub rejected: u64,
     /// Right-hand-side evaluations.
+    #[serde(default)]
     pub rhs_evals: u64,
     /// Wall time of the integration, s.
+    #[serde(default)]
     pub wall_time_s: f64,
     /// Quasi-static lag.
+    #[serde(default)]
     pub quasi_static_lag: LagStats,
     /// Largest cusp excursion from rest, mm.
+    #[serde(default)]
     pub motion_mm: f64,
     /// Means over steady cycles; absent (null) when the run has no
     /// complete cycle, rather than zeros that would read as a result.
     pub summary: Option<ChewingSummary>,
     /// Every cycle.
+    #[serde(default)]
     pub cycles: Vec<CycleMetrics>,
     /// The lateral gap below which the teeth count as closed, mm (the rest
-    /// gap minus `analysis.closed_gap_change`).
-    pub closed_gap_below_mm: f64,
+    /// gap minus `analysis.closed_gap_change`; absent in records of older
+    /// versions).
+    #[serde(default)]
+    pub closed_gap_below_mm: Option<f64>,
     /// Every `--set PATH=VALUE` the model and input were changed by.
+    #[serde(default)]
     pub overrides: Vec<String>,
     /// The modulator presets acting on the muscles (`--on-muscles`), by file.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub muscle_modulators: Vec<String>,
+    /// What trajectory.csv held when it was written (set by the run
+    /// folder's writer; absent in records of older versions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<crate::runs::TrajectoryStamp>,
 }
 
 impl RunRecord {
@@ -696,13 +717,13 @@ impl RunRecord {
         wall_time_s: f64,
     ) -> Self {
         Self {
-            version: env!("CARGO_PKG_VERSION"),
+            version: env!("CARGO_PKG_VERSION").to_owned(),
             model_hash: format!("{:016x}", model.hash()),
             input_hash: format!("{input_hash:016x}"),
             input: input.to_owned(),
             integrator: format!("{:?}", cfg.solver.integrator).to_lowercase(),
-            duration,
-            t_end: outcome.t_end,
+            duration: Some(duration),
+            t_end: Some(outcome.t_end),
             complete: outcome.divergence.is_none(),
             divergence: outcome.divergence.clone(),
             steps: outcome.stats.steps,
@@ -713,9 +734,10 @@ impl RunRecord {
             motion_mm: outcome.motion_mm,
             summary: (outcome.summary.cycles > 0).then_some(outcome.summary),
             cycles: outcome.cycles.clone(),
-            closed_gap_below_mm: cfg.closed_gap_below(model),
+            closed_gap_below_mm: Some(cfg.closed_gap_below(model)),
             overrides: Vec::new(),
             muscle_modulators: model.modulators().to_vec(),
+            trajectory: None,
         }
     }
 }

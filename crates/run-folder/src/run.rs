@@ -177,18 +177,12 @@ impl<'a> RunWriter<'a> {
         let dir = &self.dir;
         // The record, stamped with what trajectory.csv holds, so that
         // readers can tell a file changed after the run.
-        #[derive(serde::Serialize)]
-        struct Stamped<'r> {
-            #[serde(flatten)]
-            record: &'r RunRecord,
-            trajectory: gastric_mill::runs::TrajectoryStamp,
-        }
-        let stamped = Stamped {
-            record,
-            trajectory: gastric_mill::runs::TrajectoryStamp {
+        let stamped = RunRecord {
+            trajectory: Some(gastric_mill::runs::TrajectoryStamp {
                 rows: self.rows as u64,
                 fnv1a: self.hash.hex(),
-            },
+            }),
+            ..record.clone()
         };
         dir.write(
             "run.json",

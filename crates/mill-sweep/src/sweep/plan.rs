@@ -22,6 +22,15 @@ pub struct Plan {
     pub fingerprint: String,
 }
 
+/// Why a results row is not a valid row of a plan.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(super) enum RowError {
+    /// Written by another plan: its fingerprint (the whole file is refused).
+    OtherPlan(String),
+    /// Not a row of this plan, and why (the row is dropped, and rerun).
+    Broken(String),
+}
+
 /// A sweep file and the configs it edits: the shipped model, geometry and
 /// muscles, and its input (a preset, or a pattern or network file beside
 /// it; `network = "gastric"` is the shipped network), with `set` applied to
@@ -232,44 +241,49 @@ impl Plan {
 
     /// Checks one row of a results file: the run index it is a valid row
     /// of, or why it is not one. `shard`: `(i, n)`, rows must have
-    /// `index % n == i`. A row of another plan is `Err(Ok(fingerprint))`.
+    /// `index % n == i`.
     pub(super) fn check_row(
         &self,
         row: &csv_table::Row,
         shard: (usize, usize),
-    ) -> Result<usize, Result<String, String>> {
+    ) -> Result<usize, RowError> {
         let fields: Vec<&str> = row.fields().collect();
         let np = self.spec.parameters.len();
         let names = self.spec.metric_names();
         let expected = 1 + np + names.len() + 1;
         if fields.len() != expected {
-            return Err(Err(format!("{} fields, expected {expected}", fields.len())));
+            return Err(RowError::Broken(format!(
+                "{} fields, expected {expected}",
+                fields.len()
+            )));
         }
         let plan = fields[expected - 1];
         if plan != self.fingerprint {
             if is_fingerprint(plan) {
-                return Err(Ok(plan.to_owned()));
+                return Err(RowError::OtherPlan(plan.to_owned()));
             }
-            return Err(Err(format!("`{plan}` is not a plan fingerprint")));
+            return Err(RowError::Broken(format!(
+                "`{plan}` is not a plan fingerprint"
+            )));
         }
         let index: usize = fields[0]
             .parse()
-            .map_err(|_| Err(format!("`{}` is not a run index", fields[0])))?;
+            .map_err(|_| RowError::Broken(format!("`{}` is not a run index", fields[0])))?;
         if index >= self.runs.len() {
-            return Err(Err(format!(
+            return Err(RowError::Broken(format!(
                 "run index {index} is out of range (the plan has {} runs)",
                 self.runs.len()
             )));
         }
         if index % shard.1 != shard.0 {
-            return Err(Err(format!(
+            return Err(RowError::Broken(format!(
                 "run {index} does not belong to shard {}/{}",
                 shard.0, shard.1
             )));
         }
         for (k, v) in self.runs[index].iter().enumerate() {
             if fields[1 + k] != format!("{v:?}") {
-                return Err(Err(format!(
+                return Err(RowError::Broken(format!(
                     "{} = {} is not the plan's value {v:?} for run {index}",
                     self.spec.parameters[k].path,
                     fields[1 + k]
@@ -278,7 +292,8 @@ impl Plan {
         }
         for (name, v) in names.iter().zip(&fields[1 + np..]) {
             let bare = bare_name(name);
-            check_cell(bare, v).map_err(|kind| Err(format!("{name} = `{v}` is not {kind}")))?;
+            check_cell(bare, v)
+                .map_err(|kind| RowError::Broken(format!("{name} = `{v}` is not {kind}")))?;
         }
         // `complete` and the metrics agree: a run that did not complete has
         // no metrics and says why; one that did has no error.
@@ -292,16 +307,20 @@ impl Plan {
             let (complete, error) = (group[0], group[METRICS.len() - 1]);
             let metrics = &group[2..METRICS.len() - 3];
             if complete == "false" && metrics.iter().any(|m| !m.is_empty()) {
-                return Err(Err(
+                return Err(RowError::Broken(
                     "says complete = false but carries metrics (a run that did not complete has none)"
                         .into(),
                 ));
             }
             if complete == "false" && error.is_empty() {
-                return Err(Err("says complete = false but gives no error".into()));
+                return Err(RowError::Broken(
+                    "says complete = false but gives no error".into(),
+                ));
             }
             if complete == "true" && !error.is_empty() {
-                return Err(Err("says complete = true but carries an error".into()));
+                return Err(RowError::Broken(
+                    "says complete = true but carries an error".into(),
+                ));
             }
         }
         Ok(index)
@@ -384,7 +403,7 @@ impl Plan {
                         rows.insert(index, line.to_owned());
                     }
                 },
-                Err(Ok(other)) => {
+                Err(RowError::OtherPlan(other)) => {
                     return Err(invalid(
                         &format!("{file}:{line_no}"),
                         PLAN_COLUMN,
@@ -397,7 +416,7 @@ impl Plan {
                         ),
                     ));
                 }
-                Err(Err(reason)) => bad_rows.push((line_no, reason)),
+                Err(RowError::Broken(reason)) => bad_rows.push((line_no, reason)),
             }
             Ok(())
         })?;
