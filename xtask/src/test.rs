@@ -2,7 +2,9 @@
 //! installed first where this machine allows it (as root, from Debian's
 //! packages): slurm-wlm and munge for the SLURM test, chromium and
 //! chromium-driver for the browser tests. Then `cargo test --workspace
-//! --locked`; then, on the default runs of `cargo xtask simulate` written
+//! --locked --release` (the release profile: the tests reuse the build of
+//! `cargo xtask` itself instead of compiling every dependency a second
+//! time; docs/decisions.md, "CI"); then, on the default runs of `cargo xtask simulate` written
 //! first, the Python package's tests (its wheel built by maturin into a
 //! virtual environment under target/, pytest) and the browser tests of the 3-D
 //! view (tests/browser: Node's test runner driving Debian's Chromium through
@@ -161,7 +163,11 @@ pub fn run(args: &Args) -> Result<()> {
         .then(|| std::thread::spawn(move || browser_env(&browser_root, no_install)));
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
-    cmd.args(["test", "--workspace", "--locked"])
+    // In the release profile, which `cargo xtask` has just built: the test
+    // profile would compile every dependency again, at opt-level 3, for
+    // 2-4 minutes. What its debug assertions checked is a test of its own
+    // (the linearisation's promised structure).
+    cmd.args(["test", "--workspace", "--locked", "--release"])
         .args(&args.cargo_args);
     // Pass the output on, adding up the test binaries' result lines.
     let mut totals = [0u64; 3];

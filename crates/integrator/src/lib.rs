@@ -242,6 +242,26 @@ pub enum Structure {
     },
 }
 
+impl Linearization {
+    /// Whether the Jacobian `jac` (its leading `stiff` block) has the zeros
+    /// this linearisation's [`Structure`] promises: what a system that
+    /// declares a structure must uphold, and what its tests check (the
+    /// factorisation trusts it and only re-checks it in debug builds).
+    pub fn holds<const N: usize>(&self, jac: &nalgebra::SMatrix<f64, N, N>) -> bool {
+        let k = self.stiff.min(N);
+        let Structure::Arrow { dense, diagonal } = self.structure else {
+            return true;
+        };
+        let d0 = dense.min(k);
+        let d1 = (d0 + diagonal).min(k);
+        let zero = |i: usize, j: usize| i == j || jac[(i, j)] == 0.0;
+        // The diagonal part is coupled to the rest, not within itself; the
+        // tail rows have their diagonal entry only.
+        (d0..d1).all(|i| (d0..k).all(|j| zero(i, j) || j >= d1))
+            && (d1..k).all(|i| (0..k).all(|j| zero(i, j)))
+    }
+}
+
 /// Work done by one integration.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Stats {

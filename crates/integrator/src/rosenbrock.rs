@@ -526,7 +526,7 @@ impl<const N: usize> WFactor<N> {
 
     /// Turns the Jacobian `J` written for `lin` into the factors of `I - c J`;
     /// false if that matrix is singular or not finite. The structure is
-    /// trusted (checked in debug builds).
+    /// trusted (re-checked by [`Linearization::holds`] in debug builds).
     pub fn factor(&mut self, lin: &Linearization, c: f64) -> bool {
         let k = lin.stiff.min(N);
         let (d0, d1) = match lin.structure {
@@ -541,13 +541,8 @@ impl<const N: usize> WFactor<N> {
         self.d1 = d1;
         let jac = self.jac.as_slice(); // column-major: jac[i + N j]
         debug_assert!(
-            (d0..k)
-                .all(|i| (d0..k).all(|j| i == j || jac[i + N * j] == 0.0 || (i < d1 && j >= d1))),
-            "the Jacobian does not have the promised arrow structure"
-        );
-        debug_assert!(
-            (d1..k).all(|i| (0..k).all(|j| i == j || jac[i + N * j] == 0.0)),
-            "a tail row of the Jacobian is not diagonal"
+            lin.holds(&self.jac),
+            "the Jacobian does not have the structure its system promised"
         );
         // W = I - c J on the entries the structure allows: a dense column
         // has rows [0, d1), a diagonal-part column rows [0, d0) and its

@@ -408,6 +408,40 @@ proptest! {
     }
 
     #[test]
+    fn the_analytic_linearisation_keeps_the_structure_it_promises(
+        dq in proptest::collection::vec(-1.0..1.0f64, 10),
+        ce in proptest::collection::vec(0.9..1.1f64, N_MUSCLES),
+        act in proptest::collection::vec(0.0..1.0f64, N_MUSCLES),
+        n in proptest::collection::vec(0.0..1.5f64, 7),
+    ) {
+        // The Rosenbrock factorisation trusts the arrow structure
+        // (re-checked only in debug builds): it is held here at any state.
+        use gastric_mill::integrator::Linearize;
+        let (model, _) = shipped_model().unwrap();
+        let mut y = model.rest_state().unwrap();
+        for i in 0..10 {
+            y[i] += dq[i] * if i < 2 { 0.5 } else { 0.05 };
+        }
+        for i in 0..N_MUSCLES {
+            y[LC + i] = ce[i] * model.muscles()[i].l_c0();
+            y[gastric_mill::model::A + i] = act[i];
+        }
+        let d = constant_drives(std::array::from_fn(|k| n[k]));
+        let sys = model.system(&d);
+        let mut jac = nalgebra::SMatrix::zeros();
+        let (_, lin) = sys.rhs_and_linearize(0.5, &y, &mut jac);
+        prop_assert!(lin.holds(&jac), "{lin:?}");
+        // And the check can fail: a forbidden entry breaks it.
+        let gastric_mill::integrator::Structure::Arrow { dense, diagonal } = lin.structure else {
+            return Err(TestCaseError::fail("the mill promises an arrow structure"));
+        };
+        if diagonal >= 2 {
+            jac[(dense, dense + 1)] = 1.0;
+            prop_assert!(!lin.holds(&jac));
+        }
+    }
+
+    #[test]
     fn every_output_is_finite_for_any_drive_in_range(n in proptest::collection::vec(0.0..2.0f64, 4)) {
         let (model, cfg) = shipped_model().unwrap();
         let d = constant_drives([n[0], n[1], n[2], n[3], 0.0, 0.0, 0.0]);
