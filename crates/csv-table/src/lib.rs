@@ -353,17 +353,18 @@ fn locate(text: &str, from: (usize, usize), r: &csv::StringRecord) -> (usize, us
     if byte == 0 && text.starts_with('\u{feff}') {
         byte = '\u{feff}'.len_utf8();
     }
+    // Only a skipped line is scanned to its end: a row costs one look at
+    // its first bytes.
     while let Some(rest) = text.get(byte..) {
-        let end = rest.find('\n');
-        let this = &rest[..end.unwrap_or(rest.len())];
-        let skipped = this.is_empty() || this == "\r" || this.starts_with('#');
-        match end {
-            Some(end) if skipped => {
-                byte += end + 1;
-                line += 1;
-            }
-            _ => break,
+        let skipped = rest.starts_with('\n') || rest.starts_with("\r\n") || rest.starts_with('#');
+        if !skipped {
+            break;
         }
+        let Some(end) = rest.find('\n') else {
+            break;
+        };
+        byte += end + 1;
+        line += 1;
     }
     (line, byte)
 }
