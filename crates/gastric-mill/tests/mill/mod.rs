@@ -378,6 +378,20 @@ fn bad_motor_input_names_file_and_key() {
     assert!(e.contains("duration"), "{e}");
 }
 
+/// The rest state with Theta moved by `dq` (the translations by up to
+/// 0.5 mm, the angles by up to 0.05 rad) and each CE at `ce` times its
+/// optimal length.
+fn displaced(model: &MillModel, dq: &[f64], ce: &[f64]) -> MillState {
+    let mut y = model.rest_state().unwrap();
+    for i in 0..10 {
+        y[i] += dq[i] * if i < 2 { 0.5 } else { 0.05 };
+    }
+    for i in 0..N_MUSCLES {
+        y[LC + i] = ce[i] * model.muscles()[i].l_c0();
+    }
+    y
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
 
@@ -390,13 +404,7 @@ proptest! {
         // the elastic energy E, so along the flow r = -eps s T (eq. 8),
         // dE/dt = T . r = -sum eps_k s_k T_k^2 <= 0.
         let (model, _) = shipped_model().unwrap();
-        let mut y = model.rest_state().unwrap();
-        for i in 0..10 {
-            y[i] += dq[i] * if i < 2 { 0.5 } else { 0.05 };
-        }
-        for i in 0..N_MUSCLES {
-            y[LC + i] = ce[i] * model.muscles()[i].l_c0();
-        }
+        let y = displaced(&model, &dq, &ce);
         let q: Config = y.fixed_rows::<10>(0).into_owned();
         let t = model.total_force(&q, &y);
         let rate = model.skeleton().flow(&t);
@@ -418,12 +426,8 @@ proptest! {
         // (re-checked only in debug builds): it is held here at any state.
         use gastric_mill::integrator::Linearize;
         let (model, _) = shipped_model().unwrap();
-        let mut y = model.rest_state().unwrap();
-        for i in 0..10 {
-            y[i] += dq[i] * if i < 2 { 0.5 } else { 0.05 };
-        }
+        let mut y = displaced(&model, &dq, &ce);
         for i in 0..N_MUSCLES {
-            y[LC + i] = ce[i] * model.muscles()[i].l_c0();
             y[gastric_mill::model::A + i] = act[i];
         }
         let d = constant_drives(std::array::from_fn(|k| n[k]));
