@@ -98,7 +98,8 @@ def test_a_set_dict_crosses_typed_and_means_what_its_text_means():
     text = gm.Model(set=["muscles.gm1.v0=2.5", "muscles.gm1.f_max=3"])
     assert typed.hash == text.hash
     for bad, says in [(float("nan"), "finite"), (float("inf"), "finite"), (object(), "expected a number"),
-                      ([1.0, float("nan")], "finite")]:
+                      ([1.0, float("nan")], "finite"), ({"a": 1.0}, "expected a number"),
+                      (b"ab", "expected a number")]:
         with pytest.raises(gm.ConfigError, match=says):
             gm.Model(set={"muscles.gm1.v0": bad})
 

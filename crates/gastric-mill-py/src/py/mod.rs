@@ -128,8 +128,10 @@ fn toml_value(path: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
     if let Ok(x) = v.extract::<f64>() {
         return Ok(toml::Value::Float(x));
     }
-    if let Ok(items) = v.try_iter() {
-        return items
+    // A list or tuple only: a dict or bytes iterate too, as keys or bytes.
+    if v.is_instance_of::<pyo3::types::PyList>() || v.is_instance_of::<pyo3::types::PyTuple>() {
+        return v
+            .try_iter()?
             .map(|x| toml_value(path, &x?))
             .collect::<PyResult<Vec<_>>>()
             .map(toml::Value::Array);
