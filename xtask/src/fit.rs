@@ -4,11 +4,11 @@
 use crate::output::{atomic_dir, read_text};
 use anyhow::{Result, bail};
 use gastric_mill::config::parse_toml;
-use gastric_mill::fit::{FitConfig, FitReport, Gm1Fit, load_data};
+use gastric_mill::figures;
+use gastric_mill::fit::{FitConfig, FitReport, Gm1Fit};
 use gastric_mill::geometry::{load_geometry, shipped_file};
 use gastric_mill::model::scaled_muscles;
 use gastric_mill::scaling::{ScaleEntry, render_muscles_toml};
-use gastric_mill::{ModelError, figures};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::io::IsTerminal;
@@ -46,20 +46,7 @@ pub fn run(args: &Args) -> Result<()> {
         run_folder::OutputKind::Fit,
         &[&args.data, &args.config],
     )?;
-    let manifest_path = args.data.join("manifest.toml");
-    let manifest_name = manifest_path.display().to_string();
-    let (manifest, traces) = load_data(&manifest_name, &read_text(&manifest_path)?, |f| {
-        let p = args.data.join(f);
-        match gastric_mill::geometry::read_source(&p) {
-            Ok(s) => Ok((s.name, s.text)),
-            Err(e) => Err(ModelError::Invalid {
-                file: manifest_name.clone(),
-                key: "trace.file".into(),
-                value: f.into(),
-                rule: format!("{e}"),
-            }),
-        }
-    })?;
+    let (manifest, traces) = gastric_mill::fit::read_data(&args.data)?;
     let set = gastric_mill::overrides::Overrides::parse(&args.set)?;
     set.check_heads("fit-gm1", &["experiment"])?;
     let cfg_src = set.apply(

@@ -234,3 +234,96 @@ fn no_tests_hide_in_targets_built_without_them() {
     }
     assert!(found.is_empty(), "{}", found.join("\n"));
 }
+
+/// One error enum per library crate: a crate whose functions can fail
+/// defines one `thiserror` enum, and its public functions return that enum
+/// (an upstream crate's error reaches the caller as a variant carrying it,
+/// never as the return type). The facade, the bindings and the
+/// workspace-hack are not library crates of their own.
+#[test]
+fn one_error_enum_per_library_crate() {
+    let root = Path::new(ROOT);
+    let mut found = Vec::new();
+    for c in std::fs::read_dir(root.join("crates")).unwrap() {
+        let dir = c.unwrap().path();
+        let name = dir.file_name().unwrap().to_string_lossy().into_owned();
+        if ["gastric-mill", "gastric-mill-py", "workspace-hack"].contains(&name.as_str()) {
+            continue;
+        }
+        let rel = dir.strip_prefix(root).unwrap().join("src");
+        let files: Vec<_> = sources()
+            .into_iter()
+            .filter(|f| f.starts_with(&rel))
+            .collect();
+        let mut enums = Vec::new();
+        // (file:line, error type) of each public fn returning a Result.
+        let mut returns = Vec::new();
+        for f in &files {
+            let t = text(f);
+            let lines: Vec<&str> = t.lines().collect();
+            let mut public_sig = None;
+            for (i, line) in lines.iter().enumerate() {
+                let c = code(line).trim();
+                if c.starts_with("#[derive(") && c.contains("thiserror::Error") {
+                    if let Some(e) = lines[i + 1..]
+                        .iter()
+                        .find_map(|l| l.trim().strip_prefix("pub enum "))
+                    {
+                        enums.push(e.split(['<', ' ', '{']).next().unwrap().to_owned());
+                    }
+                }
+                if c.contains("fn ") {
+                    public_sig = Some(c.starts_with("pub fn ") || c.starts_with("pub const fn "));
+                }
+                // A closure parameter's `-> Result` is not the fn's return.
+                let param = c.contains("impl Fn") || c.contains("dyn Fn");
+                if public_sig == Some(true) && !param {
+                    if let Some(e) = c.split("-> Result<").nth(1).and_then(error_of_result) {
+                        returns.push((format!("{}:{}", f.display(), i + 1), e));
+                    }
+                }
+                if c.ends_with('{') || c.ends_with(';') {
+                    public_sig = None;
+                }
+            }
+        }
+        if returns.is_empty() && enums.is_empty() {
+            continue;
+        }
+        if enums.len() != 1 {
+            found.push(format!("{name}: {} error enums ({enums:?})", enums.len()));
+            continue;
+        }
+        for (at, e) in returns {
+            let own = &enums[0];
+            let e = e.strip_prefix("crate::").unwrap_or(&e);
+            // A generic pass-through (`P::Error`, the caller's own problem's).
+            let generic = e.len() > 7 && e.ends_with("::Error") && e[..1] == e[..1].to_uppercase();
+            if e != own && !e.starts_with(&format!("{own}<")) && !generic {
+                found.push(format!("{at}: returns `{e}`, not the crate's `{own}`"));
+            }
+        }
+    }
+    assert!(found.is_empty(), "{}", found.join("\n"));
+}
+
+/// The error type `E` of the text after `-> Result<` (`T, E> {`): after the
+/// last comma outside `<>`; `None` for a one-argument alias (`Result<T>`).
+fn error_of_result(after: &str) -> Option<String> {
+    let mut depth = 1;
+    let mut comma = None;
+    for (i, ch) in after.char_indices() {
+        match ch {
+            '<' | '(' | '[' => depth += 1,
+            '>' | ')' | ']' => {
+                depth -= 1;
+                if depth == 0 {
+                    return comma.map(|c: usize| after[c + 1..i].trim().to_owned());
+                }
+            }
+            ',' if depth == 1 => comma = Some(i),
+            _ => {}
+        }
+    }
+    None
+}

@@ -18,14 +18,14 @@
 //!
 //! Units: mm, mN, s throughout.
 
-pub use mill_fit::{fit, isometric, protocol};
+pub use mill_fit::{FitError, fit, isometric, protocol};
 pub use mill_model::{
     ModelError, config, geometry, limits, model, modulator, overrides, quasistatic, run_config,
     scaling,
 };
-pub use mill_plot::figures;
-pub use mill_sim::{closed_loop, input, pattern, runs, simulate};
-pub use mill_sweep::{robustness, sweep};
+pub use mill_plot::{PlotError, figures};
+pub use mill_sim::{SimError, closed_loop, input, pattern, runs, simulate};
+pub use mill_sweep::{SweepError, robustness, sweep};
 
 // The crates, for users of the facade.
 pub use activation;

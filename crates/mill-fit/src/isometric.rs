@@ -6,6 +6,7 @@
 //! State `y = (e, a, f, x, l_c)`: the neuromuscular transform (eq. 4 and
 //! its extensions, `activation` crate) and the CE length of section 3.1.
 
+use crate::FitError;
 use activation::{Activation, ActivationParams, DriveParams, SpikeDrive, SpikeTrain};
 use integrator::{Method, OdeSystem, OutputGrid, Rk4, State, Stats};
 use mill_model::{ModelError, config::invalid};
@@ -72,14 +73,15 @@ impl Stimulus {
     }
 
     /// The pulses; errors name `file` and `key` (the stimulus table).
-    pub fn train(&self, file: &str, key: &str) -> Result<SpikeTrain, ModelError> {
+    pub fn train(&self, file: &str, key: &str) -> Result<SpikeTrain, FitError> {
         if self.trains == 0 || self.trains > 10_000 {
             return Err(invalid(
                 file,
                 &format!("{key}.trains"),
                 self.trains,
                 "must lie in 1 ..= 10000",
-            ));
+            )
+            .into());
         }
         if self.trains > 1 && !(self.period.is_finite() && self.period > self.stop - self.start) {
             return Err(invalid(
@@ -87,7 +89,8 @@ impl Stimulus {
                 &format!("{key}.period"),
                 self.period,
                 "must be longer than one train (stop - start) when trains > 1",
-            ));
+            )
+            .into());
         }
         let mut times = Vec::new();
         for on in self.onsets() {
@@ -98,10 +101,12 @@ impl Stimulus {
                 })?;
             times.extend_from_slice(t.times());
         }
-        SpikeTrain::new(file, times).map_err(|source| ModelError::Activation {
-            file: format!("{file} [{key}]"),
-            source,
-        })
+        SpikeTrain::new(file, times)
+            .map_err(|source| ModelError::Activation {
+                file: format!("{file} [{key}]"),
+                source,
+            })
+            .map_err(FitError::from)
     }
 }
 
@@ -178,7 +183,7 @@ impl IsometricConfig {
         &self,
         file: &str,
         limits: &mill_model::limits::Limits,
-    ) -> Result<(), ModelError> {
+    ) -> Result<(), FitError> {
         limits.check_rig(
             file,
             &[self.stimulus.frequency_hz],
@@ -199,7 +204,8 @@ impl IsometricConfig {
                     self.output_step,
                     limits.setting("max_output")
                 ),
-            });
+            }
+            .into());
         }
         Ok(())
     }
@@ -207,7 +213,7 @@ impl IsometricConfig {
 
 impl Isometric {
     /// Validates a config read from `file` (named in errors).
-    pub fn new(file: &str, cfg: &IsometricConfig) -> Result<Self, ModelError> {
+    pub fn new(file: &str, cfg: &IsometricConfig) -> Result<Self, FitError> {
         let act_err = |source| ModelError::Activation {
             file: file.to_owned(),
             source,
@@ -227,7 +233,7 @@ impl Isometric {
         file: &str,
         cfg: &IsometricConfig,
         train: &SpikeTrain,
-    ) -> Result<Self, ModelError> {
+    ) -> Result<Self, FitError> {
         let muscle = cfg.muscle.build().map_err(|source| ModelError::Muscle {
             file: file.to_owned(),
             source,
@@ -244,7 +250,7 @@ impl Isometric {
                 "muscle_length",
                 cfg.muscle_length,
                 "must be finite and longer than the series-elastic rest length (muscle.series.rest_length)",
-            ));
+            ).into());
         }
         let int_err = |source| ModelError::Integrator {
             context: file.to_owned(),
@@ -270,7 +276,7 @@ impl Isometric {
     /// The initial state: no drive (`e = a = 0`) and the passive equilibrium
     /// CE length (bisection, then Newton; see
     /// [`HillMuscle::equilibrium_ce_length`]).
-    pub fn initial_state(&self) -> Result<State<N_ISO>, ModelError> {
+    pub fn initial_state(&self) -> Result<State<N_ISO>, FitError> {
         let l_c = self
             .muscle
             .equilibrium_ce_length(self.l_m, 0.0)
@@ -296,7 +302,7 @@ impl Isometric {
     }
 
     /// Runs the experiment with RK4, calling `observer` at every output time.
-    pub fn run(&self, mut observer: impl FnMut(&IsometricSample)) -> Result<Stats, ModelError> {
+    pub fn run(&self, mut observer: impl FnMut(&IsometricSample)) -> Result<Stats, FitError> {
         let y0 = self.initial_state()?;
         self.method
             .integrate(self, &self.grid, y0, |t, y| {
@@ -307,6 +313,7 @@ impl Isometric {
                 context: "isometric run".into(),
                 source,
             })
+            .map_err(FitError::from)
     }
 }
 

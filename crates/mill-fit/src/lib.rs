@@ -6,6 +6,9 @@
 //!
 //! Units: mm, mN, s throughout.
 
+mod error;
+pub use error::FitError;
+
 pub mod fit;
 pub mod isometric;
 pub mod protocol;

@@ -12,10 +12,12 @@
 //! the transform and a modulator's action), so that the seed's eq. 4 and
 //! its extensions can be put side by side.
 
+use crate::FitError;
 use crate::isometric::{Isometric, IsometricConfig, IsometricSample, Stimulus};
 use activation::{ActivationParams, ActivationPatch, DriveParams, Modulation, SpikeTrain};
 use mill_model::ModelError;
 use mill_model::config::invalid;
+use mill_sim::SimError;
 use muscle_hill::HillParams;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -191,7 +193,7 @@ struct Plan {
 impl ProtocolConfig {
     /// The variants, resolved (`model` alone when none are given); errors
     /// name `file` and the variant's key.
-    pub fn variant_list(&self, file: &str) -> Result<Vec<(String, Variant)>, ModelError> {
+    pub fn variant_list(&self, file: &str) -> Result<Vec<(String, Variant)>, FitError> {
         if self.variants.is_empty() {
             return Ok(vec![("model".to_owned(), Variant::default())]);
         }
@@ -245,10 +247,10 @@ impl ProtocolConfig {
 
     /// Checks the protocol and lists its runs; `spikes` is the replay file's
     /// text (read by the caller). Errors name `file` and the key.
-    fn plan(&self, file: &str, spikes: Option<&str>) -> Result<Vec<Plan>, ModelError> {
-        let list = |key: &str, v: &[f64], rule_min: f64| -> Result<(), ModelError> {
+    fn plan(&self, file: &str, spikes: Option<&str>) -> Result<Vec<Plan>, FitError> {
+        let list = |key: &str, v: &[f64], rule_min: f64| -> Result<(), FitError> {
             if v.is_empty() || v.len() > 100 {
-                return Err(invalid(file, key, v.len(), "needs 1 to 100 values"));
+                return Err(invalid(file, key, v.len(), "needs 1 to 100 values").into());
             }
             for (i, x) in v.iter().enumerate() {
                 if !(x.is_finite() && *x > rule_min) {
@@ -257,13 +259,14 @@ impl ProtocolConfig {
                         &format!("{key}[{i}]"),
                         x,
                         &format!("must be finite and > {rule_min}"),
-                    ));
+                    )
+                    .into());
                 }
             }
             Ok(())
         };
         if !(self.rest.is_finite() && self.rest >= 0.0 && self.rest <= 1e4) {
-            return Err(invalid(file, "rest", self.rest, "must lie in [0, 10000] s"));
+            return Err(invalid(file, "rest", self.rest, "must lie in [0, 10000] s").into());
         }
         let mut out = Vec::new();
         let variants = self.variant_list(file)?;
@@ -282,12 +285,9 @@ impl ProtocolConfig {
                 list("protocol.train_duration", &[*train_duration], 0.0)?;
                 starts_at(file, *start)?;
                 if *trains == 0 || *trains > 1000 {
-                    return Err(invalid(
-                        file,
-                        "protocol.trains",
-                        trains,
-                        "must lie in 1 ..= 1000",
-                    ));
+                    return Err(
+                        invalid(file, "protocol.trains", trains, "must lie in 1 ..= 1000").into(),
+                    );
                 }
                 for (name, _) in &variants {
                     for &f in frequencies_hz {
@@ -328,24 +328,17 @@ impl ProtocolConfig {
                 let counts: Vec<f64> = spikes.iter().map(|&k| k as f64).collect();
                 list("protocol.spikes", &counts, 0.0)?;
                 if let Some(k) = spikes.iter().find(|&&k| k > 100_000) {
-                    return Err(invalid(
-                        file,
-                        "protocol.spikes",
-                        k,
-                        "must be at most 100000",
-                    ));
+                    return Err(
+                        invalid(file, "protocol.spikes", k, "must be at most 100000").into(),
+                    );
                 }
                 starts_at(file, *start)?;
                 for (name, _) in &variants {
                     for &f in frequencies_hz {
                         for &k in spikes {
                             let times: Vec<f64> = (0..k).map(|i| start + i as f64 / f).collect();
-                            let train = SpikeTrain::new(file, times).map_err(|source| {
-                                ModelError::Activation {
-                                    file: file.to_owned(),
-                                    source,
-                                }
-                            })?;
+                            let train = SpikeTrain::new(file, times)
+                                .map_err(|e| SimError::input(file, e))?;
                             out.push(Plan {
                                 variant: name.clone(),
                                 label: format!("{f} Hz, {k} spikes"),
@@ -373,14 +366,8 @@ impl ProtocolConfig {
                         "the spike file was not read",
                     )
                 })?;
-                let table =
-                    activation::spikes::parse_csv(spike_file, text).map_err(|e| match e {
-                        activation::ActivationError::Table(e) => ModelError::Table(e),
-                        source => ModelError::Activation {
-                            file: spike_file.clone(),
-                            source,
-                        },
-                    })?;
+                let table = activation::spikes::parse_csv(spike_file, text)
+                    .map_err(|e| SimError::input(spike_file, e))?;
                 let cells = table.cells(neuron).ok_or_else(|| {
                     invalid(
                         file,
@@ -402,12 +389,8 @@ impl ProtocolConfig {
                     }
                 }
                 let last = times.last().copied().unwrap_or(0.0);
-                let train = SpikeTrain::new(spike_file, times).map_err(|source| {
-                    ModelError::Activation {
-                        file: spike_file.clone(),
-                        source,
-                    }
-                })?;
+                let train = SpikeTrain::new(spike_file, times)
+                    .map_err(|e| SimError::input(spike_file, e))?;
                 for (name, _) in &variants {
                     out.push(Plan {
                         variant: name.clone(),
@@ -427,16 +410,11 @@ impl ProtocolConfig {
 }
 
 /// The first onset must be finite and not negative.
-fn starts_at(file: &str, start: f64) -> Result<(), ModelError> {
+fn starts_at(file: &str, start: f64) -> Result<(), FitError> {
     if start.is_finite() && start >= 0.0 {
         Ok(())
     } else {
-        Err(invalid(
-            file,
-            "protocol.start",
-            start,
-            "must be finite and >= 0 s",
-        ))
+        Err(invalid(file, "protocol.start", start, "must be finite and >= 0 s").into())
     }
 }
 
@@ -445,7 +423,7 @@ pub fn protocol_size(
     file: &str,
     cfg: &ProtocolConfig,
     spikes: Option<&str>,
-) -> Result<(usize, f64), ModelError> {
+) -> Result<(usize, f64), FitError> {
     let plan = cfg.plan(file, spikes)?;
     Ok((plan.len(), plan.iter().map(|p| p.duration).sum()))
 }
@@ -458,7 +436,7 @@ pub fn check_protocol_size(
     file: &str,
     cfg: &ProtocolConfig,
     spikes: Option<&str>,
-) -> Result<(usize, f64), ModelError> {
+) -> Result<(usize, f64), FitError> {
     let (count, seconds) = protocol_size(file, cfg, spikes)?;
     if seconds > MAX_PROTOCOL_SECONDS {
         return Err(ModelError::Limit {
@@ -467,7 +445,8 @@ pub fn check_protocol_size(
                 "{file} asks for {count} runs of {seconds:.0} s simulated in all \
                  (more than 10^6 s); fewer frequencies, intervals or trains"
             ),
-        });
+        }
+        .into());
     }
     Ok((count, seconds))
 }
@@ -478,13 +457,15 @@ pub fn check_protocol_rig(
     file: &str,
     cfg: &ProtocolConfig,
     limits: &mill_model::limits::Limits,
-) -> Result<(), ModelError> {
+) -> Result<(), FitError> {
     let frequencies: &[f64] = match &cfg.protocol {
         Protocol::RepeatedTrains { frequencies_hz, .. }
         | Protocol::BurstGrid { frequencies_hz, .. } => frequencies_hz,
         _ => &[],
     };
-    limits.check_rig(file, frequencies, cfg.muscle.f_max, cfg.dt, cfg.output_step)
+    limits
+        .check_rig(file, frequencies, cfg.muscle.f_max, cfg.dt, cfg.output_step)
+        .map_err(FitError::from)
 }
 
 /// Runs every run of the protocol (in parallel); `spikes` is the replay
@@ -494,7 +475,7 @@ pub fn run_protocol(
     cfg: &ProtocolConfig,
     spikes: Option<&str>,
     progress: impl Fn(usize, usize) + Sync,
-) -> Result<Vec<ProtocolRun>, ModelError> {
+) -> Result<Vec<ProtocolRun>, FitError> {
     let plan = cfg.plan(file, spikes)?;
     let variants: BTreeMap<String, Variant> = cfg.variant_list(file)?.into_iter().collect();
     let done = std::sync::atomic::AtomicUsize::new(0);

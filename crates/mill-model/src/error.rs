@@ -3,7 +3,9 @@ use integrator::IntegratorError;
 use muscle_hill::MuscleError;
 use ossicle_kin::KinError;
 
-/// The errors of the gastric-mill facade.
+/// The errors of the model and its configuration: a file that is not
+/// read, parsed or valid (named by file, key and rule), a limit, and what
+/// the leaf crates say about the values they are given.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
     /// A config file could not be parsed (syntax, unknown key, wrong type).
@@ -60,14 +62,6 @@ pub enum ModelError {
         value: String,
         /// The rule it broke.
         rule: String,
-    },
-    /// Work stopped by its caller (a progress callback), with no result.
-    #[error("{what}: stopped before it finished ({at}); nothing is reported")]
-    Stopped {
-        /// What was stopped ("the fit").
-        what: String,
-        /// Where it was.
-        at: String,
     },
     /// An input file could not be read: not a regular file (a FIFO, a
     /// device, a folder), unreadable, or not UTF-8 text.

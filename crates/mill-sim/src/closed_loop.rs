@@ -7,9 +7,9 @@
 //! loop closed, stretch receptors on chosen muscles feed the strain
 //! `max(0, (L - L_rest) / L_rest)` times a gain into chosen cells.
 
+use crate::SimError;
 use crate::simulate::{Cycles, Recorder, RunOptions, RunOutcome, output_grid, theta_of};
 use integrator::{Linearization, Linearize, OdeSystem, State};
-use mill_model::ModelError;
 use mill_model::model::{MILL_LINEARIZATION, N_STIFF};
 use mill_model::model::{MillModel, MillState, N_NEURONS, N_STATE, NEURONS, Neuron, NeuronRates};
 use mill_model::run_config::RunConfig;
@@ -23,19 +23,17 @@ use stg_network::{N_CELLS, N_NET, NetState, Network, TYPES};
 pub fn load_network(
     src: &mill_model::model::Source,
     modulator: Option<&str>,
-) -> Result<Network, ModelError> {
+) -> Result<Network, SimError> {
     let cfg: stg_network::NetworkConfig = mill_model::config::parse_toml(&src.name, &src.text)?;
-    Network::new(&cfg, modulator).map_err(|e| ModelError::Invalid {
+    Network::new(&cfg, modulator).map_err(|source| SimError::Network {
         file: src.name.clone(),
-        key: "network".into(),
-        value: String::new(),
-        rule: e.to_string(),
+        source,
     })
 }
 
 /// The shipped network (`configs/network/gastric.toml`), validated, with a
 /// modulator preset (`None`: unmodulated).
-pub fn shipped_network(modulator: Option<&str>) -> Result<Network, ModelError> {
+pub fn shipped_network(modulator: Option<&str>) -> Result<Network, SimError> {
     load_network(&mill_model::geometry::shipped_network_file(), modulator)
 }
 
@@ -48,7 +46,7 @@ const LG: Neuron = match Neuron::from_const_name("LG") {
 /// Where each of the mill's [`NEURONS`] is in the network's
 /// [`stg_network::TYPES`] (the network lists them in its own order): every
 /// type must be there, by name.
-fn network_types() -> Result<[usize; N_NEURONS], ModelError> {
+fn network_types() -> Result<[usize; N_NEURONS], SimError> {
     let mut out = [0; N_NEURONS];
     for (k, name) in NEURONS.iter().enumerate() {
         out[k] = TYPES.iter().position(|(t, _)| t == name).ok_or_else(|| {
@@ -84,7 +82,7 @@ pub struct LoopSystem<'a> {
 impl<'a> LoopSystem<'a> {
     /// Couples `model` and `net`; `closed` switches the sensory feedback on.
     /// Errors name a receptor on an unknown muscle.
-    pub fn new(model: &'a MillModel, net: &'a Network, closed: bool) -> Result<Self, ModelError> {
+    pub fn new(model: &'a MillModel, net: &'a Network, closed: bool) -> Result<Self, SimError> {
         let mut receptors = Vec::new();
         for (k, (muscle, cells, gain)) in net.receptors().iter().enumerate() {
             let i = mill_model::model::MUSCLE_NAMES.index_of(
@@ -111,7 +109,7 @@ impl<'a> LoopSystem<'a> {
     }
 
     /// The starting state: the mill at rest, the network at its initial state.
-    pub fn initial_state(&self) -> Result<State<N_LOOP>, ModelError> {
+    pub fn initial_state(&self) -> Result<State<N_LOOP>, SimError> {
         let mut y = State::<N_LOOP>::zeros();
         y.fixed_rows_mut::<N_STATE>(0)
             .copy_from(&self.model.rest_state()?);
@@ -268,7 +266,7 @@ pub fn run_loop(
     opts: &RunOptions,
     mut sink: impl FnMut(&mill_model::model::Observation) -> ControlFlow<()>,
     mut progress: impl FnMut(f64),
-) -> Result<(RunOutcome, NetTrace), ModelError> {
+) -> Result<(RunOutcome, NetTrace), SimError> {
     use integrator::Method;
     let sys = LoopSystem::new(model, net, closed)?;
     let rec = std::cell::RefCell::new(Recorder::new(model, cfg, sys.cycles(), opts)?);
@@ -320,7 +318,7 @@ pub fn run_loop_multirate(
     opts: &RunOptions,
     mut sink: impl FnMut(&mill_model::model::Observation) -> ControlFlow<()>,
     mut progress: impl FnMut(f64),
-) -> Result<(RunOutcome, NetTrace), ModelError> {
+) -> Result<(RunOutcome, NetTrace), SimError> {
     use activation::{Drive, SampledDrive};
     use integrator::{IntegratorError, Method, OutputGrid, Rk4, Stats};
     let sys = LoopSystem::new(model, net, closed)?;
@@ -366,11 +364,10 @@ pub fn run_loop_multirate(
                 .map_or(Drive::Constant(n1[j]), Drive::Sampled)
             });
             let mill = model.system(&drives);
-            let sub =
-                OutputGrid::new(t0, t1, t1 - t0).map_err(|source| ModelError::Integrator {
-                    context: "interval".into(),
-                    source,
-                })?;
+            let sub = OutputGrid::new(t0, t1, t1 - t0).map_err(|source| SimError::Grid {
+                context: "interval".into(),
+                source,
+            })?;
             let mut end = ym;
             stats.rhs_evals += 4; // the network's RK4 step
             // The drives are linear across the interval: at a step's ends, exactly.

@@ -4,9 +4,9 @@
 //! neuron -> spike times). One place for the command line and the Python
 //! package, so that both run the same input the same way.
 
+use crate::SimError;
 use crate::pattern::{BurstPattern, detect_cycles, parse_spikes};
 use activation::SpikeTable;
-use mill_model::ModelError;
 use mill_model::config::{check_name, parse_toml};
 use mill_model::limits::Limits;
 use mill_model::model::{Source, fnv1a};
@@ -35,11 +35,13 @@ fn check(
     limits: &Limits,
     duration_name: &str,
     default_from: &str,
-) -> Result<(), ModelError> {
-    limits.check_duration(
-        duration,
-        &format!("{duration_name}, or by default {default_from}"),
-    )
+) -> Result<(), SimError> {
+    limits
+        .check_duration(
+            duration,
+            &format!("{duration_name}, or by default {default_from}"),
+        )
+        .map_err(SimError::from)
 }
 
 /// A burst pattern's input: 5 periods unless `duration` is given; the
@@ -49,7 +51,7 @@ pub fn from_pattern(
     duration: Option<f64>,
     limits: &Limits,
     duration_name: &str,
-) -> Result<SpikeInput, ModelError> {
+) -> Result<SpikeInput, SimError> {
     let pattern: BurstPattern = parse_toml(&src.name, &src.text)?;
     pattern.validate(&src.name)?;
     let duration = duration.unwrap_or(5.0 * pattern.period);
@@ -80,7 +82,7 @@ pub fn from_spike_csv(
     duration: Option<f64>,
     limits: &Limits,
     duration_name: &str,
-) -> Result<SpikeInput, ModelError> {
+) -> Result<SpikeInput, SimError> {
     let name = &src.name;
     limits.check_spikes(name, src.text.lines().count().saturating_sub(1) as f64)?;
     let table = parse_spikes(name, &src.text)?;
@@ -106,7 +108,7 @@ pub fn from_table(
     duration: Option<f64>,
     limits: &Limits,
     duration_name: &str,
-) -> Result<SpikeInput, ModelError> {
+) -> Result<SpikeInput, SimError> {
     let hash = fnv1a(&[&activation::spikes::to_csv(&table)]);
     table_input(
         name,
@@ -128,7 +130,7 @@ fn table_input(
     duration: Option<f64>,
     limits: &Limits,
     duration_name: &str,
-) -> Result<SpikeInput, ModelError> {
+) -> Result<SpikeInput, SimError> {
     let spikes: usize = table
         .neurons
         .values()
@@ -141,7 +143,8 @@ fn table_input(
             "spikes",
             0,
             "no spike times: a run needs at least one spike of a neuron type",
-        ));
+        )
+        .into());
     }
     limits.check_spikes(source_name, spikes as f64)?;
     let last = table.last_time().unwrap_or(0.0);

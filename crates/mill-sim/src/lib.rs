@@ -11,6 +11,9 @@
 //!
 //! Units: mm, mN, s throughout.
 
+mod error;
+pub use error::SimError;
+
 pub mod closed_loop;
 pub mod input;
 pub mod pattern;

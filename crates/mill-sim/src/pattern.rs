@@ -1,8 +1,8 @@
 //! Motor input: burst-pattern descriptions that generate spike trains, and
 //! spike tables turned into the drives of the model's neuron types.
 
+use crate::SimError;
 use activation::{Drive, DriveParams, SpikeDrive, SpikeTable, SpikeTrain};
-use mill_model::ModelError;
 use mill_model::config::invalid;
 use mill_model::limits::Limits;
 use mill_model::model::{NEURON_NAMES, NEURONS};
@@ -61,7 +61,7 @@ pub const MIN_PERIOD: f64 = 0.1;
 
 impl BurstPattern {
     /// Checks every value; errors name `file` and the key.
-    pub fn validate(&self, file: &str) -> Result<(), ModelError> {
+    pub fn validate(&self, file: &str) -> Result<(), SimError> {
         mill_model::config::check_name(file, "name", &self.name)?;
         // A gastric mill cycle lasts seconds (5-20 s, docs/references.md); a
         // period under 0.1 s spans fewer than ten output rows at the default
@@ -72,21 +72,19 @@ impl BurstPattern {
                 "period",
                 self.period,
                 &format!("must be at least {MIN_PERIOD} s (a gastric mill cycle lasts seconds)"),
-            ));
+            )
+            .into());
         }
         for (name, b) in &self.neurons {
             let key = |k: &str| format!("neurons.{name}.{k}");
             NEURON_NAMES.index_of(file, &format!("neurons.{name}"), name)?;
             if !(b.onset >= 0.0 && b.onset < 1.0) {
-                return Err(invalid(
-                    file,
-                    &key("onset"),
-                    b.onset,
-                    "must lie in [0, 1) (a phase)",
-                ));
+                return Err(
+                    invalid(file, &key("onset"), b.onset, "must lie in [0, 1) (a phase)").into(),
+                );
             }
             if !(b.duty > 0.0 && b.duty <= 1.0) {
-                return Err(invalid(file, &key("duty"), b.duty, "must lie in (0, 1]"));
+                return Err(invalid(file, &key("duty"), b.duty, "must lie in (0, 1]").into());
             }
             if !(b.frequency_hz.is_finite() && b.frequency_hz > 0.0 && b.frequency_hz <= 500.0) {
                 return Err(invalid(
@@ -94,25 +92,18 @@ impl BurstPattern {
                     &key("frequency_hz"),
                     b.frequency_hz,
                     "must lie in (0, 500] Hz",
-                ));
+                )
+                .into());
             }
             if b.cells == 0 || b.cells > 100 {
-                return Err(invalid(
-                    file,
-                    &key("cells"),
-                    b.cells,
-                    "must lie in 1 ..= 100",
-                ));
+                return Err(invalid(file, &key("cells"), b.cells, "must lie in 1 ..= 100").into());
             }
         }
         if let Some(j) = &self.jitter {
             if !(j.isi_cv.is_finite() && (0.0..=0.5).contains(&j.isi_cv)) {
-                return Err(invalid(
-                    file,
-                    "jitter.isi_cv",
-                    j.isi_cv,
-                    "must lie in [0, 0.5]",
-                ));
+                return Err(
+                    invalid(file, "jitter.isi_cv", j.isi_cv, "must lie in [0, 0.5]").into(),
+                );
             }
         }
         Ok(())
@@ -140,16 +131,13 @@ impl BurstPattern {
 
     /// Checks that generating `duration` seconds stays within `limits`
     /// (spikes and cycles), naming `file`.
-    pub fn check_limits(
-        &self,
-        file: &str,
-        duration: f64,
-        limits: &Limits,
-    ) -> Result<(), ModelError> {
-        limits.check_spikes(
-            &format!("{file} over {duration} s"),
-            self.spike_bound(duration),
-        )
+    pub fn check_limits(&self, file: &str, duration: f64, limits: &Limits) -> Result<(), SimError> {
+        limits
+            .check_spikes(
+                &format!("{file} over {duration} s"),
+                self.spike_bound(duration),
+            )
+            .map_err(SimError::from)
     }
 
     /// Generates the spike trains over `[0, duration)`.
@@ -237,22 +225,9 @@ pub fn detect_cycles(table: &SpikeTable, gap: f64) -> Vec<f64> {
 
 /// A spike-time CSV of the model's neuron types ([`NEURONS`], case-sensitive):
 /// an unknown name is an error naming its line.
-pub fn parse_spikes(file: &str, text: &str) -> Result<SpikeTable, ModelError> {
-    activation::spikes::parse_csv_of(file, text, Some(&NEURONS)).map_err(|e| match e {
-        activation::ActivationError::BadRow {
-            source_name,
-            line,
-            rule,
-        } => ModelError::Parse {
-            file: format!("{source_name}:{line}"),
-            message: rule,
-        },
-        activation::ActivationError::Table(e) => ModelError::Table(e),
-        source => ModelError::Activation {
-            file: file.to_owned(),
-            source,
-        },
-    })
+pub fn parse_spikes(file: &str, text: &str) -> Result<SpikeTable, SimError> {
+    activation::spikes::parse_csv_of(file, text, Some(&NEURONS))
+        .map_err(|e| SimError::input(file, e))
 }
 
 /// The drive of each neuron type in [`NEURONS`] order (zero where there are no spikes).
@@ -261,7 +236,7 @@ pub fn drives(
     table: &SpikeTable,
     params: &DriveParams,
     file: &str,
-) -> Result<mill_model::model::Drives, ModelError> {
+) -> Result<mill_model::model::Drives, SimError> {
     for name in table.neurons.keys() {
         NEURON_NAMES.index_of(file, "neuron", name)?;
     }
@@ -269,12 +244,9 @@ pub fn drives(
     for (k, name) in NEURONS.iter().enumerate() {
         if let Some(cells) = table.cells(name) {
             let trains: Vec<&SpikeTrain> = cells.values().collect();
-            out[k] = Drive::Spikes(SpikeDrive::new(&trains, params).map_err(|source| {
-                ModelError::Activation {
-                    file: file.to_owned(),
-                    source,
-                }
-            })?);
+            out[k] = Drive::Spikes(
+                SpikeDrive::new(&trains, params).map_err(|e| SimError::input(file, e))?,
+            );
         }
     }
     Ok(out)

@@ -2,9 +2,9 @@
 //! trajectory.csv, spikes.csv), so that any runs can be compared after the
 //! fact, and the differences of their chewing metrics.
 
+use crate::SimError;
 use crate::simulate::{RunRecord, TRACE_POINTS, Trace};
 use chewing::ChewingSummary;
-use mill_model::ModelError;
 use mill_model::model::MUSCLES;
 use serde::Deserialize;
 
@@ -36,12 +36,8 @@ pub struct RowTimes {
 /// (records that carry it) the row count and the hash. A file cut at a row
 /// boundary, or with rows shuffled, is refused by name. Returns the rows'
 /// interval and last time.
-pub fn check_trajectory(
-    file: &str,
-    record: &RunRecord,
-    text: &str,
-) -> Result<RowTimes, ModelError> {
-    let bad = |rule: String| ModelError::Read {
+pub fn check_trajectory(file: &str, record: &RunRecord, text: &str) -> Result<RowTimes, SimError> {
+    let bad = |rule: String| SimError::Folder {
         file: file.to_owned(),
         rule,
     };
@@ -60,7 +56,7 @@ pub fn check_trajectory(
         }
         if let Some(prev) = last {
             if !(t > prev) {
-                return Err(ModelError::Table(table.rule(
+                return Err(SimError::from(table.rule(
                     row.line(),
                     format!(
                         "t = {t} s does not follow the previous row's {prev} s: rows out of \
@@ -107,16 +103,16 @@ pub fn check_trajectory(
 }
 
 /// Parses a run.json text (`file` names it in errors).
-pub fn parse_record(file: &str, text: &str) -> Result<RunRecord, ModelError> {
-    serde_json::from_str(text).map_err(|e| ModelError::Parse {
+pub fn parse_record(file: &str, text: &str) -> Result<RunRecord, SimError> {
+    serde_json::from_str(text).map_err(|e| SimError::Folder {
         file: file.to_owned(),
-        message: format!("not a run record of gastric-mill: {e}"),
+        rule: format!("not a run record of gastric-mill: {e}"),
     })
 }
 
 /// The figure trace of a trajectory.csv text: the columns the figures use,
 /// every k-th row so that at most [`TRACE_POINTS`] are kept.
-pub fn trace_from_csv(file: &str, text: &str) -> Result<Trace, ModelError> {
+pub fn trace_from_csv(file: &str, text: &str) -> Result<Trace, SimError> {
     let table = csv_table::Table::parse(file, text, TRAJECTORY_HEADER)?;
     let col = |name: &str| table.column(name);
     let (t, my, mz, lx, ly) = (

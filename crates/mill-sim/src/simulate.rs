@@ -3,9 +3,9 @@
 //! figures. Memory does not grow with the run length beyond the decimated
 //! trace (at most [`TRACE_POINTS`] points) and one row per cycle.
 
+use crate::SimError;
 use chewing::{ChewingSummary, CuspSample, CycleAnalyser, CycleMetrics, summarise};
 use integrator::{IntegratorError, Method, OutputGrid, State, Stats};
-use mill_model::ModelError;
 use mill_model::model::{
     Drives, MillModel, MillState, N_MUSCLES, Neuron, NeuronRates, Observation,
 };
@@ -276,7 +276,7 @@ pub fn run(
     opts: &RunOptions,
     sink: impl FnMut(&Observation) -> ControlFlow<()>,
     progress: impl FnMut(f64),
-) -> Result<RunOutcome, ModelError> {
+) -> Result<RunOutcome, SimError> {
     let system = model.system(drives);
     let y0 = model.rest_state()?;
     run_system(
@@ -324,7 +324,7 @@ pub struct Recorder<'m> {
     prev_drive: f64,
     trace: Trace,
     lag: LagStats,
-    lag_error: Option<ModelError>,
+    lag_error: Option<SimError>,
     divergence: Option<Divergence>,
     motion: f64,
     k: u64,
@@ -342,7 +342,7 @@ impl<'m> Recorder<'m> {
         cfg: &'m RunConfig,
         cycles: Cycles,
         opts: &RunOptions,
-    ) -> Result<Self, ModelError> {
+    ) -> Result<Self, SimError> {
         mill_model::config::positive("run", "duration", opts.duration, "s")?;
         let step = cfg.solver.output_step;
         let outputs = output_grid(cfg, opts)?.len() as usize;
@@ -426,7 +426,7 @@ impl<'m> Recorder<'m> {
                         self.lag.max_mm = self.lag.max_mm.max(l);
                         self.lag.mean_mm += l;
                     }
-                    Err(e) => self.lag_error = Some(e),
+                    Err(e) => self.lag_error = Some(e.into()),
                 }
             }
         }
@@ -507,7 +507,7 @@ impl<'m> Recorder<'m> {
         result: Result<(), IntegratorError>,
         stats: Stats,
         progress: &mut impl FnMut(f64),
-    ) -> Result<RunOutcome, ModelError> {
+    ) -> Result<RunOutcome, SimError> {
         if let Some(e) = self.lag_error {
             return Err(e);
         }
@@ -555,7 +555,7 @@ pub fn run_system<const N: usize, S: integrator::Linearize<N>>(
     opts: &RunOptions,
     mut sink: impl FnMut(&Observation) -> ControlFlow<()>,
     mut progress: impl FnMut(f64),
-) -> Result<RunOutcome, ModelError> {
+) -> Result<RunOutcome, SimError> {
     let rec = std::cell::RefCell::new(Recorder::new(model, cfg, cycles, opts)?);
     let grid = output_grid(cfg, opts)?;
     let method = cfg.method()?;
@@ -585,12 +585,10 @@ pub(crate) fn theta_of<const N: usize>(y: &State<N>) -> Config {
 
 /// The output times of a run: every `output_step` of the solver from 0 to
 /// the run's duration.
-pub(crate) fn output_grid(cfg: &RunConfig, opts: &RunOptions) -> Result<OutputGrid, ModelError> {
-    OutputGrid::new(0.0, opts.duration, cfg.solver.output_step).map_err(|source| {
-        ModelError::Integrator {
-            context: "output grid".into(),
-            source,
-        }
+pub(crate) fn output_grid(cfg: &RunConfig, opts: &RunOptions) -> Result<OutputGrid, SimError> {
+    OutputGrid::new(0.0, opts.duration, cfg.solver.output_step).map_err(|source| SimError::Grid {
+        context: "output grid".into(),
+        source,
     })
 }
 

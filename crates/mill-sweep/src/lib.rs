@@ -7,5 +7,8 @@
 //!
 //! Units: mm, mN, s throughout.
 
+mod error;
+pub use error::SweepError;
+
 pub mod robustness;
 pub mod sweep;

@@ -72,9 +72,15 @@ pub enum ViewError {
     /// A trajectory.csv or network.csv that cannot be read: file, line, column.
     #[error(transparent)]
     Csv(#[from] csv_table::TableError),
+    /// A capture asked for cannot be taken (times, rate, size, frames).
+    #[error("{rule}")]
+    Capture {
+        /// The rule the request broke.
+        rule: String,
+    },
     /// The browser's capture could not be read.
     #[error("the browser's capture: {0}")]
-    Capture(String),
+    Captured(String),
     /// Encoding an image failed.
     #[error("cannot encode the {kind}: {message}")]
     Encode {

@@ -28,36 +28,37 @@ pub const MAX_CAPTURE_FRAMES: usize = 2_000;
 impl Capture {
     /// Checks the request: finite, ordered times, a positive rate, a size
     /// the browser can draw, and not too many frames.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), ViewError> {
+        let bad = |rule| ViewError::Capture { rule };
         if !(self.from.is_finite() && self.to.is_finite() && self.from >= 0.0) {
-            return Err(format!(
+            return Err(bad(format!(
                 "the times must be finite and >= 0 (got {} to {})",
                 self.from, self.to
-            ));
+            )));
         }
         if self.to < self.from {
-            return Err(format!(
+            return Err(bad(format!(
                 "the end {} s is before the start {} s",
                 self.to, self.from
-            ));
+            )));
         }
         if !(self.fps > 0.0 && self.fps <= 100.0) {
-            return Err(format!("--fps {} must be in (0, 100]", self.fps));
+            return Err(bad(format!("--fps {} must be in (0, 100]", self.fps)));
         }
         if !(16..=4096).contains(&self.width) || !(16..=4096).contains(&self.height) {
-            return Err(format!(
+            return Err(bad(format!(
                 "--size {}x{} must be between 16 and 4096 px each way",
                 self.width, self.height
-            ));
+            )));
         }
         if self.frames() > MAX_CAPTURE_FRAMES {
-            return Err(format!(
+            return Err(bad(format!(
                 "{} frames ({} s at {} fps) is more than {MAX_CAPTURE_FRAMES}; \
                  shorten the span or lower --fps",
                 self.frames(),
                 self.to - self.from,
                 self.fps
-            ));
+            )));
         }
         Ok(())
     }
@@ -78,7 +79,7 @@ impl Capture {
 
 /// The PNG files of a capture, from the page's DOM as the browser dumped it.
 pub fn captured_pngs(dom: &str) -> Result<Vec<Vec<u8>>, ViewError> {
-    let err = |m: &str| ViewError::Capture(m.to_owned());
+    let err = |m: &str| ViewError::Captured(m.to_owned());
     let start = dom
         .find("id=\"gm-capture\"")
         .ok_or_else(|| err("the page has no capture element (not a view.html of this version?)"))?;
@@ -91,7 +92,7 @@ pub fn captured_pngs(dom: &str) -> Result<Vec<Vec<u8>>, ViewError> {
         .ok_or_else(|| err("capture element not closed"))?;
     let text = &body[open + 1..close];
     if let Some(line) = text.lines().find(|l| l.starts_with("capture-error:")) {
-        return Err(ViewError::Capture(format!("the page said: {line}")));
+        return Err(ViewError::Captured(format!("the page said: {line}")));
     }
     if !text.contains("capture-done") {
         return Err(err(
@@ -105,7 +106,7 @@ pub fn captured_pngs(dom: &str) -> Result<Vec<Vec<u8>>, ViewError> {
         .filter_map(|w| w.strip_prefix(PREFIX))
         .map(|data| {
             b64.decode(data)
-                .map_err(|e| ViewError::Capture(format!("a frame is not base64: {e}")))
+                .map_err(|e| ViewError::Captured(format!("a frame is not base64: {e}")))
         })
         .collect::<Result<_, _>>()?;
     if frames.is_empty() {

@@ -126,9 +126,12 @@ pub enum FolderError {
         /// The first of them, line by line.
         detail: String,
     },
-    /// A results file could not be read or fails the plan's check.
+    /// A results file could not be read.
     #[error(transparent)]
     Model(#[from] gastric_mill::ModelError),
+    /// A results file fails the plan's check.
+    #[error(transparent)]
+    Sweep(#[from] gastric_mill::SweepError),
     /// The record could not be serialised.
     #[error("cannot write run.json: {0}")]
     Json(#[from] serde_json::Error),

@@ -30,18 +30,7 @@ pub(super) fn fit_gm1<'py>(
     set: Option<Bound<'py, PyAny>>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let manifest = read_source(&data.join("manifest.toml")).map_err(input_err)?;
-    let (_, traces) = gastric_mill::fit::load_data(&manifest.name, &manifest.text, |f| {
-        read_source(&data.join(f))
-            .map(|s| (s.name, s.text))
-            .map_err(|e| ModelError::Invalid {
-                file: manifest.name.clone(),
-                key: "trace.file".into(),
-                value: f.into(),
-                rule: e.to_string(),
-            })
-    })
-    .map_err(input_err)?;
+    let (_, traces) = gastric_mill::fit::read_data(&data).map_err(input_err)?;
     fit_data(py, &traces, config, set, progress)
 }
 

@@ -1,6 +1,5 @@
 //! The extension module (feature `python`).
 
-use gastric_mill::ModelError;
 use gastric_mill::activation::{SpikeTable, spikes::SpikeTrain};
 use gastric_mill::closed_loop::{LoopSystem, NetTrace, load_network, run_loop_multirate};
 use gastric_mill::config::check_name;
@@ -14,6 +13,7 @@ use gastric_mill::pattern::drives;
 use gastric_mill::run_config::RunConfig;
 use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run};
 use gastric_mill::sweep::{Plan, SENSITIVITY_METRICS, load_sweep};
+use gastric_mill::{FitError, ModelError, PlotError, SimError, SweepError};
 use numpy::IntoPyArray;
 use numpy::ndarray::{Array1, Array2};
 use pyo3::create_exception;
@@ -177,29 +177,95 @@ fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py
     })
 }
 
+/// The kind of a library error, which picks its Python exception class.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    /// A config, a file or a value refused: ConfigError.
+    Config,
+    /// A motor input refused: InputError.
+    Input,
+    /// A run or a fit that failed or was stopped: RunError.
+    Run,
+    /// Work refused before it started: LimitError.
+    Limit,
+}
+
+/// The errors the bindings turn into Python exceptions, each by its kind.
+trait Classify: std::fmt::Display {
+    fn kind(&self) -> Kind;
+}
+
+impl Classify for ModelError {
+    fn kind(&self) -> Kind {
+        match self {
+            Self::Limit { .. } => Kind::Limit,
+            Self::Activation { .. } => Kind::Input,
+            Self::Integrator { .. } => Kind::Run,
+            // A file that cannot be read: a config unless the caller says it
+            // is a motor input (input_err).
+            Self::Parse { .. }
+            | Self::Read { .. }
+            | Self::Table(_)
+            | Self::Invalid { .. }
+            | Self::Muscle { .. }
+            | Self::Geometry { .. } => Kind::Config,
+        }
+    }
+}
+
+impl Classify for SimError {
+    fn kind(&self) -> Kind {
+        match self {
+            Self::Model(e) => e.kind(),
+            Self::Input { .. } | Self::Spikes(_) => Kind::Input,
+            Self::Grid { .. } => Kind::Run,
+            Self::Network { .. } | Self::Folder { .. } => Kind::Config,
+        }
+    }
+}
+
+impl Classify for FitError {
+    fn kind(&self) -> Kind {
+        match self {
+            Self::Model(e) => e.kind(),
+            Self::Sim(e) => e.kind(),
+            Self::Stopped { .. } | Self::Solver(_) => Kind::Run,
+        }
+    }
+}
+
+impl Classify for SweepError {
+    fn kind(&self) -> Kind {
+        match self {
+            Self::Model(e) => e.kind(),
+            Self::Sim(e) => e.kind(),
+            Self::Spec { .. } | Self::Sensitivity { .. } | Self::Analysis { .. } => Kind::Config,
+        }
+    }
+}
+
+impl Classify for PlotError {
+    fn kind(&self) -> Kind {
+        Kind::Config
+    }
+}
+
 /// The Python exception of a library error: same message, class by kind.
-fn py_err(e: ModelError) -> PyErr {
+fn py_err(e: impl Classify) -> PyErr {
     let msg = e.to_string();
-    match e {
-        ModelError::Limit { .. } => LimitError::new_err(msg),
-        ModelError::Activation { .. } => InputError::new_err(msg),
-        ModelError::Integrator { .. } | ModelError::Stopped { .. } => RunError::new_err(msg),
-        // A file that cannot be read: a config unless the caller says it
-        // is a motor input (input_err).
-        ModelError::Parse { .. }
-        | ModelError::Read { .. }
-        | ModelError::Table(_)
-        | ModelError::Invalid { .. }
-        | ModelError::Muscle { .. }
-        | ModelError::Geometry { .. } => ConfigError::new_err(msg),
+    match e.kind() {
+        Kind::Limit => LimitError::new_err(msg),
+        Kind::Input => InputError::new_err(msg),
+        Kind::Run => RunError::new_err(msg),
+        Kind::Config => ConfigError::new_err(msg),
     }
 }
 
 /// The Python exception of an error in a motor input (its file, its spike
 /// times, its neuron names): InputError, or LimitError for work refused.
-fn input_err(e: ModelError) -> PyErr {
-    match e {
-        ModelError::Limit { .. } | ModelError::Integrator { .. } => py_err(e),
+fn input_err(e: impl Classify) -> PyErr {
+    match e.kind() {
+        Kind::Limit | Kind::Run => py_err(e),
         _ => InputError::new_err(e.to_string()),
     }
 }

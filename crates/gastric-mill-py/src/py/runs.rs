@@ -514,7 +514,7 @@ pub(super) fn detached<T: Send>(
     py: Python<'_>,
     progress: Option<&Py<PyAny>>,
     duration: f64,
-    f: impl FnOnce(Sink<'_>, Progress<'_>) -> Result<T, ModelError> + Send,
+    f: impl FnOnce(Sink<'_>, Progress<'_>) -> Result<T, SimError> + Send,
 ) -> PyResult<(T, Rows, f64)> {
     let mut rows = Rows::default();
     let mut interrupted: Option<PyErr> = None;

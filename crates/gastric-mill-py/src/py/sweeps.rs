@@ -168,7 +168,7 @@ pub(super) fn sweep<'py>(
     if let Some(metrics) = metrics {
         let file = path.display().to_string();
         let analyses = py
-            .detach(|| -> Result<Vec<_>, ModelError> {
+            .detach(|| -> Result<Vec<_>, SweepError> {
                 metrics
                     .iter()
                     .map(|m| plan.analyse(&file, &rows, m, bootstrap))

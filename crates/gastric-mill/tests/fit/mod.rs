@@ -1,7 +1,6 @@
 //! The gm1 fit: recovery of the truth, coverage of the intervals, the
 //! shipped set in step with the fixtures, reproducible fixtures, bad data.
 
-use gastric_mill::ModelError;
 use gastric_mill::config::parse_toml;
 use gastric_mill::fit::{
     FitConfig, FixtureSpec, Param, ParamSet, Trace, fit, load_data, make_fixtures,
@@ -156,7 +155,7 @@ fn data_error(manifest_edit: &dyn Fn(&str) -> String, trace: &str) -> String {
     let manifest = manifest_edit(
         "synthetic = true\ndescription = \"t\"\nunits = { time = \"s\", tension = \"mN\", length = \"mm\" }\n[[trace]]\nfile = \"a.csv\"\nmuscle_length = 12.0\nfrequency_hz = 10.0\ntrain_start = 0.1\ntrain_stop = 0.2\n",
     );
-    let r: Result<_, ModelError> = load_data("m.toml", &manifest, |f| {
+    let r: Result<_, gastric_mill::FitError> = load_data("m.toml", &manifest, |f| {
         if f == "a.csv" {
             Ok(("a.csv".into(), trace.to_owned()))
         } else {
@@ -165,7 +164,8 @@ fn data_error(manifest_edit: &dyn Fn(&str) -> String, trace: &str) -> String {
                 key: "trace.file".into(),
                 value: f.into(),
                 rule: "missing".into(),
-            })
+            }
+            .into())
         }
     });
     r.expect_err("expected an error").to_string()
@@ -265,7 +265,7 @@ fn a_progress_callback_that_breaks_stops_the_fit_with_no_report() {
         }
     })
     .unwrap_err();
-    assert!(matches!(e, gastric_mill::ModelError::Stopped { .. }), "{e}");
+    assert!(matches!(e, gastric_mill::FitError::Stopped { .. }), "{e}");
     assert!(e.to_string().contains("start 2, iteration 2"), "{e}");
     assert_eq!(seen.last(), Some(&(1, 2)), "nothing after the break");
 }
@@ -290,7 +290,7 @@ fn a_stop_asked_between_evaluations_stops_the_fit_within_one() {
         &stop,
     )
     .unwrap_err();
-    assert!(matches!(e, gastric_mill::ModelError::Stopped { .. }), "{e}");
+    assert!(matches!(e, gastric_mill::FitError::Stopped { .. }), "{e}");
     assert!(e.to_string().contains("start 1, iteration 0"), "{e}");
     assert_eq!(iterations, 0);
     assert_eq!(

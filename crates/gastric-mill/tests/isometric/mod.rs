@@ -94,7 +94,7 @@ fn bad_experiments_are_rejected_with_the_key() {
     cfg.duration = -1.0;
     assert!(matches!(
         Isometric::new("exp.toml", &cfg),
-        Err(ModelError::Integrator { .. })
+        Err(gastric_mill::FitError::Model(ModelError::Integrator { .. }))
     ));
     let text = EXAMPLE.replace("duration = 10.0", "duration = 10.0\nduraton = 3.0");
     let e = parse_toml::<IsometricConfig>("exp.toml", &text)
@@ -323,6 +323,10 @@ mod protocols {
         }
     }
 
+    fn cfg_of(text: &str) -> ProtocolConfig {
+        parse_toml("replay.toml", text).unwrap()
+    }
+
     #[test]
     fn a_replayed_spike_train_gives_one_peak_per_burst() {
         let mut text = String::from(
@@ -361,6 +365,13 @@ activation = { tau_e = 0.05, tau_a = 0.2 }
             .unwrap_err()
             .to_string();
         assert!(e.contains("protocol.neuron") && e.contains("DG"), "{e}");
+        // A bad spike time is named by the spike file's line, once.
+        let late = csv.replace("LG,1.05\n", "LG,-1.05\n");
+        let e = run_protocol("replay.toml", &cfg_of(&text), Some(&late), |_, _| {})
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("rec.csv:3: "), "{e}");
+        assert_eq!(e.matches("rec.csv").count(), 1, "{e}");
     }
 
     #[test]

@@ -30,7 +30,7 @@ impl FitConfig {
     /// Reads a fit config from its text (`file` names it): parsed, every
     /// starting value given in `[start.*]` a finite number (a `nan` given is
     /// refused as given, not taken for a missing start), then validated.
-    pub fn parse(file: &str, text: &str) -> Result<Self, ModelError> {
+    pub fn parse(file: &str, text: &str) -> Result<Self, FitError> {
         let doc: toml::Table = parse_toml(file, text)?;
         if let Some(start) = doc.get("start") {
             non_finite(file, "start", start)?;
@@ -42,7 +42,7 @@ impl FitConfig {
 
     /// The first start: the free parameters at `start`, the fixed ones from
     /// where `fixed_from` says.
-    pub fn base(&self) -> Result<ParamSet, ModelError> {
+    pub fn base(&self) -> Result<ParamSet, FitError> {
         let mut base = match self.fixed_from {
             FixedFrom::Start => return Ok(self.start),
             FixedFrom::Shipped => ParamSet::shipped()?,
@@ -56,32 +56,25 @@ impl FitConfig {
     }
 
     /// Checks the settings; errors name `file` and the key.
-    pub fn validate(&self, file: &str) -> Result<(), ModelError> {
+    pub fn validate(&self, file: &str) -> Result<(), FitError> {
         if self.free.is_empty() {
             return Err(invalid(
                 file,
                 "free",
                 "[]",
                 "needs at least one parameter to fit (e.g. free = [\"f_max\", \"v0\"])",
-            ));
+            )
+            .into());
         }
         for (i, p) in self.free.iter().enumerate() {
             if self.free[..i].contains(p) {
-                return Err(invalid(
-                    file,
-                    &format!("free[{i}]"),
-                    p.name(),
-                    "is listed twice",
-                ));
+                return Err(
+                    invalid(file, &format!("free[{i}]"), p.name(), "is listed twice").into(),
+                );
             }
         }
         if self.starts == 0 || self.starts > 1000 {
-            return Err(invalid(
-                file,
-                "starts",
-                self.starts,
-                "must lie in 1 ..= 1000",
-            ));
+            return Err(invalid(file, "starts", self.starts, "must lie in 1 ..= 1000").into());
         }
         if !(self.spread.is_finite() && self.spread >= 0.0 && self.spread <= 5.0) {
             return Err(invalid(
@@ -89,13 +82,14 @@ impl FitConfig {
                 "spread",
                 self.spread,
                 "must lie in [0, 5] (log units)",
-            ));
+            )
+            .into());
         }
         if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 0.01) {
-            return Err(invalid(file, "dt", self.dt, "must lie in (0, 0.01] s"));
+            return Err(invalid(file, "dt", self.dt, "must lie in (0, 0.01] s").into());
         }
         if self.max_iterations == 0 {
-            return Err(invalid(file, "max_iterations", 0, "must be at least 1"));
+            return Err(invalid(file, "max_iterations", 0, "must be at least 1").into());
         }
         for p in &self.free {
             if !p.get(&self.start).is_finite() {
@@ -108,7 +102,8 @@ impl FitConfig {
                     &format!("free ({})", p.name()),
                     p.name(),
                     &format!("is fitted, so [start.{table}] must give it a starting value"),
-                ));
+                )
+                .into());
             }
         }
         self.start
@@ -123,14 +118,11 @@ impl FitConfig {
 }
 
 /// Refuses a non-finite number anywhere under `value` (at `path`).
-pub(super) fn non_finite(file: &str, path: &str, value: &toml::Value) -> Result<(), ModelError> {
+pub(super) fn non_finite(file: &str, path: &str, value: &toml::Value) -> Result<(), FitError> {
     match value {
-        toml::Value::Float(v) if !v.is_finite() => Err(invalid(
-            file,
-            path,
-            v,
-            "must be a finite number (a starting value)",
-        )),
+        toml::Value::Float(v) if !v.is_finite() => {
+            Err(invalid(file, path, v, "must be a finite number (a starting value)").into())
+        }
         toml::Value::Table(t) => t
             .iter()
             .try_for_each(|(k, v)| non_finite(file, &format!("{path}.{k}"), v)),

@@ -56,17 +56,14 @@ pub struct Manifest {
 }
 
 /// Scale factors to mm, mN, s, or an error naming the key.
-pub(super) fn unit_factors(file: &str, u: &Units) -> Result<(f64, f64, f64), ModelError> {
+pub(super) fn unit_factors(file: &str, u: &Units) -> Result<(f64, f64, f64), FitError> {
     let time = match u.time.as_str() {
         "s" => 1.0,
         "ms" => 1e-3,
         other => {
-            return Err(invalid(
-                file,
-                "units.time",
-                other,
-                "unknown unit (expected s or ms)",
-            ));
+            return Err(
+                invalid(file, "units.time", other, "unknown unit (expected s or ms)").into(),
+            );
         }
     };
     let tension = match u.tension.as_str() {
@@ -79,18 +76,14 @@ pub(super) fn unit_factors(file: &str, u: &Units) -> Result<(f64, f64, f64), Mod
                 "units.tension",
                 other,
                 "unknown unit (expected mN, N or g)",
-            ));
+            )
+            .into());
         }
     };
     let length = match u.length.as_str() {
         "mm" => 1.0,
         other => {
-            return Err(invalid(
-                file,
-                "units.length",
-                other,
-                "unknown unit (expected mm)",
-            ));
+            return Err(invalid(file, "units.length", other, "unknown unit (expected mm)").into());
         }
     };
     Ok((time, tension, length))
@@ -126,7 +119,7 @@ pub fn parse_trace(
     text: &str,
     time_scale: f64,
     tension_scale: f64,
-) -> Result<(f64, Vec<f64>), ModelError> {
+) -> Result<(f64, Vec<f64>), FitError> {
     let table = csv_table::Table::parse(file, text, "time,tension")?;
     let bad = |line: usize, rule: String| ModelError::Table(table.rule(line, rule));
     let hl = table.header_line();
@@ -153,23 +146,25 @@ pub fn parse_trace(
 fn sampling_step(
     t: &[f64],
     bad: impl Fn(Option<usize>, String) -> ModelError,
-) -> Result<f64, ModelError> {
+) -> Result<f64, FitError> {
     for (k, &tv) in t.iter().enumerate() {
         if k == 0 && tv.abs() > 1e-12 {
             return Err(bad(
                 Some(0),
                 format!("the first sample must be at time 0, not {tv} s"),
-            ));
+            )
+            .into());
         }
         if k > 0 && !(tv > t[k - 1]) {
             return Err(bad(
                 Some(k),
                 format!("time {tv} s does not increase (previous {} s)", t[k - 1]),
-            ));
+            )
+            .into());
         }
     }
     if t.len() < 3 {
-        return Err(bad(None, "need at least three samples".into()));
+        return Err(bad(None, "need at least three samples".into()).into());
     }
     let step = t[1] - t[0];
     for (k, &tv) in t.iter().enumerate() {
@@ -177,7 +172,8 @@ fn sampling_step(
             return Err(bad(
                 Some(k),
                 format!("time {tv} s breaks the uniform sampling of {step} s"),
-            ));
+            )
+            .into());
         }
     }
     Ok(step)
@@ -193,8 +189,8 @@ pub const MAX_TENSION_MN: f64 = 1e5;
 pub fn load_data(
     manifest_file: &str,
     manifest_text: &str,
-    read: impl Fn(&str) -> Result<(String, String), ModelError>,
-) -> Result<(Manifest, Vec<Trace>), ModelError> {
+    read: impl Fn(&str) -> Result<(String, String), FitError>,
+) -> Result<(Manifest, Vec<Trace>), FitError> {
     let m: Manifest = mill_model::config::parse_toml(manifest_file, manifest_text)?;
     let (ts, fs, _) = unit_factors(manifest_file, &m.units)?;
     let traces = build_traces(manifest_file, &m, |_, e| {
@@ -203,6 +199,19 @@ pub fn load_data(
         Ok((name, step, tension))
     })?;
     Ok((m, traces))
+}
+
+/// The data folder `dir`: its `manifest.toml` and the trace files it
+/// names, each read within the text limit ([`mill_model::geometry::read_source`]);
+/// a trace that cannot be read is named by the manifest's `trace.file`.
+pub fn read_data(dir: &std::path::Path) -> Result<(Manifest, Vec<Trace>), FitError> {
+    use mill_model::geometry::read_source;
+    let manifest = read_source(&dir.join("manifest.toml"))?;
+    load_data(&manifest.name, &manifest.text, |f| {
+        read_source(&dir.join(f))
+            .map(|s| (s.name, s.text))
+            .map_err(|e| invalid(&manifest.name, "trace.file", f, &e.to_string()).into())
+    })
 }
 
 /// A trace given as arrays, in s, mN and mm (what the Python package
@@ -221,10 +230,7 @@ pub struct SampledTrace {
 
 /// The traces of `given` (named `source` in errors) under the rules of
 /// [`load_data`]: each sample finite, the times from 0 and uniform.
-pub fn traces_from_samples(
-    source: &str,
-    given: Vec<SampledTrace>,
-) -> Result<Vec<Trace>, ModelError> {
+pub fn traces_from_samples(source: &str, given: Vec<SampledTrace>) -> Result<Vec<Trace>, FitError> {
     let m = Manifest {
         synthetic: false,
         description: format!("traces given as arrays ({source})"),
@@ -250,7 +256,8 @@ pub fn traces_from_samples(
             return Err(bad(
                 None,
                 format!("has {} samples, tension {}", g.t.len(), g.tension.len()),
-            ));
+            )
+            .into());
         }
         if let Some(k) = g.t.iter().chain(&g.tension).position(|v| !v.is_finite()) {
             let (what, k) = if k < g.t.len() {
@@ -258,12 +265,9 @@ pub fn traces_from_samples(
             } else {
                 ("tension", k - g.t.len())
             };
-            return Err(invalid(
-                &name,
-                &format!("{what}[{k}]"),
-                "",
-                "is not a finite number",
-            ));
+            return Err(
+                invalid(&name, &format!("{what}[{k}]"), "", "is not a finite number").into(),
+            );
         }
         let step = sampling_step(&g.t, bad)?;
         Ok((name, step, g.tension.clone()))
@@ -275,16 +279,11 @@ pub fn traces_from_samples(
 fn build_traces(
     manifest_file: &str,
     m: &Manifest,
-    samples: impl Fn(usize, &TraceEntry) -> Result<(String, f64, Vec<f64>), ModelError>,
-) -> Result<Vec<Trace>, ModelError> {
+    samples: impl Fn(usize, &TraceEntry) -> Result<(String, f64, Vec<f64>), FitError>,
+) -> Result<Vec<Trace>, FitError> {
     let (ts, _, ls) = unit_factors(manifest_file, &m.units)?;
     if m.traces.is_empty() {
-        return Err(invalid(
-            manifest_file,
-            "trace",
-            "[]",
-            "needs at least one [[trace]]",
-        ));
+        return Err(invalid(manifest_file, "trace", "[]", "needs at least one [[trace]]").into());
     }
     let mut traces = Vec::new();
     for (i, e) in m.traces.iter().enumerate() {
@@ -305,7 +304,8 @@ fn build_traces(
                 &key("train_stop"),
                 e.train_stop,
                 "the train needs 0 <= train_start < train_stop",
-            ));
+            )
+            .into());
         }
         let (name, step, tension) = samples(i, e)?;
         let end = step * tension.len().saturating_sub(1) as f64;
@@ -320,7 +320,8 @@ fn build_traces(
                     e.train_start * ts,
                     m.units.time
                 ),
-            ));
+            )
+            .into());
         }
         if let Some(k) = tension.iter().position(|v| v.abs() > MAX_TENSION_MN) {
             return Err(invalid(
@@ -334,7 +335,7 @@ fn build_traces(
                     tension[k],
                     m.units.tension
                 ),
-            ));
+            ).into());
         }
         traces.push(Trace {
             file: name,

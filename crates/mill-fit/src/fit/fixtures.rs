@@ -34,7 +34,7 @@ pub fn make_fixtures(
     truth: &ParamSet,
     spec: &FixtureSpec,
     dt: f64,
-) -> Result<Vec<(TraceEntry, String)>, ModelError> {
+) -> Result<Vec<(TraceEntry, String)>, FitError> {
     let mut rng = SplitMix64(spec.seed);
     let mut out = Vec::new();
     for &l in &spec.lengths {

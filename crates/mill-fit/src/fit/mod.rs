@@ -12,6 +12,7 @@
 //! * The solver: [`lsq::LevenbergMarquardt`], from several starts.
 //! * Synthetic fixtures: [`make_fixtures`].
 
+use crate::FitError;
 use crate::isometric::{Isometric, IsometricConfig, Stimulus};
 use activation::{ActivationParams, DriveParams};
 use mill_model::ModelError;

@@ -216,7 +216,7 @@ pub enum FixedFrom {
 impl ParamSet {
     /// The shipped gm1 set: configs/model/gm1.toml with the activation and
     /// drive of configs/model/default.toml.
-    pub fn shipped() -> Result<Self, ModelError> {
+    pub fn shipped() -> Result<Self, FitError> {
         let gm1 = mill_model::geometry::shipped_file("gm1.toml")?;
         let model = mill_model::geometry::shipped_file("default.toml")?;
         let cfg: mill_model::model::ModelConfig =

@@ -58,7 +58,7 @@ impl<'a> Gm1Fit<'a> {
     }
 
     /// The model's tension for one trace at the sample times.
-    pub fn model_trace(&self, s: &ParamSet, tr: &Trace) -> Result<Vec<f64>, ModelError> {
+    pub fn model_trace(&self, s: &ParamSet, tr: &Trace) -> Result<Vec<f64>, FitError> {
         let duration = (tr.tension.len() - 1) as f64 * tr.step;
         let cfg = IsometricConfig {
             muscle_length: tr.muscle_length,
@@ -82,7 +82,7 @@ impl<'a> Gm1Fit<'a> {
         &self,
         s: &ParamSet,
         tr: &Trace,
-    ) -> Result<(Vec<f64>, [f64; 2]), ModelError> {
+    ) -> Result<(Vec<f64>, [f64; 2]), FitError> {
         let m = self.model_trace(s, tr)?;
         let d: Vec<f64> = tr.tension.iter().zip(&m).map(|(y, m)| y - m).collect();
         let b = baseline(&d, tr.step);
@@ -95,7 +95,7 @@ impl<'a> Gm1Fit<'a> {
     }
 
     /// Per-trace baselines (offset mN, slope mN/s) at log-parameters `p`.
-    pub fn baselines(&self, p: &[f64]) -> Result<Vec<[f64; 2]>, ModelError> {
+    pub fn baselines(&self, p: &[f64]) -> Result<Vec<[f64; 2]>, FitError> {
         let s = self.params_at(p);
         self.traces
             .iter()
@@ -104,7 +104,7 @@ impl<'a> Gm1Fit<'a> {
     }
 
     /// Residual RMS per trace, mN.
-    pub fn rms_per_trace(&self, p: &[f64]) -> Result<Vec<f64>, ModelError> {
+    pub fn rms_per_trace(&self, p: &[f64]) -> Result<Vec<f64>, FitError> {
         let s = self.params_at(p);
         self.traces
             .iter()
@@ -146,7 +146,7 @@ impl lsq::Problem for Gm1Fit<'_> {
         (lo.ln(), hi.ln())
     }
 
-    type Error = ModelError;
+    type Error = FitError;
 
     fn stop_requested(&self) -> bool {
         // Latched: the caller's flag is asked until it says stop, not after.
@@ -161,9 +161,9 @@ impl lsq::Problem for Gm1Fit<'_> {
         stop
     }
 
-    fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), ModelError> {
+    fn residuals(&self, p: &[f64], r: &mut [f64]) -> Result<(), FitError> {
         let s = self.params_at(p);
-        let parts: Vec<Result<Vec<f64>, ModelError>> = self
+        let parts: Vec<Result<Vec<f64>, FitError>> = self
             .traces
             .par_iter()
             .map(|tr| self.trace_residuals(&s, tr).map(|x| x.0))

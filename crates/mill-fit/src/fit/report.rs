@@ -165,16 +165,16 @@ pub fn warnings(estimates: &[Estimate]) -> Vec<String> {
 }
 
 /// Fits `traces` with the settings `cfg`; `progress(start, iteration, cost)`
-/// after every iteration, which may stop the fit ([`ModelError::Stopped`]).
+/// after every iteration, which may stop the fit ([`FitError::Stopped`]).
 pub fn fit(
     traces: &[Trace],
     cfg: &FitConfig,
     progress: impl FnMut(usize, usize, f64) -> ControlFlow<()>,
-) -> Result<FitReport, ModelError> {
+) -> Result<FitReport, FitError> {
     fit_until(traces, cfg, progress, &|| false)
 }
 
-/// [`fit`], also stopped ([`ModelError::Stopped`]) as soon as `stop()` is
+/// [`fit`], also stopped ([`FitError::Stopped`]) as soon as `stop()` is
 /// true, which is asked before every evaluation of the residuals (for
 /// Ctrl-C: an iteration evaluates them once per free parameter and more).
 pub fn fit_until(
@@ -182,8 +182,8 @@ pub fn fit_until(
     cfg: &FitConfig,
     mut progress: impl FnMut(usize, usize, f64) -> ControlFlow<()>,
     stop: &(dyn Fn() -> bool + Sync),
-) -> Result<FitReport, ModelError> {
-    let err = |e: lsq::LsqError<ModelError>| invalid("fit", "lsq", "", &e.to_string());
+) -> Result<FitReport, FitError> {
+    let err = |e| FitError::Solver(Box::new(e));
     // Callers that did not validate (with the file name) get the same checks.
     cfg.validate("fit config")?;
     let base = cfg.base()?;
@@ -206,7 +206,7 @@ pub fn fit_until(
                 .map(|v| v + cfg.spread * (2.0 * rng.uniform() - 1.0))
                 .collect()
         };
-        let stopped = |iteration: usize| ModelError::Stopped {
+        let stopped = |iteration: usize| FitError::Stopped {
             what: "the fit".into(),
             at: format!("start {}, iteration {iteration}", s + 1),
         };

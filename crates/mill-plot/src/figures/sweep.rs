@@ -20,11 +20,9 @@ pub fn sweep_plot(
     spec: &mill_sweep::sweep::SweepSpec,
     text: &str,
     metric: &str,
-) -> Result<String, mill_model::ModelError> {
-    let bad = |rule: String| mill_model::ModelError::Invalid {
-        file: "--plot".into(),
-        key: "metric".into(),
-        value: metric.into(),
+) -> Result<String, crate::PlotError> {
+    let bad = |rule: String| crate::PlotError::Metric {
+        metric: metric.into(),
         rule,
     };
     if !PLOTTABLE.contains(&metric) {

@@ -2,14 +2,14 @@
 //! solver's near the threshold, and the ranges' own.
 
 use super::{Columns, Robustness, Sample, fields};
+use crate::SweepError;
 use crate::sweep::{Plan, Scale, SweepSpec};
-use mill_model::ModelError;
 
 /// The same analysis with every range scaled by `k` about its middle on its
 /// own scale (a log range's log-width, a linear one's width), with
 /// `samples` samples, named `<name>-ranges-x<k>`: how much the fraction
 /// owes to the ranges chosen. `spec` is a resolved one ([`Plan::spec`]).
-pub fn ranges_scaled(spec: &SweepSpec, k: f64, samples: usize) -> Result<SweepSpec, ModelError> {
+pub fn ranges_scaled(spec: &SweepSpec, k: f64, samples: usize) -> Result<SweepSpec, SweepError> {
     mill_model::config::positive("ranges", "scale", k, "")?;
     let mut out = spec.clone();
     out.name = format!("{}-ranges-x{k}", spec.name);
@@ -61,7 +61,7 @@ pub fn solver_check(
     r: &Robustness,
     band: f64,
     progress: impl Fn(usize, usize) + Sync,
-) -> Result<SolverCheck, ModelError> {
+) -> Result<SolverCheck, SweepError> {
     use rayon::prelude::*;
     let ladder = crate::sweep::retry_ladder(plan.solver()?);
     let tight = ladder.get(2).copied().unwrap_or(ladder[ladder.len() - 1]);

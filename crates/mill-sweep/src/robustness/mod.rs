@@ -10,8 +10,8 @@
 //! * which parameters decide it: PRCC (LHS design) or Sobol indices (Sobol
 //!   design) of the relative effect, by [`crate::sweep::Plan::analyse`].
 
+use crate::SweepError;
 use crate::sweep::{Analysis, Claim, Plan};
-use mill_model::ModelError;
 use mill_model::config::invalid;
 use std::collections::BTreeMap;
 
@@ -162,7 +162,7 @@ struct Columns {
 }
 
 impl Columns {
-    fn of(file: &str, plan: &Plan, labels: &[String; 2]) -> Result<Self, ModelError> {
+    fn of(file: &str, plan: &Plan, labels: &[String; 2]) -> Result<Self, SweepError> {
         let spec = &plan.spec;
         let names = spec.metric_names();
         let np = spec.parameters.len();
@@ -204,7 +204,7 @@ impl Columns {
                         need(&format!("holds@{c:?}"))?,
                     ])
                 })
-                .collect::<Result<_, ModelError>>()?,
+                .collect::<Result<_, SweepError>>()?,
         })
     }
 
@@ -246,7 +246,7 @@ impl Robustness {
         plan: &Plan,
         rows: &BTreeMap<usize, String>,
         bootstrap: usize,
-    ) -> Result<Self, ModelError> {
+    ) -> Result<Self, SweepError> {
         let spec = &plan.spec;
         let labels = spec.labels();
         let labels = [0, 1].map(|k| labels.get(k).cloned().unwrap_or_default());
@@ -256,7 +256,8 @@ impl Robustness {
                 "compare",
                 "",
                 "a robustness analysis needs a sweep that compares two patterns (`compare`)",
-            ));
+            )
+            .into());
         }
         if rows.len() != plan.runs.len() {
             return Err(invalid(
@@ -267,7 +268,8 @@ impl Robustness {
                     "the sweep has {} runs; finish it (--resume) or merge its shards first",
                     plan.runs.len()
                 ),
-            ));
+            )
+            .into());
         }
         let cols = Columns::of(file, plan, &labels)?;
         let (_, base) = plan.base_model()?;
@@ -336,7 +338,8 @@ impl Robustness {
                      patterns), so there is no fraction to report",
                     out.failed, out.not_chewing
                 ),
-            ));
+            )
+            .into());
         }
         let d = out.decided.len().max(1) as f64;
         out.classes = class_counts.map(|per| per.map(|c| c as f64 / d));
@@ -617,7 +620,7 @@ fn share(k: usize, n: usize) -> (f64, [f64; 2]) {
 
 /// Checks that `spec` is a robustness analysis: two patterns compared, and
 /// a `source` (citation or "assumed") for every sampled range.
-pub fn check(file: &str, spec: &crate::sweep::SweepSpec) -> Result<(), ModelError> {
+pub fn check(file: &str, spec: &crate::sweep::SweepSpec) -> Result<(), SweepError> {
     if spec.compare.is_none() {
         return Err(invalid(
             file,
@@ -625,7 +628,8 @@ pub fn check(file: &str, spec: &crate::sweep::SweepSpec) -> Result<(), ModelErro
             "",
             "a robustness analysis runs two patterns per sample: give \
              compare = [\"spontaneous\", \"proctolin\"] (the first is the reference)",
-        ));
+        )
+        .into());
     }
     for (i, p) in spec.parameters.iter().enumerate() {
         if p.path.starts_with("model.analysis.") {
@@ -636,7 +640,8 @@ pub fn check(file: &str, spec: &crate::sweep::SweepSpec) -> Result<(), ModelErro
                 "the analysis's own thresholds are not the animal's: a robustness analysis \
                  does not sample them with the biology; give the closed criteria to measure \
                  the claim at as `[claim] criteria = [0.5, 0.75, ...]` (mm)",
-            ));
+            )
+            .into());
         }
         if p.source.as_deref().is_none_or(|s| s.trim().is_empty()) {
             return Err(invalid(
@@ -644,7 +649,8 @@ pub fn check(file: &str, spec: &crate::sweep::SweepSpec) -> Result<(), ModelErro
                 &format!("parameter[{i}].source"),
                 &p.path,
                 "every sampled range says where it comes from: a citation, or \"assumed\" and why",
-            ));
+            )
+            .into());
         }
     }
     Ok(())

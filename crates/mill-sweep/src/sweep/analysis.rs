@@ -39,7 +39,7 @@ impl Plan {
     /// Checks, before any run, that `metric` can be analysed for this
     /// plan's design (an lhs, sobol or morris design; a numeric results
     /// column); its column among the metrics.
-    pub fn analysable(&self, file: &str, metric: &str) -> Result<usize, ModelError> {
+    pub fn analysable(&self, file: &str, metric: &str) -> Result<usize, SweepError> {
         if !matches!(
             self.spec.design,
             Design::Lhs | Design::Sobol | Design::Morris
@@ -49,7 +49,8 @@ impl Plan {
                 "design",
                 format!("{:?}", self.spec.design),
                 "indices come from lhs (PRCC), sobol or morris designs; a grid has none",
-            ));
+            )
+            .into());
         }
         let names = self.spec.metric_names();
         let numeric: Vec<&str> = names
@@ -69,6 +70,7 @@ impl Plan {
                     &format!("must be a numeric results column: {}", numeric.join(", ")),
                 )
             })
+            .map_err(SweepError::from)
     }
 
     /// The indices of `metric` from `rows` (every run of the plan, as
@@ -80,7 +82,7 @@ impl Plan {
         rows: &std::collections::BTreeMap<usize, String>,
         metric: &str,
         bootstrap: usize,
-    ) -> Result<Analysis, ModelError> {
+    ) -> Result<Analysis, SweepError> {
         self.analyse_with(file, rows, metric, bootstrap, false)
     }
 
@@ -94,7 +96,7 @@ impl Plan {
         rows: &std::collections::BTreeMap<usize, String>,
         metric: &str,
         bootstrap: usize,
-    ) -> Result<Analysis, ModelError> {
+    ) -> Result<Analysis, SweepError> {
         self.analyse_with(file, rows, metric, bootstrap, true)
     }
 
@@ -105,7 +107,7 @@ impl Plan {
         metric: &str,
         bootstrap: usize,
         complete_rows: bool,
-    ) -> Result<Analysis, ModelError> {
+    ) -> Result<Analysis, SweepError> {
         let spec = &self.spec;
         let np = spec.parameters.len();
         let col = self.analysable(file, metric)?;
@@ -118,7 +120,8 @@ impl Plan {
                 &format!(
                     "the sweep has {total} runs; finish it (--resume) or merge its shards first"
                 ),
-            ));
+            )
+            .into());
         }
         let values: Vec<Option<f64>> = rows
             .values()
@@ -139,8 +142,12 @@ impl Plan {
             .filter(|(_, v)| v.is_none())
             .map(|(i, _)| i)
             .collect();
-        let gsa_err = |e: gsa::GsaError| invalid(file, metric, "", &e.to_string());
-        let need_all = || -> Result<Vec<f64>, ModelError> {
+        let gsa_err = |source| SweepError::Analysis {
+            file: file.to_owned(),
+            metric: metric.to_owned(),
+            source,
+        };
+        let need_all = || -> Result<Vec<f64>, SweepError> {
             if let Some(first) = missing.first() {
                 let shown: Vec<String> = missing.iter().take(8).map(|i| i.to_string()).collect();
                 return Err(invalid(
@@ -155,7 +162,7 @@ impl Plan {
                         if missing.len() > 8 { ", ..." } else { "" },
                         spec.design
                     ),
-                ));
+                ).into());
             }
             Ok(values.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
         };
@@ -192,7 +199,8 @@ impl Plan {
                     "design",
                     format!("{:?}", spec.design),
                     "indices come from lhs (PRCC), sobol or morris designs; a grid has none",
-                ));
+                )
+                .into());
             }
         };
         Ok(Analysis {

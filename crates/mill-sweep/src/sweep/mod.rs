@@ -18,7 +18,7 @@
 //! read back and checked; `analysis.rs` the global sensitivity analysis;
 //! `sensitivity.rs` the local one.
 
-use mill_model::ModelError;
+use crate::SweepError;
 use mill_model::config::{invalid, parse_toml};
 use mill_model::model::{MillModel, Observation, SolverConfig, Source};
 use mill_model::overrides::{Override, Overrides, check_path, split};

@@ -3,7 +3,7 @@
 //! columns (its effect, whether it holds, at each extra criterion).
 
 use super::{BaseConfigs, Claim, SweepSpec, outcome_columns, point_model, run_pattern};
-use mill_model::ModelError;
+use crate::SweepError;
 use mill_model::model::{SolverConfig, Source};
 use mill_sim::simulate::RunOutcome;
 
@@ -88,7 +88,7 @@ pub(super) fn paired_columns(
         }
     };
     let failed =
-        |o: &Result<RunOutcome, ModelError>| o.as_ref().map_or(true, |o| o.divergence.is_some());
+        |o: &Result<RunOutcome, SweepError>| o.as_ref().map_or(true, |o| o.divergence.is_some());
     // The sweep's own setting, then down the ladder while a run fails.
     let mut solver = cfg.solver;
     let mut outs = patterns.map(|p| run_pattern(spec, &model, &cfg, p, None));
@@ -105,7 +105,7 @@ pub(super) fn paired_columns(
         }
     }
     let mut cols: Vec<String> = outs.iter().flat_map(outcome_columns).collect();
-    fn chewing(o: &Result<RunOutcome, ModelError>) -> Option<&RunOutcome> {
+    fn chewing(o: &Result<RunOutcome, SweepError>) -> Option<&RunOutcome> {
         o.as_ref()
             .ok()
             .filter(|o| o.divergence.is_none() && o.summary.cycles > 0)

@@ -38,7 +38,7 @@ pub(super) enum RowError {
 pub fn load_sweep(
     sweep: &std::path::Path,
     set: &Overrides,
-) -> Result<(SweepSpec, BaseConfigs), ModelError> {
+) -> Result<(SweepSpec, BaseConfigs), SweepError> {
     use mill_model::geometry::{read_source, shipped_network_file, shipped_pattern};
     let name = sweep.display().to_string();
     let spec: SweepSpec = parse_toml(&name, &read_source(sweep)?.text)?;
@@ -61,9 +61,9 @@ pub fn load_sweep(
         (None, Some(n), _) => InputConfig::Network(beside(n)?),
         (None, None, Some(pair)) => InputConfig::Paired(pattern(&pair[0])?, pattern(&pair[1])?),
         (None, None, None) => {
-            return Err(ModelError::Parse {
+            return Err(SweepError::Spec {
                 file: name,
-                message: "a sweep needs `pattern`, `network` or `compare`".into(),
+                rule: "a sweep needs `pattern`, `network` or `compare`".into(),
             });
         }
     };
@@ -84,7 +84,8 @@ pub fn load_sweep(
                     "{name} sweeps this value ({p} is {how}), so --set would be ignored in every \
                      run; change the sweep file's range instead"
                 ),
-            ));
+            )
+            .into());
         }
     }
     let mut heads = vec!["model", "geometry", "muscles"];
@@ -113,7 +114,7 @@ pub(super) fn check_bounds(
     file: &str,
     spec: &SweepSpec,
     base: &BaseConfigs,
-) -> Result<(), ModelError> {
+) -> Result<(), SweepError> {
     let at_base = base_values(spec, base)?;
     for (k, p) in spec.parameters.iter().enumerate() {
         let (lo, hi) = match (&p.values, p.range) {
@@ -132,7 +133,7 @@ pub(super) fn check_bounds(
                 InputConfig::Pattern(src) | InputConfig::Paired(src, _) => {
                     let input = set.apply("pattern", src)?;
                     let pattern: BurstPattern = parse_toml(&input.name, &input.text)?;
-                    pattern.validate(&input.name)
+                    pattern.validate(&input.name).map_err(SweepError::from)
                 }
                 InputConfig::Network(_) => Ok(()),
             });
@@ -145,7 +146,8 @@ pub(super) fn check_bounds(
                         "is the {bound} value of this range, and no run can be made there \
                          (the others at their base values): {e}; narrow the range"
                     ),
-                ));
+                )
+                .into());
             }
         }
     }
@@ -160,7 +162,7 @@ impl Plan {
         spec: SweepSpec,
         base: BaseConfigs,
         limits: &mill_model::limits::Limits,
-    ) -> Result<Self, ModelError> {
+    ) -> Result<Self, SweepError> {
         spec.validate(file)?;
         let spec = spec.resolved(file, &base)?;
         let row_bytes = 24.0 * (spec.parameters.len() + spec.metric_names().len()) as f64 + 20.0;
@@ -229,13 +231,13 @@ impl Plan {
 
     /// The base model (every parameter at its base value) and its run
     /// settings with the sweep's solver.
-    pub fn base_model(&self) -> Result<(MillModel, RunConfig), ModelError> {
+    pub fn base_model(&self) -> Result<(MillModel, RunConfig), SweepError> {
         let b = &self.base;
         load_model(&self.spec, &b.model, &b.geometry, &b.muscles)
     }
 
     /// The solver setting every run starts at.
-    pub fn solver(&self) -> Result<SolverConfig, ModelError> {
+    pub fn solver(&self) -> Result<SolverConfig, SweepError> {
         Ok(self.base_model()?.1.solver)
     }
 
@@ -360,7 +362,7 @@ impl Plan {
         file: &str,
         text: &str,
         shard: (usize, usize),
-    ) -> Result<CheckedResults, ModelError> {
+    ) -> Result<CheckedResults, SweepError> {
         let header = self.header();
         let (table, partial_tail) = results_table(file, text, &header)?;
         let mut out = CheckedResults {
@@ -379,7 +381,7 @@ impl Plan {
                 &format!(
                     "is not this sweep's header `{header}` (another sweep's results, or a file of an older version)"
                 ),
-            ));
+            ).into());
         }
         let mut seen: std::collections::BTreeMap<usize, usize> = std::collections::BTreeMap::new();
         let rows = &mut out.rows;
@@ -414,7 +416,7 @@ impl Plan {
                              write to another --out",
                             self.fingerprint
                         ),
-                    ));
+                    ).into());
                 }
                 Err(RowError::Broken(reason)) => bad_rows.push((line_no, reason)),
             }

@@ -43,7 +43,7 @@ pub fn run_point_with(
 
 /// The [`METRICS`] columns of a run, or of a run that could not be set up:
 /// complete = false, the metrics empty, the reason in the last column.
-pub(super) fn outcome_columns(out: &Result<RunOutcome, ModelError>) -> Vec<String> {
+pub(super) fn outcome_columns(out: &Result<RunOutcome, SweepError>) -> Vec<String> {
     match out {
         Ok(out) => metric_columns(out),
         Err(e) => {
@@ -60,7 +60,7 @@ pub(super) fn point_model(
     spec: &SweepSpec,
     base: &BaseConfigs,
     set: &Overrides,
-) -> Result<(MillModel, RunConfig), ModelError> {
+) -> Result<(MillModel, RunConfig), SweepError> {
     let geometry = set.apply("geometry", &base.geometry)?;
     let mut muscles = set.apply("muscles", &base.muscles)?;
     if spec.lengths_follow_paths {
@@ -71,7 +71,7 @@ pub(super) fn point_model(
 
 /// `muscles` with every muscle scaled to span its path at rest in
 /// `geometry` ([`SweepSpec::lengths_follow_paths`]).
-pub(super) fn span_paths(geometry: &Source, muscles: &Source) -> Result<Source, ModelError> {
+pub(super) fn span_paths(geometry: &Source, muscles: &Source) -> Result<Source, SweepError> {
     let skeleton = mill_model::geometry::load_geometry(&geometry.name, &geometry.text)?;
     let rest = skeleton.lengths(skeleton.rest());
     let mut set: BTreeMap<String, muscle_hill::HillParams> =
@@ -103,7 +103,7 @@ pub(super) fn run_pattern(
     cfg: &RunConfig,
     input: &Source,
     sink: Sink<'_>,
-) -> Result<RunOutcome, ModelError> {
+) -> Result<RunOutcome, SweepError> {
     let mut ignore = |_: &Observation| ControlFlow::Continue(());
     let sink = sink.unwrap_or(&mut ignore);
     let pattern: BurstPattern = parse_toml(&input.name, &input.text)?;
@@ -122,6 +122,7 @@ pub(super) fn run_pattern(
         sink,
         |_| {},
     )
+    .map_err(SweepError::from)
 }
 
 /// One run of a sweep at `values` (with its ties).
@@ -130,7 +131,7 @@ pub(super) fn simulate_point(
     base: &BaseConfigs,
     values: &[f64],
     sink: Sink<'_>,
-) -> Result<RunOutcome, ModelError> {
+) -> Result<RunOutcome, SweepError> {
     let set = spec.overrides(values);
     let (model, cfg) = point_model(spec, base, &set)?;
     let input = set.apply(base.input.head(), base.input.source())?;
@@ -153,6 +154,7 @@ pub(super) fn simulate_point(
                 |_| {},
             )
             .map(|(out, _)| out)
+            .map_err(SweepError::from)
         }
     }
 }
@@ -199,9 +201,11 @@ pub fn check_run_cost(
     spec: &SweepSpec,
     base: &BaseConfigs,
     limits: &mill_model::limits::Limits,
-) -> Result<mill_model::limits::RunEstimate, ModelError> {
+) -> Result<mill_model::limits::RunEstimate, SweepError> {
     let (model, cfg) = load_model(spec, &base.model, &base.geometry, &base.muscles)?;
-    limits.check_run(&model, &cfg.solver, spec.duration, false)
+    limits
+        .check_run(&model, &cfg.solver, spec.duration, false)
+        .map_err(SweepError::from)
 }
 
 /// The model of a sweep run from its (edited) texts, and its run settings
@@ -211,7 +215,7 @@ pub(super) fn load_model(
     model: &Source,
     geometry: &Source,
     muscles: &Source,
-) -> Result<(MillModel, RunConfig), ModelError> {
+) -> Result<(MillModel, RunConfig), SweepError> {
     let (model, mut cfg) = MillModel::load(model, |key, _| match key {
         "geometry" => Ok(geometry.clone()),
         _ => Ok(muscles.clone()),
@@ -224,7 +228,7 @@ pub(super) fn load_model(
 
 /// The number at a dotted `path` in a TOML text (lists of tables by
 /// position, as [`mill_model::overrides`] addresses them).
-pub fn get_value(file: &str, text: &str, path: &str) -> Result<f64, ModelError> {
+pub fn get_value(file: &str, text: &str, path: &str) -> Result<f64, SweepError> {
     let doc: toml::Value = toml::Value::Table(parse_toml(file, text)?);
     let mut node = &doc;
     for k in path.split('.') {
@@ -238,12 +242,12 @@ pub fn get_value(file: &str, text: &str, path: &str) -> Result<f64, ModelError> 
     match node {
         toml::Value::Float(f) => Ok(*f),
         toml::Value::Integer(i) => Ok(*i as f64),
-        _ => Err(invalid(file, path, "", "is not a number")),
+        _ => Err(invalid(file, path, "", "is not a number").into()),
     }
 }
 
 /// The base configs' value of each swept parameter.
-pub fn base_values(spec: &SweepSpec, base: &BaseConfigs) -> Result<Vec<f64>, ModelError> {
+pub fn base_values(spec: &SweepSpec, base: &BaseConfigs) -> Result<Vec<f64>, SweepError> {
     spec.parameters
         .iter()
         .map(|p| {

@@ -184,7 +184,7 @@ pub(super) fn results_table<'t>(
     file: &str,
     text: &'t str,
     expected: &str,
-) -> Result<(Option<csv_table::Table<'t>>, bool), ModelError> {
+) -> Result<(Option<csv_table::Table<'t>>, bool), SweepError> {
     let complete_len = text.rfind('\n').map_or(0, |i| i + 1);
     let partial = complete_len < text.len();
     match csv_table::Table::parse(file, &text[..complete_len], expected) {
@@ -198,8 +198,8 @@ pub(super) fn results_table<'t>(
 pub(super) fn visit_rows(
     table: &csv_table::Table,
     invalid: &mut Vec<(usize, String)>,
-    mut each: impl FnMut(&csv_table::Row, &str, &mut Vec<(usize, String)>) -> Result<(), ModelError>,
-) -> Result<(), ModelError> {
+    mut each: impl FnMut(&csv_table::Row, &str, &mut Vec<(usize, String)>) -> Result<(), SweepError>,
+) -> Result<(), SweepError> {
     for row in table.rows() {
         match row {
             Ok(row) => each(&row, table.raw(&row), invalid)?,
@@ -220,7 +220,7 @@ impl CheckedResults {
     /// `--expect total`): rows are checked for the header's field count, a
     /// run index below `total` and a plan fingerprint; their values cannot
     /// be checked. The same run twice with different rows is an error.
-    pub fn without_plan(file: &str, text: &str, total: usize) -> Result<Self, ModelError> {
+    pub fn without_plan(file: &str, text: &str, total: usize) -> Result<Self, SweepError> {
         let (table, partial_tail) = results_table(file, text, "run,...")?;
         let mut out = Self {
             partial_tail,
@@ -244,7 +244,8 @@ impl CheckedResults {
                             "run",
                             i,
                             "appears twice with different values",
-                        ));
+                        )
+                        .into());
                     }
                 }
                 _ => bad_rows.push((

@@ -30,7 +30,7 @@ pub fn sensitivity(
     spec: &SweepSpec,
     base: &BaseConfigs,
     rel_step: f64,
-) -> Result<Vec<Sensitivity>, ModelError> {
+) -> Result<Vec<Sensitivity>, SweepError> {
     use rayon::prelude::*;
     if !(rel_step.is_finite() && rel_step > 0.0 && rel_step <= 0.5) {
         return Err(invalid(
@@ -38,11 +38,12 @@ pub fn sensitivity(
             "step",
             rel_step,
             "the relative step of the central differences must lie in (0, 0.5] (e.g. 0.01)",
-        ));
+        )
+        .into());
     }
     let b = base_values(spec, base)?;
     // The metrics of one run; `moved`: which parameter was moved, for the message.
-    let metric = |values: &[f64], moved: Option<usize>| -> Result<Vec<f64>, ModelError> {
+    let metric = |values: &[f64], moved: Option<usize>| -> Result<Vec<f64>, SweepError> {
         let at = || match moved {
             Some(i) => format!(
                 "the run with {} = {:?} (base {:?} {} {rel_step:?} of it)",
@@ -53,9 +54,8 @@ pub fn sensitivity(
             ),
             None => "the run at the base values".to_owned(),
         };
-        let fail = |why: String| ModelError::Invalid {
-            file: "sensitivity".into(),
-            key: moved.map_or("base".into(), |i| spec.parameters[i].path.clone()),
+        let fail = |why: String| SweepError::Sensitivity {
+            path: moved.map_or("base".into(), |i| spec.parameters[i].path.clone()),
             value: moved.map_or(String::new(), |i| format!("{:?}", values[i])),
             rule: format!("{} {why}", at()),
         };
@@ -84,7 +84,7 @@ pub fn sensitivity(
             .collect())
     };
     let m0 = metric(&b, None)?;
-    let rows: Vec<Result<Sensitivity, ModelError>> = spec
+    let rows: Vec<Result<Sensitivity, SweepError>> = spec
         .parameters
         .par_iter()
         .enumerate()

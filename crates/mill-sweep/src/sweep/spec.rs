@@ -253,12 +253,12 @@ impl InputConfig {
 
 impl BaseConfigs {
     /// The shipped model, geometry and muscle files with `pattern`.
-    pub fn shipped(pattern: Source) -> Result<Self, ModelError> {
+    pub fn shipped(pattern: Source) -> Result<Self, SweepError> {
         Self::shipped_with(InputConfig::Pattern(pattern))
     }
 
     /// The shipped model, geometry and muscle files with `input`.
-    pub fn shipped_with(input: InputConfig) -> Result<Self, ModelError> {
+    pub fn shipped_with(input: InputConfig) -> Result<Self, SweepError> {
         use mill_model::geometry::shipped_file;
         Ok(Self {
             model: shipped_file("default.toml")?,
@@ -301,16 +301,13 @@ pub const METRICS: [&str; 13] = [
 
 impl SweepSpec {
     /// Checks the spec; errors name `file` and the key.
-    pub fn validate(&self, file: &str) -> Result<(), ModelError> {
+    pub fn validate(&self, file: &str) -> Result<(), SweepError> {
         mill_model::config::check_name(file, "name", &self.name)?;
         mill_model::config::positive(file, "duration", self.duration, "s")?;
         if self.parameters.is_empty() {
-            return Err(invalid(
-                file,
-                "parameter",
-                "[]",
-                "needs at least one [[parameter]]",
-            ));
+            return Err(
+                invalid(file, "parameter", "[]", "needs at least one [[parameter]]").into(),
+            );
         }
         let input_head = match (&self.pattern, &self.network, &self.compare) {
             (Some(_), None, None) => "pattern",
@@ -323,7 +320,8 @@ impl SweepSpec {
                     "",
                     "a sweep needs exactly one of `pattern` (a preset or file), `network`, and \
                      `compare` (two patterns)",
-                ));
+                )
+                .into());
             }
         };
         if let Some(pair) = &self.compare {
@@ -334,7 +332,7 @@ impl SweepSpec {
                     "compare",
                     format!("{pair:?}"),
                     "needs two patterns with different names, e.g. [\"spontaneous\", \"proctolin\"]",
-                ));
+                ).into());
             }
             for l in &labels {
                 mill_model::config::check_name(file, "compare", l)?;
@@ -347,7 +345,8 @@ impl SweepSpec {
                     "claim",
                     "",
                     "belongs to a sweep that compares two patterns (`compare`)",
-                ));
+                )
+                .into());
             }
             if !CLAIM_METRICS.contains(&claim.metric.as_str()) {
                 return Err(invalid(
@@ -355,7 +354,8 @@ impl SweepSpec {
                     "claim.metric",
                     &claim.metric,
                     &format!("must be one of {}", CLAIM_METRICS.join(", ")),
-                ));
+                )
+                .into());
             }
             if !claim.min_relative.is_finite() {
                 return Err(invalid(
@@ -363,7 +363,8 @@ impl SweepSpec {
                     "claim.min_relative",
                     claim.min_relative,
                     "must be finite",
-                ));
+                )
+                .into());
             }
             let c = &claim.criteria;
             if c.len() > MAX_CRITERIA
@@ -378,7 +379,7 @@ impl SweepSpec {
                         "must be at most {MAX_CRITERIA} finite values of `closed_gap_change` > 0 mm, \
                          increasing"
                     ),
-                ));
+                ).into());
             }
             if !c.is_empty() && claim.metric != "forward_while_closed" {
                 return Err(invalid(
@@ -386,7 +387,8 @@ impl SweepSpec {
                     "claim.criteria",
                     format!("{c:?}"),
                     "the closed criterion varies `forward_while_closed` only",
-                ));
+                )
+                .into());
             }
         }
         if input_head != "pattern" && self.modulator.is_some() {
@@ -395,9 +397,10 @@ impl SweepSpec {
                 "modulator",
                 self.modulator.as_deref().unwrap_or(""),
                 "a modulator preset belongs to a `network` sweep (a pattern preset already is one)",
-            ));
+            )
+            .into());
         }
-        let check = |key: &str, path: &str| -> Result<(), ModelError> {
+        let check = |key: &str, path: &str| -> Result<(), SweepError> {
             check_path(file, path).map_err(|_| {
                 invalid(
                     file,
@@ -416,7 +419,8 @@ impl SweepSpec {
                     key,
                     path,
                     "a sweep sets the model, geometry, muscles and its pattern or network",
-                ));
+                )
+                .into());
             }
             if input_head == "compare" && matches!(head, "pattern" | "network") {
                 return Err(invalid(
@@ -425,7 +429,8 @@ impl SweepSpec {
                     path,
                     "a sweep that compares two patterns sets the model, geometry and muscles; \
                      the patterns' numbers are what is compared, not swept",
-                ));
+                )
+                .into());
             }
             if matches!(head, "pattern" | "network") && head != input_head {
                 return Err(invalid(
@@ -433,7 +438,8 @@ impl SweepSpec {
                     key,
                     path,
                     &format!("this sweep is driven by a {input_head}, not a {head}"),
-                ));
+                )
+                .into());
             }
             Ok(())
         };
@@ -441,7 +447,7 @@ impl SweepSpec {
             let key = |k: &str| format!("parameter[{i}].{k}");
             check(&key("path"), &p.path)?;
             if self.parameters[..i].iter().any(|q| q.path == p.path) {
-                return Err(invalid(file, &key("path"), &p.path, "is swept twice"));
+                return Err(invalid(file, &key("path"), &p.path, "is swept twice").into());
             }
             for (name, r) in [("range", p.range), ("factor", p.factor), ("shift", p.shift)] {
                 if let Some(r) = r {
@@ -451,7 +457,8 @@ impl SweepSpec {
                             &key(name),
                             format!("{r:?}"),
                             "needs finite lower < upper",
-                        ));
+                        )
+                        .into());
                     }
                 }
             }
@@ -461,7 +468,8 @@ impl SweepSpec {
                     &key("scale"),
                     "",
                     "belongs to a `range` or `factor`; a grid of `values` runs them as given",
-                ));
+                )
+                .into());
             }
             if p.scale() == Scale::Log {
                 for (name, r) in [("range", p.range), ("factor", p.factor), ("shift", p.shift)] {
@@ -471,7 +479,8 @@ impl SweepSpec {
                             &key(name),
                             format!("{r:?}"),
                             "a log-scaled range needs both bounds > 0 (or `scale = \"linear\"`)",
-                        ));
+                        )
+                        .into());
                     }
                 }
             }
@@ -488,7 +497,8 @@ impl SweepSpec {
                     "",
                     "give one of `range`, `values`, `factor` (times the base value) and \
                      `shift` (added to the base value)",
-                ));
+                )
+                .into());
             }
             match self.design {
                 Design::Grid => {
@@ -498,7 +508,8 @@ impl SweepSpec {
                             &key("factor"),
                             "",
                             "a grid takes `values`, or `range` and `steps`",
-                        ));
+                        )
+                        .into());
                     }
                     let ok = p
                         .values
@@ -511,7 +522,8 @@ impl SweepSpec {
                             &key("values"),
                             "",
                             "a grid parameter needs finite `values`, or `range` and `steps` >= 2",
-                        ));
+                        )
+                        .into());
                     }
                 }
                 Design::Lhs | Design::Sobol | Design::Morris => {
@@ -522,7 +534,8 @@ impl SweepSpec {
                             "",
                             "a parameter of an LHS, Sobol or Morris design needs a `range` \
                              (or `factor` or `shift`, relative to its base value)",
-                        ));
+                        )
+                        .into());
                     }
                 }
             }
@@ -536,7 +549,8 @@ impl SweepSpec {
                     &key,
                     source,
                     "is swept itself; a tied path follows a swept one",
-                ));
+                )
+                .into());
             }
             if !self.parameters.iter().any(|p| &p.path == source) {
                 return Err(invalid(
@@ -544,7 +558,8 @@ impl SweepSpec {
                     &key,
                     source,
                     "must name one of the swept parameters' paths",
-                ));
+                )
+                .into());
             }
         }
         if let Some(solver) = &self.solver {
@@ -567,7 +582,8 @@ impl SweepSpec {
                     }
                     _ => "a Morris design needs `samples` >= 2 trajectories (e.g. 20)",
                 },
-            ));
+            )
+            .into());
         }
         if self.design == Design::Sobol && self.parameters.len() > gsa::MAX_DIM {
             return Err(invalid(
@@ -575,7 +591,8 @@ impl SweepSpec {
                 "parameter",
                 self.parameters.len(),
                 "a Sobol design takes at most 128 parameters",
-            ));
+            )
+            .into());
         }
         if let Some(l) = self.levels {
             if self.design != Design::Morris || l < 2 || l % 2 != 0 {
@@ -584,7 +601,8 @@ impl SweepSpec {
                     "levels",
                     l,
                     "belongs to a Morris design and must be even and >= 2 (e.g. 4)",
-                ));
+                )
+                .into());
             }
         }
         Ok(())
@@ -741,7 +759,7 @@ impl SweepSpec {
     /// This spec with every `factor` or `shift` range made a `range` about
     /// its value in `base` (so that the rows and the fingerprint carry the
     /// numbers run); `file` (the sweep) names a range it gives wrongly.
-    pub fn resolved(&self, file: &str, base: &BaseConfigs) -> Result<SweepSpec, ModelError> {
+    pub fn resolved(&self, file: &str, base: &BaseConfigs) -> Result<SweepSpec, SweepError> {
         let mut out = self.clone();
         let values = base_values(self, base)?;
         for (p, &v) in out.parameters.iter_mut().zip(&values) {
@@ -767,7 +785,7 @@ impl SweepSpec {
                     &p.path,
                     v,
                     "a `factor` or `shift` range needs a finite base value (a `factor` one that is not 0)",
-                ));
+                ).into());
             }
             p.range = Some([a.min(b), a.max(b)]);
             if p.scale() == Scale::Log && a.min(b) <= 0.0 {
@@ -777,7 +795,8 @@ impl SweepSpec {
                     format!("[{}, {}]", a.min(b), a.max(b)),
                     "a log-scaled range needs both bounds > 0 (a `factor` of a negative base \
                      value: give `scale = \"linear\"`)",
-                ));
+                )
+                .into());
             }
         }
         Ok(out)
