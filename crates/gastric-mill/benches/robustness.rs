@@ -13,11 +13,19 @@ fn main() {
 }
 
 fn plan(file: &str) -> Plan {
+    plan_with(file, None)
+}
+
+/// The plan of `file`, with its runs cut to `duration` seconds if given.
+fn plan_with(file: &str, duration: Option<f64>) -> Plan {
     let path = format!(
         "{}/../../configs/robustness/{file}",
         env!("CARGO_MANIFEST_DIR")
     );
-    let spec: SweepSpec = parse_toml(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut spec: SweepSpec = parse_toml(&path, &std::fs::read_to_string(&path).unwrap()).unwrap();
+    if let Some(d) = duration {
+        spec.duration = d;
+    }
     let base = BaseConfigs::shipped_with(InputConfig::Paired(
         shipped_pattern("spontaneous").unwrap(),
         shipped_pattern("proctolin").unwrap(),
@@ -32,6 +40,20 @@ fn plan(file: &str) -> Plan {
 #[divan::bench(sample_count = 16)]
 fn robustness_pair_60s(bencher: divan::Bencher) {
     let plan = plan("seed.toml");
+    let mut k = 0usize;
+    bencher.bench_local(|| {
+        k = (k + 1) % 8;
+        plan.row(k)
+    });
+}
+
+/// The same samples with runs of 1 ms: what a sample costs besides its
+/// integration (the 135 numbers written into the config texts, the texts
+/// parsed, the model built and checked, the pattern generated, the
+/// analysis), to set against [`robustness_pair_60s`].
+#[divan::bench(sample_count = 16)]
+fn robustness_pair_setup(bencher: divan::Bencher) {
+    let plan = plan_with("seed.toml", Some(0.001));
     let mut k = 0usize;
     bencher.bench_local(|| {
         k = (k + 1) % 8;
