@@ -1,6 +1,7 @@
 //! `cargo xtask <command>`: the project's command-line tasks. This binary only
 //! parses arguments, reads files, calls the libraries and writes results.
 
+mod actions;
 mod compare;
 mod fit;
 mod fixtures;
@@ -46,6 +47,9 @@ enum Command {
     Isometric(isometric::Args),
     /// Draw the skeleton (SVG) and report what each muscle does to the cusps.
     Geometry(geometry::Args),
+    /// Stimulate each muscle alone from rest (the seed's wire electrode) and
+    /// report what the teeth do, beside the static table of `geometry`.
+    Actions(actions::Args),
     /// Fit the muscle model to isometric gm1 tension traces and scale it to every muscle.
     FitGm1(fit::Args),
     /// Generate the synthetic gm1 isometric data set (fixtures/gm1).
@@ -71,6 +75,7 @@ fn main() -> std::process::ExitCode {
         Command::Robustness(args) => robustness::run(&args),
         Command::Sensitivity(args) => sweep::run_sensitivity(&args),
         Command::Geometry(args) => geometry::run(&args),
+        Command::Actions(args) => actions::run(&args),
         Command::ScaleMuscles(args) => scale::run(&args),
         Command::MakeFixtures(args) => fixtures::run(&args),
         Command::FitGm1(args) => fit::run(&args),

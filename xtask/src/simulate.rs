@@ -12,8 +12,9 @@ use gastric_mill::model::{IntegratorKind, MillModel, Observation, Source, fnv1a}
 use gastric_mill::overrides::Overrides;
 use gastric_mill::pattern::drives;
 use gastric_mill::run_config::RunConfig;
-use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run};
+use gastric_mill::simulate::{RunOptions, RunOutcome, RunRecord, run_stimulated};
 use gastric_mill::stg_network::Network;
+use gastric_mill::stimulus::Stimulation;
 use gastric_mill::{activation::SpikeTable, figures};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -60,6 +61,17 @@ pub struct Args {
     /// paths, e.g. muscles.gm1.v0=5.06; repeatable; recorded in run.json.
     #[arg(long = "set", value_name = "PATH=VALUE")]
     set: Vec<String>,
+    /// Stimulate a muscle directly, as the seed's wire electrode does,
+    /// bypassing its nerve: MUSCLE=FREQ[@START-STOP] (Hz, s; without `@`
+    /// the whole run), e.g. gm6b=20@0-1; repeatable. With --pattern or
+    /// --spikes it adds to that input; alone it runs from rest with no motor
+    /// neuron active, until 2 s after the last train (docs/simulate.md).
+    #[arg(
+        long,
+        value_name = "MUSCLE=FREQ[@START-STOP]",
+        conflicts_with = "network"
+    )]
+    stimulate: Vec<String>,
     /// Skip the quasi-static lag check (faster).
     #[arg(long)]
     no_lag_check: bool,
@@ -115,8 +127,13 @@ struct Input {
 
 /// Where the motor pattern comes from.
 enum DriveSource {
-    /// Spike trains (a pattern or a recording) with their cycle starts.
-    Spikes { table: SpikeTable, cycles: Vec<f64> },
+    /// Spike trains (a pattern or a recording) with their cycle starts, and
+    /// the muscles stimulated directly.
+    Spikes {
+        table: SpikeTable,
+        cycles: Vec<f64>,
+        stimulation: Stimulation,
+    },
     /// A network model integrated with the mill.
     Network {
         net: Box<Network>,
@@ -175,6 +192,7 @@ fn load_pattern(
     duration: Option<f64>,
     limits: &Limits,
     set: &Overrides,
+    stimulate: &[String],
 ) -> Result<Input> {
     let src = match shipped_pattern(spec) {
         Some(s) if !Path::new(spec).exists() => s,
@@ -184,10 +202,31 @@ fn load_pattern(
         },
     };
     let src = set.apply("pattern", &src)?;
-    Ok(spike_input(
-        gastric_mill::input::from_pattern(&src, duration, limits, "--duration")?,
-        spec,
-    ))
+    let input = gastric_mill::input::from_pattern(&src, duration, limits, "--duration")?;
+    Ok(spike_input(stimulated(input, stimulate, limits)?, spec))
+}
+
+/// `input` with the muscles of `--stimulate` stimulated as well (a train
+/// without times lasts the whole run).
+fn stimulated(
+    input: gastric_mill::input::SpikeInput,
+    stimulate: &[String],
+    limits: &Limits,
+) -> Result<gastric_mill::input::SpikeInput> {
+    let extra = cli_stimulation(stimulate, Some(input.duration))?;
+    Ok(input.stimulated(extra, "--stimulate", limits)?)
+}
+
+/// The muscles of `--stimulate` (`until`: the run's end, if known).
+fn cli_stimulation(stimulate: &[String], until: Option<f64>) -> Result<Stimulation> {
+    let mut all = Stimulation::default();
+    for arg in stimulate {
+        all.merge(
+            Stimulation::parse_arg("--stimulate", arg, until)?,
+            "--stimulate",
+        )?;
+    }
+    Ok(all)
 }
 
 /// A resolved spike input as a run's input (`spec`: what it was loaded from).
@@ -199,6 +238,7 @@ fn spike_input(i: gastric_mill::input::SpikeInput, spec: &str) -> Input {
         drive: DriveSource::Spikes {
             table: i.table,
             cycles: i.cycles,
+            stimulation: i.stimulation,
         },
         duration: i.duration,
         spec: spec.to_owned(),
@@ -214,28 +254,45 @@ fn check_duration(duration: f64, limits: &Limits, default_from: &str) -> Result<
     )?)
 }
 
-fn load_spikes(path: &Path, duration: Option<f64>, limits: &Limits) -> Result<Input> {
+fn load_spikes(
+    path: &Path,
+    duration: Option<f64>,
+    limits: &Limits,
+    stimulate: &[String],
+) -> Result<Input> {
     let name = path.display().to_string();
     // Refuse a file too large to be within the spike limit while reading it.
     let src = limits.read_spike_file(path)?;
     let stem = path
         .file_stem()
         .map_or("spikes".into(), |s| s.to_string_lossy().into_owned());
-    Ok(spike_input(
-        gastric_mill::input::from_spike_csv(&src, &stem, duration, limits, "--duration")?,
-        &name,
-    ))
+    let input = gastric_mill::input::from_spike_csv(&src, &stem, duration, limits, "--duration")?;
+    Ok(spike_input(stimulated(input, stimulate, limits)?, &name))
 }
 
 /// A motor input given as `--pattern`, `--compare` or a preset: a spike CSV
 /// (by its `.csv` extension) or a burst pattern (file or preset); `set`
-/// applies to a pattern (a spike file has no numbers to set).
+/// applies to a pattern (a spike file has no numbers to set); the muscles
+/// of `stimulate` (`--stimulate`) are stimulated as well. `--stimulate`
+/// alone (`spec` = [`STIMULATION_ONLY`]) is a run of the stimulation from rest.
 fn load_input(
     spec: &str,
     duration: Option<f64>,
     limits: &Limits,
     set: &Overrides,
+    stimulate: &[String],
 ) -> Result<Input> {
+    if spec == STIMULATION_ONLY {
+        let s = cli_stimulation(stimulate, duration)?;
+        let input = gastric_mill::input::from_stimulation(
+            s,
+            "--stimulate",
+            duration,
+            limits,
+            "--duration",
+        )?;
+        return Ok(spike_input(input, spec));
+    }
     if spec.to_ascii_lowercase().ends_with(".csv") {
         if let Some(o) = set.0.iter().find(|o| o.split().0 == "pattern") {
             bail!(
@@ -243,11 +300,14 @@ fn load_input(
                 o.text()
             );
         }
-        load_spikes(Path::new(spec), duration, limits)
+        load_spikes(Path::new(spec), duration, limits, stimulate)
     } else {
-        load_pattern(spec, duration, limits, set)
+        load_pattern(spec, duration, limits, set, stimulate)
     }
 }
+
+/// The input spec of a run of `--stimulate` alone.
+const STIMULATION_ONLY: &str = "--stimulate";
 
 /// The network input(s) of `--network`, open and/or closed loop.
 fn network_inputs(
@@ -363,7 +423,10 @@ pub fn run_cmd(args: &Args) -> Result<()> {
         })?),
     };
     if let Some(m) = &modulator {
-        let given = args.pattern.is_some() || args.spikes.is_some() || args.network.is_some();
+        let given = args.pattern.is_some()
+            || args.spikes.is_some()
+            || args.network.is_some()
+            || !args.stimulate.is_empty();
         if !given {
             if args.compare.is_some() {
                 bail!(
@@ -405,7 +468,7 @@ fn modulator_variants(
         ("spontaneous", 1, on.as_str()),
         (pattern, 1, on.as_str()),
     ] {
-        let mut input = load_input(spec, args.duration, limits, set)?;
+        let mut input = load_input(spec, args.duration, limits, set, &args.stimulate)?;
         input.name = format!("{}{extra}{suffix}", input.name);
         jobs.push(Job {
             input,
@@ -438,17 +501,31 @@ fn run_inputs(
         main = network_inputs(path, args, set, &limits, &model)?;
     } else {
         match (&args.pattern, &args.spikes) {
-            (Some(p), _) => main.push(load_input(p, args.duration, &limits, set)?),
+            (Some(p), _) => main.push(load_input(p, args.duration, &limits, set, &args.stimulate)?),
             (None, Some(s)) => main.push(load_input(
                 &s.display().to_string(),
                 args.duration,
                 &limits,
                 set,
+                &args.stimulate,
+            )?),
+            (None, None) if !args.stimulate.is_empty() => main.push(load_input(
+                STIMULATION_ONLY,
+                args.duration,
+                &limits,
+                set,
+                &args.stimulate,
             )?),
             (None, None) => {
-                main.push(load_pattern("spontaneous", args.duration, &limits, set)?);
+                main.push(load_pattern(
+                    "spontaneous",
+                    args.duration,
+                    &limits,
+                    set,
+                    &[],
+                )?);
                 if args.compare.is_none() || compare_default {
-                    main.push(load_pattern("proctolin", args.duration, &limits, set)?);
+                    main.push(load_pattern("proctolin", args.duration, &limits, set, &[])?);
                 }
             }
         }
@@ -464,7 +541,13 @@ fn run_inputs(
                 Some(path) => network_inputs(path, args, &none, &limits, &model)?
                     .into_iter()
                     .find(|i| i.name == input.name),
-                None => Some(load_input(&input.spec, args.duration, &limits, &none)?),
+                None => Some(load_input(
+                    &input.spec,
+                    args.duration,
+                    &limits,
+                    &none,
+                    &args.stimulate,
+                )?),
             };
             twin.map(|mut t| {
                 if suffix.is_empty() {
@@ -492,7 +575,7 @@ fn run_inputs(
         }
     }
     if let (Some(c), false) = (&args.compare, compare_default) {
-        let input = load_input(c, args.duration, &limits, &none)?;
+        let input = load_input(c, args.duration, &limits, &none, &args.stimulate)?;
         pairs.push((0, jobs.len()));
         jobs.push(Job {
             overrides: model_overrides(set),
@@ -738,9 +821,23 @@ fn simulate_one(
     };
     let mut net_trace = gastric_mill::closed_loop::NetTrace::default();
     let outcome = match &input.drive {
-        DriveSource::Spikes { table, cycles } => {
+        DriveSource::Spikes {
+            table,
+            cycles,
+            stimulation,
+        } => {
             let drives = drives(table, model.drive_params(), &input.source_name)?;
-            run(model, cfg, &drives, cycles.clone(), &opts, sink, progress)?
+            let stimuli = stimulation.drives(&input.source_name, model.drive_params())?;
+            run_stimulated(
+                model,
+                cfg,
+                &drives,
+                stimuli.as_ref(),
+                cycles.clone(),
+                &opts,
+                sink,
+                progress,
+            )?
         }
         DriveSource::Network {
             net,
@@ -773,6 +870,9 @@ fn simulate_one(
         wall,
     );
     record.overrides = job.overrides.clone();
+    if let DriveSource::Spikes { stimulation, .. } = &input.drive {
+        record.stimulate = stimulation.clone();
+    }
     let drive = match &input.drive {
         DriveSource::Spikes { table, .. } => run_folder::Drive::Spikes(table),
         DriveSource::Network { .. } => run_folder::Drive::Network(&net_trace),

@@ -100,6 +100,79 @@ fn spike_input_runs_and_bad_spikes_name_the_row() {
     assert!(!dir.join("out/bad").exists());
 }
 
+/// The wire electrode: `--stimulate` alone runs from rest and records the
+/// stimulation; with a pattern it adds to it and names the folder; a bad
+/// stimulus is refused by name before anything is written; `actions`
+/// writes its table and figure, and will not replace a folder it did not write.
+#[test]
+fn stimulation_runs_alone_or_with_a_pattern_and_actions_writes_its_folder() {
+    let dir = scratch();
+    let out = xtask(
+        &dir,
+        &["simulate", "--stimulate", "gm6b=20@0-1", "--no-lag-check"],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let record: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("out/stimulate-gm6b/run.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(record["duration"], 3.0);
+    assert_eq!(record["stimulate"]["gm6b"]["frequency_hz"], 20.0);
+    assert!(dir.join("out/stimulate-gm6b/figure5.svg").is_file());
+    let out = xtask(
+        &dir,
+        &[
+            "simulate",
+            "--pattern",
+            "spontaneous",
+            "--duration",
+            "4",
+            "--stimulate",
+            "gm4=10",
+            "--no-lag-check",
+        ],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let record =
+        std::fs::read_to_string(dir.join("out/spontaneous+stimulate-gm4/run.json")).unwrap();
+    assert!(record.contains("\"stop\": 4.0"), "{record}");
+    for (arg, needle) in [
+        ("gm5=20@0-1", "gm5"),
+        ("gm6b=20@2-1", "stimulate.gm6b.stop"),
+        ("gm6b=20", "--duration"),
+    ] {
+        let out = xtask(&dir, &["simulate", "--stimulate", arg, "--out", "bad"]);
+        assert!(!out.status.success(), "{arg}");
+        let err = text(&out.stderr);
+        assert!(
+            err.contains("--stimulate") && err.contains(needle),
+            "{arg}: {err}"
+        );
+        assert!(!dir.join("bad").exists(), "{arg}");
+    }
+    let out = xtask(&dir, &["actions", "--out", "acts"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let report = text(&out.stdout);
+    assert!(
+        report.contains("gm6b") && report.contains("close"),
+        "{report}"
+    );
+    let csv = std::fs::read_to_string(dir.join("acts/actions.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 8, "{csv}");
+    assert!(csv.lines().skip(1).all(|l| l.contains(",true,")), "{csv}");
+    assert!(dir.join("acts/actions.svg").is_file());
+    // Again into the same folder: replaced, as its marker allows.
+    assert!(xtask(&dir, &["actions", "--out", "acts"]).status.success());
+    std::fs::create_dir_all(dir.join("mine")).unwrap();
+    std::fs::write(dir.join("mine/notes.txt"), "keep").unwrap();
+    let out = xtask(&dir, &["actions", "--out", "mine"]);
+    assert!(!out.status.success());
+    assert_eq!(
+        std::fs::read_to_string(dir.join("mine/notes.txt")).unwrap(),
+        "keep"
+    );
+}
+
 #[test]
 fn bad_pattern_names_file_and_key_and_writes_nothing() {
     let dir = scratch();

@@ -9,7 +9,7 @@
 //!   (eq. 8), [`config`], [`geometry`], [`overrides`], [`scaling`],
 //!   [`modulator`], [`quasistatic`], [`limits`];
 //! * per-cycle chewing metrics and the cycle classifier, in [`chewing`];
-//! * runs, in [`mill_sim`]: [`pattern`], [`input`], [`simulate`],
+//! * runs, in [`mill_sim`]: [`pattern`], [`input`], [`stimulus`], [`simulate`], [`actions`],
 //!   [`closed_loop`], [`runs`];
 //! * experiments and fits, in [`mill_fit`]: [`isometric`], [`protocol`],
 //!   [`fit`];
@@ -24,7 +24,7 @@ pub use mill_model::{
     scaling,
 };
 pub use mill_plot::{PlotError, figures};
-pub use mill_sim::{SimError, closed_loop, input, pattern, runs, simulate};
+pub use mill_sim::{SimError, actions, closed_loop, input, pattern, runs, simulate, stimulus};
 pub use mill_sweep::{SweepError, robustness, sweep};
 
 // The crates, for users of the facade.

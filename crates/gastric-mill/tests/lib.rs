@@ -6,4 +6,5 @@ mod closed_loop;
 mod fit;
 mod isometric;
 mod mill;
+mod stimulation;
 mod sweep;

@@ -6,6 +6,7 @@
 
 use crate::SimError;
 use crate::pattern::{BurstPattern, detect_cycles, parse_spikes};
+use crate::stimulus::Stimulation;
 use activation::SpikeTable;
 use mill_model::config::{check_name, parse_toml};
 use mill_model::limits::Limits;
@@ -26,6 +27,83 @@ pub struct SpikeInput {
     pub cycles: Vec<f64>,
     /// Simulated time, s.
     pub duration: f64,
+    /// Muscles stimulated directly (a pattern file's `[stimulate]`, or
+    /// [`SpikeInput::stimulated`]).
+    pub stimulation: Stimulation,
+}
+
+impl SpikeInput {
+    /// This input with `extra` muscles stimulated as well (named by `origin`
+    /// in errors, e.g. `--stimulate`): the run's name gains
+    /// `+stimulate-MUSCLE-...` and its hash the stimulation.
+    pub fn stimulated(
+        mut self,
+        extra: Stimulation,
+        origin: &str,
+        limits: &Limits,
+    ) -> Result<Self, SimError> {
+        if extra.is_empty() {
+            return Ok(self);
+        }
+        let names = extra.muscles().join("-");
+        self.stimulation.merge(extra, origin)?;
+        self.stimulation.check_limits(origin, limits)?;
+        self.name = format!("{}+stimulate-{names}", self.name);
+        self.hash = fnv1a(&[
+            &format!("{:016x}", self.hash),
+            &stimulation_text(&self.stimulation),
+        ]);
+        Ok(self)
+    }
+}
+
+/// A stimulation as text, for hashes (one line per muscle, in name order).
+fn stimulation_text(s: &Stimulation) -> String {
+    s.0.iter()
+        .map(|(m, s)| {
+            format!(
+                "{m} {:?} {:?} {:?} {} {:?}\n",
+                s.frequency_hz, s.start, s.stop, s.trains, s.period
+            )
+        })
+        .collect()
+}
+
+/// A run of direct stimulation alone, from rest, with no motor neuron
+/// active: until 2 s after the last train ends unless `duration` is given.
+/// Named `stimulate-MUSCLE-...`.
+pub fn from_stimulation(
+    stimulation: Stimulation,
+    origin: &str,
+    duration: Option<f64>,
+    limits: &Limits,
+    duration_name: &str,
+) -> Result<SpikeInput, SimError> {
+    if stimulation.is_empty() {
+        return Err(
+            mill_model::config::invalid(origin, "stimulate", "", "no muscle to stimulate").into(),
+        );
+    }
+    stimulation.validate(origin)?;
+    stimulation.check_limits(origin, limits)?;
+    let end = stimulation.end();
+    let duration = duration.unwrap_or(end + 2.0);
+    check(
+        duration,
+        limits,
+        duration_name,
+        &format!("the end of the last train (t = {end} s) + 2 s"),
+    )?;
+    let text = stimulation_text(&stimulation);
+    Ok(SpikeInput {
+        name: format!("stimulate-{}", stimulation.muscles().join("-")),
+        source_name: origin.to_owned(),
+        hash: fnv1a(&[&text, &duration.to_string()]),
+        table: SpikeTable::default(),
+        cycles: Vec::new(),
+        duration,
+        stimulation,
+    })
 }
 
 /// Checks a duration; `duration_name` is how the caller spells the
@@ -71,6 +149,7 @@ pub fn from_pattern(
         table: pattern.generate(duration),
         cycles: pattern.cycle_starts(duration),
         duration,
+        stimulation: pattern.stimulate.clone(),
     })
 }
 
@@ -162,5 +241,6 @@ fn table_input(
         cycles: detect_cycles(&table, 1.0),
         table,
         duration,
+        stimulation: Stimulation::default(),
     })
 }

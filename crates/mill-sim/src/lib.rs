@@ -8,14 +8,18 @@
 //! * [`closed_loop`]: the mill driven by the gastric network, with sensory
 //!   feedback.
 //! * [`runs`]: run folders read back.
+//! * [`stimulus`]: muscles stimulated directly (the wire electrode);
+//!   [`actions`]: what each muscle alone does to the teeth.
 //!
 //! Units: mm, mN, s throughout.
 
 mod error;
 pub use error::SimError;
 
+pub mod actions;
 pub mod closed_loop;
 pub mod input;
 pub mod pattern;
 pub mod runs;
 pub mod simulate;
+pub mod stimulus;

@@ -2,6 +2,7 @@
 //! spike tables turned into the drives of the model's neuron types.
 
 use crate::SimError;
+use crate::stimulus::Stimulation;
 use activation::{Drive, DriveParams, SpikeDrive, SpikeTable, SpikeTrain};
 use mill_model::config::invalid;
 use mill_model::limits::Limits;
@@ -51,6 +52,10 @@ pub struct BurstPattern {
     /// Optional jitter.
     #[serde(default)]
     pub jitter: Option<Jitter>,
+    /// Muscles stimulated directly beside the rhythm (`[stimulate.gm6b]`,
+    /// the wire electrode: [`crate::stimulus`]).
+    #[serde(default, skip_serializing_if = "Stimulation::is_empty")]
+    pub stimulate: Stimulation,
     /// Free text: provenance.
     #[serde(default)]
     pub note: String,
@@ -106,6 +111,7 @@ impl BurstPattern {
                 );
             }
         }
+        self.stimulate.validate(file)?;
         Ok(())
     }
 
@@ -132,12 +138,11 @@ impl BurstPattern {
     /// Checks that generating `duration` seconds stays within `limits`
     /// (spikes and cycles), naming `file`.
     pub fn check_limits(&self, file: &str, duration: f64, limits: &Limits) -> Result<(), SimError> {
-        limits
-            .check_spikes(
-                &format!("{file} over {duration} s"),
-                self.spike_bound(duration),
-            )
-            .map_err(SimError::from)
+        limits.check_spikes(
+            &format!("{file} over {duration} s"),
+            self.spike_bound(duration),
+        )?;
+        self.stimulate.check_limits(file, limits)
     }
 
     /// Generates the spike trains over `[0, duration)`.

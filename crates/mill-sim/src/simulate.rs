@@ -7,7 +7,8 @@ use crate::SimError;
 use chewing::{ChewingSummary, CuspSample, CycleAnalyser, CycleMetrics, summarise};
 use integrator::{IntegratorError, Method, OutputGrid, State, Stats};
 use mill_model::model::{
-    Drives, MillModel, MillState, N_MUSCLES, Neuron, NeuronRates, Observation,
+    Drives, MillModel, MillState, MuscleDrives, MuscleRates, N_MUSCLES, Neuron, NeuronRates,
+    Observation,
 };
 use mill_model::quasistatic;
 use mill_model::run_config::RunConfig;
@@ -277,14 +278,32 @@ pub fn run(
     sink: impl FnMut(&Observation) -> ControlFlow<()>,
     progress: impl FnMut(f64),
 ) -> Result<RunOutcome, SimError> {
-    let system = model.system(drives);
+    run_stimulated(model, cfg, drives, None, cycle_starts, opts, sink, progress)
+}
+
+/// [`run`] with muscles also stimulated directly (`stimuli`, in
+/// [`mill_model::model::MUSCLES`] order; [`crate::stimulus::Stimulation::drives`]):
+/// each stimulus's drive adds to its muscle's nerve drive, in the equations
+/// and in the observations' `drive`.
+#[allow(clippy::too_many_arguments)]
+pub fn run_stimulated(
+    model: &MillModel,
+    cfg: &RunConfig,
+    drives: &Drives,
+    stimuli: Option<&MuscleDrives>,
+    cycle_starts: Vec<f64>,
+    opts: &RunOptions,
+    sink: impl FnMut(&Observation) -> ControlFlow<()>,
+    progress: impl FnMut(f64),
+) -> Result<RunOutcome, SimError> {
+    let system = model.stimulated_system(drives, stimuli);
     let y0 = model.rest_state()?;
     run_system(
         model,
         cfg,
         &system,
         y0,
-        |t, y| (*y, system.drive_at(t)),
+        |t, y| (*y, system.drive_at(t), system.stimulus_at(t)),
         Cycles::Starts(cycle_starts),
         opts,
         sink,
@@ -393,6 +412,20 @@ impl<'m> Recorder<'m> {
         sink: &mut impl FnMut(&Observation) -> ControlFlow<()>,
         progress: &mut impl FnMut(f64),
     ) -> ControlFlow<()> {
+        self.observe_stimulated(t, y, n, None, sink, progress)
+    }
+
+    /// [`Recorder::observe`] with the muscles' direct stimuli `s` at `t`
+    /// (added to the observation's per-muscle `drive`).
+    pub fn observe_stimulated(
+        &mut self,
+        t: f64,
+        y: &MillState,
+        n: &NeuronRates,
+        s: Option<&MuscleRates>,
+        sink: &mut impl FnMut(&Observation) -> ControlFlow<()>,
+        progress: &mut impl FnMut(f64),
+    ) -> ControlFlow<()> {
         let model = self.model;
         if let Some(k) = n.iter().position(|v| !v.is_finite()) {
             self.divergence = Some(Divergence::DriveNonFinite {
@@ -401,7 +434,12 @@ impl<'m> Recorder<'m> {
             });
             return ControlFlow::Break(());
         }
-        let o = model.observe(t, y, n);
+        let mut o = model.observe(t, y, n);
+        if let Some(s) = s {
+            for (d, s) in o.drive.iter_mut().zip(s) {
+                *d += s;
+            }
+        }
         if let Some(d) = check(t, &o, &self.cfg.limits) {
             self.divergence = Some(d);
             return ControlFlow::Break(());
@@ -543,14 +581,15 @@ impl<'m> Recorder<'m> {
 }
 
 /// The run loop for any system whose state contains the mill's: `split(t, y)`
-/// gives the mill state and the neuron-type drives at `t`.
+/// gives the mill state, the neuron-type drives and the muscles' direct
+/// stimuli (if any) at `t`.
 #[allow(clippy::too_many_arguments)]
 pub fn run_system<const N: usize, S: integrator::Linearize<N>>(
     model: &MillModel,
     cfg: &RunConfig,
     system: &S,
     y0: State<N>,
-    split: impl Fn(f64, &State<N>) -> (MillState, NeuronRates),
+    split: impl Fn(f64, &State<N>) -> (MillState, NeuronRates, Option<MuscleRates>),
     cycles: Cycles,
     opts: &RunOptions,
     mut sink: impl FnMut(&Observation) -> ControlFlow<()>,
@@ -568,9 +607,9 @@ pub fn run_system<const N: usize, S: integrator::Linearize<N>>(
     let result = method.integrate_run(
         run,
         |t, yy: &State<N>| {
-            let (y, n) = split(t, yy);
+            let (y, n, s) = split(t, yy);
             rec.borrow_mut()
-                .observe(t, &y, &n, &mut sink, &mut progress)
+                .observe_stimulated(t, &y, &n, s.as_ref(), &mut sink, &mut progress)
         },
         &mut stats,
     );
@@ -701,6 +740,12 @@ pub struct RunRecord {
     /// folder's writer; absent in records of older versions).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub trajectory: Option<crate::runs::TrajectoryStamp>,
+    /// The muscles stimulated directly (the wire electrode), if any.
+    #[serde(
+        default,
+        skip_serializing_if = "crate::stimulus::Stimulation::is_empty"
+    )]
+    pub stimulate: crate::stimulus::Stimulation,
 }
 
 impl RunRecord {
@@ -736,6 +781,7 @@ impl RunRecord {
             overrides: Vec::new(),
             muscle_modulators: model.modulators().to_vec(),
             trajectory: None,
+            stimulate: crate::stimulus::Stimulation::default(),
         }
     }
 }

@@ -23,6 +23,21 @@ pub struct RoleCheck {
 /// Smallest cusp speed (mm/s per mN) that counts as moving in a direction.
 pub const MIN_SPEED: f64 = 1e-4;
 
+/// Whether a cusp motion `v` = (medial y, medial z, left x, left y, left z)
+/// (a velocity, or a displacement) is the one `role` intends, each
+/// component counting beyond `e`: protraction moves the medial cusp
+/// forward and down (y < 0, z < 0), retraction back and up, closing moves
+/// the lateral cusp toward the midline (x < 0), opening away from it.
+pub fn realises(role: Role, v: [f64; 5], e: f64) -> bool {
+    match role {
+        Role::Protract => v[0] < -e && v[1] < -e,
+        Role::Retract => v[0] > e && v[1] > e,
+        Role::Close => v[2] < -e,
+        Role::Open => v[2] > e,
+        Role::Suspend => true,
+    }
+}
+
 /// Velocity of (medial y, medial z, left x, left y, left z) for unit tension on path `i`.
 pub fn unit_pull(skel: &Skeleton, q: &Config, i: usize) -> [f64; 5] {
     let (_, jac) = skel.lengths_and_jacobian(q);
@@ -39,14 +54,7 @@ pub fn role_checks(skel: &Skeleton) -> [RoleCheck; N_PATHS] {
     std::array::from_fn(|i| {
         let v = unit_pull(skel, &q, i);
         let role = skel.paths()[i].role;
-        let e = MIN_SPEED;
-        let agrees = match role {
-            Role::Protract => v[0] < -e && v[1] < -e,
-            Role::Retract => v[0] > e && v[1] > e,
-            Role::Close => v[2] < -e,
-            Role::Open => v[2] > e,
-            Role::Suspend => true,
-        };
+        let agrees = realises(role, v, MIN_SPEED);
         RoleCheck {
             name: PATH_NAMES[i],
             role,

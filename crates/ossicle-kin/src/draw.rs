@@ -194,36 +194,12 @@ pub fn svg(skel: &Skeleton, q: &Config, title: &str) -> String {
             "y",
         ),
     ];
-    // Everything drawn, both sides, to fit each view to its panel.
-    let mut all: Vec<Vector3<f64>> = Vec::new();
-    for body in [Body::P1, Body::P2, Body::P3, Body::P4, Body::P5] {
-        all.extend(skel.outline(body).iter().map(|v| poses.point(body, v)));
-    }
-    for path in skel.paths() {
-        all.push(poses.point(path.from.0, &path.from.1));
-        all.push(poses.point(path.to.0, &path.to.1));
-    }
-    let mirrored: Vec<Vector3<f64>> = all.iter().map(mirror).collect();
-    all.extend(mirrored);
+    let all = drawn_points(skel, &poses);
     for (x0, proj, label, _) in panels {
         let y0 = MARGIN + 20.0;
-        let (mut lo, mut hi) = (
-            (f64::INFINITY, f64::INFINITY),
-            (f64::NEG_INFINITY, f64::NEG_INFINITY),
-        );
-        for p in &all {
-            let (u, v) = proj(p);
-            lo = (lo.0.min(u), lo.1.min(v));
-            hi = (hi.0.max(u), hi.1.max(v));
-        }
-        let inner = PANEL - 60.0;
-        let scale = (inner / (hi.0 - lo.0).max(1e-9)).min(inner / (hi.1 - lo.1).max(1e-9));
-        let (cu, cv) = (0.5 * (lo.0 + hi.0), 0.5 * (lo.1 + hi.1));
-        let (cx, cy) = (x0 + PANEL / 2.0, y0 + PANEL / 2.0);
-        let to_px = |p: &Vector3<f64>| {
-            let (u, v) = proj(p);
-            (cx + scale * (u - cu), cy + scale * (v - cv))
-        };
+        let fit = Fit::new(&all, proj, (x0, y0, PANEL));
+        let scale = fit.scale;
+        let to_px = |p: &Vector3<f64>| fit.px(p);
         let _ = writeln!(
             out,
             r##"<rect x="{x0}" y="{y0}" width="{PANEL}" height="{PANEL}" fill="none" stroke="#ccc"/><text x="{}" y="{}" fill="#555">{label}</text>"##,
@@ -256,25 +232,14 @@ pub fn svg(skel: &Skeleton, q: &Config, title: &str) -> String {
             y0 + 18.0
         );
         for body in [Body::P1, Body::P2, Body::P3, Body::P4, Body::P5] {
-            let world: Vec<Vector3<f64>> = skel
-                .outline(body)
-                .iter()
-                .map(|v| poses.point(body, v))
-                .collect();
+            let world = outline(skel, &poses, body);
             let mut copies = vec![world.clone()];
             copies.push(world.iter().map(mirror).collect());
             for pts in copies {
-                let d: Vec<String> = pts
-                    .iter()
-                    .map(|p| {
-                        let (a, b) = to_px(p);
-                        format!("{a:.1},{b:.1}")
-                    })
-                    .collect();
                 let _ = writeln!(
                     out,
                     r##"<polyline points="{}" fill="none" stroke="#777" stroke-width="5" stroke-linejoin="round" stroke-linecap="round" opacity="0.8"/>"##,
-                    d.join(" ")
+                    points(&pts, to_px)
                 );
             }
             if !world.is_empty() {
@@ -374,6 +339,172 @@ pub fn svg(skel: &Skeleton, q: &Config, title: &str) -> String {
     }
     out.push_str("</svg>\n");
     out
+}
+
+/// Every point drawn of the skeleton (outlines and path ends, both sides),
+/// to fit a view to its panel.
+fn drawn_points(skel: &Skeleton, poses: &crate::skeleton::Poses<f64>) -> Vec<Vector3<f64>> {
+    let mut all: Vec<Vector3<f64>> = Vec::new();
+    for body in [Body::P1, Body::P2, Body::P3, Body::P4, Body::P5] {
+        all.extend(outline(skel, poses, body));
+    }
+    for path in skel.paths() {
+        all.push(poses.point(path.from.0, &path.from.1));
+        all.push(poses.point(path.to.0, &path.to.1));
+    }
+    let mirrored: Vec<Vector3<f64>> = all.iter().map(mirror).collect();
+    all.extend(mirrored);
+    all
+}
+
+/// A projection fitted into a square panel (30 px of room on each side).
+struct Fit {
+    proj: fn(&Vector3<f64>) -> (f64, f64),
+    scale: f64,
+    centre: (f64, f64),
+    page: (f64, f64),
+}
+
+impl Fit {
+    /// `proj` of `points` fitted into the square at `(x0, y0)` of side `size`.
+    fn new(
+        points: &[Vector3<f64>],
+        proj: fn(&Vector3<f64>) -> (f64, f64),
+        (x0, y0, size): (f64, f64, f64),
+    ) -> Self {
+        let (mut lo, mut hi) = (
+            (f64::INFINITY, f64::INFINITY),
+            (f64::NEG_INFINITY, f64::NEG_INFINITY),
+        );
+        for p in points {
+            let (u, v) = proj(p);
+            lo = (lo.0.min(u), lo.1.min(v));
+            hi = (hi.0.max(u), hi.1.max(v));
+        }
+        let inner = size - 60.0;
+        let scale = (inner / (hi.0 - lo.0).max(1e-9)).min(inner / (hi.1 - lo.1).max(1e-9));
+        Self {
+            proj,
+            scale,
+            centre: (0.5 * (lo.0 + hi.0), 0.5 * (lo.1 + hi.1)),
+            page: (x0 + size / 2.0, y0 + size / 2.0),
+        }
+    }
+
+    /// The page position of a world point, px.
+    fn px(&self, p: &Vector3<f64>) -> (f64, f64) {
+        let (u, v) = (self.proj)(p);
+        (
+            self.page.0 + self.scale * (u - self.centre.0),
+            self.page.1 + self.scale * (v - self.centre.1),
+        )
+    }
+}
+
+/// A dorsal view of the ossicles at `q` in the square at `(x0, y0)` of side
+/// `size` (anterior up, the animal's left on the left, both sides; fitted
+/// to the ossicles, the paths clipped at the panel's edge): the pieces
+/// grey, path `highlight` red and thick, the other paths faint, the cusps
+/// black diamonds, and `arrows` (from, to; world points, mm) black with
+/// heads. An SVG fragment, for figures of several panels.
+pub fn dorsal_panel(
+    skel: &Skeleton,
+    q: &Config,
+    (x0, y0, size): (f64, f64, f64),
+    highlight: Option<usize>,
+    arrows: &[(Vector3<f64>, Vector3<f64>)],
+) -> String {
+    let poses = skel.poses(q);
+    let mut ossicles: Vec<Vector3<f64>> = [Body::P1, Body::P2, Body::P3, Body::P4, Body::P5]
+        .iter()
+        .flat_map(|b| outline(skel, &poses, *b))
+        .collect();
+    let mirrored: Vec<Vector3<f64>> = ossicles.iter().map(mirror).collect();
+    ossicles.extend(mirrored);
+    let fit = Fit::new(&ossicles, |p| (-p.x, p.y), (x0, y0, size));
+    let mut out = String::new();
+    let clip = format!("panel-{x0:.0}-{y0:.0}");
+    let _ = writeln!(
+        out,
+        r##"<clipPath id="{clip}"><rect x="{x0}" y="{y0}" width="{size}" height="{size}"/></clipPath><rect x="{x0}" y="{y0}" width="{size}" height="{size}" fill="none" stroke="#ccc"/><g clip-path="url(#{clip})">"##
+    );
+    for body in [Body::P1, Body::P2, Body::P3, Body::P4, Body::P5] {
+        let world = outline(skel, &poses, body);
+        for pts in [world.clone(), world.iter().map(mirror).collect()] {
+            let _ = writeln!(
+                out,
+                r##"<polyline points="{}" fill="none" stroke="#999" stroke-width="4" stroke-linejoin="round" stroke-linecap="round" opacity="0.6"/>"##,
+                points(&pts, |p| fit.px(p))
+            );
+        }
+    }
+    for (i, path) in skel.paths().iter().enumerate() {
+        let a = poses.point(path.from.0, &path.from.1);
+        let b = poses.point(path.to.0, &path.to.1);
+        let (color, width) = if Some(i) == highlight {
+            ("#c0392b", 2.5)
+        } else {
+            ("#d5b8b4", 1.0)
+        };
+        for (pa, pb) in [(a, b), (mirror(&a), mirror(&b))] {
+            let ((x1, y1), (x2, y2)) = (fit.px(&pa), fit.px(&pb));
+            let _ = writeln!(
+                out,
+                r#"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{color}" stroke-width="{width}"/>"#
+            );
+        }
+    }
+    let cu = skel.cusps(q);
+    for p in [cu.medial, cu.left, cu.right] {
+        let (a, b) = fit.px(&p);
+        let _ = writeln!(
+            out,
+            r#"<path d="M {:.1} {:.1} l 4 4 l -4 4 l -4 -4 z" fill="black"/>"#,
+            a,
+            b - 4.0,
+        );
+    }
+    for (from, to) in arrows {
+        let ((x1, y1), (x2, y2)) = (fit.px(from), fit.px(to));
+        let (dx, dy) = (x2 - x1, y2 - y1);
+        let len = dx.hypot(dy);
+        if len < 1.0 {
+            continue;
+        }
+        // A head of 6 px, at 25 degrees either side of the shaft.
+        let (ux, uy) = (dx / len, dy / len);
+        let head = |s: f64| {
+            let (c, n) = (25f64.to_radians().cos(), s * 25f64.to_radians().sin());
+            (x2 - 6.0 * (c * ux - n * uy), y2 - 6.0 * (n * ux + c * uy))
+        };
+        let ((hx1, hy1), (hx2, hy2)) = (head(1.0), head(-1.0));
+        let _ = writeln!(
+            out,
+            r#"<path d="M {x1:.1} {y1:.1} L {x2:.1} {y2:.1} M {hx1:.1} {hy1:.1} L {x2:.1} {y2:.1} L {hx2:.1} {hy2:.1}" fill="none" stroke="black" stroke-width="1.8"/>"#
+        );
+    }
+    out.push_str("</g>\n");
+    out
+}
+
+/// A piece's outline at the poses, in world coordinates, mm.
+fn outline(skel: &Skeleton, poses: &crate::skeleton::Poses<f64>, body: Body) -> Vec<Vector3<f64>> {
+    skel.outline(body)
+        .iter()
+        .map(|v| poses.point(body, v))
+        .collect()
+}
+
+/// A polyline's `points` attribute: `pts` on the page, to 0.1 px.
+fn points(pts: &[Vector3<f64>], px: impl Fn(&Vector3<f64>) -> (f64, f64)) -> String {
+    let d: Vec<String> = pts
+        .iter()
+        .map(|p| {
+            let (a, b) = px(p);
+            format!("{a:.1},{b:.1}")
+        })
+        .collect();
+    d.join(" ")
 }
 
 /// A label waiting to be placed.

@@ -242,6 +242,8 @@ pub enum OutputKind {
     Fit,
     /// An isometric protocol's folder (`isometric` with a `[protocol]`).
     Protocol,
+    /// The muscles' actions (`actions`: each muscle stimulated alone).
+    Actions,
 }
 
 /// The marker file of a folder this project wrote.
@@ -254,6 +256,7 @@ impl OutputKind {
             Self::Run => "run",
             Self::Fit => "fit-gm1",
             Self::Protocol => "isometric-protocol",
+            Self::Actions => "actions",
         }
     }
 
@@ -263,11 +266,12 @@ impl OutputKind {
             Self::Run => "run folders (of simulate or Run.save)",
             Self::Fit => "fit folders (of fit-gm1)",
             Self::Protocol => "isometric protocol folders (of isometric)",
+            Self::Actions => "muscle action folders (of actions)",
         }
     }
 
     fn from_name(name: &str) -> Option<Self> {
-        [Self::Run, Self::Fit, Self::Protocol]
+        [Self::Run, Self::Fit, Self::Protocol, Self::Actions]
             .into_iter()
             .find(|k| k.name() == name)
     }
@@ -306,6 +310,9 @@ impl OutputKind {
                 &["traces.csv", "peaks.csv", "protocol.svg", "protocol.toml"],
                 "peaks.csv",
             ),
+            // New with the marker: no earlier version wrote one unmarked, so
+            // an unmarked folder is never replaced.
+            Self::Actions => (&[], ""),
         }
     }
 

@@ -79,6 +79,18 @@ impl MillModel {
     /// The ODE system for one motor input: `drives[k]` is the drive of
     /// neuron type `NEURONS[k]`.
     pub fn system<'a>(&'a self, drives: &'a Drives) -> MillSystem<'a> {
+        self.stimulated_system(drives, None)
+    }
+
+    /// [`MillModel::system`] with muscles also stimulated directly:
+    /// `stimuli[i]`'s drive adds to the drive muscle `MUSCLES[i]` gets from
+    /// its nerve (eq. 4's `n` is a rate; the electrode's pulses add to the
+    /// nerve's).
+    pub fn stimulated_system<'a>(
+        &'a self,
+        drives: &'a Drives,
+        stimuli: Option<&'a MuscleDrives>,
+    ) -> MillSystem<'a> {
         let mut used = [usize::MAX; N_MUSCLES];
         let mut n_used = 0;
         for ni in self.innervation.iter().flatten() {
@@ -90,6 +102,7 @@ impl MillModel {
         MillSystem {
             model: self,
             drives,
+            stimuli,
             used,
             n_used,
         }
@@ -100,6 +113,7 @@ impl MillModel {
 pub struct MillSystem<'a> {
     model: &'a MillModel,
     drives: &'a Drives,
+    stimuli: Option<&'a MuscleDrives>,
     used: [usize; N_MUSCLES],
     n_used: usize,
 }
@@ -114,12 +128,21 @@ impl MillSystem<'_> {
         }
         n
     }
+
+    /// The drive of each muscle's direct stimulus at `t` (`None` without
+    /// stimulation).
+    #[inline]
+    pub fn stimulus_at(&self, t: f64) -> Option<MuscleRates> {
+        self.stimuli.map(|s| std::array::from_fn(|i| s[i].n(t)))
+    }
 }
 
 impl OdeSystem<N_STATE> for MillSystem<'_> {
     #[inline]
     fn rhs_into(&self, t: f64, y: &MillState, dy: &mut MillState) {
-        self.model.derivative_into(y, &self.drive_at(t), dy);
+        let s = self.stimulus_at(t);
+        self.model
+            .derivative_stimulated_into(y, &self.drive_at(t), s.as_ref(), dy);
     }
 
     fn controlled(&self) -> usize {
@@ -150,9 +173,10 @@ impl Linearize<N_STATE> for MillSystem<'_> {
         y: &MillState,
         jac: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>,
     ) -> (MillState, Linearization) {
+        let s = self.stimulus_at(t);
         let f = self
             .model
-            .derivative_and_linearization(y, &self.drive_at(t), jac);
+            .linearized_derivative(y, &self.drive_at(t), s.as_ref(), jac);
         (f, MILL_LINEARIZATION)
     }
 }
@@ -171,11 +195,24 @@ impl MillModel {
     /// place; returns the path lengths.
     #[inline]
     pub fn derivative_into(&self, y: &MillState, n: &NeuronRates, dy: &mut MillState) -> Lengths {
+        self.derivative_stimulated_into(y, n, None, dy)
+    }
+
+    /// [`MillModel::derivative_into`] with the muscles' direct stimuli `s`
+    /// (drives added to their nerves').
+    #[inline]
+    pub fn derivative_stimulated_into(
+        &self,
+        y: &MillState,
+        n: &NeuronRates,
+        s: Option<&MuscleRates>,
+        dy: &mut MillState,
+    ) -> Lengths {
         let q: Config = y.fixed_rows::<DOF>(0).into_owned();
         let (l, jac) = self.skeleton.lengths_and_jacobian(&q);
         let muscles: [MuscleState; N_MUSCLES] =
             std::array::from_fn(|i| self.muscles[i].evaluate(l[i], y[LC + i], y[A + i]));
-        self.assemble_into(y, n, &q, &l, &jac, &muscles, dy);
+        self.assemble_into(y, n, s, &q, &l, &jac, &muscles, dy);
         l
     }
 
@@ -185,6 +222,19 @@ impl MillModel {
         &self,
         y: &MillState,
         n: &NeuronRates,
+        j: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>,
+    ) -> MillState {
+        self.linearized_derivative(y, n, None, j)
+    }
+
+    /// [`MillModel::derivative_and_linearization`] with the muscles' direct
+    /// stimuli `s` (which the linearisation does not see: the drives enter
+    /// the explicit electrical activities only).
+    fn linearized_derivative(
+        &self,
+        y: &MillState,
+        n: &NeuronRates,
+        s: Option<&MuscleRates>,
         j: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>,
     ) -> MillState {
         let q: Config = y.fixed_rows::<DOF>(0).into_owned();
@@ -197,7 +247,7 @@ impl MillModel {
         }
         self.fill_linearization(&q, &l, &jac, &partials, j);
         let mut dy = MillState::zeros();
-        self.assemble_into(y, n, &q, &l, &jac, &states, &mut dy);
+        self.assemble_into(y, n, s, &q, &l, &jac, &states, &mut dy);
         dy
     }
 
@@ -208,6 +258,7 @@ impl MillModel {
         &self,
         y: &MillState,
         n: &NeuronRates,
+        s: Option<&MuscleRates>,
         q: &Config,
         l: &Lengths,
         jac: &Jacobian,
@@ -220,7 +271,11 @@ impl MillModel {
         for (i, st) in muscles.iter().enumerate() {
             f[i] = st.tension;
             dy[LC + i] = -st.shortening_speed;
-            let drive = self.innervation[i].map_or(0.0, |k| n[k.index()]);
+            let nerve = self.innervation[i].map_or(0.0, |k| n[k.index()]);
+            let drive = match s {
+                Some(s) => nerve + s[i],
+                None => nerve,
+            };
             let s = [y[E + i], y[A + i], y[F + i], y[X + i]];
             let d = self.activation[i].derivative(&s, drive);
             dy[E + i] = d[activation::E];

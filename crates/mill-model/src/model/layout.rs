@@ -71,6 +71,11 @@ pub const NEURONS: [&str; N_NEURONS] = ["GM", "DG", "LG", "MG", "LPG", "AM", "In
 pub type NeuronRates = [f64; N_NEURONS];
 /// The motor input: one drive per neuron type, in [`NEURONS`] order.
 pub type Drives = [Drive; N_NEURONS];
+/// Direct stimulation (the seed's wire electrode): one drive per muscle, in
+/// [`MUSCLES`] order, added to the drive its nerve gives it.
+pub type MuscleDrives = [Drive; N_MUSCLES];
+/// A value per muscle, in [`MUSCLES`] order (a stimulus's drive `n`).
+pub type MuscleRates = [f64; N_MUSCLES];
 
 /// A neuron type: an index into [`NEURONS`], typed so that a neuron index
 /// and a muscle index (both below 7) cannot be swapped.

@@ -5,7 +5,8 @@
 //!   dorsal view x-y);
 //! * [`compare`]: two or more runs overlaid, with their motor patterns;
 //! * [`cycles`]: the chewing metrics per cycle, drawn;
-//! * [`sweep_plot`]: a sweep's metric against its swept values.
+//! * [`sweep_plot`]: a sweep's metric against its swept values;
+//! * [`muscle_actions`]: what each muscle alone does to the teeth.
 //!
 //! Files: `svg.rs` the toolkit (panels, axes, polylines, legends, heat
 //! maps); `run.rs` one run's figures; `compare.rs` runs compared; `fit.rs`
@@ -17,6 +18,7 @@ use mill_model::model::{MUSCLES, NEURONS};
 use mill_sim::simulate::Trace;
 use std::fmt::Write;
 
+mod actions;
 mod compare;
 mod fit;
 mod robustness;
@@ -24,6 +26,7 @@ mod run;
 mod svg;
 mod sweep;
 
+pub use actions::muscle_actions;
 pub use compare::*;
 pub use fit::*;
 pub use robustness::{class_shares, robustness_effect, robustness_uncertainty};
