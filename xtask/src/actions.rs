@@ -6,7 +6,7 @@
 use crate::output::atomic_dir;
 use anyhow::Result;
 use csv_table::{Field, write as write_csv};
-use gastric_mill::actions::{MuscleAction, against_static, muscle_actions};
+use gastric_mill::actions::{COLUMNS, MuscleAction, against_static, muscle_actions};
 use gastric_mill::ossicle_kin::analysis::role_checks;
 use gastric_mill::overrides::Overrides;
 use gastric_mill::stimulus::Stimulus;
@@ -130,7 +130,7 @@ fn report(
             s,
             "{:<6} {:<9} {:>9.3} {:>9.3} {:>6.2} {:>10.3} {:>10.3} {:>10.3} {:>6.2} {:>7} {:>6.3}",
             a.muscle,
-            format!("{:?}", a.role).to_lowercase(),
+            a.role_name(),
             d[0],
             d[1],
             a.medial.time_s,
@@ -165,37 +165,15 @@ fn report(
 
 /// actions.csv: one row per muscle.
 fn table(acts: &[MuscleAction]) -> String {
-    let columns = [
-        "muscle",
-        "role",
-        "as_role",
-        "medial_x_mm",
-        "medial_y_mm",
-        "medial_z_mm",
-        "medial_peak_mm",
-        "medial_peak_s",
-        "lateral_x_mm",
-        "lateral_y_mm",
-        "lateral_z_mm",
-        "lateral_peak_mm",
-        "lateral_peak_s",
-    ];
-    let roles: Vec<String> = acts
-        .iter()
-        .map(|a| format!("{:?}", a.role).to_lowercase())
-        .collect();
+    let roles: Vec<String> = acts.iter().map(MuscleAction::role_name).collect();
     let rows = acts.iter().zip(&roles).map(|(a, role)| {
-        let (m, l) = (a.medial, a.lateral);
         let mut row: Vec<Field<'_>> = vec![
             Field::Text(a.muscle),
             Field::Text(role),
             Field::Text(if a.agrees() { "true" } else { "false" }),
         ];
-        row.extend(m.displacement.iter().map(|v| Field::Num(*v)));
-        row.extend([Field::Num(m.size_mm), Field::Num(m.time_s)]);
-        row.extend(l.displacement.iter().map(|v| Field::Num(*v)));
-        row.extend([Field::Num(l.size_mm), Field::Num(l.time_s)]);
+        row.extend(a.numbers().map(Field::Num));
         row
     });
-    write_csv(&columns, rows)
+    write_csv(&COLUMNS, rows)
 }

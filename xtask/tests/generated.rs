@@ -1,5 +1,6 @@
 //! Inputs generated around the valid ones, for every kind of input a
-//! command reads: burst patterns, spike files, `--set` values, sweep files,
+//! command reads: burst patterns, spike files, `--set` and `--stimulate`
+//! values, sweep files,
 //! robustness configs, isometric experiments and protocols, modulator files
 //! and fit manifests. Every outcome must be a success or a named error (no
 //! panic), with nothing outside `out/` touched, the earlier content of
@@ -201,6 +202,37 @@ fn set_case() -> impl Strategy<Value = Case> {
     })
 }
 
+/// `--stimulate MUSCLE=FREQ[@START-STOP]`, alone or with a pattern, with
+/// muscles that exist or do not and numbers that break rules or not.
+fn stimulate_case() -> impl Strategy<Value = Case> {
+    let muscle = prop_oneof![
+        Just("gm6b"),
+        Just("gm1"),
+        Just("gm4"),
+        Just("gm5"),
+        Just(""),
+        Just("GM"),
+    ];
+    let span = prop_oneof![
+        Just(String::new()),
+        (values(), values()).prop_map(|(a, b)| format!("@{a}-{b}")),
+        Just("@0-1".to_owned()),
+        Just("@1".to_owned()),
+    ];
+    (muscle, values(), span, any::<bool>()).prop_map(|(m, f, s, with_pattern)| {
+        let mut args: Vec<String> = vec!["simulate".into()];
+        if with_pattern {
+            args.extend(["--pattern", "proctolin", "--duration", "6"].map(str::to_owned));
+        }
+        args.extend(["--stimulate".to_owned(), format!("{m}={f}{s}")]);
+        Case {
+            kind: "--stimulate",
+            files: vec![],
+            args,
+        }
+    })
+}
+
 const SWEEP: &str = "name = \"s\"\npattern = \"proctolin\"\nduration = 6.0\ndesign = \"grid\"\n\
 [[parameter]]\npath = \"muscles.gm1.v0\"\nvalues = [4.0, 6.0]\n\
 [[parameter]]\npath = \"pattern.neurons.LG.duty\"\nrange = [0.3, 0.4]\nsteps = 2\n";
@@ -325,6 +357,7 @@ fn case() -> impl Strategy<Value = Case> {
     prop_oneof![
         4 => simulate_case(),
         2 => set_case(),
+        1 => stimulate_case(),
         2 => sweep_case(),
         2 => isometric_case(),
         1 => modulator_case(),

@@ -67,7 +67,48 @@ pub struct MuscleAction {
     pub divergence: Option<String>,
 }
 
+/// The columns of a table of muscle actions (actions.csv, Python's
+/// `Model.muscle_actions`): the muscle, its role, whether it moved as the
+/// role says, then [`MuscleAction::numbers`].
+pub const COLUMNS: [&str; 13] = [
+    "muscle",
+    "role",
+    "as_role",
+    "medial_x_mm",
+    "medial_y_mm",
+    "medial_z_mm",
+    "medial_peak_mm",
+    "medial_peak_s",
+    "lateral_x_mm",
+    "lateral_y_mm",
+    "lateral_z_mm",
+    "lateral_peak_mm",
+    "lateral_peak_s",
+];
+
 impl MuscleAction {
+    /// The numbers of its row of [`COLUMNS`] (from `medial_x_mm` on).
+    pub fn numbers(&self) -> [f64; COLUMNS.len() - 3] {
+        let (m, l) = (self.medial, self.lateral);
+        [
+            m.displacement[0],
+            m.displacement[1],
+            m.displacement[2],
+            m.size_mm,
+            m.time_s,
+            l.displacement[0],
+            l.displacement[1],
+            l.displacement[2],
+            l.size_mm,
+            l.time_s,
+        ]
+    }
+
+    /// The role's name (`protract`, `close`, ...).
+    pub fn role_name(&self) -> String {
+        format!("{:?}", self.role).to_lowercase()
+    }
+
     /// The peak displacements as (medial y, medial z, left x, left y,
     /// left z), mm: the components [`ossicle_kin::analysis::realises`] reads.
     pub fn components(&self) -> [f64; 5] {
@@ -101,8 +142,9 @@ pub fn muscle_actions(
         trace: false,
     };
     let total = MUSCLES.len() + 1;
-    // The reference: the same run with nothing stimulated (the rest state
-    // holds to the tolerance of the rest lengths, not exactly).
+    // The reference: the same run with nothing stimulated (at rest on the
+    // shipped model; a model whose rest is not an equilibrium of every
+    // force, e.g. under a load, drifts, and the drift is not the muscle's).
     let mut rest: Vec<(f64, [f64; 3], [f64; 3])> = Vec::new();
     run_stimulated(
         model,

@@ -238,8 +238,10 @@ impl Stimulation {
                     what,
                     &name,
                     "",
-                    "this muscle is already stimulated (by the pattern file or an earlier \
-                     --stimulate); one stimulus per muscle, with `trains` for repeats",
+                    &format!(
+                        "this muscle is already stimulated (by the pattern file or an earlier \
+                         {what}); one stimulus per muscle, with `trains` for repeats"
+                    ),
                 )
                 .into());
             }

@@ -421,8 +421,9 @@ class Model:
 
     def run(
         self,
-        input: Union[str, Path, SpikeInput],
+        input: Union[None, str, Path, SpikeInput] = None,
         *,
+        stimulate: Optional[Mapping[str, Any]] = None,
         duration: Optional[float] = None,
         integrator: Optional[str] = None,
         lag_check: bool = True,
@@ -454,8 +455,29 @@ class Model:
         tolerances) the solver, as `--dt`, `--rtol`, `--atol` (default: the
         model's); `max_duration` (s), `max_steps`, `max_output` (bytes) and
         `max_spikes` raise the limits that refuse absurd work before it
-        starts, as the command line's `--max-*` flags (docs/guarantees.md)."""
+        starts, as the command line's `--max-*` flags (docs/guarantees.md).
+
+        `stimulate` stimulates muscles directly, as the seed's wire electrode
+        (docs/simulate.md), bypassing their nerves: `{"gm6b": (20, 0, 1)}`
+        (Hz from start to stop, s), `{"gm6b": 20}` (the whole run), or
+        `{"gm6b": {"frequency_hz": 20, "start": 0, "stop": 1, "trains": 3,
+        "period": 2}}`; with an input it adds to it, alone (`input=None`) it
+        runs from rest with no motor neuron active, until 2 s after the last
+        train unless `duration` is given."""
         settings = _settings(output_step, max_duration, max_steps, max_output, max_spikes, dt, rtol, atol)
+        stim = None if stimulate is None else _stimulation(stimulate)
+        if input is None:
+            if stim is None:
+                raise InputError("run: give an input (a preset, a file or spike times), or stimulate=")
+            if set:
+                raise ConfigError("set: a run of stimulate= alone has no pattern numbers to set")
+            cb, bar = _progress(progress, "stimulate", "s")
+            try:
+                raw = self._m.run_stimulation(stim, duration, integrator, lag_check, cb, settings)
+            finally:
+                if bar is not None:
+                    bar.close()
+            return Run(raw)
         label = name if isinstance(input, Mapping) else Path(str(input)).stem
         if isinstance(input, Mapping):
             limit = max_spikes if max_spikes is not None else _core.default_limits()["max_spikes"]
@@ -466,20 +488,48 @@ class Model:
                 origin = source if source is not None else getattr(input, "source", None)
                 raw = self._m.run_spike_table(
                     table, name, duration, integrator, lag_check, cb, settings,
-                    "the spike table" if origin is None else str(origin),
+                    "the spike table" if origin is None else str(origin), stim,
                 )
             elif str(input).lower().endswith(".csv"):
                 if set:
                     raise ConfigError(f"set: {input} is a spike file, which has no pattern numbers to set")
-                raw = self._m.run_spike_csv(str(input), duration, integrator, lag_check, cb, settings)
+                raw = self._m.run_spike_csv(str(input), duration, integrator, lag_check, cb, settings, stim)
             else:
                 raw = self._m.run_pattern(
-                    str(input), duration, integrator, lag_check, _overrides(set), cb, settings
+                    str(input), duration, integrator, lag_check, _overrides(set), cb, settings, stim
                 )
         finally:
             if bar is not None:
                 bar.close()
         return Run(raw)
+
+    def muscle_actions(
+        self,
+        frequency_hz: float = 20.0,
+        start: float = 0.0,
+        stop: float = 1.0,
+        *,
+        duration: Optional[float] = None,
+        as_frame: bool = False,
+    ):
+        """What each muscle does to the teeth alone: each stimulated from rest
+        with one train (`frequency_hz` from `start` to `stop`, s), runs of
+        `duration` s (default 2 s after the train), as `cargo xtask actions`.
+        One row per muscle: its `role`, `as_role` (whether the teeth moved as
+        the role says), and each cusp's peak displacement from an unstimulated
+        run (`medial_x_mm` ... `lateral_z_mm`), its size (`*_peak_mm`) and
+        time (`*_peak_s`); a structured array, or a DataFrame."""
+        rows = self._m.muscle_actions(float(frequency_hz), float(start), float(stop), duration)
+        cols: Dict[str, np.ndarray] = {}
+        for key in rows[0]:
+            values = [r[key] for r in rows]
+            if key in ("muscle", "role", "divergence"):
+                cols[key] = np.array(values, dtype=object)
+            elif key == "as_role":
+                cols[key] = np.array(values, dtype=bool)
+            else:
+                cols[key] = np.array(values, dtype=np.float64)
+        return _records(cols, as_frame)
 
     def run_network(
         self,
@@ -517,6 +567,40 @@ class Model:
             if bar is not None:
                 bar.close()
         return Run(raw)
+
+
+def _stimulation(stimulate: Mapping[str, Any]) -> List[tuple]:
+    """`stimulate=` as the core takes it: per muscle (frequency Hz, start s or
+    None, stop s or None, trains, period s)."""
+    if not isinstance(stimulate, Mapping):
+        raise InputError(f"stimulate: a dict of muscle -> train, not {type(stimulate).__name__}")
+    out = []
+    for muscle, spec in stimulate.items():
+        where = f"stimulate[{muscle!r}]"
+        if isinstance(spec, Mapping):
+            unknown = set(spec) - {"frequency_hz", "start", "stop", "trains", "period"}
+            if unknown or "frequency_hz" not in spec:
+                raise InputError(
+                    f"{where}: keys frequency_hz (needed), start, stop, trains, period; "
+                    f"got {sorted(spec)}"
+                )
+            train = (spec["frequency_hz"], spec.get("start"), spec.get("stop"),
+                     spec.get("trains", 1), spec.get("period", 0.0))
+        elif isinstance(spec, (list, tuple)):
+            if len(spec) != 3:
+                raise InputError(f"{where}: (frequency Hz, start s, stop s), not {spec!r}")
+            train = (spec[0], spec[1], spec[2], 1, 0.0)
+        elif isinstance(spec, (int, float, np.number)) and not isinstance(spec, bool):
+            train = (spec, None, None, 1, 0.0)
+        else:
+            raise InputError(f"{where}: a frequency (Hz), (frequency, start, stop) or a dict, not {spec!r}")
+        try:
+            f, a, b, n, p = train
+            out.append((str(muscle), float(f), None if a is None else float(a),
+                        None if b is None else float(b), int(n), float(p)))
+        except (TypeError, ValueError) as e:
+            raise InputError(f"{where}: {e}") from None
+    return out
 
 
 def _table(columns: Mapping[str, Any], as_frame: bool):

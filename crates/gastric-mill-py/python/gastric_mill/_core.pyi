@@ -79,6 +79,7 @@ class Model:
         set: Union[None, Dict[str, Any], List[str]] = None,
         progress: Optional[Callable[[float, float], Any]] = None,
         settings: Optional[Dict[str, float]] = None,
+        stimulate: Optional[List[Tuple[str, float, Optional[float], Optional[float], int, float]]] = None,
     ) -> Dict[str, Any]: ...
     def run_spike_csv(
         self,
@@ -88,6 +89,7 @@ class Model:
         lag_check: bool = True,
         progress: Optional[Callable[[float, float], Any]] = None,
         settings: Optional[Dict[str, float]] = None,
+        stimulate: Optional[List[Tuple[str, float, Optional[float], Optional[float], int, float]]] = None,
     ) -> Dict[str, Any]: ...
     def run_spike_table(
         self,
@@ -99,7 +101,24 @@ class Model:
         progress: Optional[Callable[[float, float], Any]] = None,
         settings: Optional[Dict[str, float]] = None,
         source: str = "the spike table",
+        stimulate: Optional[List[Tuple[str, float, Optional[float], Optional[float], int, float]]] = None,
     ) -> Dict[str, Any]: ...
+    def run_stimulation(
+        self,
+        stimulate: List[Tuple[str, float, Optional[float], Optional[float], int, float]],
+        duration: Optional[float] = None,
+        integrator: Optional[str] = None,
+        lag_check: bool = True,
+        progress: Optional[Callable[[float, float], Any]] = None,
+        settings: Optional[Dict[str, float]] = None,
+    ) -> Dict[str, Any]: ...
+    def muscle_actions(
+        self,
+        frequency_hz: float = 20.0,
+        start: float = 0.0,
+        stop: float = 1.0,
+        duration: Optional[float] = None,
+    ) -> List[Dict[str, Any]]: ...
     def run_network(
         self,
         network: Optional[str] = None,

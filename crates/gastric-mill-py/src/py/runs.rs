@@ -57,7 +57,7 @@ impl PyModel {
 
     /// Runs a burst pattern: a preset name (`spontaneous`, `proctolin`) or a
     /// pattern TOML file; `set` overrides its numbers (`pattern.period=9`).
-    #[pyo3(signature = (pattern, duration = None, integrator = None, lag_check = true, set = None, progress = None, settings = None))]
+    #[pyo3(signature = (pattern, duration = None, integrator = None, lag_check = true, set = None, progress = None, settings = None, stimulate = None))]
     #[allow(clippy::too_many_arguments)]
     pub(super) fn run_pattern<'py>(
         &self,
@@ -69,6 +69,7 @@ impl PyModel {
         set: Option<Bound<'py, PyAny>>,
         progress: Option<Py<PyAny>>,
         settings: Option<BTreeMap<String, f64>>,
+        stimulate: Option<Vec<StimulusArg>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let settings = Settings::from_py(settings)?;
         let set = overrides(set.as_ref())?;
@@ -82,11 +83,12 @@ impl PyModel {
         let src = set.apply("pattern", &src).map_err(py_err)?;
         let input =
             from_pattern(&src, duration, &settings.limits, "duration=").map_err(input_err)?;
+        let input = stimulated(input, stimulate, &settings.limits)?;
         self.simulate(py, input, texts, integrator, lag_check, progress, &settings)
     }
 
     /// Runs a spike CSV (columns `neuron`, `time_s`, optional `cell`).
-    #[pyo3(signature = (path, duration = None, integrator = None, lag_check = true, progress = None, settings = None))]
+    #[pyo3(signature = (path, duration = None, integrator = None, lag_check = true, progress = None, settings = None, stimulate = None))]
     #[allow(clippy::too_many_arguments)]
     pub(super) fn run_spike_csv<'py>(
         &self,
@@ -97,6 +99,7 @@ impl PyModel {
         lag_check: bool,
         progress: Option<Py<PyAny>>,
         settings: Option<BTreeMap<String, f64>>,
+        stimulate: Option<Vec<StimulusArg>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let settings = Settings::from_py(settings)?;
         let src = read_source(&path).map_err(input_err)?;
@@ -105,6 +108,7 @@ impl PyModel {
             .map_or("spikes".into(), |s| s.to_string_lossy().into_owned());
         let input = from_spike_csv(&src, &stem, duration, &settings.limits, "duration=")
             .map_err(input_err)?;
+        let input = stimulated(input, stimulate, &settings.limits)?;
         self.simulate(
             py,
             input,
@@ -119,7 +123,7 @@ impl PyModel {
     /// Runs spike times given per neuron type and cell: `{"GM": {"1": [..], "2": [..]}, ...}`
     /// (the Python layer builds this from arrays); `name` names the run,
     /// `source` where the times came from (run.json's `input`).
-    #[pyo3(signature = (spikes, name = "spikes", duration = None, integrator = None, lag_check = true, progress = None, settings = None, source = "the spike table"))]
+    #[pyo3(signature = (spikes, name = "spikes", duration = None, integrator = None, lag_check = true, progress = None, settings = None, source = "the spike table", stimulate = None))]
     #[allow(clippy::too_many_arguments)]
     pub(super) fn run_spike_table<'py>(
         &self,
@@ -132,6 +136,7 @@ impl PyModel {
         progress: Option<Py<PyAny>>,
         settings: Option<BTreeMap<String, f64>>,
         source: &str,
+        stimulate: Option<Vec<StimulusArg>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let settings = Settings::from_py(settings)?;
         let mut table = SpikeTable::default();
@@ -151,6 +156,7 @@ impl PyModel {
         }
         let input = from_table(name, source, table, duration, &settings.limits, "duration=")
             .map_err(input_err)?;
+        let input = stimulated(input, stimulate, &settings.limits)?;
         self.simulate(
             py,
             input,
@@ -160,6 +166,77 @@ impl PyModel {
             progress,
             &settings,
         )
+    }
+
+    /// Runs muscles stimulated directly, alone, from rest with no motor
+    /// neuron active (the seed's wire electrode): until 2 s after the last
+    /// train unless `duration` is given.
+    #[pyo3(signature = (stimulate, duration = None, integrator = None, lag_check = true, progress = None, settings = None))]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn run_stimulation<'py>(
+        &self,
+        py: Python<'py>,
+        stimulate: Vec<StimulusArg>,
+        duration: Option<f64>,
+        integrator: Option<&str>,
+        lag_check: bool,
+        progress: Option<Py<PyAny>>,
+        settings: Option<BTreeMap<String, f64>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let settings = Settings::from_py(settings)?;
+        let s = stimulation(stimulate, duration)?;
+        let input = from_stimulation(s, "stimulate=", duration, &settings.limits, "duration=")
+            .map_err(input_err)?;
+        self.simulate(
+            py,
+            input,
+            Vec::new(),
+            integrator,
+            lag_check,
+            progress,
+            &settings,
+        )
+    }
+
+    /// Each muscle stimulated alone from rest with one train (Hz, s), runs
+    /// of `duration` s (default: 2 s after the train): per muscle a dict of
+    /// its role, whether the teeth moved as it says, and each cusp's peak
+    /// displacement from an unstimulated run (mm) and its time (s).
+    #[pyo3(signature = (frequency_hz = 20.0, start = 0.0, stop = 1.0, duration = None))]
+    pub(super) fn muscle_actions<'py>(
+        &self,
+        py: Python<'py>,
+        frequency_hz: f64,
+        start: f64,
+        stop: f64,
+        duration: Option<f64>,
+    ) -> PyResult<Bound<'py, PyList>> {
+        let train = gastric_mill::stimulus::Stimulus::single(frequency_hz, start, stop);
+        train.check("muscle_actions", "train").map_err(input_err)?;
+        let duration = duration.unwrap_or(train.end() + 2.0);
+        Limits::default()
+            .check_duration(duration, "duration=")
+            .map_err(py_err)?;
+        let (model, cfg) = (&self.model, &self.cfg);
+        let acts = py
+            .detach(|| {
+                gastric_mill::actions::muscle_actions(model, cfg, &train, duration, |_, _| {})
+            })
+            .map_err(py_err)?;
+        let out = PyList::empty(py);
+        for a in &acts {
+            let row = PyDict::new(py);
+            let [muscle, role, as_role, numbers @ ..] = gastric_mill::actions::COLUMNS;
+            row.set_item(muscle, a.muscle)?;
+            row.set_item(role, a.role_name())?;
+            row.set_item(as_role, a.agrees())?;
+            for (c, v) in numbers.iter().zip(a.numbers()) {
+                row.set_item(c, v)?;
+            }
+            row.set_item("divergence", a.divergence.as_deref())?;
+            out.append(row)?;
+        }
+        Ok(out)
     }
 
     /// Runs the mill driven by the network model of the gastric circuit
@@ -218,6 +295,7 @@ impl PyModel {
                 outcome,
                 drive: Driven::Network(Box::new(trace)),
                 overrides: Vec::new(),
+                stimulation: Stimulation::default(),
             },
             rows,
             wall,
@@ -284,10 +362,23 @@ impl PyModel {
         let model = &self.model;
         let drive =
             drives(&input.table, model.drive_params(), &input.source_name).map_err(input_err)?;
+        let stimuli = input
+            .stimulation
+            .drives(&input.source_name, model.drive_params())
+            .map_err(input_err)?;
         let opts = options(input.duration, lag_check);
         let (outcome, rows, wall) =
             detached(py, progress.as_ref(), input.duration, |sink, prog| {
-                run(model, &cfg, &drive, input.cycles.clone(), &opts, sink, prog)
+                run_stimulated(
+                    model,
+                    &cfg,
+                    &drive,
+                    stimuli.as_ref(),
+                    input.cycles.clone(),
+                    &opts,
+                    sink,
+                    prog,
+                )
             })?;
         self.results(
             py,
@@ -300,6 +391,7 @@ impl PyModel {
                 outcome,
                 drive: Driven::Spikes(input.table),
                 overrides,
+                stimulation: input.stimulation,
             },
             rows,
             wall,
@@ -328,6 +420,7 @@ impl PyModel {
         );
         record.overrides = self.overrides.clone();
         record.overrides.append(&mut run.overrides);
+        record.stimulate = run.stimulation.clone();
         let out = PyDict::new(py);
         out.set_item("name", &run.name)?;
         out.set_item("record", to_py(py, &record)?)?;
@@ -356,6 +449,59 @@ pub(super) struct Run {
     pub(super) drive: Driven,
     /// The input's overrides (a pattern's `set`), recorded after the model's.
     pub(super) overrides: Vec<String>,
+    /// The muscles stimulated directly.
+    pub(super) stimulation: Stimulation,
+}
+
+/// One muscle's stimulus as Python gives it: muscle, frequency (Hz), start
+/// and stop (s; both `None`: the whole run), trains and their period (s).
+pub(super) type StimulusArg = (String, f64, Option<f64>, Option<f64>, usize, f64);
+
+/// The stimulation of `given` (`until`: the run's end, for trains over the
+/// whole run), checked, named `stimulate=` in errors.
+fn stimulation(given: Vec<StimulusArg>, until: Option<f64>) -> PyResult<Stimulation> {
+    let origin = "stimulate=";
+    let mut all = Stimulation::default();
+    for (muscle, frequency_hz, start, stop, trains, period) in given {
+        let (start, stop) = match (start, stop, until) {
+            (Some(a), Some(b), _) => (a, b),
+            (None, None, Some(end)) => (0.0, end),
+            _ => {
+                return Err(InputError::new_err(format!(
+                    "{origin} {muscle}: give both start and stop (s), or neither for a train over \
+                     the whole run, which needs the run's duration"
+                )));
+            }
+        };
+        let one = Stimulation(BTreeMap::from([(
+            muscle,
+            gastric_mill::stimulus::Stimulus {
+                frequency_hz,
+                start,
+                stop,
+                trains,
+                period,
+            },
+        )]));
+        one.validate(origin).map_err(input_err)?;
+        all.merge(one, origin).map_err(input_err)?;
+    }
+    Ok(all)
+}
+
+/// `input` with the muscles of `stimulate` stimulated as well.
+fn stimulated(
+    input: SpikeInput,
+    stimulate: Option<Vec<StimulusArg>>,
+    limits: &Limits,
+) -> PyResult<SpikeInput> {
+    let Some(given) = stimulate else {
+        return Ok(input);
+    };
+    let extra = stimulation(given, Some(input.duration))?;
+    input
+        .stimulated(extra, "stimulate=", limits)
+        .map_err(input_err)
 }
 
 /// What drove a run.
