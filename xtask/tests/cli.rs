@@ -118,7 +118,9 @@ fn stimulation_runs_alone_or_with_a_pattern_and_actions_writes_its_folder() {
     .unwrap();
     assert_eq!(record["duration"], 3.0);
     assert_eq!(record["stimulate"]["gm6b"]["frequency_hz"], 20.0);
-    assert!(dir.join("out/stimulate-gm6b/figure5.svg").is_file());
+    // The electrode's pulses are drawn as a raster row named by the muscle.
+    let figure = std::fs::read_to_string(dir.join("out/stimulate-gm6b/figure5.svg")).unwrap();
+    assert!(figure.contains(">gm6b</text>"), "no electrode row");
     let out = xtask(
         &dir,
         &[

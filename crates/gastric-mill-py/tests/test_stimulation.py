@@ -3,11 +3,34 @@ same runs as `cargo xtask simulate --stimulate`, and what each muscle alone
 does to the teeth, as `cargo xtask actions`."""
 
 import json
+import os
+import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import gastric_mill as gm
+
+XTASK = os.environ.get("GM_XTASK", "")
+
+
+@pytest.mark.skipif(not Path(XTASK).is_file(), reason="GM_XTASK not set (run by cargo xtask test)")
+def test_the_same_stimulation_is_the_command_lines_folder(tmp_path):
+    subprocess.run(
+        [XTASK, "simulate", "--pattern", "spontaneous", "--duration", "5", "--stimulate", "gm6b=20@1-2",
+         "--no-lag-check", "--out", str(tmp_path / "cli")],
+        check=True, capture_output=True,
+    )
+    run = gm.Model().run("spontaneous", duration=5.0, stimulate={"gm6b": (20, 1, 2)}, lag_check=False)
+    saved = run.save(tmp_path / "py")
+    want = tmp_path / "cli" / "spontaneous+stimulate-gm6b"
+    assert saved.name == want.name
+    for name in ("trajectory.csv", "spikes.csv", "figure5.svg", "cycles.svg", "cusp-paths.svg", "view.html"):
+        assert (saved / name).read_bytes() == (want / name).read_bytes(), name
+    a, b = json.loads((saved / "run.json").read_text()), json.loads((want / "run.json").read_text())
+    a.pop("wall_time_s"), b.pop("wall_time_s")
+    assert a == b
 
 
 def test_a_stimulated_muscle_runs_alone_from_rest_and_is_recorded(tmp_path):

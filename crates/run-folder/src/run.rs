@@ -191,7 +191,10 @@ impl<'a> RunWriter<'a> {
         let (figure, rates) = match drive {
             Drive::Spikes(table) => {
                 dir.write("spikes.csv", spikes::to_csv(table).as_bytes())?;
-                (figures::figure5(name, table, &outcome.trace), None)
+                (
+                    figures::figure5(name, table, &record.stimulate, &outcome.trace),
+                    None,
+                )
             }
             Drive::Network(net) => {
                 dir.write("network.csv", net.to_csv().as_bytes())?;

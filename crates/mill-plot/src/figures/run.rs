@@ -110,9 +110,15 @@ pub(super) fn activation_panel(out: &mut String, xa: &Axis, act: Panel, trace: &
     legend(out, act, &items);
 }
 
-/// The seed's Figure 5 for one run: raster of the motor neurons, cusp
+/// The seed's Figure 5 for one run: raster of the motor neurons (and, in
+/// red below them, the pulses of muscles stimulated directly), cusp
 /// coordinates and muscle activations, on one time axis.
-pub fn figure5(name: &str, table: &SpikeTable, trace: &Trace) -> String {
+pub fn figure5(
+    name: &str,
+    table: &SpikeTable,
+    stimulation: &mill_sim::stimulus::Stimulation,
+    trace: &Trace,
+) -> String {
     let t_end = trace.t.last().copied().unwrap_or(1.0);
     let xa = Axis {
         lo: 0.0,
@@ -123,7 +129,17 @@ pub fn figure5(name: &str, table: &SpikeTable, trace: &Trace) -> String {
         .copied()
         .filter(|n| table.cells(n).is_some())
         .collect();
-    let [raster, cusp, act] = stacked([16.0 * neurons.len().max(1) as f64, 200.0, 160.0]);
+    // The electrode's rows: each stimulated muscle's pulses, in red, by its (lowercase) name.
+    let pulses: Vec<(String, Vec<f64>)> = stimulation
+        .muscles()
+        .into_iter()
+        .filter_map(|m| {
+            let train = stimulation.0[m].train(m, m).ok()?;
+            Some((m.to_owned(), train.times().to_vec()))
+        })
+        .collect();
+    let rows = neurons.len() + pulses.len();
+    let [raster, cusp, act] = stacked([16.0 * rows.max(1) as f64, 200.0, 160.0]);
     let h = act.y + act.h + 50.0;
     let mut out = String::new();
     header(
@@ -133,10 +149,22 @@ pub fn figure5(name: &str, table: &SpikeTable, trace: &Trace) -> String {
             "{name}: motor pattern, predicted cusp motion and muscle activation (cf. the seed's Figure 5)"
         ),
     );
-    for (n, y0) in neurons
-        .iter()
-        .zip(labelled_rows(&mut out, raster, &neurons))
-    {
+    let mut labels = neurons.clone();
+    labels.extend(pulses.iter().map(|(l, _)| l.as_str()));
+    let ys = labelled_rows(&mut out, raster, &labels);
+    for ((_, times), y0) in pulses.iter().zip(&ys[neurons.len()..]) {
+        let mut d = String::new();
+        for &t in times.iter().filter(|t| **t <= t_end) {
+            let x = map(t, &xa, raster.x, raster.x + raster.w);
+            let _ = write!(d, "M{x:.1} {:.1}V{:.1}", y0 + 2.0, y0 + 14.0);
+        }
+        let _ = writeln!(
+            out,
+            r#"<path d="{d}" stroke="{}" stroke-width="0.6"/>"#,
+            COLORS[1]
+        );
+    }
+    for (n, y0) in neurons.iter().zip(ys) {
         if let Some(cells) = table.cells(n) {
             let count = cells.len().max(1) as f64;
             let mut d = String::new();
