@@ -878,6 +878,20 @@ fn simulate_one(
         DriveSource::Network { .. } => run_folder::Drive::Network(&net_trace),
     };
     let folder = writer.finish(model, cfg, &input.name, &record, &outcome, drive)?;
+    if let Some(s) = outcome.stiffness.as_ref().filter(|s| s.unstable()) {
+        eprintln!(
+            "warning: {}: RK4's step of {} s is outside its stability region at t = {} s ({}'s \
+             CE, |lambda| h = {:.2}; amplification {:.2} per step > 1): the stiffest mode grows \
+             there instead of decaying; rerun with --integrator rosenbrock or a smaller --dt \
+             (run.json: stiffness)",
+            input.name,
+            cfg.solver.dt,
+            s.t,
+            s.muscle,
+            s.lambda_h.unwrap_or(f64::NAN),
+            s.rk4_amplification.unwrap_or(f64::NAN)
+        );
+    }
     println!(
         "wrote {} ({} steps, {} RHS evaluations, {:.3} s wall{})",
         folder.path.display(),

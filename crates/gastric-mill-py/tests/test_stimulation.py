@@ -93,3 +93,4 @@ def test_each_muscle_moves_the_teeth_as_its_role_says():
     assert (protractors["medial_y_mm"] < -0.1).all()
     with pytest.raises(gm.InputError, match="frequency_hz"):
         gm.Model().muscle_actions(frequency_hz=-1)
+

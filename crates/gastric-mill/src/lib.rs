@@ -7,7 +7,7 @@
 //!   [`stg_network`] (the gastric circuit): the leaves.
 //! * the model, its config and shipped files, in [`mill_model`]: [`model`]
 //!   (eq. 8), [`config`], [`geometry`], [`overrides`], [`scaling`],
-//!   [`modulator`], [`quasistatic`], [`limits`];
+//!   [`modulator`], [`quasistatic`], [`limits`], [`stability`];
 //! * per-cycle chewing metrics and the cycle classifier, in [`chewing`];
 //! * runs, in [`mill_sim`]: [`pattern`], [`input`], [`stimulus`], [`simulate`], [`actions`],
 //!   [`closed_loop`], [`runs`];
@@ -21,7 +21,7 @@
 pub use mill_fit::{FitError, fit, isometric, protocol};
 pub use mill_model::{
     ModelError, config, geometry, limits, model, modulator, overrides, quasistatic, run_config,
-    scaling,
+    scaling, stability,
 };
 pub use mill_plot::{PlotError, figures};
 pub use mill_sim::{SimError, actions, closed_loop, input, pattern, runs, simulate, stimulus};

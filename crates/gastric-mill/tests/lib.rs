@@ -6,5 +6,6 @@ mod closed_loop;
 mod fit;
 mod isometric;
 mod mill;
+mod stability;
 mod stimulation;
 mod sweep;

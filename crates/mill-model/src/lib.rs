@@ -24,5 +24,6 @@ pub mod overrides;
 pub mod quasistatic;
 pub mod run_config;
 pub mod scaling;
+pub mod stability;
 
 pub use error::ModelError;

@@ -6,12 +6,14 @@
 use crate::SimError;
 use chewing::{ChewingSummary, CuspSample, CycleAnalyser, CycleMetrics, summarise};
 use integrator::{IntegratorError, Method, OutputGrid, State, Stats};
+use mill_model::model::IntegratorKind;
 use mill_model::model::{
     Drives, MillModel, MillState, MuscleDrives, MuscleRates, N_MUSCLES, Neuron, NeuronRates,
     Observation,
 };
 use mill_model::quasistatic;
 use mill_model::run_config::RunConfig;
+use mill_model::stability::Stiffness;
 use ossicle_kin::Config;
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
@@ -263,6 +265,9 @@ pub struct RunOutcome {
     /// The mean forward movement while closed over the steady cycles at each
     /// of the run's extra closed criteria ([`RunConfig::criteria`]), mm.
     pub at_criteria: Vec<f64>,
+    /// The stiffest point met (the largest CE self-rate over the output
+    /// rows), and whether a fixed RK4 step was stable there.
+    pub stiffness: Option<Stiffness>,
 }
 
 /// Runs `model` under `drives` (one per neuron type) from the rest state.
@@ -344,6 +349,8 @@ pub struct Recorder<'m> {
     trace: Trace,
     lag: LagStats,
     lag_error: Option<SimError>,
+    /// The largest CE self-rate met, its time and state.
+    stiffest: Option<(f64, f64, MillState)>,
     divergence: Option<Divergence>,
     motion: f64,
     k: u64,
@@ -387,6 +394,7 @@ impl<'m> Recorder<'m> {
             },
             lag: LagStats::default(),
             lag_error: None,
+            stiffest: None,
             divergence: None,
             motion: 0.0,
             k: 0,
@@ -445,6 +453,12 @@ impl<'m> Recorder<'m> {
             return ControlFlow::Break(());
         }
         self.t_end = t;
+        let rate = mill_model::stability::ce_rates(model, y, &o.lengths)
+            .iter()
+            .fold(0.0, |m: f64, r| m.max(r.abs()));
+        if self.stiffest.is_none_or(|(r, _, _)| rate > r) {
+            self.stiffest = Some((rate, t, *y));
+        }
         self.motion = self
             .motion
             .max((o.medial - self.rest_cusps.medial).norm())
@@ -566,6 +580,11 @@ impl<'m> Recorder<'m> {
         }
         progress(1.0);
         let (cycles, at_criteria) = self.analyser.finish_with_criteria();
+        let rk4_step =
+            (self.cfg.solver.integrator == IntegratorKind::Rk4).then_some(self.cfg.solver.dt);
+        let stiffness = self
+            .stiffest
+            .map(|(_, t, y)| Stiffness::at(self.model, t, &y, rk4_step));
         Ok(RunOutcome {
             at_criteria,
             stats,
@@ -576,6 +595,7 @@ impl<'m> Recorder<'m> {
             motion_mm: self.motion,
             divergence: self.divergence,
             t_end: self.t_end,
+            stiffness,
         })
     }
 }
@@ -740,6 +760,11 @@ pub struct RunRecord {
     /// folder's writer; absent in records of older versions).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub trajectory: Option<crate::runs::TrajectoryStamp>,
+    /// The stiffest point of the run and, for a fixed RK4 step, whether
+    /// the step was inside the stability region there (absent in records
+    /// of older versions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<Stiffness>,
     /// The muscles stimulated directly (the wire electrode), if any.
     #[serde(
         default,
@@ -781,6 +806,7 @@ impl RunRecord {
             overrides: Vec::new(),
             muscle_modulators: model.modulators().to_vec(),
             trajectory: None,
+            stiffness: outcome.stiffness.clone(),
             stimulate: crate::stimulus::Stimulation::default(),
         }
     }
