@@ -38,12 +38,28 @@ pub fn ce_rates(model: &MillModel, y: &MillState, l: &Lengths) -> [f64; N_MUSCLE
     })
 }
 
-/// The eigenvalues of the linearisation's stiff block at `y`, 1/s.
-pub fn stiff_eigenvalues(model: &MillModel, y: &MillState) -> Vec<Complex<f64>> {
+/// The most QR sweeps the eigenvalue solve may take. nalgebra's defaults
+/// (deflation below machine epsilon, absolute, and no limit) looped for
+/// ever on the stiffest state of a Rosenbrock run of the spontaneous rhythm,
+/// whose entries are thousands per second; with [`SCHUR_EPS`] it converges.
+pub const MAX_SCHUR_ITERATIONS: usize = 10_000;
+
+/// The Schur iteration's deflation threshold (absolute, 1/s): 1e-13 of the
+/// stiff block's largest rates.
+pub const SCHUR_EPS: f64 = 1e-10;
+
+/// The eigenvalues of the linearisation's stiff block at `y`, 1/s; `None`
+/// when the Schur iteration does not converge within
+/// [`MAX_SCHUR_ITERATIONS`].
+pub fn stiff_eigenvalues(model: &MillModel, y: &MillState) -> Option<Vec<Complex<f64>>> {
     let mut j = nalgebra::SMatrix::<f64, N_STATE, N_STATE>::zeros();
     model.linearization(y, &mut j);
     let block = DMatrix::from_fn(N_STIFF, N_STIFF, |r, c| j[(r, c)]);
-    block.complex_eigenvalues().iter().copied().collect()
+    if block.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let schur = block.try_schur(SCHUR_EPS, MAX_SCHUR_ITERATIONS)?;
+    Some(schur.complex_eigenvalues().iter().copied().collect())
 }
 
 /// The stiffest point of a run, as run.json records it.
@@ -57,7 +73,8 @@ pub struct Stiffness {
     pub muscle: String,
     /// Its CE self-rate's size there, 1/s.
     pub ce_rate_per_s: f64,
-    /// The largest eigenvalue size of the stiff block there, 1/s.
+    /// The largest eigenvalue size of the stiff block there, 1/s (the CE
+    /// rate where the eigenvalue solve did not converge).
     pub max_eigenvalue_per_s: f64,
     /// A fixed-step method's step, s (`None` for adaptive methods, whose
     /// step the error control sets, and for the linearly implicit one,
@@ -83,7 +100,10 @@ impl Stiffness {
             .enumerate()
             .map(|(k, r)| (k, r.abs()))
             .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
-        let eig = stiff_eigenvalues(model, y);
+        // Without converged eigenvalues, the CE rate (the diagonal) stands
+        // in for the stiffest one: the CE mode is that within 2 % where
+        // both are known (tests).
+        let eig = stiff_eigenvalues(model, y).unwrap_or_else(|| vec![Complex::new(-rate, 0.0)]);
         let max = eig.iter().map(|z| z.norm()).fold(0.0, f64::max);
         Self {
             t,

@@ -28,8 +28,12 @@ fn rk4_amplification_is_one_on_the_edge_of_its_region() {
 }
 
 fn proctolin(model: &MillModel, cfg: &RunConfig) -> RunOutcome {
+    preset(model, cfg, "proctolin")
+}
+
+fn preset(model: &MillModel, cfg: &RunConfig, name: &str) -> RunOutcome {
     let input = from_pattern(
-        &shipped_pattern("proctolin").unwrap(),
+        &shipped_pattern(name).unwrap(),
         None,
         &Limits::default(),
         "--duration",
@@ -94,7 +98,24 @@ fn the_shipped_proctolin_run_is_past_rk4s_limit_at_1_ms_and_inside_it_at_a_quart
 fn at_rest_the_stiff_block_is_stable() {
     let (model, _) = shipped_model().unwrap();
     let y = model.rest_state().unwrap();
-    let eig = stiff_eigenvalues(&model, &y);
+    let eig = stiff_eigenvalues(&model, &y).unwrap();
     assert_eq!(eig.len(), gastric_mill::model::N_STIFF);
     assert!(eig.iter().all(|z| z.re <= 1e-9), "{eig:?}");
+}
+
+/// The eigenvalue solve is bounded and converges: along a Rosenbrock run of
+/// the spontaneous rhythm nalgebra's Schur iteration with its defaults
+/// (machine-epsilon deflation, no limit) never ended at the stiffest state.
+#[test]
+fn a_rosenbrock_run_of_the_spontaneous_rhythm_ends_and_records_its_stiffness() {
+    let (model, cfg) = shipped_model().unwrap();
+    let mut ros = cfg.solver;
+    ros.integrator = IntegratorKind::Rosenbrock;
+    let out = preset(&model, &cfg.with_solver(ros), "spontaneous");
+    assert!(out.divergence.is_none());
+    let s = out.stiffness.unwrap();
+    assert!(s.max_eigenvalue_per_s >= s.ce_rate_per_s * 0.98, "{s:?}");
+    // Solved, not the CE rate standing in for it.
+    assert_ne!(s.max_eigenvalue_per_s, s.ce_rate_per_s);
+    assert!(s.max_eigenvalue_per_s > 1000.0, "{s:?}");
 }
