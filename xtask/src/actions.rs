@@ -98,7 +98,7 @@ fn report(
         "Each muscle stimulated alone from rest, {stimulus} ({duration} s runs, {}): the cusps'\n\
          largest displacement from an unstimulated run (mm), when (s), and the static pull of\n\
          `cargo xtask geometry` compared (cos: of the angle between the two motions).",
-        format!("{:?}", cfg.solver.integrator).to_lowercase()
+        cfg.solver.integrator.name()
     );
     let _ = writeln!(
         s,
@@ -130,7 +130,7 @@ fn report(
             s,
             "{:<6} {:<9} {:>9.3} {:>9.3} {:>6.2} {:>10.3} {:>10.3} {:>10.3} {:>6.2} {:>7} {:>6.3}",
             a.muscle,
-            a.role_name(),
+            a.role.name(),
             d[0],
             d[1],
             a.medial.time_s,
@@ -165,11 +165,10 @@ fn report(
 
 /// actions.csv: one row per muscle.
 fn table(acts: &[MuscleAction]) -> String {
-    let roles: Vec<String> = acts.iter().map(MuscleAction::role_name).collect();
-    let rows = acts.iter().zip(&roles).map(|(a, role)| {
+    let rows = acts.iter().map(|a| {
         let mut row: Vec<Field<'_>> = vec![
             Field::Text(a.muscle),
-            Field::Text(role),
+            Field::Text(a.role.name()),
             Field::Text(if a.agrees() { "true" } else { "false" }),
         ];
         row.extend(a.numbers().map(Field::Num));

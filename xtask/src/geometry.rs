@@ -91,7 +91,7 @@ pub fn run(args: &Args) -> Result<()> {
         println!(
             "{:<6} {:<9} {:>10.4} {:>10.4} {:>10.4} {:>10.4} {:>10.4}  {}",
             r.name,
-            format!("{:?}", r.role).to_lowercase(),
+            r.role.name(),
             r.medial.0,
             r.medial.1,
             r.lateral.0,

@@ -878,19 +878,12 @@ fn simulate_one(
         DriveSource::Network { .. } => run_folder::Drive::Network(&net_trace),
     };
     let folder = writer.finish(model, cfg, &input.name, &record, &outcome, drive)?;
-    if let Some(s) = outcome.stiffness.as_ref().filter(|s| s.unstable()) {
-        eprintln!(
-            "warning: {}: RK4's step of {} s is outside its stability region at t = {} s ({}'s \
-             CE, |lambda| h = {:.2}; amplification {:.2} per step > 1): the stiffest mode grows \
-             there instead of decaying; rerun with --integrator rosenbrock or a smaller --dt \
-             (run.json: stiffness)",
-            input.name,
-            cfg.solver.dt,
-            s.t,
-            s.muscle,
-            s.lambda_h.unwrap_or(f64::NAN),
-            s.rk4_amplification.unwrap_or(f64::NAN)
-        );
+    let warning = outcome
+        .stiffness
+        .as_ref()
+        .and_then(|s| s.warning(&input.name, "--integrator rosenbrock", "--dt"));
+    if let Some(w) = warning {
+        eprintln!("warning: {w}");
     }
     println!(
         "wrote {} ({} steps, {} RHS evaluations, {:.3} s wall{})",

@@ -127,4 +127,23 @@ impl Stiffness {
     pub fn unstable(&self) -> bool {
         self.rk4_amplification.is_some_and(|r| r > 1.0)
     }
+
+    /// The warning for run `run` when [`Stiffness::unstable`]; `switch` and
+    /// `smaller_dt` say how the caller changes the method and the step
+    /// (`--integrator rosenbrock`, `--dt`; `integrator="rosenbrock"`, `dt=`).
+    pub fn warning(&self, run: &str, switch: &str, smaller_dt: &str) -> Option<String> {
+        let (Some(h), Some(lh), Some(r)) = (self.step_s, self.lambda_h, self.rk4_amplification)
+        else {
+            return None;
+        };
+        (r > 1.0).then(|| {
+            format!(
+                "{run}: RK4's step of {h} s is outside its stability region at t = {} s ({}'s \
+                 CE, |lambda| h = {lh:.2}; amplification {r:.2} per step > 1): the stiffest \
+                 mode grows there instead of decaying; rerun with {switch} or a smaller \
+                 {smaller_dt} (run.json: stiffness; docs/model.md)",
+                self.t, self.muscle
+            )
+        })
+    }
 }

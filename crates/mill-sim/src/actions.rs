@@ -104,11 +104,6 @@ impl MuscleAction {
         ]
     }
 
-    /// The role's name (`protract`, `close`, ...).
-    pub fn role_name(&self) -> String {
-        format!("{:?}", self.role).to_lowercase()
-    }
-
     /// The peak displacements as (medial y, medial z, left x, left y,
     /// left z), mm: the components [`ossicle_kin::analysis::realises`] reads.
     pub fn components(&self) -> [f64; 5] {

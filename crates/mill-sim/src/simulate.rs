@@ -789,7 +789,7 @@ impl RunRecord {
             model_hash: format!("{:016x}", model.hash()),
             input_hash: format!("{input_hash:016x}"),
             input: input.to_owned(),
-            integrator: format!("{:?}", cfg.solver.integrator).to_lowercase(),
+            integrator: cfg.solver.integrator.name().to_owned(),
             duration: Some(duration),
             t_end: Some(outcome.t_end),
             complete: outcome.divergence.is_none(),

@@ -77,6 +77,11 @@ impl Stimulus {
     /// [`MAX_FREQUENCY_HZ`]] Hz, finite times from 0 with `stop` after
     /// `start`, and the trains; errors name `file` and `key.FIELD`.
     pub fn check(&self, file: &str, key: &str) -> Result<(), SimError> {
+        self.checked_train(file, key).map(|_| ())
+    }
+
+    /// The pulses, after [`Stimulus::check`]'s rules.
+    pub fn checked_train(&self, file: &str, key: &str) -> Result<SpikeTrain, SimError> {
         let field = |k: &str| format!("{key}.{k}");
         if !(self.frequency_hz > 0.0 && self.frequency_hz <= MAX_FREQUENCY_HZ) {
             return Err(invalid(
@@ -105,7 +110,7 @@ impl Stimulus {
             )
             .into());
         }
-        self.train(file, key).map(|_| ())
+        self.train(file, key)
     }
 
     /// One train from `FREQ[@START-STOP]` (Hz, s; without `@`, from 0 to
@@ -261,11 +266,10 @@ impl Stimulation {
         if self.is_empty() {
             return Ok(None);
         }
-        self.validate(file)?;
         let mut out: MuscleDrives = std::array::from_fn(|_| Drive::Constant(0.0));
         for (name, s) in &self.0 {
             let i = MUSCLE_NAMES.index_of(file, "stimulate", name)?;
-            let train = s.train(file, &format!("stimulate.{name}"))?;
+            let train = s.checked_train(file, &format!("stimulate.{name}"))?;
             out[i] = Drive::Spikes(
                 SpikeDrive::new(&[&train], params).map_err(|e| SimError::input(file, e))?,
             );

@@ -95,6 +95,19 @@ pub enum Role {
     Suspend,
 }
 
+impl Role {
+    /// The role's name as the geometry file writes it (`protract`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Protract => "protract",
+            Self::Retract => "retract",
+            Self::Close => "close",
+            Self::Open => "open",
+            Self::Suspend => "suspend",
+        }
+    }
+}
+
 /// One end of a path.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -275,17 +275,8 @@ class Run:
         self.activation: np.ndarray = raw["activation"]
         self.record: dict = raw["record"]
         self._data = raw["data"]
-        s = self.record.get("stiffness") or {}
-        if (s.get("rk4_amplification") or 0.0) > 1.0:
-            warnings.warn(
-                f"{self.name}: RK4's step of {s['step_s']} s is outside its stability region at "
-                f"t = {s['t']} s ({s['muscle']}'s CE, |lambda| h = {s['lambda_h']:.2f}; amplification "
-                f"{s['rk4_amplification']:.2f} per step > 1): the stiffest mode grows there instead of "
-                "decaying; rerun with integrator=\"rosenbrock\" or a smaller dt= "
-                "(run.record[\"stiffness\"], docs/model.md)",
-                StabilityWarning,
-                stacklevel=3,
-            )
+        if raw.get("stability_warning"):
+            warnings.warn(raw["stability_warning"], StabilityWarning, stacklevel=3)
 
     def save(self, out: Union[str, Path] = "out") -> Path:
         """Writes the run's folder `out/NAME` as `cargo xtask simulate --out

@@ -228,7 +228,7 @@ impl PyModel {
             let row = PyDict::new(py);
             let [muscle, role, as_role, numbers @ ..] = gastric_mill::actions::COLUMNS;
             row.set_item(muscle, a.muscle)?;
-            row.set_item(role, a.role_name())?;
+            row.set_item(role, a.role.name())?;
             row.set_item(as_role, a.agrees())?;
             for (c, v) in numbers.iter().zip(a.numbers()) {
                 row.set_item(c, v)?;
@@ -424,6 +424,11 @@ impl PyModel {
         let out = PyDict::new(py);
         out.set_item("name", &run.name)?;
         out.set_item("record", to_py(py, &record)?)?;
+        let warning = record
+            .stiffness
+            .as_ref()
+            .and_then(|s| s.warning(&run.name, "integrator=\"rosenbrock\"", "dt="));
+        out.set_item("stability_warning", warning)?;
         rows.to_dict(py, &out)?;
         out.set_item(
             "data",

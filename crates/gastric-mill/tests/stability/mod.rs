@@ -68,6 +68,13 @@ fn the_shipped_proctolin_run_is_past_rk4s_limit_at_1_ms_and_inside_it_at_a_quart
     assert!((s.t - 30.1).abs() < 0.05, "{s:?}");
     assert!((3.0..3.3).contains(&s.lambda_h.unwrap()), "{s:?}");
     assert!(s.unstable(), "{s:?}");
+    let w = s
+        .warning("proctolin", "--integrator rosenbrock", "--dt")
+        .unwrap();
+    assert!(
+        w.starts_with("proctolin: ") && w.contains("gm3c") && w.contains("--dt"),
+        "{w}"
+    );
     // The stiffest mode is the CE's own: the eigenvalue within 2 % of the diagonal.
     assert!(
         (s.max_eigenvalue_per_s / s.ce_rate_per_s - 1.0).abs() < 0.02,
@@ -85,6 +92,10 @@ fn the_shipped_proctolin_run_is_past_rk4s_limit_at_1_ms_and_inside_it_at_a_quart
         "{s:?}"
     );
     assert_eq!(s.muscle, "gm6b");
+    assert_eq!(
+        s.warning("proctolin", "--integrator rosenbrock", "--dt"),
+        None
+    );
     assert!((5400.0..5800.0).contains(&s.max_eigenvalue_per_s), "{s:?}");
     // A linearly implicit method has no limit to record.
     let mut ros = cfg.solver;

@@ -52,7 +52,7 @@ pub fn muscle_actions(
             path,
             &arrows,
         ));
-        let role = format!("{:?}", a.role).to_lowercase();
+        let role = a.role.name();
         let verdict = if a.agrees() { "" } else { "; NOT as its role" };
         let _ = writeln!(
             out,
