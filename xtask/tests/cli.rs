@@ -14,6 +14,12 @@ fn simulate_with_no_arguments_writes_both_presets_the_comparison_and_the_summary
     let out = xtask(&dir, &["simulate", "--duration", "20", "--no-lag-check"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let stdout = text(&out.stdout);
+    // Stable along both runs: no stability warning, nor any other.
+    assert!(
+        !text(&out.stderr).contains("warning"),
+        "{}",
+        text(&out.stderr)
+    );
     assert!(
         stdout.contains("fwd closed mm")
             && stdout.contains("spontaneous")
@@ -55,8 +61,9 @@ fn simulate_with_no_arguments_writes_both_presets_the_comparison_and_the_summary
             assert!(dir.join("out").join(run).join(f).is_file(), "{run}/{f}");
         }
         let json = std::fs::read_to_string(dir.join("out").join(run).join("run.json")).unwrap();
+        // The shipped default: the Rosenbrock solver (docs/model.md).
         assert!(
-            json.contains("\"complete\": true") && json.contains("\"rhs_evals\": 80000"),
+            json.contains("\"complete\": true") && json.contains("\"integrator\": \"rosenbrock\""),
             "{json}"
         );
         let csv =

@@ -210,7 +210,16 @@ fn absurd_sizes_are_refused_before_any_work_with_the_estimate() {
             vec!["simulate", "--output-step", "1e-7"],
             "GB of trajectory",
         ),
-        (vec!["simulate", "--dt", "1e-12"], "--max-steps"),
+        (
+            vec!["simulate", "--integrator", "rk4", "--dt", "1e-12"],
+            "--max-steps",
+        ),
+        // A setting the integrator would ignore.
+        (vec!["simulate", "--dt", "0.0005"], "is RK4's fixed step"),
+        (
+            vec!["simulate", "--integrator", "rk4", "--rtol", "1e-7"],
+            "is a tolerance of the adaptive integrators",
+        ),
         (
             vec!["simulate", "--duration", "100", "--max-output", "1000"],
             "--max-output",
@@ -331,7 +340,8 @@ fn a_diverged_run_says_why_with_the_steps_it_took() {
     std::fs::write(
         dir.join("s.toml"),
         "name = \"d\"\npattern = \"proctolin\"\nduration = 10.0\ndesign = \"grid\"\n\
-         [[parameter]]\npath = \"model.solver.dt\"\nvalues = [0.01]\n",
+         [[parameter]]\npath = \"muscles.gm1.f_max\"\nvalues = [200.0]\n\
+         [solver]\nintegrator = \"rk4\"\ndt = 0.01\nrtol = 1e-6\natol = 1e-6\nh_max = 0.05\noutput_step = 0.01\n",
     )
     .unwrap();
     // A sweep whose every run failed has no result: it says so and fails,

@@ -105,10 +105,19 @@ def test_a_set_dict_crosses_typed_and_means_what_its_text_means():
 
 
 def test_integrators_can_be_chosen():
-    rk4 = gm.Model().run("proctolin", duration=12.0, lag_check=False)
-    ros = gm.Model().run("proctolin", duration=12.0, lag_check=False, integrator="rosenbrock")
-    assert ros.record["integrator"] == "rosenbrock"
+    ros = gm.Model().run("proctolin", duration=12.0, lag_check=False)
+    assert ros.record["integrator"] == "rosenbrock"  # the shipped default
+    with pytest.warns(gm.StabilityWarning):  # the seed's 1 ms step (docs/model.md)
+        rk4 = gm.Model().run("proctolin", duration=12.0, lag_check=False, integrator="rk4")
+    assert rk4.record["integrator"] == "rk4"
     assert np.abs(ros.cusps - rk4.cusps).max() < 0.05
+
+
+def test_a_setting_the_integrator_would_ignore_is_refused():
+    with pytest.raises(gm.ConfigError, match="dt= is RK4's fixed step"):
+        gm.Model().run("proctolin", duration=2.0, dt=5e-4)
+    with pytest.raises(gm.ConfigError, match="rtol= is a tolerance"):
+        gm.Model().run("proctolin", duration=2.0, integrator="rk4", rtol=1e-7)
 
 
 @pytest.mark.parametrize(
@@ -306,7 +315,7 @@ def test_the_solver_settings_are_the_command_lines():
         for r in (1e-3, 1e-6)
     )
     assert tight.record["steps"] > 2 * loose.record["steps"]
-    for bad, says in [({"rtol": -1.0}, "rtol=-1"), ({"dt": 0.0}, "dt=0"), ({"atol": float("nan")}, "atol=NaN")]:
+    for bad, says in [({"rtol": -1.0}, "rtol=-1"), ({"dt": 0.0, "integrator": "rk4"}, "dt=0"), ({"atol": float("nan")}, "atol=NaN")]:
         with pytest.raises(gm.ConfigError, match=says):
             gm.Model().run("proctolin", duration=1.0, lag_check=False, **bad)
 

@@ -142,7 +142,9 @@ impl Stiffness {
                  CE, |lambda| h = {lh:.2}; amplification {r:.2} per step > 1): the stiffest \
                  mode grows there instead of decaying; rerun with {switch} or a smaller \
                  {smaller_dt} (run.json: stiffness; docs/model.md)",
-                self.t, self.muscle
+                // To the microsecond: the output grid's sums print as 5.5600000000000005.
+                (self.t * 1e6).round() / 1e6,
+                self.muscle
             )
         })
     }

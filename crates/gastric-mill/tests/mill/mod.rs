@@ -68,7 +68,7 @@ fn edited_model(
 fn proctolin_rhythm_moves_the_medial_tooth_further_forward_while_the_lateral_teeth_are_closed() {
     // Seed, section 4: the proctolin rhythm gives a larger forward movement of
     // the medial tooth while the lateral teeth are closed (cut-and-grind-like).
-    let (model, cfg) = shipped_model().unwrap();
+    let (model, cfg) = crate::seed_method();
     let (sp, pr) = (preset("spontaneous"), preset("proctolin"));
     let a = run_pattern(&model, &cfg, &sp, 5.0 * sp.period);
     let b = run_pattern(&model, &cfg, &pr, 5.0 * pr.period);
@@ -207,7 +207,7 @@ fn divergence_stops_the_run_naming_time_and_quantity() {
 
 #[test]
 fn adaptive_integration_matches_rk4_within_a_micrometre() {
-    let (model, cfg) = shipped_model().unwrap();
+    let (model, cfg) = crate::seed_method();
     let p = preset("proctolin");
     let rk4 = run_pattern(&model, &cfg, &p, 12.0);
     let mut solver = cfg.solver;

@@ -6,7 +6,7 @@
 use gastric_mill::geometry::{shipped_model, shipped_pattern};
 use gastric_mill::input::from_pattern;
 use gastric_mill::limits::Limits;
-use gastric_mill::model::{IntegratorKind, MillModel};
+use gastric_mill::model::{IntegratorKind, MillModel, Observation};
 use gastric_mill::pattern::drives;
 use gastric_mill::run_config::RunConfig;
 use gastric_mill::simulate::{RunOptions, RunOutcome, run};
@@ -32,6 +32,16 @@ fn proctolin(model: &MillModel, cfg: &RunConfig) -> RunOutcome {
 }
 
 fn preset(model: &MillModel, cfg: &RunConfig, name: &str) -> RunOutcome {
+    preset_observed(model, cfg, name, |_| {})
+}
+
+/// [`preset`], each output row given to `row`.
+fn preset_observed(
+    model: &MillModel,
+    cfg: &RunConfig,
+    name: &str,
+    mut row: impl FnMut(&Observation),
+) -> RunOutcome {
     let input = from_pattern(
         &shipped_pattern(name).unwrap(),
         None,
@@ -51,7 +61,10 @@ fn preset(model: &MillModel, cfg: &RunConfig, name: &str) -> RunOutcome {
         &d,
         input.cycles,
         &opts,
-        |_| ControlFlow::Continue(()),
+        |o| {
+            row(o);
+            ControlFlow::Continue(())
+        },
         |_| {},
     )
     .unwrap()
@@ -59,8 +72,7 @@ fn preset(model: &MillModel, cfg: &RunConfig, name: &str) -> RunOutcome {
 
 #[test]
 fn the_shipped_proctolin_run_is_past_rk4s_limit_at_1_ms_and_inside_it_at_a_quarter() {
-    let (model, cfg) = shipped_model().unwrap();
-    assert_eq!(cfg.solver.integrator, IntegratorKind::Rk4);
+    let (model, cfg) = crate::seed_method();
     assert_eq!(cfg.solver.dt, 1e-3);
     let s = proctolin(&model, &cfg).stiffness.unwrap();
     // Where the independent check found it.
@@ -129,4 +141,50 @@ fn a_rosenbrock_run_of_the_spontaneous_rhythm_ends_and_records_its_stiffness() {
     // Solved, not the CE rate standing in for it.
     assert_ne!(s.max_eigenvalue_per_s, s.ce_rate_per_s);
     assert!(s.max_eigenvalue_per_s > 1000.0, "{s:?}");
+}
+
+/// The shipped default (the Rosenbrock solver) is stable along both presets
+/// and closer to a fine reference (RK4 at a quarter of the seed's step,
+/// inside its region) than the seed's RK4 at 1 ms: the measurement behind
+/// the default (docs/model.md).
+#[test]
+fn the_shipped_default_is_stable_and_nearer_the_reference_than_the_seeds_step() {
+    let (model, cfg) = shipped_model().unwrap();
+    assert_eq!(cfg.solver.integrator, IntegratorKind::Rosenbrock);
+    let (_, seed) = crate::seed_method();
+    let mut fine = seed.solver;
+    fine.dt = 2.5e-4;
+    let fine = seed.clone().with_solver(fine);
+    for name in ["spontaneous", "proctolin"] {
+        let traced = |cfg: &RunConfig| {
+            let mut rows = Vec::new();
+            let out = preset_observed(&model, cfg, name, |o| rows.push((o.medial, o.lateral)));
+            assert!(out.divergence.is_none(), "{name}");
+            (out, rows)
+        };
+        let (default, d) = traced(&cfg);
+        let (_, r) = traced(&fine);
+        let (_, s) = traced(&seed);
+        let s_stiff = default.stiffness.as_ref().unwrap();
+        assert!(!s_stiff.unstable(), "{name}: {s_stiff:?}");
+        assert_eq!(
+            s_stiff.warning(name, "--integrator rosenbrock", "--dt"),
+            None
+        );
+        let err = |rows: &[(nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)]| {
+            rows.iter()
+                .zip(&r)
+                .map(|(a, b)| (a.0 - b.0).norm().max((a.1 - b.1).norm()))
+                .fold(0.0, f64::max)
+        };
+        assert_eq!((d.len(), s.len()), (r.len(), r.len()), "{name}");
+        // docs/performance.md: 0.2-0.4 um against RK4's 4-5 um.
+        assert!(err(&d) < 1e-3, "{name}: default {} mm", err(&d));
+        assert!(
+            3.0 * err(&d) < err(&s),
+            "{name}: {} vs {}",
+            err(&d),
+            err(&s)
+        );
+    }
 }

@@ -160,7 +160,11 @@ const SOLVER: &str = "[solver]\nintegrator = \"rosenbrock\"\ndt = 0.001\nrtol = 
 fn a_sweeps_solver_table_replaces_the_models_and_keeps_the_metrics() {
     let base = BaseConfigs::shipped(shipped_pattern("proctolin").unwrap()).unwrap();
     let text = GRID.replace("duration = 5.0", "duration = 30.0");
-    let rk4 = spec(&text);
+    let model_s = spec(&text);
+    let rk4 = spec(&format!(
+        "{text}{}",
+        SOLVER.replace("\"rosenbrock\"", "\"rk4\"")
+    ));
     let ros = spec(&format!("{text}{SOLVER}"));
     ros.validate("s.toml").unwrap();
     let col = |row: &str, name: &str| -> f64 {
@@ -174,6 +178,13 @@ fn a_sweeps_solver_table_replaces_the_models_and_keeps_the_metrics() {
     // RK4 at 1 ms: 4 evaluations a step, 30 000 steps.
     assert_eq!(col(&a, "rhs_evals"), 120_000.0, "{a}");
     assert!(col(&b, "rhs_evals") < 30_000.0, "{b}");
+    // Without a table, the model's: the Rosenbrock solver at rtol 1e-6,
+    // more evaluations than at 1e-4 and fewer than RK4's.
+    let c = run_point(&model_s, &base, 0, &[10.0, 10.0]);
+    assert!(
+        col(&b, "rhs_evals") < col(&c, "rhs_evals") && col(&c, "rhs_evals") < 120_000.0,
+        "{c}"
+    );
     for m in [
         "forward_excursion",
         "gap_open",

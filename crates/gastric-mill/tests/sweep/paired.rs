@@ -9,6 +9,9 @@ use gastric_mill::sweep::{BaseConfigs, InputConfig, Plan, run_point};
 const PAIRED: &str = "name = \"p\"\ncompare = [\"spontaneous\", \"proctolin\"]\nduration = 30.0\n\
     design = \"grid\"\n[[parameter]]\npath = \"muscles.gm1.v0\"\nvalues = [6.0, 10.0]\n";
 
+/// The seed's RK4 at 1 ms as a sweep's `[solver]` table.
+const RK4: &str = "[solver]\nintegrator = \"rk4\"\ndt = 0.001\nrtol = 1e-6\natol = 1e-6\nh_max = 0.05\noutput_step = 0.01\n";
+
 fn paired_base() -> BaseConfigs {
     BaseConfigs::shipped_with(InputConfig::Paired(
         shipped_pattern("spontaneous").unwrap(),
@@ -170,12 +173,14 @@ fn moved_attachments_need_muscles_that_follow_their_paths() {
     let row = run_point(&s, &base, 0, &[-17.3]);
     assert_eq!(column(&h, &row, "proctolin.complete"), "true", "{row}");
     assert!(column(&h, &row, "effect").parse::<f64>().is_ok(), "{row}");
-    // At the shipped geometry the rescaling changes nothing that matters.
+    // At the shipped geometry the rescaling changes nothing that matters:
+    // nothing beyond rounding with fixed steps (an adaptive solver's steps
+    // would move with the rounding, by up to its tolerance).
     let at_rest = |follow: bool| {
         let t = if follow {
-            format!("lengths_follow_paths = true\n{text}")
+            format!("lengths_follow_paths = true\n{text}{RK4}")
         } else {
-            text.clone()
+            format!("{text}{RK4}")
         };
         let s = spec(&t).resolved("r.toml", &base).unwrap();
         column(&h, &run_point(&s, &base, 0, &[-17.0]), "effect")
@@ -298,7 +303,8 @@ fn the_robustness_report_counts_what_the_rows_say() {
     let sc = gastric_mill::robustness::solver_check(&plan, &r, f64::INFINITY, |_, _| {}).unwrap();
     assert_eq!((sc.checked, sc.held[0]), (r.decided.len(), holds));
     assert!(
-        sc.changed <= sc.checked && sc.solver == "rk4 2.5e-4",
+        // The model's Rosenbrock solver at 1e-6, tightened twentyfold.
+        sc.changed <= sc.checked && sc.solver == "rosenbrock 5e-8",
         "{sc:?}"
     );
     // A range without a source is refused.

@@ -54,7 +54,7 @@ impl IntegratorKind {
 pub struct SolverConfig {
     /// `rk4`, `adaptive` or `rosenbrock`.
     pub integrator: IntegratorKind,
-    /// RK4 or ROS2 step, s.
+    /// RK4's fixed step, s (the adaptive methods choose their own).
     pub dt: f64,
     /// Adaptive: relative tolerance.
     pub rtol: f64,
@@ -81,6 +81,37 @@ impl SolverConfig {
         }
         Ok(())
     }
+
+    /// Why a setting the user gave would be ignored by this integrator, if
+    /// it would: `dt` by the adaptive methods (they choose their steps
+    /// within `rtol` and `atol`), the tolerances by RK4 (fixed steps). The
+    /// command line and Python refuse such a setting rather than run
+    /// something else than was asked.
+    pub fn ignores(&self, setting: SolverSetting) -> Option<String> {
+        let name = self.integrator.name();
+        match (self.integrator, setting) {
+            (IntegratorKind::Rk4, SolverSetting::Tolerance) => Some(format!(
+                "is a tolerance of the adaptive integrators; {name} takes fixed steps of dt \
+                 (choose the integrator \"rosenbrock\" or \"adaptive\" for tolerances)"
+            )),
+            (IntegratorKind::Adaptive | IntegratorKind::Rosenbrock, SolverSetting::Step) => {
+                Some(format!(
+                    "is RK4's fixed step; {name} chooses its own steps within rtol and atol \
+                     (choose the integrator \"rk4\" for a fixed step)"
+                ))
+            }
+            _ => None,
+        }
+    }
+}
+
+/// A solver setting a user can give a run (see [`SolverConfig::ignores`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolverSetting {
+    /// `dt`.
+    Step,
+    /// `rtol` or `atol`.
+    Tolerance,
 }
 
 /// Divergence limits.

@@ -20,7 +20,7 @@
 
 use crate::SweepError;
 use mill_model::config::{invalid, parse_toml};
-use mill_model::model::{MillModel, Observation, SolverConfig, Source};
+use mill_model::model::{IntegratorKind, MillModel, Observation, SolverConfig, Source};
 use mill_model::overrides::{Override, Overrides, check_path, split};
 use mill_model::run_config::RunConfig;
 use mill_sim::pattern::{BurstPattern, SplitMix64, drives};

@@ -21,11 +21,28 @@ pub struct Sensitivity {
     pub values: Vec<f64>,
 }
 
+/// `spec` with the model's RK4 step where it names no solver: central
+/// differences need metrics smooth in the parameters, and an adaptive
+/// method's step sequence moves with them (a tolerance's worth of noise in
+/// each difference). A `[solver]` table is kept as the user wrote it.
+fn fixed_step(spec: &SweepSpec, base: &BaseConfigs) -> Result<SweepSpec, SweepError> {
+    let mut spec = spec.clone();
+    if spec.solver.is_none() {
+        let (_, cfg) = load_model(&spec, &base.model, &base.geometry, &base.muscles)?;
+        spec.solver = Some(SolverConfig {
+            integrator: IntegratorKind::Rk4,
+            ..cfg.solver
+        });
+    }
+    Ok(spec)
+}
+
 /// Local sensitivities at the base point: for each parameter `p`, central
 /// differences at `p (1 +- rel_step)`, normalised as `(dm / m) / (dp / p)`
 /// (an elasticity: 1 means a 1 % change of the parameter changes the metric
 /// by 1 %). Rows in parameter order: (path, base value, one value per
-/// [`SENSITIVITY_METRICS`]). Points are run in parallel.
+/// [`SENSITIVITY_METRICS`]). Points are run in parallel, with the sweep's
+/// `[solver]` or else RK4 at the model's `dt` (fixed steps).
 pub fn sensitivity(
     spec: &SweepSpec,
     base: &BaseConfigs,
@@ -41,6 +58,7 @@ pub fn sensitivity(
         )
         .into());
     }
+    let spec = &fixed_step(spec, base)?;
     let b = base_values(spec, base)?;
     // The metrics of one run; `moved`: which parameter was moved, for the message.
     let metric = |values: &[f64], moved: Option<usize>| -> Result<Vec<f64>, SweepError> {
