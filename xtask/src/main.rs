@@ -6,6 +6,7 @@ mod compare;
 mod fit;
 mod fixtures;
 mod geometry;
+mod infer;
 mod isometric;
 mod limits;
 mod output;
@@ -52,6 +53,12 @@ enum Command {
     Actions(actions::Args),
     /// Fit the muscle model to isometric gm1 tension traces and scale it to every muscle.
     FitGm1(fit::Args),
+    /// From an observed cusp trajectory back to the unknown numbers of the
+    /// pattern and the model: a posterior (SMC) or a best point (CMA-ES).
+    Infer(infer::Args),
+    /// A synthetic inference target from a run's trajectory: rows every
+    /// interval, chosen cusp columns, seeded Gaussian noise.
+    SyntheticTarget(infer::TargetArgs),
     /// Generate the synthetic gm1 isometric data set (fixtures/gm1).
     MakeFixtures(fixtures::Args),
     /// Scale the gm1 parameter set to every muscle by relative length and thickness.
@@ -79,6 +86,8 @@ fn main() -> std::process::ExitCode {
         Command::ScaleMuscles(args) => scale::run(&args),
         Command::MakeFixtures(args) => fixtures::run(&args),
         Command::FitGm1(args) => fit::run(&args),
+        Command::Infer(args) => infer::run(&args),
+        Command::SyntheticTarget(args) => infer::synthesize(&args),
         Command::View(args) => view::run(&args),
         Command::Test(args) => test::run(&args),
         Command::Fuzz(args) => test::fuzz(&args),

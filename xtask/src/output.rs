@@ -62,3 +62,21 @@ pub fn csv(columns: &[&str], rows: impl IntoIterator<Item = impl AsRef<[f64]>>) 
     let rows: Vec<_> = rows.into_iter().collect();
     csv_table::write(columns, rows.iter().map(|r| r.as_ref().iter().copied()))
 }
+
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether Ctrl-C was pressed since [`catch_ctrl_c`].
+pub fn interrupted() -> bool {
+    INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Ctrl-C (SIGINT) asks the run to stop at its next row, so that
+/// its temporary folder (or an inference's last checkpoint) is removed rather than left for the next command; a
+/// second Ctrl-C ends the process at once.
+pub fn catch_ctrl_c() {
+    let _ = ctrlc::set_handler(|| {
+        if INTERRUPTED.swap(true, std::sync::atomic::Ordering::Relaxed) {
+            std::process::exit(130);
+        }
+    });
+}

@@ -391,26 +391,8 @@ fn set_suffix(set: &Overrides) -> String {
     }
 }
 
-static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-
-/// Whether Ctrl-C was pressed since [`catch_ctrl_c`].
-fn interrupted() -> bool {
-    INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed)
-}
-
-/// Ctrl-C (SIGINT) asks the run to stop at its next row, so that
-/// its temporary folder is removed rather than left for the next command; a
-/// second Ctrl-C ends the process at once.
-fn catch_ctrl_c() {
-    let _ = ctrlc::set_handler(|| {
-        if INTERRUPTED.swap(true, std::sync::atomic::Ordering::Relaxed) {
-            std::process::exit(130);
-        }
-    });
-}
-
 pub fn run_cmd(args: &Args) -> Result<()> {
-    catch_ctrl_c();
+    crate::output::catch_ctrl_c();
     let limits = args.limits.limits();
     let set = Overrides::parse(&args.set)?;
     let input_head = if args.network.is_some() {
@@ -807,7 +789,7 @@ fn simulate_one(
     // Ctrl-C stops the run at its next output row; the unfinished folder is
     // then removed (the writer is dropped) and the previous result stays.
     let sink = |o: &Observation| {
-        if interrupted() {
+        if crate::output::interrupted() {
             return std::ops::ControlFlow::Break(());
         }
         writer.push(o)
@@ -862,7 +844,7 @@ fn simulate_one(
             outcome
         }
     };
-    if interrupted() {
+    if crate::output::interrupted() {
         bail!(
             "interrupted (Ctrl-C): nothing was written for {}; a previous result there is kept",
             input.name

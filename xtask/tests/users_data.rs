@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 mod common;
-use common::{ROOT, refused_saying, scratch, snapshot, start_long_run, xtask};
+use common::{ROOT, refused_saying, replace_line, scratch, snapshot, start_long_run, text, xtask};
 
 use std::path::Path;
 
@@ -566,4 +566,75 @@ fn a_results_file_with_a_damaged_tail_keeps_its_good_rows_on_resume() {
         "{err}"
     );
     assert_eq!(std::fs::read(&file).unwrap(), whole);
+}
+
+/// `infer`: a bad file writes nothing; a spent budget keeps its checkpoint,
+/// and the same command with a larger budget resumes from it; a user's
+/// folder at `--out` is never replaced.
+#[test]
+fn an_inference_resumes_from_its_checkpoint_and_refuses_a_users_folder() {
+    let dir = scratch();
+    let spec = std::fs::read_to_string(format!("{ROOT}/configs/inverse/proctolin.toml")).unwrap();
+    let spec = replace_line(
+        &spec,
+        "file = ",
+        &format!("file = \"{ROOT}/fixtures/inverse/proctolin-target.csv\""),
+    );
+    let spec = replace_line(&spec, "duration = ", "duration = 4.0");
+    let spec = replace_line(&spec, "particles = ", "particles = 10");
+    let small = replace_line(&spec, "max_simulations = ", "max_simulations = 60");
+    std::fs::write(dir.join("i.toml"), &small).unwrap();
+    // The target runs to 20 s: refused by name, nothing written.
+    refused_saying(
+        &dir,
+        &["infer", "i.toml", "--out", "inf"],
+        &["lies outside the runs' 0 to 4 s"],
+    );
+    assert!(!dir.join("inf").exists() && !dir.join(".inf.checkpoint.json").exists());
+    // A target of the first 4 s.
+    let target =
+        std::fs::read_to_string(format!("{ROOT}/fixtures/inverse/proctolin-target.csv")).unwrap();
+    let short: String = target
+        .lines()
+        .filter(|l| {
+            l.starts_with('#')
+                || l.starts_with("t,")
+                || l.split(',').next().unwrap().parse::<f64>().unwrap() <= 4.0
+        })
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(dir.join("short.csv"), short).unwrap();
+    let small = replace_line(&small, "file = ", "file = \"short.csv\"");
+    std::fs::write(dir.join("i.toml"), &small).unwrap();
+    refused_saying(
+        &dir,
+        &["infer", "i.toml", "--out", "inf"],
+        &["budget of 60 simulations is spent", "resume"],
+    );
+    assert!(!dir.join("inf").exists());
+    assert!(dir.join(".inf.checkpoint.json").is_file());
+    let larger = replace_line(&small, "max_simulations = ", "max_simulations = 100000");
+    std::fs::write(dir.join("i.toml"), &larger).unwrap();
+    let out = xtask(&dir, &["infer", "i.toml", "--out", "inf"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("resuming from"),
+        "{}",
+        text(&out.stderr)
+    );
+    let posterior = std::fs::read_to_string(dir.join("inf/posterior.csv")).unwrap();
+    assert!(posterior.starts_with("pattern.period,"), "{posterior}");
+    assert_eq!(posterior.lines().count(), 11);
+    assert!(
+        std::fs::read_to_string(dir.join("inf/report.txt"))
+            .unwrap()
+            .contains("| pattern.period |")
+    );
+    assert!(!dir.join(".inf.checkpoint.json").exists());
+    // A folder of the user's where the output goes is refused.
+    let mine = dir.join("mine");
+    user_folder(&mine);
+    let before = snapshot(&mine);
+    refused_saying(&dir, &["infer", "i.toml", "--out", "mine"], &["mine"]);
+    assert_eq!(snapshot(&mine), before);
 }

@@ -19,6 +19,7 @@
 //! Units: mm, mN, s throughout.
 
 pub use mill_fit::{FitError, fit, isometric, protocol};
+pub use mill_infer::MillInferError;
 pub use mill_model::{
     ModelError, config, geometry, limits, model, modulator, overrides, quasistatic, run_config,
     scaling, stability,
@@ -30,8 +31,10 @@ pub use mill_sweep::{SweepError, robustness, sweep};
 // The crates, for users of the facade.
 pub use activation;
 pub use chewing;
+pub use inference;
 pub use integrator;
 pub use mill_fit;
+pub use mill_infer;
 pub use mill_model;
 pub use mill_plot;
 pub use mill_sim;

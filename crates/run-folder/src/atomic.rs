@@ -244,6 +244,8 @@ pub enum OutputKind {
     Protocol,
     /// The muscles' actions (`actions`: each muscle stimulated alone).
     Actions,
+    /// An inference's results (`infer`).
+    Inference,
 }
 
 /// The marker file of a folder this project wrote.
@@ -257,6 +259,7 @@ impl OutputKind {
             Self::Fit => "fit-gm1",
             Self::Protocol => "isometric-protocol",
             Self::Actions => "actions",
+            Self::Inference => "inference",
         }
     }
 
@@ -267,13 +270,20 @@ impl OutputKind {
             Self::Fit => "fit folders (of fit-gm1)",
             Self::Protocol => "isometric protocol folders (of isometric)",
             Self::Actions => "muscle action folders (of actions)",
+            Self::Inference => "inference folders (of infer)",
         }
     }
 
     fn from_name(name: &str) -> Option<Self> {
-        [Self::Run, Self::Fit, Self::Protocol, Self::Actions]
-            .into_iter()
-            .find(|k| k.name() == name)
+        [
+            Self::Run,
+            Self::Fit,
+            Self::Protocol,
+            Self::Actions,
+            Self::Inference,
+        ]
+        .into_iter()
+        .find(|k| k.name() == name)
     }
 
     /// The files the kind's folders held before the marker existed, and the
@@ -312,7 +322,7 @@ impl OutputKind {
             ),
             // New with the marker: no earlier version wrote one unmarked, so
             // an unmarked folder is never replaced.
-            Self::Actions => (&[], ""),
+            Self::Actions | Self::Inference => (&[], ""),
         }
     }
 

@@ -16,7 +16,8 @@ mod results;
 mod run;
 
 pub use atomic::{
-    AtomicDir, MARKER, OutLock, OutputKind, check_inputs_outside, check_replaceable, write_atomic,
+    AtomicDir, MARKER, OutLock, OutputKind, check_inputs_outside, check_replaceable, parent_of,
+    write_atomic,
 };
 pub use results::{ResultsFile, read_checked};
 pub use run::{Drive, Finished, RunWriter, info};

@@ -49,6 +49,8 @@ __all__ = [
     "sensitivity",
     "Sensitivity",
     "local_sensitivity",
+    "infer",
+    "Inference",
     "fit_gm1",
     "isometric",
     "isometric_protocol",
@@ -726,6 +728,44 @@ def local_sensitivity(path: Union[str, Path], *, step: float = 0.01, set=None, a
     for j, m in enumerate(raw["metrics"]):
         cols[m] = values[:, j]
     return _records(cols, as_frame)
+
+
+Inference = namedtuple("Inference", ["samples", "marginals", "correlations", "report", "raw"])
+Inference.__doc__ = """An inference's result: `samples` (one record per posterior particle:
+each unknown by its config path, and `log_likelihood`), `marginals` (one
+record per unknown: mean, sd, median, q05, q95, and `shrinkage`, the 90 %
+interval over the prior's), `correlations` (unknowns x unknowns, on the
+priors' scales), `report` (the text of report.txt) and `raw` (everything,
+as the core returned it). For a CMA-ES file `samples` holds the best point
+alone and `marginals`, `correlations` are empty."""
+
+
+def infer(path: Union[str, Path], *, set=None, checkpoint: Union[None, str, Path] = None,
+          progress: Optional[Callable[[int, float, int], Any]] = None, as_frame: bool = False) -> Inference:
+    """From an observed cusp trajectory back to the unknown numbers, as
+    `cargo xtask infer` (docs/inverse.md): the inference file's unknowns
+    (config paths with prior ranges), target and method. `checkpoint`: a
+    file the population is written to after every stage and resumed from
+    when it exists (a killed or interrupted inference goes on where it
+    was, to the same particles). `progress(stage, temperature,
+    simulations)` after every stage; an exception it raises, or Ctrl-C,
+    stops the inference there."""
+    raw = _core.infer(str(path), _overrides(set), None if checkpoint is None else str(checkpoint), progress)
+    names = list(raw["names"])
+    if raw["method"] == "smc":
+        samples = np.array(raw["samples"], dtype=float).reshape(-1, len(names))
+        cols: Dict[str, Any] = {n: samples[:, j] for j, n in enumerate(names)}
+        cols["log_likelihood"] = np.array(raw["log_likelihood"], dtype=float)
+        keys = ["mean", "sd", "median", "q05", "q95", "shrinkage"]
+        marg: Dict[str, Any] = {"name": np.array(names, dtype=object)}
+        for k in keys:
+            marg[k] = np.array([m[k] for m in raw["marginals"]], dtype=float)
+        corr = np.array(raw["correlations"], dtype=float).reshape(len(names), len(names))
+        return Inference(_records(cols, as_frame), _records(marg, as_frame), corr, raw["report"], raw)
+    best = {n: np.array([v], dtype=float) for n, v in zip(names, raw["best"])}
+    best["minus_log_likelihood"] = np.array([raw["cost"]], dtype=float)
+    empty = {"name": np.array([], dtype=object)}
+    return Inference(_records(best, as_frame), _records(empty, as_frame), np.zeros((0, 0)), raw["report"], raw)
 
 
 _TRACE_KEYS = {"tension", "dt", "t", "muscle_length", "frequency_hz", "train_start", "train_stop",

@@ -4,7 +4,7 @@ from typing import Any, Callable, Dict, List, Optional, Tuple, Union, final
 import numpy as np
 
 __all__ = [
-    "Model", "sweep", "default_limits", "local_sensitivity", "fit_gm1", "fit_gm1_traces",
+    "Model", "sweep", "default_limits", "local_sensitivity", "infer", "fit_gm1", "fit_gm1_traces",
     "isometric", "isometric_protocol", "view_page", "GastricMillError", "ConfigError", "InputError",
     "LimitError", "RunError", "OutputError", "RunData", "THETA", "PATHS", "MUSCLES", "CUSPS",
     "__version__",
@@ -41,6 +41,7 @@ def sweep(
     resume: bool = False,
 ) -> Dict[str, Any]: ...
 def view_page(title: str, runs: List[RunData]) -> str: ...
+def infer(path: str, set: Union[None, Dict[str, Any], List[str]] = None, checkpoint: Optional[str] = None, progress: Optional[Callable[[int, float, int], Any]] = None) -> Dict[str, Any]: ...
 def local_sensitivity(path: str, set: Union[None, Dict[str, Any], List[str]] = None, step: float = 0.01) -> Dict[str, Any]: ...
 
 def fit_gm1(

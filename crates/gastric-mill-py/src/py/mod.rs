@@ -29,10 +29,12 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 mod experiments;
+mod infer;
 mod runs;
 mod sweeps;
 
 use experiments::*;
+use infer::*;
 use runs::*;
 use sweeps::*;
 
@@ -358,6 +360,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(view_page, m)?)?;
     m.add_function(wrap_pyfunction!(default_limits, m)?)?;
     m.add_function(wrap_pyfunction!(local_sensitivity, m)?)?;
+    m.add_function(wrap_pyfunction!(infer_file, m)?)?;
     m.add_function(wrap_pyfunction!(fit_gm1, m)?)?;
     m.add_function(wrap_pyfunction!(fit_gm1_traces, m)?)?;
     m.add_function(wrap_pyfunction!(isometric, m)?)?;

@@ -47,7 +47,7 @@ mod schema;
 pub use equations::MILL_LINEARIZATION;
 pub use equations::{MillSystem, N_STIFF};
 pub use layout::*;
-pub use observation::Observation;
+pub use observation::{CUSP_COLUMNS, Observation};
 pub use schema::*;
 
 /// The validated model: the physics only; how it is run (solver, divergence

@@ -46,7 +46,28 @@ pub struct Observation {
     pub drive: [f64; N_MUSCLES],
 }
 
+/// The trajectory's cusp columns (world, mm): the medial cusp moves in the
+/// y-z plane, the left lateral cusp in all three.
+pub const CUSP_COLUMNS: [&str; 5] = [
+    "medial_y",
+    "medial_z",
+    "lateral_x",
+    "lateral_y",
+    "lateral_z",
+];
+
 impl Observation {
+    /// The cusp coordinates in [`CUSP_COLUMNS`] order, mm.
+    pub fn cusps(&self) -> [f64; 5] {
+        [
+            self.medial.y,
+            self.medial.z,
+            self.lateral.x,
+            self.lateral.y,
+            self.lateral.z,
+        ]
+    }
+
     /// Gap between the two lateral cusps, mm (twice the left cusp's distance from the midline).
     pub fn lateral_gap(&self) -> f64 {
         2.0 * self.lateral.x
@@ -56,16 +77,7 @@ impl Observation {
     pub fn header() -> String {
         let mut cols: Vec<String> = vec!["t".into()];
         cols.extend(ossicle_kin::math::idx::NAMES.iter().map(|s| s.to_string()));
-        cols.extend(
-            [
-                "medial_y",
-                "medial_z",
-                "lateral_x",
-                "lateral_y",
-                "lateral_z",
-            ]
-            .map(String::from),
-        );
+        cols.extend(CUSP_COLUMNS.map(String::from));
         for m in MUSCLES {
             for q in ["length", "ce_length", "force", "activation"] {
                 cols.push(format!("{m}_{q}"));
@@ -83,16 +95,7 @@ impl Observation {
     pub fn write_row(&self, out: &mut String) {
         use std::fmt::Write;
         let _ = write!(out, "{:?}", self.t);
-        for v in self.theta.iter().chain(
-            [
-                self.medial.y,
-                self.medial.z,
-                self.lateral.x,
-                self.lateral.y,
-                self.lateral.z,
-            ]
-            .iter(),
-        ) {
+        for v in self.theta.iter().chain(self.cusps().iter()) {
             let _ = write!(out, ",{v:?}");
         }
         for i in 0..N_MUSCLES {

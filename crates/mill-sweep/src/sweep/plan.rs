@@ -39,10 +39,25 @@ pub fn load_sweep(
     sweep: &std::path::Path,
     set: &Overrides,
 ) -> Result<(SweepSpec, BaseConfigs), SweepError> {
-    use mill_model::geometry::{read_source, shipped_network_file, shipped_pattern};
+    use mill_model::geometry::read_source;
     let name = sweep.display().to_string();
     let spec: SweepSpec = parse_toml(&name, &read_source(sweep)?.text)?;
     spec.validate(&name)?;
+    let base = base_configs(&spec, sweep, set)?;
+    Ok((spec, base))
+}
+
+/// The configs a sweep (or an inference, which runs like one) edits: the
+/// shipped model files and the input `spec` names, a preset or a file
+/// beside `file`, with `set` applied; a `set` on a swept path is refused.
+pub fn base_configs(
+    spec: &SweepSpec,
+    file: &std::path::Path,
+    set: &Overrides,
+) -> Result<BaseConfigs, SweepError> {
+    use mill_model::geometry::{read_source, shipped_network_file, shipped_pattern};
+    let sweep = file;
+    let name = sweep.display().to_string();
     let beside = |file: &str| {
         read_source(
             &sweep
@@ -101,7 +116,7 @@ pub fn load_sweep(
         InputConfig::Network(s) => InputConfig::Network(set.apply("network", s)?),
         InputConfig::Paired(a, b) => InputConfig::Paired(a.clone(), b.clone()),
     };
-    Ok((spec, base))
+    Ok(base)
 }
 
 /// Refuses, before the first run, a range whose bounds make the model or
@@ -110,11 +125,7 @@ pub fn load_sweep(
 /// value, the others at their base values, and the configs are built and
 /// validated as a run would. (Combinations inside the ranges are not tried:
 /// a run that fails there is reported in its row.)
-pub(super) fn check_bounds(
-    file: &str,
-    spec: &SweepSpec,
-    base: &BaseConfigs,
-) -> Result<(), SweepError> {
+pub fn check_bounds(file: &str, spec: &SweepSpec, base: &BaseConfigs) -> Result<(), SweepError> {
     let at_base = base_values(spec, base)?;
     for (k, p) in spec.parameters.iter().enumerate() {
         let (lo, hi) = match (&p.values, p.range) {
@@ -232,8 +243,7 @@ impl Plan {
     /// The base model (every parameter at its base value) and its run
     /// settings with the sweep's solver.
     pub fn base_model(&self) -> Result<(MillModel, RunConfig), SweepError> {
-        let b = &self.base;
-        load_model(&self.spec, &b.model, &b.geometry, &b.muscles)
+        base_model(&self.spec, &self.base)
     }
 
     /// The solver setting every run starts at.

@@ -125,8 +125,9 @@ pub(super) fn run_pattern(
     .map_err(SweepError::from)
 }
 
-/// One run of a sweep at `values` (with its ties).
-pub(super) fn simulate_point(
+/// One run of a sweep at `values` (with its ties), every observation also
+/// given to `sink`: the run an inference compares with its target.
+pub fn simulate_point(
     spec: &SweepSpec,
     base: &BaseConfigs,
     values: &[f64],
@@ -206,6 +207,15 @@ pub fn check_run_cost(
     limits
         .check_run(&model, &cfg.solver, spec.duration, false)
         .map_err(SweepError::from)
+}
+
+/// The model of `spec` at the base values, and its run settings with the
+/// sweep's solver.
+pub fn base_model(
+    spec: &SweepSpec,
+    base: &BaseConfigs,
+) -> Result<(MillModel, RunConfig), SweepError> {
+    load_model(spec, &base.model, &base.geometry, &base.muscles)
 }
 
 /// The model of a sweep run from its (edited) texts, and its run settings
