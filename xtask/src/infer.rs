@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 pub struct Args {
     /// The inference file (TOML: runs, unknowns, target, method; docs/inverse.md).
     config: PathBuf,
-    /// Output folder (posterior.csv, report.txt, state.json) [default: out/infer-NAME].
+    /// Output folder (posterior.csv, report.txt, posterior-pairs.svg, predictive.svg, state.json) [default: out/infer-NAME].
     #[arg(long)]
     out: Option<PathBuf>,
     /// Change a value of the model, geometry, muscles or pattern: PATH=VALUE; repeatable.
@@ -102,6 +102,9 @@ pub fn run(args: &Args) -> Result<()> {
                 });
             dir.write("posterior.csv", csv(&cols, rows).as_bytes())?;
             dir.write("state.json", checkpoint_json(&spec, st).as_bytes())?;
+            let (pairs, predicted) = figures(&spec, &st.samples());
+            dir.write("posterior-pairs.svg", pairs.as_bytes())?;
+            dir.write("predictive.svg", predicted.as_bytes())?;
         }
         Outcome::Point(r) => {
             cols.push("minus_log_likelihood");
@@ -114,6 +117,44 @@ pub fn run(args: &Args) -> Result<()> {
     std::fs::remove_file(&cp_path).ok();
     eprintln!("wrote {}", written.display());
     Ok(())
+}
+
+/// Posterior draws the predictive band is made of (the first particles:
+/// they are equally weighted).
+const PREDICTIVE_DRAWS: usize = 50;
+
+/// The pairs plot and the target against the predictive band.
+fn figures(spec: &InferSpec, samples: &[Vec<f64>]) -> (String, String) {
+    use gastric_mill::figures::{Band, Unknown, posterior_pairs, posterior_predictive};
+    use gastric_mill::inference::Scale;
+    let unknowns: Vec<Unknown> = spec
+        .priors
+        .iter()
+        .zip(&spec.base_values)
+        .map(|(p, &base)| Unknown {
+            name: &p.name,
+            log: p.scale == Scale::Log,
+            base,
+        })
+        .collect();
+    let pairs = posterior_pairs(&unknowns, samples);
+    let draws = &samples[..samples.len().min(PREDICTIVE_DRAWS)];
+    let pred = gastric_mill::mill_infer::predictive(spec, draws);
+    let bands: Vec<Band> = spec
+        .target
+        .columns
+        .iter()
+        .enumerate()
+        .map(|(k, &c)| Band {
+            column: gastric_mill::model::CUSP_COLUMNS[c],
+            observed: (
+                &spec.target.t,
+                spec.target.values.iter().map(|v| v[k]).collect(),
+            ),
+            band: (&pred.t, &pred.bands[k]),
+        })
+        .collect();
+    (pairs, posterior_predictive(&bands, pred.draws))
 }
 
 /// The checkpoint of the inference writing `out`: beside it, hidden.

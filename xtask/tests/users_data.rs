@@ -631,6 +631,22 @@ fn an_inference_resumes_from_its_checkpoint_and_refuses_a_users_folder() {
             .contains("| pattern.period |")
     );
     assert!(!dir.join(".inf.checkpoint.json").exists());
+    // The figures: a histogram per unknown, the base values marked; one
+    // band per target column.
+    let pairs = std::fs::read_to_string(dir.join("inf/posterior-pairs.svg")).unwrap();
+    assert_eq!(pairs.matches("<title>pattern.period</title>").count(), 1);
+    assert_eq!(
+        pairs.matches("class=\"base\"").count(),
+        6 * 7 / 2,
+        "one per panel"
+    );
+    let predicted = std::fs::read_to_string(dir.join("inf/predictive.svg")).unwrap();
+    assert_eq!(
+        predicted.matches("class=\"band\"").count(),
+        4,
+        "{predicted}"
+    );
+    assert!(predicted.contains("of 10 draws"));
     // A folder of the user's where the output goes is refused.
     let mine = dir.join("mine");
     user_folder(&mine);

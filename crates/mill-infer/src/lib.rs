@@ -120,3 +120,79 @@ pub fn infer(
         }
     }
 }
+
+/// The posterior predictive band of the target's columns: the runs of
+/// `samples` (equally weighted posterior draws), their cusps at every
+/// output row, and at each row the 5 %, 50 % and 95 % quantiles over the
+/// draws (runs that fail are left out and counted).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Predictive {
+    /// Output times, s.
+    pub t: Vec<f64>,
+    /// Per target column (the target's order), per time: 5 %, median, 95 %, mm.
+    pub bands: Vec<Vec<[f64; 3]>>,
+    /// Draws run, and of them failed.
+    pub draws: (usize, usize),
+}
+
+/// A run's output row as the likelihood reads it: time, cusps.
+type Row = (f64, [f64; 5]);
+
+/// [`Predictive`] of `samples` under `spec`, the runs spread over the cores.
+pub fn predictive(spec: &InferSpec, samples: &[Vec<f64>]) -> Predictive {
+    let runs: Vec<Option<Vec<Row>>> = samples
+        .par_iter()
+        .map(|v| {
+            let mut rows = Vec::new();
+            let mut sink = |o: &Observation| {
+                rows.push(target::row(o));
+                ControlFlow::Continue(())
+            };
+            match mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, v, Some(&mut sink)) {
+                Ok(out) if out.divergence.is_none() => Some(rows),
+                _ => None,
+            }
+        })
+        .collect();
+    let ok: Vec<&Vec<Row>> = runs.iter().flatten().collect();
+    let n = ok.iter().map(|r| r.len()).min().unwrap_or(0);
+    let t: Vec<f64> = ok
+        .first()
+        .map_or(Vec::new(), |r| r[..n].iter().map(|x| x.0).collect());
+    let bands = spec
+        .target
+        .columns
+        .iter()
+        .map(|&c| {
+            (0..n)
+                .map(|k| {
+                    let v: Vec<f64> = ok.iter().map(|r| r[k].1[c]).collect();
+                    [0.05, 0.5, 0.95].map(|q| inference::stats::quantile(&v, q))
+                })
+                .collect()
+        })
+        .collect();
+    Predictive {
+        t,
+        bands,
+        draws: (runs.len(), runs.len() - ok.len()),
+    }
+}
+
+/// The cusp trajectory of the run at `values` as CSV text (`t` and the
+/// [`CUSP_COLUMNS`](mill_model::model::CUSP_COLUMNS), every output row),
+/// which [`synthetic_target`] reads as it reads a run's trajectory.csv: a
+/// synthetic target made with the inference's own runs.
+pub fn trajectory_text(spec: &InferSpec, values: &[f64]) -> Result<String, MillInferError> {
+    let mut rows = format!("t,{}\n", mill_model::model::CUSP_COLUMNS.join(","));
+    let mut sink = |o: &Observation| {
+        rows.push_str(&format!("{:?}", o.t));
+        for c in o.cusps() {
+            rows.push_str(&format!(",{c:?}"));
+        }
+        rows.push('\n');
+        ControlFlow::Continue(())
+    };
+    mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, values, Some(&mut sink))?;
+    Ok(rows)
+}

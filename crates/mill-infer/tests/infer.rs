@@ -4,7 +4,6 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use mill_infer::{InferSpec, Outcome, checkpoint_json, infer, read_checkpoint, synthetic_target};
-use mill_model::model::{CUSP_COLUMNS, Observation};
 use mill_model::overrides::Overrides;
 use std::ops::ControlFlow;
 use std::path::Path;
@@ -55,19 +54,7 @@ fn load(dir: &Path, spec: &str, target: &str) -> Result<InferSpec, String> {
 fn truth_target(dir: &Path) -> String {
     let placeholder = "t,medial_y,lateral_x\n0.0,0.0,0.0\n";
     let spec = load(dir, SPEC, placeholder).unwrap();
-    let mut rows = String::from("t,");
-    rows.push_str(&CUSP_COLUMNS.join(","));
-    rows.push('\n');
-    let mut sink = |o: &Observation| {
-        rows.push_str(&format!("{:?}", o.t));
-        for c in o.cusps() {
-            rows.push_str(&format!(",{c:?}"));
-        }
-        rows.push('\n');
-        ControlFlow::Continue(())
-    };
-    mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, &spec.base_values, Some(&mut sink))
-        .unwrap();
+    let rows = mill_infer::trajectory_text(&spec, &spec.base_values).unwrap();
     synthetic_target(
         "truth",
         &rows,

@@ -6,7 +6,8 @@
 //! * [`compare`]: two or more runs overlaid, with their motor patterns;
 //! * [`cycles`]: the chewing metrics per cycle, drawn;
 //! * [`sweep_plot`]: a sweep's metric against its swept values;
-//! * [`muscle_actions`]: what each muscle alone does to the teeth.
+//! * [`muscle_actions`]: what each muscle alone does to the teeth;
+//! * [`posterior_pairs`], [`posterior_predictive`]: an inference's posterior.
 //!
 //! Files: `svg.rs` the toolkit (panels, axes, polylines, legends, heat
 //! maps); `run.rs` one run's figures; `compare.rs` runs compared; `fit.rs`
@@ -21,6 +22,7 @@ use std::fmt::Write;
 mod actions;
 mod compare;
 mod fit;
+mod inverse;
 mod robustness;
 mod run;
 mod svg;
@@ -29,6 +31,7 @@ mod sweep;
 pub use actions::muscle_actions;
 pub use compare::*;
 pub use fit::*;
+pub use inverse::{Band, Unknown, posterior_pairs, posterior_predictive};
 pub use robustness::{class_shares, robustness_effect, robustness_uncertainty};
 pub use run::*;
 use svg::*;

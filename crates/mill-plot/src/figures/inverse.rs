@@ -1,0 +1,225 @@
+//! The figures of an inference (docs/inverse.md): the posterior's pairs
+//! plot and the target against the posterior predictive band.
+
+use super::*;
+
+/// One unknown as the pairs plot draws it.
+pub struct Unknown<'a> {
+    /// Its config path.
+    pub name: &'a str,
+    /// Drawn in log10 (a log-scale prior).
+    pub log: bool,
+    /// The value in the base configs (the truth of a synthetic target).
+    pub base: f64,
+}
+
+/// The pairs plot of posterior `samples` (rows, in `unknowns` order):
+/// histograms on the diagonal, scatter below it, the base values as red
+/// lines. Axes are zoomed to the posterior and the base value (the prior
+/// ranges are in the report).
+pub fn posterior_pairs(unknowns: &[Unknown], samples: &[Vec<f64>]) -> String {
+    let d = unknowns.len().max(1);
+    let size = ((W - LEFT - 40.0) / d as f64).clamp(60.0, 180.0);
+    let h = 70.0 + d as f64 * size + 40.0;
+    let mut out = String::new();
+    header(
+        &mut out,
+        h,
+        "posterior: histograms and pairs of the particles (axes zoomed to them; red: the base value)",
+    );
+    let scaled = |k: usize, v: f64| if unknowns[k].log { v.log10() } else { v };
+    let cols: Vec<Vec<f64>> = (0..unknowns.len())
+        .map(|k| samples.iter().map(|s| scaled(k, s[k])).collect())
+        .collect();
+    let axes_of: Vec<Axis> = (0..unknowns.len())
+        .map(|k| Axis::of(cols[k].iter().copied().chain([scaled(k, unknowns[k].base)])))
+        .collect();
+    let panel = |i: usize, j: usize| Panel {
+        x: LEFT + j as f64 * size,
+        y: 50.0 + i as f64 * size,
+        w: size - 8.0,
+        h: size - 8.0,
+    };
+    for i in 0..unknowns.len() {
+        for j in 0..=i {
+            let p = panel(i, j);
+            let _ = writeln!(
+                out,
+                r##"<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="#444"/>"##,
+                p.x, p.y, p.w, p.h
+            );
+            let xa = &axes_of[j];
+            if i == j {
+                histogram(&mut out, &p, xa, &cols[j]);
+            } else {
+                let f = Frame {
+                    p,
+                    xa,
+                    ya: &axes_of[i],
+                };
+                dots(&mut out, &f, &cols[j], &cols[i], "#1f77b4");
+                let by = map(scaled(i, unknowns[i].base), &axes_of[i], p.y + p.h, p.y);
+                let _ = writeln!(
+                    out,
+                    r##"<line x1="{}" y1="{by:.1}" x2="{}" y2="{by:.1}" stroke="#d62728" stroke-width="0.8"/>"##,
+                    p.x,
+                    p.x + p.w
+                );
+            }
+            let bx = map(scaled(j, unknowns[j].base), xa, p.x, p.x + p.w);
+            let _ = writeln!(
+                out,
+                r##"<line class="base" x1="{bx:.1}" y1="{}" x2="{bx:.1}" y2="{}" stroke="#d62728" stroke-width="0.8"/>"##,
+                p.y,
+                p.y + p.h
+            );
+            if i == unknowns.len() - 1 {
+                let _ = writeln!(
+                    out,
+                    r#"<text x="{:.1}" y="{:.1}" font-size="9" text-anchor="middle">{} .. {}</text>"#,
+                    p.x + p.w / 2.0,
+                    p.y + p.h + 12.0,
+                    fmt_tick(xa.lo),
+                    fmt_tick(xa.hi)
+                );
+            }
+        }
+        // The name's last two parts inside the diagonal panel (the whole
+        // path on hover): a panel is too narrow for `geometry.suspension...`.
+        let p = panel(i, i);
+        let u = &unknowns[i];
+        let parts: Vec<&str> = u.name.rsplitn(3, '.').collect();
+        let short = match parts.as_slice() {
+            [last, second, _] => format!("{second}.{last}"),
+            _ => u.name.to_owned(),
+        };
+        let label = if u.log {
+            format!("log10 {short}")
+        } else {
+            short
+        };
+        let _ = writeln!(
+            out,
+            r#"<text x="{:.1}" y="{:.1}" font-size="9"><title>{}</title>{}</text>"#,
+            p.x + 3.0,
+            p.y + 11.0,
+            escape(u.name),
+            escape(&label)
+        );
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// A histogram of `v` over `xa` in panel `p` (12 bins, heights relative).
+fn histogram(out: &mut String, p: &Panel, xa: &Axis, v: &[f64]) {
+    let bins = 12;
+    let mut counts = vec![0usize; bins];
+    for x in v {
+        let u = ((x - xa.lo) / (xa.hi - xa.lo) * bins as f64).floor();
+        if u.is_finite() {
+            counts[(u.max(0.0) as usize).min(bins - 1)] += 1;
+        }
+    }
+    let top = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
+    let w = p.w / bins as f64;
+    for (b, &c) in counts.iter().enumerate() {
+        let hgt = c as f64 / top * (p.h - 4.0);
+        let _ = writeln!(
+            out,
+            r##"<rect class="bin" x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="#9ecae1" stroke="#fff" stroke-width="0.5"/>"##,
+            p.x + b as f64 * w,
+            p.y + p.h - hgt,
+            w,
+            hgt
+        );
+    }
+}
+
+/// One observed column and its predictive band.
+pub struct Band<'a> {
+    /// The cusp column (`medial_y`, ...).
+    pub column: &'a str,
+    /// The target's times and values, s and mm.
+    pub observed: (&'a [f64], Vec<f64>),
+    /// The band's times and, per time, 5 %, median and 95 %, mm.
+    pub band: (&'a [f64], &'a [[f64; 3]]),
+}
+
+/// The target against the posterior predictive band, one panel per
+/// column: observations as dots, the band grey, its median red.
+pub fn posterior_predictive(bands: &[Band], draws: (usize, usize)) -> String {
+    let ph = 130.0;
+    let h = 60.0 + bands.len() as f64 * (ph + 40.0);
+    let mut out = String::new();
+    header(
+        &mut out,
+        h,
+        &format!(
+            "target (dots) and the posterior predictive 90 % band (grey; red: median) of {} draws{}",
+            draws.0 - draws.1,
+            if draws.1 > 0 {
+                format!(", {} failed", draws.1)
+            } else {
+                String::new()
+            }
+        ),
+    );
+    for (k, b) in bands.iter().enumerate() {
+        let p = Panel {
+            x: LEFT,
+            y: 50.0 + k as f64 * (ph + 40.0),
+            w: W - LEFT - RIGHT,
+            h: ph,
+        };
+        let (bt, bv) = b.band;
+        let xa = Axis::of(b.observed.0.iter().chain(bt).copied());
+        let ya = Axis::of(
+            b.observed
+                .1
+                .iter()
+                .copied()
+                .chain(bv.iter().flat_map(|q| [q[0], q[2]])),
+        );
+        axes(
+            &mut out,
+            p,
+            &xa,
+            &ya,
+            &format!("{} (mm)", b.column),
+            Some(if k + 1 == bands.len() { "t (s)" } else { "" }),
+        );
+        let f = Frame {
+            p,
+            xa: &xa,
+            ya: &ya,
+        };
+        let mut d = String::new();
+        // The band as one polygon: the 5 % edge forward, the 95 % edge back.
+        for (t, q) in bt.iter().zip(bv) {
+            let _ = write!(
+                d,
+                "{:.1},{:.1} ",
+                map(*t, &xa, p.x, p.x + p.w),
+                map(q[0], &ya, p.y + p.h, p.y)
+            );
+        }
+        for (t, q) in bt.iter().zip(bv).rev() {
+            let _ = write!(
+                d,
+                "{:.1},{:.1} ",
+                map(*t, &xa, p.x, p.x + p.w),
+                map(q[2], &ya, p.y + p.h, p.y)
+            );
+        }
+        let _ = writeln!(
+            out,
+            r##"<polygon class="band" points="{d}" fill="#bbb" fill-opacity="0.6" stroke="none"/>"##
+        );
+        let median: Vec<f64> = bv.iter().map(|q| q[1]).collect();
+        polyline(&mut out, &f, bt, &median, "#d62728", false);
+        dots(&mut out, &f, b.observed.0, &b.observed.1, "#222");
+    }
+    out.push_str("</svg>\n");
+    out
+}
