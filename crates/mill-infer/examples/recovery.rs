@@ -5,7 +5,8 @@
 //! its binomial standard error. `cargo run --release -p mill-infer
 //! --example recovery [REPEATS] [PARTICLES] [PATH=VALUE ...]` (overrides of
 //! the configs, for truth and inference alike, e.g.
-//! `pattern.jitter.isi_cv=0`); last results in docs/inverse.md.
+//! `pattern.jitter.isi_cv=0`; one of an unknown's path sets the truth
+//! instead of the shipped value); last results in docs/inverse.md.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
@@ -58,7 +59,10 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let repeats: usize = args.next().map_or(40, |a| a.parse().unwrap());
     let particles: usize = args.next().map_or(60, |a| a.parse().unwrap());
-    let set = Overrides::parse(&args.collect::<Vec<_>>()).unwrap();
+    // PATH=VALUE of an unknown sets the truth; any other, the configs.
+    let (truth_args, config_args): (Vec<String>, Vec<String>) = args
+        .partition(|a| SPEC.contains(&format!("path = \"{}\"", a.split('=').next().unwrap_or(""))));
+    let set = Overrides::parse(&config_args).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let write = |seed: usize, target: &str| -> InferSpec {
         let text = SPEC
@@ -70,9 +74,13 @@ fn main() {
     };
     // The truth's trajectory, once (a placeholder target to load the runs).
     let spec = write(0, "t,medial_y,lateral_x,lateral_y\n0.0,0.0,0.0,0.0\n");
-    let rows = mill_infer::trajectory_text(&spec, &spec.base_values).unwrap();
     let names: Vec<String> = spec.priors.iter().map(|p| p.name.clone()).collect();
-    let truth = spec.base_values.clone();
+    let mut truth = spec.base_values.clone();
+    for a in &truth_args {
+        let (path, v) = a.split_once('=').unwrap();
+        truth[names.iter().position(|n| n == path).unwrap()] = v.parse().unwrap();
+    }
+    let rows = mill_infer::trajectory_text(&spec, &truth).unwrap();
     let mut held = vec![0usize; names.len()];
     let mut sims = 0u64;
     let started = std::time::Instant::now();
