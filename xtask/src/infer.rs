@@ -72,9 +72,13 @@ pub fn run(args: &Args) -> Result<()> {
         ControlFlow::Continue(())
     };
     let budget = spec.method.budget();
+    let what = match spec.method {
+        gastric_mill::mill_infer::MethodSpec::Smc(_) => "temperature (1: the posterior)",
+        gastric_mill::mill_infer::MethodSpec::Cmaes(_) => "best minus log likelihood",
+    };
     let mut progress = |used: u64, at: f64| {
         if show {
-            eprint!("\rinfer: {used}/{budget} simulations, at {at:.4}   ");
+            eprint!("\rinfer: {used}/{budget} simulations, {what} {at:.4}   ");
         }
     };
     let outcome = infer(&spec, resume, &mut checkpoint, &mut progress);

@@ -239,3 +239,36 @@ fn a_small_posterior_holds_the_truth_and_resumes_to_the_same_particles() {
         .to_string();
     assert!(e.contains("another inference"), "{e}");
 }
+
+#[test]
+fn a_cmaes_file_gives_a_best_point_no_worse_than_its_start_within_the_budget() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = truth_target(dir.path());
+    let i = SPEC.find("[method]").unwrap();
+    let j = SPEC.find("[solver]").unwrap();
+    let spec_text = format!(
+        "{}[method]\nkind = \"cmaes\"\nseed = 2\nmax_evaluations = 200\nmax_restarts = 1\nsigma0 = 0.3\ntol_fun = 1e-6\n\n{}",
+        &SPEC[..i],
+        &SPEC[j..]
+    );
+    let spec = load(dir.path(), &spec_text, &target).unwrap();
+    let Outcome::Point(r) = infer(
+        &spec,
+        None,
+        &mut |_| ControlFlow::Continue(()),
+        &mut |_, _| {},
+    )
+    .unwrap() else {
+        panic!("a CMA-ES file gives a point");
+    };
+    assert!(r.evaluations <= 200 && r.failed == 0, "{r:?}");
+    for (v, p) in r.best.iter().zip(&spec.priors) {
+        assert!((p.lower..=p.upper).contains(v), "{v} outside {p:?}");
+    }
+    // No worse than the ranges' centre, where the first search starts.
+    let centre: Vec<f64> = spec.priors.iter().map(|p| p.value(0.5)).collect();
+    let at_centre = -mill_infer::log_likelihood(&spec, &centre);
+    assert!(r.cost <= at_centre, "{} against {at_centre}", r.cost);
+    let rep = mill_infer::report(&spec, &Outcome::Point(r));
+    assert!(rep.text.contains("Best point by CMA-ES"), "{}", rep.text);
+}
