@@ -105,7 +105,9 @@ pub struct SmcState {
     pub beta: f64,
     /// Particles on the unit cube (equally weighted).
     pub unit: Vec<Vec<f64>>,
-    /// Their log likelihoods.
+    /// Their log likelihoods (`-inf`: zero likelihood or a failed run;
+    /// written as `null`, which JSON has for it).
+    #[serde(with = "zero_likelihood_as_null")]
     pub log_likelihood: Vec<f64>,
     /// The running estimate of the log evidence `log p(data)`.
     pub log_evidence: f64,
@@ -405,4 +407,23 @@ fn cholesky(cov: &DMatrix<f64>) -> Result<DMatrix<f64>, InferError> {
     Err(InferError::Covariance {
         what: "the moves' proposal".into(),
     })
+}
+
+/// JSON has no infinity (serde_json writes it as `null`, and refuses `null`
+/// for a number when reading back): a checkpoint's `-inf` log likelihoods
+/// (failed runs of the prior population) go out and come back as `null`.
+mod zero_likelihood_as_null {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        let out: Vec<Option<f64>> = v.iter().map(|l| l.is_finite().then_some(*l)).collect();
+        out.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        let v: Vec<Option<f64>> = Vec::deserialize(d)?;
+        Ok(v.into_iter()
+            .map(|l| l.unwrap_or(f64::NEG_INFINITY))
+            .collect())
+    }
 }

@@ -227,6 +227,30 @@ fn failures_are_counted_and_a_population_that_never_runs_is_refused() {
     .unwrap();
     assert!(out.failed > 100, "{}", out.failed);
     assert!(out.samples().iter().all(|s| s[0] >= 0.0));
+    // The prior population's failed particles (-inf) survive a checkpoint's
+    // JSON, and the run resumed from it ends where the unbroken one did.
+    let mut stage0 = None;
+    let _ = smc(
+        &priors,
+        &settings(500, 2),
+        None,
+        &mut ll,
+        &mut |s: &SmcState| {
+            stage0 = Some(serde_json::to_string(s).unwrap());
+            ControlFlow::Break(())
+        },
+    );
+    let stage0: SmcState = serde_json::from_str(&stage0.unwrap()).unwrap();
+    assert!(stage0.log_likelihood.contains(&f64::NEG_INFINITY));
+    let resumed = smc(
+        &priors,
+        &settings(500, 2),
+        Some(stage0),
+        &mut ll,
+        &mut |_| ControlFlow::Continue(()),
+    )
+    .unwrap();
+    assert_eq!(resumed, out);
     let mut never = |b: &[Vec<f64>]| vec![f64::NAN; b.len()];
     let e = smc(&priors, &settings(50, 2), None, &mut never, &mut |_| {
         ControlFlow::Continue(())
