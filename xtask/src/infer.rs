@@ -43,20 +43,18 @@ pub fn run(args: &Args) -> Result<()> {
         &[args.config.as_path(), target_file.as_path()],
     )?;
     let cp_path = checkpoint_path(&out)?;
-    let resume = match std::fs::read_to_string(&cp_path) {
-        Ok(_) if args.fresh => None,
-        Ok(text) => {
-            let st = read_checkpoint(&spec, &cp_path.display().to_string(), &text)?;
-            eprintln!(
-                "infer: resuming from {} (stage {}, {} simulations)",
-                cp_path.display(),
-                st.stage,
-                st.simulations
-            );
-            Some(st)
-        }
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-        Err(e) => bail!("cannot read {}: {e}", cp_path.display()),
+    let resume = if args.fresh || !cp_path.exists() {
+        None
+    } else {
+        let text = crate::output::read_text(&cp_path)?;
+        let st = read_checkpoint(&spec, &cp_path.display().to_string(), &text)?;
+        eprintln!(
+            "infer: resuming from {} (stage {}, {} simulations)",
+            cp_path.display(),
+            st.stage,
+            st.simulations
+        );
+        Some(st)
     };
     crate::output::catch_ctrl_c();
     let show = std::io::stderr().is_terminal();
@@ -96,9 +94,10 @@ pub fn run(args: &Args) -> Result<()> {
     match &outcome {
         Outcome::Posterior(st) => {
             cols.push("log_likelihood");
-            let rows = st
-                .samples()
-                .into_iter()
+            let samples = st.samples();
+            let rows = samples
+                .iter()
+                .cloned()
                 .zip(&st.log_likelihood)
                 .map(|(mut s, l)| {
                     s.push(*l);
@@ -106,7 +105,7 @@ pub fn run(args: &Args) -> Result<()> {
                 });
             dir.write("posterior.csv", csv(&cols, rows).as_bytes())?;
             dir.write("state.json", checkpoint_json(&spec, st).as_bytes())?;
-            let (pairs, predicted) = figures(&spec, &st.samples());
+            let (pairs, predicted) = figures(&spec, &samples);
             dir.write("posterior-pairs.svg", pairs.as_bytes())?;
             dir.write("predictive.svg", predicted.as_bytes())?;
         }

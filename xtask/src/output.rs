@@ -70,9 +70,10 @@ pub fn interrupted() -> bool {
     INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed)
 }
 
-/// Ctrl-C (SIGINT) asks the run to stop at its next row, so that
-/// its temporary folder (or an inference's last checkpoint) is removed rather than left for the next command; a
-/// second Ctrl-C ends the process at once.
+/// Ctrl-C (SIGINT) asks a run to stop at its next row, so that its
+/// temporary folder is removed rather than left for the next command (and
+/// an inference at its next stage, its checkpoint kept); a second Ctrl-C
+/// ends the process at once.
 pub fn catch_ctrl_c() {
     let _ = ctrlc::set_handler(|| {
         if INTERRUPTED.swap(true, std::sync::atomic::Ordering::Relaxed) {

@@ -8,7 +8,7 @@ use gastric_mill::config::check_name;
 use gastric_mill::figures::CompareRun;
 use gastric_mill::geometry::shipped_pattern;
 use gastric_mill::limits::Limits;
-use gastric_mill::model::{IntegratorKind, MillModel, Observation, SolverSetting, Source, fnv1a};
+use gastric_mill::model::{IntegratorKind, MillModel, Observation, Source, fnv1a};
 use gastric_mill::overrides::Overrides;
 use gastric_mill::pattern::drives;
 use gastric_mill::run_config::RunConfig;
@@ -171,14 +171,12 @@ fn load_model(args: &Args, set: &Overrides) -> Result<Setup> {
     if let Some(v) = args.atol {
         solver.atol = v;
     }
-    for (name, given, setting) in [
-        ("--dt", args.dt.is_some(), SolverSetting::Step),
-        ("--rtol", args.rtol.is_some(), SolverSetting::Tolerance),
-        ("--atol", args.atol.is_some(), SolverSetting::Tolerance),
-    ] {
-        if let Some(why) = solver.ignores(setting).filter(|_| given) {
-            bail!("{name} {why}");
-        }
+    if let Some(refused) = solver.ignored_setting(
+        args.dt.map(|_| "--dt"),
+        args.rtol.map(|_| "--rtol"),
+        args.atol.map(|_| "--atol"),
+    ) {
+        bail!("{refused}");
     }
     for (name, v) in [
         ("--dt", solver.dt),

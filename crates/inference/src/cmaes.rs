@@ -189,13 +189,12 @@ fn search(
             .collect();
         let mut order: Vec<usize> = (0..lambda).collect();
         order.sort_by(|&i, &j| scored[i].total_cmp(&scored[j]));
-        for &k in &order[..1] {
-            if f[k] < best.cost && scored[k] == f[k] {
-                best.cost = f[k];
-                best.best = values[k].clone();
-            }
-            search_best = search_best.min(f[k]);
+        let k = order[0];
+        if f[k] < best.cost && scored[k] == f[k] {
+            best.cost = f[k];
+            best.best = values[k].clone();
         }
+        search_best = search_best.min(f[k]);
         progress(best.evaluations, best.cost);
         let y_w: DVector<f64> = order[..mu]
             .iter()

@@ -6,7 +6,7 @@ use gastric_mill::config::check_name;
 use gastric_mill::geometry::{load_model, read_source, shipped_network_file, shipped_pattern};
 use gastric_mill::input::{SpikeInput, from_pattern, from_spike_csv, from_stimulation, from_table};
 use gastric_mill::limits::Limits;
-use gastric_mill::model::{IntegratorKind, MUSCLES, MillModel, Observation, SolverSetting, fnv1a};
+use gastric_mill::model::{IntegratorKind, MUSCLES, MillModel, Observation, fnv1a};
 use gastric_mill::ossicle_kin::{PATH_NAMES, math::idx};
 use gastric_mill::overrides::Overrides;
 use gastric_mill::pattern::drives;

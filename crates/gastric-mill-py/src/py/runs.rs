@@ -334,14 +334,12 @@ impl PyModel {
                 ConfigError::new_err(format!("integrator={i:?}: expected {}", names.join(", ")))
             })?;
         }
-        for (name, given, setting) in [
-            ("dt", settings.dt.is_some(), SolverSetting::Step),
-            ("rtol", settings.rtol.is_some(), SolverSetting::Tolerance),
-            ("atol", settings.atol.is_some(), SolverSetting::Tolerance),
-        ] {
-            if let Some(why) = solver.ignores(setting).filter(|_| given) {
-                return Err(ConfigError::new_err(format!("{name}= {why}")));
-            }
+        if let Some(refused) = solver.ignored_setting(
+            settings.dt.map(|_| "dt="),
+            settings.rtol.map(|_| "rtol="),
+            settings.atol.map(|_| "atol="),
+        ) {
+            return Err(ConfigError::new_err(refused));
         }
         let limits = settings.limits;
         let cfg = self

@@ -87,7 +87,7 @@ impl SolverConfig {
     /// within `rtol` and `atol`), the tolerances by RK4 (fixed steps). The
     /// command line and Python refuse such a setting rather than run
     /// something else than was asked.
-    pub fn ignores(&self, setting: SolverSetting) -> Option<String> {
+    fn ignores(&self, setting: SolverSetting) -> Option<String> {
         let name = self.integrator.name();
         match (self.integrator, setting) {
             (IntegratorKind::Rk4, SolverSetting::Tolerance) => Some(format!(
@@ -105,9 +105,29 @@ impl SolverConfig {
     }
 }
 
-/// A solver setting a user can give a run (see [`SolverConfig::ignores`]).
+impl SolverConfig {
+    /// The refusal of the first setting the user gave that this integrator
+    /// would ignore: each argument is the setting's name as the caller's
+    /// user wrote it (`--dt`, `dt=`) when given, `None` when not.
+    pub fn ignored_setting(
+        &self,
+        dt: Option<&str>,
+        rtol: Option<&str>,
+        atol: Option<&str>,
+    ) -> Option<String> {
+        [
+            (dt, SolverSetting::Step),
+            (rtol, SolverSetting::Tolerance),
+            (atol, SolverSetting::Tolerance),
+        ]
+        .into_iter()
+        .find_map(|(name, setting)| Some(format!("{} {}", name?, self.ignores(setting)?)))
+    }
+}
+
+/// A solver setting a user can give a run (see [`SolverConfig::ignored_setting`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SolverSetting {
+enum SolverSetting {
     /// `dt`.
     Step,
     /// `rtol` or `atol`.

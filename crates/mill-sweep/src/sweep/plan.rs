@@ -49,14 +49,13 @@ pub fn load_sweep(
 
 /// The configs a sweep (or an inference, which runs like one) edits: the
 /// shipped model files and the input `spec` names, a preset or a file
-/// beside `file`, with `set` applied; a `set` on a swept path is refused.
+/// beside `sweep` (the file), with `set` applied; a `set` on a swept path is refused.
 pub fn base_configs(
     spec: &SweepSpec,
-    file: &std::path::Path,
+    sweep: &std::path::Path,
     set: &Overrides,
 ) -> Result<BaseConfigs, SweepError> {
     use mill_model::geometry::{read_source, shipped_network_file, shipped_pattern};
-    let sweep = file;
     let name = sweep.display().to_string();
     let beside = |file: &str| {
         read_source(

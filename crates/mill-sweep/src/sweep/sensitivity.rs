@@ -28,7 +28,7 @@ pub struct Sensitivity {
 fn fixed_step(spec: &SweepSpec, base: &BaseConfigs) -> Result<SweepSpec, SweepError> {
     let mut spec = spec.clone();
     if spec.solver.is_none() {
-        let (_, cfg) = load_model(&spec, &base.model, &base.geometry, &base.muscles)?;
+        let (_, cfg) = base_model(&spec, base)?;
         spec.solver = Some(SolverConfig {
             integrator: IntegratorKind::Rk4,
             ..cfg.solver
