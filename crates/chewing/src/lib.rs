@@ -148,26 +148,79 @@ pub fn analyse(
     let period = end - start;
     let mut phase = (t_closed - t_forward) / period;
     phase -= (phase + 0.5).floor();
-    let excursion = y_max - y_min;
-    let class = if excursion < p.min_motion || g_max - g_min < p.min_motion || g_min > threshold {
-        CycleClass::Other
-    } else if forward_while_closed >= p.grind_fraction * excursion {
-        CycleClass::CutAndGrind
-    } else if phase.abs() <= p.squeeze_phase {
-        CycleClass::Squeeze
-    } else {
-        CycleClass::Other
-    };
-    Some(CycleMetrics {
+    let mut m = CycleMetrics {
         start,
         end,
-        forward_excursion: excursion,
+        forward_excursion: y_max - y_min,
         gap_open: g_max,
         gap_closed: g_min,
         closure_phase: phase,
         forward_while_closed,
-        class,
-    })
+        class: CycleClass::Other,
+    };
+    m.class = classify(&m, threshold, p);
+    Some(m)
+}
+
+/// The class of a cycle's metrics (the rules of the crate's header);
+/// `closed_below`: the gap (mm) at or below which the teeth count as
+/// closed (the rest gap less `closed_gap_change`).
+pub fn classify(m: &CycleMetrics, closed_below: f64, p: &AnalysisParams) -> CycleClass {
+    let excursion = m.forward_excursion;
+    if excursion < p.min_motion
+        || m.gap_open - m.gap_closed < p.min_motion
+        || m.gap_closed > closed_below
+    {
+        CycleClass::Other
+    } else if m.forward_while_closed >= p.grind_fraction * excursion {
+        CycleClass::CutAndGrind
+    } else if m.closure_phase.abs() <= p.squeeze_phase {
+        CycleClass::Squeeze
+    } else {
+        CycleClass::Other
+    }
+}
+
+/// How far a cycle is from being classed `class` ([`classify`]), in units
+/// of the classifier's own thresholds: the largest of the ratios that each
+/// of the class's conditions needs at most 1 (motion over `min_motion`,
+/// the gap's range over it, the closest gap against `closed_below` in
+/// units of `closed_gap_change`; for cut-and-grind the grind share over
+/// `grind_fraction`, for squeeze its inverse and the closure phase over
+/// `squeeze_phase`). At most 1 exactly when the cycle is of the class,
+/// but on the boundary of the squeeze's strict "less than `grind_fraction`",
+/// where it is 1 and the cycle cut-and-grind. A graded distance for
+/// inferring which inputs give a class. `None` for [`CycleClass::Other`],
+/// which is no behaviour of its own.
+pub fn class_margin(
+    m: &CycleMetrics,
+    class: CycleClass,
+    closed_below: f64,
+    p: &AnalysisParams,
+) -> Option<f64> {
+    // a / b with 0 / 0 = 0 and a / 0 = inf for a > 0.
+    let ratio = |a: f64, b: f64| {
+        if b > 0.0 {
+            a / b
+        } else if a > 0.0 {
+            f64::INFINITY
+        } else {
+            0.0
+        }
+    };
+    let chewing = ratio(p.min_motion, m.forward_excursion)
+        .max(ratio(p.min_motion, m.gap_open - m.gap_closed))
+        .max(1.0 + ratio(m.gap_closed - closed_below, p.closed_gap_change));
+    let grind = p.grind_fraction * m.forward_excursion;
+    let own = match class {
+        CycleClass::CutAndGrind => ratio(grind, m.forward_while_closed),
+        CycleClass::Squeeze => {
+            ratio(m.forward_while_closed, grind).max(ratio(m.closure_phase.abs(), p.squeeze_phase))
+        }
+        CycleClass::Other => return None,
+    };
+    let d = chewing.max(own);
+    Some(if d.is_nan() { f64::INFINITY } else { d })
 }
 
 /// The medial cusp's forward travel (mm) while the lateral gap is at or
@@ -335,7 +388,7 @@ impl ChewingSummary {
 }
 
 /// The steady cycles: all but the first, when there are two or more.
-fn steady<T>(cycles: &[T]) -> &[T] {
+pub fn steady<T>(cycles: &[T]) -> &[T] {
     if cycles.len() >= 2 {
         &cycles[1..]
     } else {

@@ -268,6 +268,9 @@ pub struct RunOutcome {
     /// The stiffest point met (the largest CE self-rate over the output
     /// rows), and whether a fixed RK4 step was stable there.
     pub stiffness: Option<Stiffness>,
+    /// The lateral gap at or below which the analysis counted the teeth
+    /// closed, mm (the rest gap less `analysis.closed_gap_change`).
+    pub closed_below: f64,
 }
 
 /// Runs `model` under `drives` (one per neuron type) from the rest state.
@@ -596,6 +599,7 @@ impl<'m> Recorder<'m> {
             divergence: self.divergence,
             t_end: self.t_end,
             stiffness,
+            closed_below: self.cfg.closed_gap_below(self.model),
         })
     }
 }

@@ -160,6 +160,26 @@ pub fn simulate_point(
     }
 }
 
+/// The burst pattern the run at `values` is driven by (its pattern file
+/// with the point's values); `None` for runs a network drives.
+pub fn point_pattern(
+    spec: &SweepSpec,
+    base: &BaseConfigs,
+    values: &[f64],
+) -> Result<Option<BurstPattern>, SweepError> {
+    match &base.input {
+        InputConfig::Network(_) => Ok(None),
+        InputConfig::Pattern(_) | InputConfig::Paired(..) => {
+            let input = spec
+                .overrides(values)
+                .apply(base.input.head(), base.input.source())?;
+            let pattern: BurstPattern = parse_toml(&input.name, &input.text)?;
+            pattern.validate(&input.name)?;
+            Ok(Some(pattern))
+        }
+    }
+}
+
 /// The [`METRICS`] columns of an outcome: the chewing metrics empty when the
 /// run has no steady cycle (absent, not zero), the reason in `error` when it
 /// stopped early, the steps actually taken in either case.

@@ -406,7 +406,7 @@ impl SweepSpec {
                     file,
                     key,
                     path,
-                    "must be a config path <file>.<key>... with <file> one of model, geometry,                      muscles, and pattern or network (whichever drives this sweep)",
+                    "must be a config path <file>.<key>... with <file> one of model, geometry, muscles, and pattern or network (whichever drives this sweep)",
                 )
             })?;
             let head = split(path).0;
