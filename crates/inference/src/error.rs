@@ -45,15 +45,15 @@ pub enum InferError {
     },
     /// The simulation budget ran out before the posterior was reached.
     #[error(
-        "the budget of {budget} simulations is spent ({used} used) at temperature {beta:.4} of 1 (stage {stage}): the particles are not yet the posterior; raise the budget and resume"
+        "the budget of {budget} simulations is spent ({used} used) at {reached} (stage {stage}): the particles are not there yet; raise the budget and resume"
     )]
     Budget {
         /// The budget.
         budget: u64,
         /// Simulations used.
         used: u64,
-        /// The temperature reached.
-        beta: f64,
+        /// How far it got: the temperature, or the tolerance, reached.
+        reached: String,
         /// The stage reached.
         stage: usize,
     },

@@ -13,12 +13,13 @@
 //! serialisable, with its random generator: a run resumed from any
 //! checkpoint ends with the same particles as one never stopped.
 
-use crate::stats::{ess, log_sum_exp, mean_and_covariance, normalise, systematic};
+use crate::stats::{ess, log_sum_exp, normalise, systematic};
+use crate::walk::{
+    Counts, adapted_scale, check_resume, initial_scale, prior_draws, random_walk, run_stages,
+};
 use crate::{InferError, Prior, prior};
-use nalgebra::DMatrix;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
 
@@ -44,37 +45,46 @@ pub struct SmcSettings {
 impl SmcSettings {
     /// Refuses settings outside their rules, by key.
     pub fn check(&self) -> Result<(), InferError> {
-        let bad = |key: &str, value: String, rule: &str| InferError::settings(key, value, rule);
-        if !(10..=1_000_000).contains(&self.particles) {
-            return Err(bad(
-                "particles",
-                self.particles.to_string(),
-                "a population of 10 to 1 000 000 particles is needed",
-            ));
-        }
+        check_population(self.particles, self.max_moves, self.max_simulations)?;
         if !(self.ess_fraction > 0.0 && self.ess_fraction < 1.0) {
-            return Err(bad(
+            return Err(InferError::settings(
                 "ess_fraction",
-                self.ess_fraction.to_string(),
+                self.ess_fraction,
                 "must lie strictly between 0 and 1 (0.5 is usual)",
-            ));
-        }
-        if !(1..=1000).contains(&self.max_moves) {
-            return Err(bad(
-                "max_moves",
-                self.max_moves.to_string(),
-                "must lie in 1..=1000",
-            ));
-        }
-        if self.max_simulations < self.particles as u64 || self.max_simulations > 1_000_000_000 {
-            return Err(bad(
-                "max_simulations",
-                self.max_simulations.to_string(),
-                "must cover at least one population and at most 10^9 simulations",
             ));
         }
         Ok(())
     }
+}
+
+/// The rules a population method's sizes keep, by key.
+pub(crate) fn check_population(
+    particles: usize,
+    max_moves: usize,
+    max_simulations: u64,
+) -> Result<(), InferError> {
+    if !(10..=1_000_000).contains(&particles) {
+        return Err(InferError::settings(
+            "particles",
+            particles,
+            "a population of 10 to 1 000 000 particles is needed",
+        ));
+    }
+    if !(1..=1000).contains(&max_moves) {
+        return Err(InferError::settings(
+            "max_moves",
+            max_moves,
+            "must lie in 1..=1000",
+        ));
+    }
+    if max_simulations < particles as u64 || max_simulations > 1_000_000_000 {
+        return Err(InferError::settings(
+            "max_simulations",
+            max_simulations,
+            "must cover at least one population and at most 10^9 simulations",
+        ));
+    }
+    Ok(())
 }
 
 /// What one stage did.
@@ -107,7 +117,10 @@ pub struct SmcState {
     pub unit: Vec<Vec<f64>>,
     /// Their log likelihoods (`-inf`: zero likelihood or a failed run;
     /// written as `null`, which JSON has for it).
-    #[serde(with = "zero_likelihood_as_null")]
+    #[serde(
+        serialize_with = "crate::walk::non_finite_as_null",
+        deserialize_with = "crate::walk::null_as_minus_infinity"
+    )]
     pub log_likelihood: Vec<f64>,
     /// The running estimate of the log evidence `log p(data)`.
     pub log_evidence: f64,
@@ -141,7 +154,7 @@ impl SmcState {
 /// The likelihood of a batch of points (values of the unknowns, in priors
 /// order): `log p(data | theta)` for each, `-inf` where it is zero and NaN
 /// where the simulation failed (counted, and treated as zero).
-pub type BatchLogLikelihood<'a> = dyn FnMut(&[Vec<f64>]) -> Vec<f64> + 'a;
+pub type BatchLogLikelihood<'a> = crate::walk::Batch<'a>;
 
 /// Runs tempered SMC to the posterior, from `resume` if given (a state an
 /// earlier run checkpointed with the same priors, population and seed; the
@@ -156,23 +169,16 @@ pub fn smc(
 ) -> Result<SmcState, InferError> {
     prior::check_all(priors)?;
     settings.check()?;
-    let mut st = match resume {
-        Some(s) => resumable(s, priors, settings)?,
-        None => {
-            let st = initial(priors, settings, log_likelihood)?;
-            if checkpoint(&st).is_break() {
-                return Err(InferError::Stopped { stage: 0 });
-            }
-            st
-        }
-    };
-    while !st.done() {
-        st = next_stage(st, log_likelihood)?;
-        if checkpoint(&st).is_break() {
-            return Err(InferError::Stopped { stage: st.stage });
-        }
-    }
-    Ok(st)
+    let resume = resume.map(|s| resumable(s, priors, settings)).transpose()?;
+    run_stages(
+        resume,
+        log_likelihood,
+        |b| initial(priors, settings, b),
+        next_stage,
+        |st| st.stage,
+        SmcState::done,
+        checkpoint,
+    )
 }
 
 fn resumable(
@@ -180,22 +186,13 @@ fn resumable(
     priors: &[Prior],
     settings: &SmcSettings,
 ) -> Result<SmcState, InferError> {
-    let why = if s.priors != priors {
-        Some("the unknowns or their priors differ")
-    } else if s.settings.particles != settings.particles
-        || s.settings.seed != settings.seed
-        || s.settings.ess_fraction != settings.ess_fraction
-        || s.settings.max_moves != settings.max_moves
-    {
-        Some("the settings differ (only max_simulations may change)")
-    } else if s.unit.len() != settings.particles || s.log_likelihood.len() != settings.particles {
-        Some("the checkpoint's population is incomplete")
-    } else {
-        None
-    };
-    if let Some(why) = why {
-        return Err(InferError::Resume { why: why.into() });
-    }
+    let mut budgetless = s.settings.clone();
+    budgetless.max_simulations = settings.max_simulations;
+    check_resume(
+        s.priors == priors,
+        &budgetless == settings,
+        s.unit.len() == settings.particles && s.log_likelihood.len() == settings.particles,
+    )?;
     s.settings.max_simulations = settings.max_simulations;
     Ok(s)
 }
@@ -208,9 +205,7 @@ fn initial(
 ) -> Result<SmcState, InferError> {
     let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
     let d = priors.len();
-    let unit: Vec<Vec<f64>> = (0..settings.particles)
-        .map(|_| (0..d).map(|_| rng.random::<f64>()).collect())
-        .collect();
+    let unit = prior_draws(&mut rng, settings.particles, d);
     let mut st = SmcState {
         priors: priors.to_vec(),
         settings: settings.clone(),
@@ -221,7 +216,7 @@ fn initial(
         log_evidence: 0.0,
         simulations: 0,
         failed: 0,
-        scale: 2.38 / (d as f64).sqrt(),
+        scale: initial_scale(d),
         stages: Vec::new(),
         rng,
     };
@@ -236,28 +231,25 @@ fn evaluate(
     values: &[Vec<f64>],
     log_likelihood: &mut BatchLogLikelihood<'_>,
 ) -> Result<Vec<f64>, InferError> {
-    let n = values.len() as u64;
-    if st.simulations + n > st.settings.max_simulations {
-        return Err(InferError::Budget {
-            budget: st.settings.max_simulations,
-            used: st.simulations,
-            beta: st.beta,
-            stage: st.stage,
-        });
+    let (beta, stage) = (st.beta, st.stage);
+    let budget = st.settings.max_simulations;
+    let mut counts = Counts {
+        simulations: &mut st.simulations,
+        failed: &mut st.failed,
+        budget,
+    };
+    let spent = |used| budget_error(budget, used, beta, stage);
+    let ll = counts.evaluate(values, log_likelihood, f64::NEG_INFINITY, &spent)?;
+    Ok(ll.into_iter().map(|l| l.min(f64::MAX)).collect())
+}
+
+fn budget_error(budget: u64, used: u64, beta: f64, stage: usize) -> InferError {
+    InferError::Budget {
+        budget,
+        used,
+        reached: format!("temperature {beta:.4} of 1"),
+        stage,
     }
-    let ll = log_likelihood(values);
-    st.simulations += n;
-    Ok(ll
-        .into_iter()
-        .map(|l| {
-            if l.is_nan() {
-                st.failed += 1;
-                f64::NEG_INFINITY
-            } else {
-                l.min(f64::MAX)
-            }
-        })
-        .collect())
 }
 
 /// The temperature step `delta` that keeps the effective size at
@@ -316,68 +308,42 @@ fn next_stage(
     let idx = systematic(&w, n, &mut st.rng);
     let mut unit: Vec<Vec<f64>> = idx.iter().map(|&i| st.unit[i].clone()).collect();
     let mut ll: Vec<f64> = idx.iter().map(|&i| st.log_likelihood[i]).collect();
-    // The random walk's shape: the resampled population's covariance.
-    let (_, cov) = mean_and_covariance(&unit);
-    let chol = cholesky(&cov)?;
-    let d = st.priors.len();
-    let (mut accepted, mut proposed, mut moves) = (0usize, 0usize, 0usize);
-    let mut sweeps_needed = st.settings.max_moves;
-    while moves < sweeps_needed {
-        let z: Vec<Vec<f64>> = (0..n)
-            .map(|_| (0..d).map(|_| st.rng.sample(StandardNormal)).collect())
-            .collect();
-        let coin: Vec<f64> = (0..n).map(|_| st.rng.random::<f64>()).collect();
-        let proposals: Vec<Vec<f64>> = unit
-            .iter()
-            .zip(&z)
-            .map(|(u, z)| {
-                (0..d)
-                    .map(|i| u[i] + st.scale * (0..=i).map(|k| chol[(i, k)] * z[k]).sum::<f64>())
-                    .collect()
-            })
-            .collect();
-        // Outside the cube the prior is zero: rejected without a simulation.
-        let inside: Vec<usize> = (0..n)
-            .filter(|&k| proposals[k].iter().all(|u| (0.0..=1.0).contains(u)))
-            .collect();
-        let values: Vec<Vec<f64>> = inside
-            .iter()
-            .map(|&k| prior::values(&st.priors, &proposals[k]))
-            .collect();
-        let new_ll = evaluate(&mut st, &values, log_likelihood)?;
-        for (j, &k) in inside.iter().enumerate() {
-            let log_ratio = beta * (new_ll[j] - ll[k]);
-            if new_ll[j] > f64::NEG_INFINITY && coin[k].ln() < log_ratio {
-                unit[k] = proposals[k].clone();
-                ll[k] = new_ll[j];
-                accepted += 1;
-            }
-        }
-        proposed += n;
-        moves += 1;
-        if moves == 1 {
-            // Sweeps until a particle has moved with probability 0.99.
-            let a = accepted as f64 / proposed as f64;
-            sweeps_needed = if a <= 0.0 {
-                st.settings.max_moves
-            } else if a >= 1.0 {
-                1
+    let (stage, budget, reached) = (st.stage, st.settings.max_simulations, st.beta);
+    let SmcState {
+        priors,
+        settings,
+        simulations,
+        failed,
+        rng,
+        scale,
+        ..
+    } = &mut st;
+    let mut counts = Counts {
+        simulations,
+        failed,
+        budget,
+    };
+    let spent = |used| budget_error(budget, used, reached, stage);
+    let walked = random_walk(
+        priors,
+        &mut unit,
+        &mut ll,
+        rng,
+        *scale,
+        settings.max_moves,
+        &mut |v| {
+            let l = counts.evaluate(v, log_likelihood, f64::NEG_INFINITY, &spent)?;
+            Ok(l.into_iter().map(|l| l.min(f64::MAX)).collect())
+        },
+        &|new, old| {
+            if new > f64::NEG_INFINITY {
+                beta * (new - old)
             } else {
-                ((0.01f64.ln() / (1.0 - a).ln()).ceil() as usize).clamp(1, st.settings.max_moves)
-            };
-        }
-    }
-    let acceptance = accepted as f64 / proposed.max(1) as f64;
-    // Keep the acceptance near the random walk's efficient range.
-    st.scale = (st.scale
-        * if acceptance < 0.15 {
-            0.6
-        } else if acceptance > 0.5 {
-            1.5
-        } else {
-            1.0
-        })
-    .clamp(0.01, 3.0);
+                f64::NEG_INFINITY
+            }
+        },
+    )?;
+    st.scale = adapted_scale(st.scale, walked.acceptance);
     st.stage += 1;
     st.beta = beta;
     st.unit = unit;
@@ -385,45 +351,9 @@ fn next_stage(
     st.stages.push(Stage {
         beta,
         ess: ess_now,
-        acceptance,
-        moves,
+        acceptance: walked.acceptance,
+        moves: walked.moves,
         simulations: st.simulations - used_before,
     });
     Ok(st)
-}
-
-/// The lower Cholesky factor of `cov`, with a growing ridge if needed (a
-/// population collapsed in one direction).
-fn cholesky(cov: &DMatrix<f64>) -> Result<DMatrix<f64>, InferError> {
-    let d = cov.nrows();
-    let mut ridge = 1e-12;
-    for _ in 0..12 {
-        let m = cov + DMatrix::identity(d, d) * ridge;
-        if let Some(c) = nalgebra::Cholesky::new(m) {
-            return Ok(c.l());
-        }
-        ridge *= 10.0;
-    }
-    Err(InferError::Covariance {
-        what: "the moves' proposal".into(),
-    })
-}
-
-/// JSON has no infinity (serde_json writes it as `null`, and refuses `null`
-/// for a number when reading back): a checkpoint's `-inf` log likelihoods
-/// (failed runs of the prior population) go out and come back as `null`.
-mod zero_likelihood_as_null {
-    use serde::{Deserialize, Deserializer, Serialize, Serializer};
-
-    pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
-        let out: Vec<Option<f64>> = v.iter().map(|l| l.is_finite().then_some(*l)).collect();
-        out.serialize(s)
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
-        let v: Vec<Option<f64>> = Vec::deserialize(d)?;
-        Ok(v.into_iter()
-            .map(|l| l.unwrap_or(f64::NEG_INFINITY))
-            .collect())
-    }
 }
