@@ -1,13 +1,14 @@
 //! `cargo xtask infer CONFIG`: from an observed (or synthetic) cusp
 //! trajectory back to the unknown numbers of the motor pattern and the
 //! model (docs/inverse.md); `cargo xtask synthetic-target RUN` makes a
-//! target from a run. Checkpoints after every SMC stage, beside the output
+//! target from a run. Checkpoints after every SMC or ABC stage, beside the output
 //! folder, so that a killed inference resumes where it was.
 
 use crate::output::{atomic_dir, csv};
 use anyhow::{Result, bail};
 use gastric_mill::mill_infer::{
-    InferSpec, Outcome, checkpoint_json, infer, read_checkpoint, report, synthetic_target,
+    InferSpec, Outcome, Population, Predictive, Target, View, checkpoint_json, infer,
+    predictive_chewing, read_checkpoint, report, synthetic_target, synthetic_track,
 };
 use gastric_mill::overrides::Overrides;
 use std::io::IsTerminal;
@@ -18,7 +19,7 @@ use std::path::{Path, PathBuf};
 pub struct Args {
     /// The inference file (TOML: runs, unknowns, target, method; docs/inverse.md).
     config: PathBuf,
-    /// Output folder (posterior.csv, report.txt, posterior-pairs.svg, predictive.svg, state.json) [default: out/infer-NAME].
+    /// Output folder (posterior.csv, report.txt, posterior-pairs.svg, predictive.svg, raster.svg, state.json) [default: out/infer-NAME].
     #[arg(long)]
     out: Option<PathBuf>,
     /// Change a value of the model, geometry, muscles or pattern: PATH=VALUE; repeatable.
@@ -51,8 +52,8 @@ pub fn run(args: &Args) -> Result<()> {
         eprintln!(
             "infer: resuming from {} (stage {}, {} simulations)",
             cp_path.display(),
-            st.stage,
-            st.simulations
+            st.stage(),
+            st.simulations()
         );
         Some(st)
     };
@@ -70,10 +71,7 @@ pub fn run(args: &Args) -> Result<()> {
         ControlFlow::Continue(())
     };
     let budget = spec.method.budget();
-    let what = match spec.method {
-        gastric_mill::mill_infer::MethodSpec::Smc(_) => "temperature (1: the posterior)",
-        gastric_mill::mill_infer::MethodSpec::Cmaes(_) => "best minus log likelihood",
-    };
+    let what = spec.method.progress_label();
     let mut progress = |used: u64, at: f64| {
         if show {
             eprint!("\rinfer: {used}/{budget} simulations, {what} {at:.4}   ");
@@ -87,35 +85,60 @@ pub fn run(args: &Args) -> Result<()> {
         bail!("the checkpoint could not be written: {e}");
     }
     let outcome = outcome?;
-    let rep = report(&spec, &outcome);
-    print!("{}", rep.text);
-    dir.write("report.txt", rep.text.as_bytes())?;
+    let mut rep = report(&spec, &outcome);
     let mut cols: Vec<&str> = spec.priors.iter().map(|p| p.name.as_str()).collect();
-    match &outcome {
+    let population = match &outcome {
         Outcome::Posterior(st) => {
             cols.push("log_likelihood");
-            let samples = st.samples();
-            let rows = samples
-                .iter()
-                .cloned()
-                .zip(&st.log_likelihood)
-                .map(|(mut s, l)| {
-                    s.push(*l);
-                    s
-                });
-            dir.write("posterior.csv", csv(&cols, rows).as_bytes())?;
-            dir.write("state.json", checkpoint_json(&spec, st).as_bytes())?;
-            let (pairs, predicted) = figures(&spec, &samples);
-            dir.write("posterior-pairs.svg", pairs.as_bytes())?;
-            dir.write("predictive.svg", predicted.as_bytes())?;
+            Some((Population::Smc((**st).clone()), &st.log_likelihood))
+        }
+        Outcome::Compatible(st) => {
+            cols.push("distance");
+            Some((Population::Abc((**st).clone()), &st.distance))
         }
         Outcome::Point(r) => {
-            cols.push("minus_log_likelihood");
+            cols.push(match spec.target {
+                Target::Trajectory(_) => "minus_log_likelihood",
+                Target::Chewing(_) => "distance",
+            });
             let mut row = r.best.clone();
             row.push(r.cost);
             dir.write("best.csv", csv(&cols, [row]).as_bytes())?;
+            None
+        }
+    };
+    if let Some((pop, score)) = population {
+        let samples = pop.samples();
+        let rows = samples.iter().cloned().zip(score).map(|(mut s, l)| {
+            s.push(*l);
+            s
+        });
+        dir.write("posterior.csv", csv(&cols, rows).as_bytes())?;
+        dir.write("state.json", checkpoint_json(&spec, &pop).as_bytes())?;
+        let draws = &samples[..samples.len().min(PREDICTIVE_DRAWS)];
+        let pred = gastric_mill::mill_infer::predictive(&spec, draws);
+        if matches!(spec.target, Target::Chewing(_)) {
+            rep.text.push_str(&predictive_chewing(&pred));
+        }
+        let (pairs, predicted) = figures(&spec, &samples, &pred);
+        dir.write("posterior-pairs.svg", pairs.as_bytes())?;
+        dir.write("predictive.svg", predicted.as_bytes())?;
+        if let Some(r) = gastric_mill::mill_infer::raster(&spec, draws)? {
+            use gastric_mill::figures::{BurstRow, inferred_raster};
+            let rows: Vec<BurstRow> = r
+                .neurons
+                .iter()
+                .map(|n| BurstRow {
+                    neuron: &n.neuron,
+                    bursts: n.bursts.clone(),
+                    base: n.base,
+                })
+                .collect();
+            dir.write("raster.svg", inferred_raster(&rows, r.periods).as_bytes())?;
         }
     }
+    print!("{}", rep.text);
+    dir.write("report.txt", rep.text.as_bytes())?;
     let written = dir.commit()?;
     std::fs::remove_file(&cp_path).ok();
     eprintln!("wrote {}", written.display());
@@ -126,8 +149,9 @@ pub fn run(args: &Args) -> Result<()> {
 /// they are equally weighted).
 const PREDICTIVE_DRAWS: usize = 50;
 
-/// The pairs plot and the target against the predictive band.
-fn figures(spec: &InferSpec, samples: &[Vec<f64>]) -> (String, String) {
+/// The pairs plot, and the target (if a trajectory) against the
+/// predictive band of `pred`.
+fn figures(spec: &InferSpec, samples: &[Vec<f64>], pred: &Predictive) -> (String, String) {
     use gastric_mill::figures::{Band, Unknown, posterior_pairs, posterior_predictive};
     use gastric_mill::inference::Scale;
     let unknowns: Vec<Unknown> = spec
@@ -140,20 +164,21 @@ fn figures(spec: &InferSpec, samples: &[Vec<f64>]) -> (String, String) {
             base,
         })
         .collect();
-    let pairs = posterior_pairs(&unknowns, samples);
-    let draws = &samples[..samples.len().min(PREDICTIVE_DRAWS)];
-    let pred = gastric_mill::mill_infer::predictive(spec, draws);
-    let bands: Vec<Band> = spec
-        .target
-        .columns
+    let what = match spec.target {
+        Target::Trajectory(_) => "posterior",
+        Target::Chewing(_) => "compatible set (ABC)",
+    };
+    let pairs = posterior_pairs(&unknowns, samples, what);
+    let observed = spec.target.trajectory();
+    let bands: Vec<Band> = pred
+        .names
         .iter()
         .enumerate()
-        .map(|(k, &c)| Band {
-            column: gastric_mill::model::CUSP_COLUMNS[c],
-            observed: (
-                &spec.target.t,
-                spec.target.values.iter().map(|v| v[k]).collect(),
-            ),
+        .map(|(k, name)| Band {
+            column: name,
+            observed: observed.map_or((&[][..], Vec::new()), |o| {
+                (&o.t[..], o.values.iter().map(|v| v[k]).collect())
+            }),
             band: (&pred.t, &pred.bands[k]),
         })
         .collect();
@@ -172,13 +197,26 @@ fn checkpoint_path(out: &Path) -> Result<PathBuf> {
 pub struct TargetArgs {
     /// A run folder of `simulate` (its trajectory.csv is read).
     run: PathBuf,
-    /// The cusp columns kept, comma-separated.
+    /// The columns kept, comma-separated: cusp columns (mm), or with --view
+    /// track columns (medial_u, medial_v, lateral_u, lateral_v).
     #[arg(long, default_value = "medial_y,lateral_x", value_delimiter = ',')]
     columns: Vec<String>,
+    /// A 2-D track as an image in this view sees the cusps: dorsal, frontal or lateral.
+    #[arg(long, value_parser = ["dorsal", "frontal", "lateral"])]
+    view: Option<String>,
+    /// With --view: the image's scale (units per mm) and offsets, SCALE,OFFSET_U,OFFSET_V.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "20,0,0",
+        value_name = "SCALE,OFFSET_U,OFFSET_V",
+        allow_negative_numbers = true
+    )]
+    camera: Vec<f64>,
     /// One row every this many seconds (a multiple of the run's output step).
     #[arg(long, default_value_t = 0.1)]
     every: f64,
-    /// Standard deviation of the added Gaussian noise, mm.
+    /// Standard deviation of the added Gaussian noise, mm (image units with --view).
     #[arg(long, default_value_t = 0.05)]
     noise: f64,
     /// Seed of the noise.
@@ -192,14 +230,37 @@ pub struct TargetArgs {
 pub fn synthesize(args: &TargetArgs) -> Result<()> {
     let traj = args.run.join("trajectory.csv");
     let text = crate::output::read_text(&traj)?;
-    let csv = synthetic_target(
-        &traj.display().to_string(),
-        &text,
-        &args.columns,
-        args.every,
-        args.noise,
-        args.seed,
-    )?;
+    let name = traj.display().to_string();
+    let csv = match args.view.as_deref() {
+        None => synthetic_target(
+            &name,
+            &text,
+            &args.columns,
+            args.every,
+            args.noise,
+            args.seed,
+        )?,
+        Some(v) => {
+            let view = match v {
+                "dorsal" => View::Dorsal,
+                "frontal" => View::Frontal,
+                _ => View::Lateral,
+            };
+            let [scale, ou, ov] = args.camera[..] else {
+                bail!("--camera takes SCALE,OFFSET_U,OFFSET_V");
+            };
+            synthetic_track(
+                &name,
+                &text,
+                &args.columns,
+                args.every,
+                args.noise,
+                args.seed,
+                view,
+                [scale, ou, ov],
+            )?
+        }
+    };
     if args.out.exists() {
         bail!(
             "{} exists; remove it or name another --out",

@@ -647,6 +647,10 @@ fn an_inference_resumes_from_its_checkpoint_and_refuses_a_users_folder() {
         "{predicted}"
     );
     assert!(predicted.contains("of 10 draws"));
+    assert!(
+        dir.join("inf/raster.svg").is_file(),
+        "the pattern's unknowns drawn"
+    );
     // A folder of the user's where the output goes is refused.
     let mine = dir.join("mine");
     user_folder(&mine);

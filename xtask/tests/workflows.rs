@@ -778,3 +778,141 @@ fn the_closed_loop_applies_the_network_modulator_and_the_muscle_action_together(
         "configs/modulators/proctolin.toml (shipped)"
     );
 }
+
+/// `infer` on a chewing target (example 2 shrunk): ABC's particles with
+/// their distances, the report's predictive chewing, a band per cusp.
+#[test]
+fn an_abc_inference_writes_the_compatible_set_and_its_chewing() {
+    let dir = scratch();
+    let text = std::fs::read_to_string(format!("{ROOT}/configs/inverse/squeeze.toml")).unwrap();
+    let head = text.split("[[parameter]]").next().unwrap();
+    let spec = common::replace_line(head, "particles = ", "particles = 12");
+    let spec = common::replace_line(&spec, "max_moves = ", "max_moves = 3");
+    let spec = format!(
+        "{spec}[[parameter]]\npath = \"pattern.neurons.LG.onset\"\nrange = [0.0, 0.9]\nsource = \"assumed (test)\"\n\n\
+         [[parameter]]\npath = \"pattern.neurons.LG.duty\"\nrange = [0.15, 0.7]\nsource = \"assumed (test)\"\n"
+    );
+    std::fs::write(dir.join("squeeze.toml"), spec).unwrap();
+    ok(&dir, &["infer", "squeeze.toml", "--out", "sq"]);
+    let posterior = std::fs::read_to_string(dir.join("sq/posterior.csv")).unwrap();
+    assert!(
+        posterior.starts_with("pattern.neurons.LG.onset,pattern.neurons.LG.duty,distance\n"),
+        "{posterior}"
+    );
+    assert_eq!(posterior.lines().count(), 13);
+    for line in posterior.lines().skip(1) {
+        let d: f64 = line.rsplit(',').next().unwrap().parse().unwrap();
+        assert!(d <= 1.0, "{line}");
+    }
+    let report = std::fs::read_to_string(dir.join("sq/report.txt")).unwrap();
+    assert!(report.contains("every steady cycle squeeze"), "{report}");
+    assert!(
+        report.contains("Predictive chewing over 12 draws"),
+        "{report}"
+    );
+    assert!(report.contains("squeeze: 12,"), "{report}");
+    let predicted = std::fs::read_to_string(dir.join("sq/predictive.svg")).unwrap();
+    assert_eq!(predicted.matches("class=\"band\"").count(), 5);
+    assert!(dir.join("sq/state.json").is_file() && dir.join("sq/posterior-pairs.svg").is_file());
+    // The inferred raster: a line per draw in each of the pattern's five
+    // neuron rows (more where a burst wraps past the cycle's end), the
+    // base pattern outlined.
+    let raster = std::fs::read_to_string(dir.join("sq/raster.svg")).unwrap();
+    assert!(raster.contains("(12 draws; period 10 s)"), "{raster}");
+    assert!(raster.matches("class=\"burst\"").count() >= 60);
+    assert!(raster.matches("class=\"base\"").count() >= 5);
+}
+
+/// `synthetic-target --view`: a track in image units from a run, the
+/// camera given with a negative offset, saying it is synthetic and how it
+/// was seen; a track column without `--view` is refused by name.
+#[test]
+fn a_synthetic_track_is_the_run_seen_by_the_stated_camera() {
+    let dir = scratch();
+    ok(
+        &dir,
+        &[
+            "simulate",
+            "--duration",
+            "2",
+            "--no-lag-check",
+            "--out",
+            "r",
+        ],
+    );
+    let run = "r/spontaneous";
+    ok(
+        &dir,
+        &[
+            "synthetic-target",
+            run,
+            "--view",
+            "frontal",
+            "--camera",
+            "20,3,-4",
+            "--columns",
+            "medial_v,lateral_u",
+            "--noise",
+            "0",
+            "--out",
+            "track.csv",
+        ],
+    );
+    let track = std::fs::read_to_string(dir.join("track.csv")).unwrap();
+    assert!(
+        track.starts_with(
+            "# SYNTHETIC: model output seen in a frontal view (scale 20 per mm, offsets 3, -4)"
+        ),
+        "{track}"
+    );
+    let traj = std::fs::read_to_string(dir.join(run).join("trajectory.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = traj
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let head: Vec<&str> = traj
+        .lines()
+        .find(|l| !l.starts_with('#'))
+        .unwrap()
+        .split(',')
+        .collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let (mz, lx, lz) = (col("medial_z"), col("lateral_x"), col("lateral_z"));
+    // The reference: the medial and lateral cusps' midpoint at rest (row 0).
+    let (x_ref, z_ref) = (0.5 * rows[0][lx], 0.5 * (rows[0][mz] + rows[0][lz]));
+    let body: Vec<Vec<f64>> = track
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let last = body.last().unwrap();
+    let row = rows.iter().find(|r| (r[0] - last[0]).abs() < 1e-9).unwrap();
+    assert!(
+        (last[1] - (20.0 * (row[mz] - z_ref) - 4.0)).abs() < 1e-9,
+        "{last:?}"
+    );
+    assert!(
+        (last[2] - (20.0 * (row[lx] - x_ref) + 3.0)).abs() < 1e-9,
+        "{last:?}"
+    );
+    let out = common::xtask(
+        &dir,
+        &[
+            "synthetic-target",
+            run,
+            "--columns",
+            "medial_u",
+            "--out",
+            "bad.csv",
+        ],
+    );
+    assert!(!out.status.success() && !dir.join("bad.csv").exists());
+    assert!(
+        text(&out.stderr).contains("not a cusp column"),
+        "{}",
+        text(&out.stderr)
+    );
+}

@@ -70,3 +70,24 @@ def test_bad_inference_files_raise_config_errors_by_name(tmp_path):
     cfg = _config(tmp_path, budget=30)
     with pytest.raises(gm.RunError, match="budget of 30 simulations"):
         gm.infer(cfg)
+
+
+def test_an_abc_file_gives_the_compatible_set_with_its_distances(tmp_path):
+    """Example 2 shrunk: which lateral closer bursts give squeeze."""
+    text = (ROOT / "configs/inverse/squeeze.toml").read_text()
+    text = text.split("[[parameter]]")[0]
+    text = text.replace("particles = 200", "particles = 16").replace("max_moves = 10", "max_moves = 3")
+    text += (
+        '[[parameter]]\npath = "pattern.neurons.LG.onset"\nrange = [0.0, 0.9]\nsource = "assumed (test)"\n\n'
+        '[[parameter]]\npath = "pattern.neurons.LG.duty"\nrange = [0.15, 0.7]\nsource = "assumed (test)"\n'
+    )
+    cfg = tmp_path / "squeeze.toml"
+    cfg.write_text(text)
+    levels = []
+    res = gm.infer(cfg, progress=lambda stage, level, sims: levels.append(level))
+    assert res.raw["method"] == "abc" and res.raw["target"] == "chewing"
+    assert res.samples.shape == (16,) and np.all(res.samples["distance"] <= 1.0)
+    assert levels[0] == float("inf") and levels[-1] == 1.0
+    assert 0.0 < res.raw["compatible_share"] < 0.5
+    assert "Compatible set by ABC-SMC" in res.report
+    assert list(res.marginals["name"]) == ["pattern.neurons.LG.onset", "pattern.neurons.LG.duty"]

@@ -3,20 +3,29 @@
 //! observations decide them. An inference file names the runs (a pattern,
 //! a duration, a solver), the unknowns (config paths with prior ranges and
 //! their sources, as a sweep's parameters), the target (cusp trajectories
-//! with a stated noise) and the method (`inference`'s tempered SMC for the
-//! posterior, or CMA-ES for the best point). This crate is the glue: the
-//! likelihood of a run against the target, checkpoints, the report.
+//! with a stated noise, or a chewing class and metrics within tolerances)
+//! and the method (`inference`'s tempered SMC for a trajectory's
+//! posterior, ABC-SMC for the set compatible with a chewing target, or
+//! CMA-ES for the best point). This crate is the glue: the score of a run
+//! against the target, checkpoints, the report.
 
+mod chewing;
 mod error;
 mod report;
 mod spec;
 mod target;
+mod track;
 
+pub use chewing::METRICS as CHEWING_METRICS;
 pub use error::MillInferError;
-pub use report::{Report, report};
+pub use report::{Report, predictive_chewing, report};
 pub use spec::{InferSpec, MethodSpec};
-pub use target::{Target, TargetSpec, synthetic_target};
+pub use target::{
+    Camera, CameraSpec, Chewing, ChewingSpec, TRACK_COLUMNS, Target, TargetSpec, Tolerance,
+    TrackSpec, Trajectory, TrajectorySpec, View, synthetic_target, synthetic_track,
+};
 
+use inference::abc::{AbcState, abc};
 use inference::cmaes::{CmaesResult, cmaes};
 use inference::smc::{SmcState, smc};
 use mill_model::model::Observation;
@@ -24,47 +33,114 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
 
-/// The log likelihood of the target under the run at `values` (the
-/// unknowns, in the file's order): NaN if the run cannot be set up, stops
-/// early or leaves the cusp box.
-pub fn log_likelihood(spec: &InferSpec, values: &[f64]) -> f64 {
-    let mut rows = Vec::with_capacity(1 + (spec.runs.duration / 0.01) as usize);
-    let mut sink = |o: &Observation| {
-        rows.push(target::row(o));
-        ControlFlow::Continue(())
-    };
-    match mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, values, Some(&mut sink)) {
-        Ok(out) if out.divergence.is_none() => {
-            spec.target.log_likelihood(&rows).unwrap_or(f64::NAN)
+/// What the run at `values` (the unknowns, in the file's order) scores
+/// against the target: the log likelihood of a trajectory, the distance
+/// from a chewing target ([`Chewing::distance`]). NaN if the run cannot
+/// be set up; a run that stops early or leaves the cusp box has zero
+/// likelihood (NaN) or an infinite distance.
+pub fn score(spec: &InferSpec, values: &[f64]) -> f64 {
+    match &spec.target {
+        Target::Trajectory(t) => match simulate_rows(spec, values) {
+            Ok((out, rows)) if out.divergence.is_none() => t
+                .log_likelihood(&rows, spec.split(values).1)
+                .unwrap_or(f64::NAN),
+            _ => f64::NAN,
+        },
+        Target::Chewing(c) => {
+            let model = spec.split(values).0;
+            match mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, model, None) {
+                Ok(out) => c.distance(&out),
+                Err(_) => f64::NAN,
+            }
         }
-        _ => f64::NAN,
     }
 }
 
-/// [`log_likelihood`] of a batch, the runs spread over the cores.
-pub fn log_likelihoods(spec: &InferSpec, batch: &[Vec<f64>]) -> Vec<f64> {
-    batch.par_iter().map(|v| log_likelihood(spec, v)).collect()
+/// [`score`] of a batch, the runs spread over the cores.
+pub fn scores(spec: &InferSpec, batch: &[Vec<f64>]) -> Vec<f64> {
+    batch.par_iter().map(|v| score(spec, v)).collect()
+}
+
+/// The population of a resumable method between stages.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+// Externally tagged: an internally tagged enum buffers its content, which
+// cannot hold the generator's u128 counter.
+#[serde(rename_all = "lowercase")]
+pub enum Population {
+    /// Tempered SMC's.
+    Smc(SmcState),
+    /// ABC-SMC's.
+    Abc(AbcState),
+}
+
+impl Population {
+    /// Stages completed.
+    pub fn stage(&self) -> usize {
+        match self {
+            Self::Smc(s) => s.stage,
+            Self::Abc(a) => a.stage,
+        }
+    }
+
+    /// Simulations used.
+    pub fn simulations(&self) -> u64 {
+        match self {
+            Self::Smc(s) => s.simulations,
+            Self::Abc(a) => a.simulations,
+        }
+    }
+
+    /// How far it is: the temperature (SMC, 1 at the posterior) or the
+    /// tolerance (ABC, 1 at the target's; `inf` at the prior).
+    pub fn level(&self) -> f64 {
+        match self {
+            Self::Smc(s) => s.beta,
+            Self::Abc(a) => a.tolerance(),
+        }
+    }
+
+    /// The particles' values.
+    pub fn samples(&self) -> Vec<Vec<f64>> {
+        match self {
+            Self::Smc(s) => s.samples(),
+            Self::Abc(a) => a.samples(),
+        }
+    }
 }
 
 /// What an inference found.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Outcome {
-    /// The posterior's particles (SMC).
+    /// The posterior's particles (SMC on a trajectory's likelihood).
     Posterior(Box<SmcState>),
-    /// The best point (CMA-ES; its cost is minus the log likelihood).
+    /// Particles spread over the set compatible with a chewing target (ABC).
+    Compatible(Box<AbcState>),
+    /// The best point (CMA-ES; its cost is minus the log likelihood, or
+    /// the distance from a chewing target).
     Point(CmaesResult),
 }
 
-/// A checkpoint as written: the state and the fingerprint of what it is a
-/// state of.
+impl Outcome {
+    /// The particles' values, for the population methods.
+    pub fn samples(&self) -> Option<Vec<Vec<f64>>> {
+        match self {
+            Self::Posterior(s) => Some(s.samples()),
+            Self::Compatible(a) => Some(a.samples()),
+            Self::Point(_) => None,
+        }
+    }
+}
+
+/// A checkpoint as written: the population and the fingerprint of what it
+/// is a population of.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct Checkpoint {
     fingerprint: String,
-    state: SmcState,
+    state: Population,
 }
 
 /// The text of a checkpoint of `state` for `spec`.
-pub fn checkpoint_json(spec: &InferSpec, state: &SmcState) -> String {
+pub fn checkpoint_json(spec: &InferSpec, state: &Population) -> String {
     serde_json::to_string(&Checkpoint {
         fingerprint: spec.fingerprint.clone(),
         state: state.clone(),
@@ -72,12 +148,12 @@ pub fn checkpoint_json(spec: &InferSpec, state: &SmcState) -> String {
     .unwrap_or_default()
 }
 
-/// The state in checkpoint `file` (text `text`), if it belongs to `spec`.
+/// The population in checkpoint `file` (text `text`), if it belongs to `spec`.
 pub fn read_checkpoint(
     spec: &InferSpec,
     file: &str,
     text: &str,
-) -> Result<SmcState, MillInferError> {
+) -> Result<Population, MillInferError> {
     let c: Checkpoint = serde_json::from_str(text).map_err(|e| MillInferError::Checkpoint {
         file: file.to_owned(),
         rule: format!("not a checkpoint of this version ({e})"),
@@ -94,79 +170,132 @@ pub fn read_checkpoint(
     Ok(c.state)
 }
 
-/// Runs the inference of `spec`: SMC from `resume` if given, every stage's
-/// state to `checkpoint` (`Break` stops it, resumably), the simulations
-/// used and the temperature reached (or the best cost) to `progress`.
+/// Runs the inference of `spec`: SMC or ABC from `resume` if given, every
+/// stage's population to `checkpoint` (`Break` stops it, resumably), the
+/// simulations used and the level reached ([`Population::level`], or
+/// CMA-ES's best cost) to `progress`.
 pub fn infer(
     spec: &InferSpec,
-    resume: Option<SmcState>,
-    checkpoint: &mut dyn FnMut(&SmcState) -> ControlFlow<()>,
+    resume: Option<Population>,
+    checkpoint: &mut dyn FnMut(&Population) -> ControlFlow<()>,
     progress: &mut dyn FnMut(u64, f64),
 ) -> Result<Outcome, MillInferError> {
+    let mut batch = |b: &[Vec<f64>]| scores(spec, b);
+    let wrong = || MillInferError::Checkpoint {
+        file: String::new(),
+        rule: "is a checkpoint of another method".into(),
+    };
     match &spec.method {
         MethodSpec::Smc(s) => {
-            let mut ll = |b: &[Vec<f64>]| log_likelihoods(spec, b);
+            let resume = match resume {
+                None => None,
+                Some(Population::Smc(st)) => Some(st),
+                Some(_) => return Err(wrong()),
+            };
             let mut cp = |st: &SmcState| {
                 progress(st.simulations, st.beta);
-                checkpoint(st)
+                checkpoint(&Population::Smc(st.clone()))
             };
-            let st = smc(&spec.priors, s, resume, &mut ll, &mut cp)?;
+            let st = smc(&spec.priors, s, resume, &mut batch, &mut cp)?;
             Ok(Outcome::Posterior(Box::new(st)))
         }
+        MethodSpec::Abc(a) => {
+            let resume = match resume {
+                None => None,
+                Some(Population::Abc(st)) => Some(st),
+                Some(_) => return Err(wrong()),
+            };
+            let mut cp = |st: &AbcState| {
+                progress(st.simulations, st.tolerance());
+                checkpoint(&Population::Abc(st.clone()))
+            };
+            let st = abc(&spec.priors, a, resume, &mut batch, &mut cp)?;
+            Ok(Outcome::Compatible(Box::new(st)))
+        }
         MethodSpec::Cmaes(c) => {
-            let mut cost =
-                |b: &[Vec<f64>]| log_likelihoods(spec, b).into_iter().map(|l| -l).collect();
+            let mut cost = |b: &[Vec<f64>]| {
+                let s = scores(spec, b);
+                match spec.target {
+                    // Minus the log likelihood; a distance as it is.
+                    Target::Trajectory(_) => s.into_iter().map(|l| -l).collect(),
+                    Target::Chewing(_) => s,
+                }
+            };
             Ok(Outcome::Point(cmaes(&spec.priors, c, &mut cost, progress)?))
         }
     }
 }
 
-/// The posterior predictive band of the target's columns: the runs of
-/// `samples` (equally weighted posterior draws), their cusps at every
-/// output row, and at each row the 5 %, 50 % and 95 % quantiles over the
-/// draws (runs that fail are left out and counted).
+/// A run's output row as the likelihood reads it: time, cusps.
+type Row = (f64, [f64; 5]);
+
+/// The run at `values` (the model's part of them) and its output rows
+/// (time, cusps).
+fn simulate_rows(
+    spec: &InferSpec,
+    values: &[f64],
+) -> Result<(mill_sim::simulate::RunOutcome, Vec<Row>), MillInferError> {
+    let mut rows = Vec::with_capacity(1 + (spec.runs.duration / 0.01) as usize);
+    let mut sink = |o: &Observation| {
+        rows.push(target::row(o));
+        ControlFlow::Continue(())
+    };
+    let model = spec.split(values).0;
+    let out = mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, model, Some(&mut sink))?;
+    Ok((out, rows))
+}
+
+/// The posterior predictive of the target: the runs of `samples`
+/// (equally weighted draws), the 5 %, 50 % and 95 % quantiles over the
+/// draws of the target's columns at every output row (a track's projected
+/// with each draw's camera), and each draw's chewing summary (runs that
+/// fail or stop early are left out and counted).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Predictive {
     /// Output times, s.
     pub t: Vec<f64>,
-    /// Per target column (the target's order), per time: 5 %, median, 95 %, mm.
+    /// The columns banded: a trajectory's or track's, or every cusp
+    /// column for a chewing target.
+    pub names: Vec<&'static str>,
+    /// Per column, per time: 5 %, median, 95 % (mm, or image units).
     pub bands: Vec<Vec<[f64; 3]>>,
+    /// The chewing summary of each draw that ran to its end.
+    pub summaries: Vec<::chewing::ChewingSummary>,
     /// Draws run, and of them failed.
     pub draws: (usize, usize),
 }
 
-/// A run's output row as the likelihood reads it: time, cusps.
-type Row = (f64, [f64; 5]);
-
 /// [`Predictive`] of `samples` under `spec`, the runs spread over the cores.
 pub fn predictive(spec: &InferSpec, samples: &[Vec<f64>]) -> Predictive {
-    let runs: Vec<Option<Vec<Row>>> = samples
+    type Run<'a> = (::chewing::ChewingSummary, Vec<Row>, &'a [f64]);
+    let runs: Vec<Option<Run>> = samples
         .par_iter()
-        .map(|v| {
-            let mut rows = Vec::new();
-            let mut sink = |o: &Observation| {
-                rows.push(target::row(o));
-                ControlFlow::Continue(())
-            };
-            match mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, v, Some(&mut sink)) {
-                Ok(out) if out.divergence.is_none() => Some(rows),
-                _ => None,
+        .map(|v| match simulate_rows(spec, v) {
+            Ok((out, rows)) if out.divergence.is_none() => {
+                Some((out.summary, rows, spec.split(v).1))
             }
+            _ => None,
         })
         .collect();
-    let ok: Vec<&Vec<Row>> = runs.iter().flatten().collect();
-    let n = ok.iter().map(|r| r.len()).min().unwrap_or(0);
+    let ok: Vec<&Run> = runs.iter().flatten().collect();
+    let n = ok.iter().map(|r| r.1.len()).min().unwrap_or(0);
     let t: Vec<f64> = ok
         .first()
-        .map_or(Vec::new(), |r| r[..n].iter().map(|x| x.0).collect());
-    let bands = spec
-        .target
-        .columns
-        .iter()
-        .map(|&c| {
+        .map_or(Vec::new(), |r| r.1[..n].iter().map(|x| x.0).collect());
+    let cusps = mill_model::model::CUSP_COLUMNS;
+    let names = match &spec.target {
+        Target::Trajectory(tr) => tr.column_names(),
+        Target::Chewing(_) => cusps.to_vec(),
+    };
+    let value = |k: usize, c: &[f64; 5], nuisance: &[f64]| match &spec.target {
+        Target::Trajectory(tr) => tr.predicted(tr.columns[k], c, nuisance),
+        Target::Chewing(_) => c[k],
+    };
+    let bands = (0..names.len())
+        .map(|k| {
             (0..n)
-                .map(|k| {
-                    let v: Vec<f64> = ok.iter().map(|r| r[k].1[c]).collect();
+                .map(|i| {
+                    let v: Vec<f64> = ok.iter().map(|r| value(k, &r.1[i].1, r.2)).collect();
                     [0.05, 0.5, 0.95].map(|q| inference::stats::quantile(&v, q))
                 })
                 .collect()
@@ -174,7 +303,9 @@ pub fn predictive(spec: &InferSpec, samples: &[Vec<f64>]) -> Predictive {
         .collect();
     Predictive {
         t,
+        names,
         bands,
+        summaries: ok.iter().map(|r| r.0).collect(),
         draws: (runs.len(), runs.len() - ok.len()),
     }
 }
@@ -184,15 +315,74 @@ pub fn predictive(spec: &InferSpec, samples: &[Vec<f64>]) -> Predictive {
 /// which [`synthetic_target`] reads as it reads a run's trajectory.csv: a
 /// synthetic target made with the inference's own runs.
 pub fn trajectory_text(spec: &InferSpec, values: &[f64]) -> Result<String, MillInferError> {
-    let mut rows = format!("t,{}\n", mill_model::model::CUSP_COLUMNS.join(","));
-    let mut sink = |o: &Observation| {
-        rows.push_str(&format!("{:?}", o.t));
-        for c in o.cusps() {
-            rows.push_str(&format!(",{c:?}"));
-        }
-        rows.push('\n');
-        ControlFlow::Continue(())
+    let (_, rows) = simulate_rows(spec, values)?;
+    let mut header = vec!["t"];
+    header.extend(mill_model::model::CUSP_COLUMNS);
+    Ok(csv_table::write(
+        &header,
+        rows.iter()
+            .map(|(t, c)| std::iter::once(*t).chain(c.iter().copied())),
+    ))
+}
+
+/// One neuron type's bursts over the draws.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NeuronBursts {
+    /// The neuron type.
+    pub neuron: String,
+    /// Each draw's onset and duty (fractions of the period).
+    pub bursts: Vec<(f64, f64)>,
+    /// The base pattern's onset and duty.
+    pub base: (f64, f64),
+}
+
+/// The bursts of the runs at `samples`, per neuron type (the inferred
+/// raster's data).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Raster {
+    /// Per neuron type of the pattern, in [`NEURONS`](mill_model::model::NEURONS) order.
+    pub neurons: Vec<NeuronBursts>,
+    /// The draws' shortest and longest periods, s.
+    pub periods: (f64, f64),
+}
+
+/// [`Raster`] of `samples` under `spec`; `None` when the inference has no
+/// unknown of the pattern (nothing inferred to draw) or a network drives
+/// the runs.
+pub fn raster(spec: &InferSpec, samples: &[Vec<f64>]) -> Result<Option<Raster>, MillInferError> {
+    if !spec.priors.iter().any(|p| p.name.starts_with("pattern.")) {
+        return Ok(None);
+    }
+    let pattern = |v: &[f64]| mill_sweep::sweep::point_pattern(&spec.runs, &spec.base, v);
+    let Some(base) = pattern(spec.split(&spec.base_values).0)? else {
+        return Ok(None);
     };
-    mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, values, Some(&mut sink))?;
-    Ok(rows)
+    let draws: Vec<mill_sim::pattern::BurstPattern> = samples
+        .iter()
+        .map(|v| pattern(spec.split(v).0))
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+    let neurons = mill_model::model::NEURONS
+        .iter()
+        .filter_map(|n| {
+            let b = base.neurons.get(*n)?;
+            let bursts = draws
+                .iter()
+                .filter_map(|p| p.neurons.get(*n).map(|c| (c.onset, c.duty)))
+                .collect();
+            Some(NeuronBursts {
+                neuron: (*n).to_owned(),
+                bursts,
+                base: (b.onset, b.duty),
+            })
+        })
+        .collect();
+    let periods = draws
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.period), hi.max(p.period))
+        });
+    Ok(Some(Raster { neurons, periods }))
 }

@@ -731,8 +731,9 @@ def local_sensitivity(path: Union[str, Path], *, step: float = 0.01, set=None, a
 
 
 Inference = namedtuple("Inference", ["samples", "marginals", "correlations", "report", "raw"])
-Inference.__doc__ = """An inference's result: `samples` (one record per posterior particle:
-each unknown by its config path, and `log_likelihood`), `marginals` (one
+Inference.__doc__ = """An inference's result: `samples` (one record per particle: each
+unknown by its config path, and `log_likelihood` for a trajectory's
+posterior, `distance` for an ABC file's compatible set), `marginals` (one
 record per unknown: mean, sd, median, q05, q95, and `shrinkage`, the 90 %
 interval over the prior's), `correlations` (unknowns x unknowns, on the
 priors' scales), `report` (the text of report.txt) and `raw` (everything,
@@ -742,20 +743,23 @@ alone and `marginals`, `correlations` are empty."""
 
 def infer(path: Union[str, Path], *, set=None, checkpoint: Union[None, str, Path] = None,
           progress: Optional[Callable[[int, float, int], Any]] = None, as_frame: bool = False) -> Inference:
-    """From an observed cusp trajectory back to the unknown numbers, as
-    `cargo xtask infer` (docs/inverse.md): the inference file's unknowns
-    (config paths with prior ranges), target and method. `checkpoint`: a
-    file the population is written to after every stage and resumed from
-    when it exists (a killed or interrupted inference goes on where it
-    was, to the same particles). `progress(stage, temperature,
-    simulations)` after every stage; an exception it raises, or Ctrl-C,
-    stops the inference there."""
+    """From an observed cusp trajectory (or a chewing stated by class and
+    metrics) back to the unknown numbers, as `cargo xtask infer`
+    (docs/inverse.md): the inference file's unknowns (config paths with
+    prior ranges), target and method. `checkpoint`: a file the population
+    is written to after every stage and resumed from when it exists (a
+    killed or interrupted inference goes on where it was, to the same
+    particles). `progress(stage, level, simulations)` after every stage
+    (the level: SMC's temperature, 1 at the posterior; ABC's tolerance, 1
+    at the target's); an exception it raises, or Ctrl-C, stops the
+    inference there."""
     raw = _core.infer(str(path), _overrides(set), None if checkpoint is None else str(checkpoint), progress)
     names = list(raw["names"])
-    if raw["method"] == "smc":
+    if raw["method"] in ("smc", "abc"):
         samples = np.array(raw["samples"], dtype=float).reshape(-1, len(names))
         cols: Dict[str, Any] = {n: samples[:, j] for j, n in enumerate(names)}
-        cols["log_likelihood"] = np.array(raw["log_likelihood"], dtype=float)
+        score = "log_likelihood" if raw["method"] == "smc" else "distance"
+        cols[score] = np.array(raw[score], dtype=float)
         keys = ["mean", "sd", "median", "q05", "q95", "shrinkage"]
         marg: Dict[str, Any] = {"name": np.array(names, dtype=object)}
         for k in keys:
@@ -763,7 +767,8 @@ def infer(path: Union[str, Path], *, set=None, checkpoint: Union[None, str, Path
         corr = np.array(raw["correlations"], dtype=float).reshape(len(names), len(names))
         return Inference(_records(cols, as_frame), _records(marg, as_frame), corr, raw["report"], raw)
     best = {n: np.array([v], dtype=float) for n, v in zip(names, raw["best"])}
-    best["minus_log_likelihood"] = np.array([raw["cost"]], dtype=float)
+    cost = "minus_log_likelihood" if raw["target"] == "trajectory" else "distance"
+    best[cost] = np.array([raw["cost"]], dtype=float)
     empty = {"name": np.array([], dtype=object)}
     return Inference(_records(best, as_frame), _records(empty, as_frame), np.zeros((0, 0)), raw["report"], raw)
 

@@ -35,8 +35,9 @@ impl Classify for InferError {
 
 /// Runs the inference file `path` (with `set` applied to its configs) with
 /// the GIL released. `checkpoint`: a file resumed from if it exists and
-/// written after every stage; `progress(stage, temperature, simulations)`
-/// is called after every stage (an exception it raises, or Ctrl-C, stops
+/// written after every stage; `progress(stage, level, simulations)` is
+/// called after every stage (the level: SMC's temperature, 1 at the
+/// posterior, or ABC's tolerance, 1 at the target's) (an exception it raises, or Ctrl-C, stops
 /// the inference there, resumably).
 #[pyfunction]
 #[pyo3(name = "infer", signature = (path, set = None, checkpoint = None, progress = None))]
@@ -71,7 +72,7 @@ pub(super) fn infer_file<'py>(
                 let r = Python::attach(|py| -> PyResult<()> {
                     py.check_signals()?;
                     if let Some(cb) = &progress {
-                        cb.call1(py, (st.stage, st.beta, st.simulations))?;
+                        cb.call1(py, (st.stage(), st.level(), st.simulations()))?;
                     }
                     Ok(())
                 });
@@ -97,6 +98,13 @@ pub(super) fn infer_file<'py>(
     out.set_item("base", spec.base_values.clone())?;
     out.set_item("report", &rep.text)?;
     out.set_item("fingerprint", &spec.fingerprint)?;
+    out.set_item(
+        "target",
+        match spec.target {
+            gastric_mill::mill_infer::Target::Trajectory(_) => "trajectory",
+            gastric_mill::mill_infer::Target::Chewing(_) => "chewing",
+        },
+    )?;
     match &outcome {
         Outcome::Posterior(st) => {
             out.set_item("method", "smc")?;
@@ -105,20 +113,17 @@ pub(super) fn infer_file<'py>(
             out.set_item("log_evidence", st.log_evidence)?;
             out.set_item("simulations", st.simulations)?;
             out.set_item("failed", st.failed)?;
-            out.set_item("correlations", rep.correlations.clone())?;
-            let marginals = PyList::empty(py);
-            for m in &rep.marginals {
-                let d = PyDict::new(py);
-                d.set_item("name", &m.name)?;
-                d.set_item("mean", m.mean)?;
-                d.set_item("sd", m.sd)?;
-                d.set_item("median", m.median)?;
-                d.set_item("q05", m.q05)?;
-                d.set_item("q95", m.q95)?;
-                d.set_item("shrinkage", m.shrinkage)?;
-                marginals.append(d)?;
-            }
-            out.set_item("marginals", marginals)?;
+            set_population(py, &out, &rep)?;
+        }
+        Outcome::Compatible(st) => {
+            out.set_item("method", "abc")?;
+            out.set_item("samples", st.samples())?;
+            out.set_item("distance", st.distance.clone())?;
+            out.set_item("tolerance", st.tolerance())?;
+            out.set_item("compatible_share", st.log_compatible.exp())?;
+            out.set_item("simulations", st.simulations)?;
+            out.set_item("failed", st.failed)?;
+            set_population(py, &out, &rep)?;
         }
         Outcome::Point(r) => {
             out.set_item("method", "cmaes")?;
@@ -129,4 +134,26 @@ pub(super) fn infer_file<'py>(
         }
     }
     Ok(out)
+}
+
+/// The marginals and correlations of a population method's report.
+fn set_population(
+    py: Python<'_>,
+    out: &Bound<'_, PyDict>,
+    rep: &gastric_mill::mill_infer::Report,
+) -> PyResult<()> {
+    out.set_item("correlations", rep.correlations.clone())?;
+    let marginals = PyList::empty(py);
+    for m in &rep.marginals {
+        let d = PyDict::new(py);
+        d.set_item("name", &m.name)?;
+        d.set_item("mean", m.mean)?;
+        d.set_item("sd", m.sd)?;
+        d.set_item("median", m.median)?;
+        d.set_item("q05", m.q05)?;
+        d.set_item("q95", m.q95)?;
+        d.set_item("shrinkage", m.shrinkage)?;
+        marginals.append(d)?;
+    }
+    out.set_item("marginals", marginals)
 }

@@ -1,5 +1,6 @@
 //! The figures of an inference (docs/inverse.md): the posterior's pairs
-//! plot and the target against the posterior predictive band.
+//! plot, the target against the posterior predictive band, and the
+//! inferred motor raster.
 
 use super::*;
 
@@ -9,7 +10,8 @@ pub struct Unknown<'a> {
     pub name: &'a str,
     /// Drawn in log10 (a log-scale prior).
     pub log: bool,
-    /// The value in the base configs (the truth of a synthetic target).
+    /// The value in the base configs (the truth of a synthetic target);
+    /// NaN where there is none (a track's camera), and no line is drawn.
     pub base: f64,
 }
 
@@ -17,7 +19,8 @@ pub struct Unknown<'a> {
 /// histograms on the diagonal, scatter below it, the base values as red
 /// lines. Axes are zoomed to the posterior and the base value (the prior
 /// ranges are in the report).
-pub fn posterior_pairs(unknowns: &[Unknown], samples: &[Vec<f64>]) -> String {
+/// `what` names the particles in the title ("posterior", "compatible set").
+pub fn posterior_pairs(unknowns: &[Unknown], samples: &[Vec<f64>], what: &str) -> String {
     let d = unknowns.len().max(1);
     let size = ((W - LEFT - 40.0) / d as f64).clamp(60.0, 180.0);
     let h = 70.0 + d as f64 * size + 40.0;
@@ -25,14 +28,18 @@ pub fn posterior_pairs(unknowns: &[Unknown], samples: &[Vec<f64>]) -> String {
     header(
         &mut out,
         h,
-        "posterior: histograms and pairs of the particles (axes zoomed to them; red: the base value)",
+        &format!(
+            "{what}: histograms and pairs of the particles (axes zoomed to them; red: the base value)"
+        ),
     );
     let scaled = |k: usize, v: f64| if unknowns[k].log { v.log10() } else { v };
     let cols: Vec<Vec<f64>> = (0..unknowns.len())
         .map(|k| samples.iter().map(|s| scaled(k, s[k])).collect())
         .collect();
+    // A base value may be unknown (NaN: a track's camera); then no line.
+    let base = |k: usize| Some(scaled(k, unknowns[k].base)).filter(|b| b.is_finite());
     let axes_of: Vec<Axis> = (0..unknowns.len())
-        .map(|k| Axis::of(cols[k].iter().copied().chain([scaled(k, unknowns[k].base)])))
+        .map(|k| Axis::of(cols[k].iter().copied().chain(base(k))))
         .collect();
     let panel = |i: usize, j: usize| Panel {
         x: LEFT + j as f64 * size,
@@ -58,21 +65,25 @@ pub fn posterior_pairs(unknowns: &[Unknown], samples: &[Vec<f64>]) -> String {
                     ya: &axes_of[i],
                 };
                 dots(&mut out, &f, &cols[j], &cols[i], "#1f77b4");
-                let by = map(scaled(i, unknowns[i].base), &axes_of[i], p.y + p.h, p.y);
+                if let Some(b) = base(i) {
+                    let by = map(b, &axes_of[i], p.y + p.h, p.y);
+                    let _ = writeln!(
+                        out,
+                        r##"<line x1="{}" y1="{by:.1}" x2="{}" y2="{by:.1}" stroke="#d62728" stroke-width="0.8"/>"##,
+                        p.x,
+                        p.x + p.w
+                    );
+                }
+            }
+            if let Some(b) = base(j) {
+                let bx = map(b, xa, p.x, p.x + p.w);
                 let _ = writeln!(
                     out,
-                    r##"<line x1="{}" y1="{by:.1}" x2="{}" y2="{by:.1}" stroke="#d62728" stroke-width="0.8"/>"##,
-                    p.x,
-                    p.x + p.w
+                    r##"<line class="base" x1="{bx:.1}" y1="{}" x2="{bx:.1}" y2="{}" stroke="#d62728" stroke-width="0.8"/>"##,
+                    p.y,
+                    p.y + p.h
                 );
             }
-            let bx = map(scaled(j, unknowns[j].base), xa, p.x, p.x + p.w);
-            let _ = writeln!(
-                out,
-                r##"<line class="base" x1="{bx:.1}" y1="{}" x2="{bx:.1}" y2="{}" stroke="#d62728" stroke-width="0.8"/>"##,
-                p.y,
-                p.y + p.h
-            );
             if i == unknowns.len() - 1 {
                 let _ = writeln!(
                     out,
@@ -156,7 +167,12 @@ pub fn posterior_predictive(bands: &[Band], draws: (usize, usize)) -> String {
         &mut out,
         h,
         &format!(
-            "target (dots) and the posterior predictive 90 % band (grey; red: median) of {} draws{}",
+            "{}the predictive 90 % band (grey; red: median) of {} draws{}",
+            if bands.iter().any(|b| !b.observed.0.is_empty()) {
+                "target (dots) and "
+            } else {
+                ""
+            },
             draws.0 - draws.1,
             if draws.1 > 0 {
                 format!(", {} failed", draws.1)
@@ -222,4 +238,108 @@ pub fn posterior_predictive(bands: &[Band], draws: (usize, usize)) -> String {
     }
     out.push_str("</svg>\n");
     out
+}
+
+/// One neuron type's bursts in the inferred raster.
+pub struct BurstRow<'a> {
+    /// The neuron type.
+    pub neuron: &'a str,
+    /// Each draw's burst: onset and duty, fractions of the period.
+    pub bursts: Vec<(f64, f64)>,
+    /// The base pattern's burst (the truth of a synthetic target).
+    pub base: (f64, f64),
+}
+
+/// The inferred motor raster: one cycle (phase 0 to 1), a row per neuron
+/// type, in it one line per draw (draw k at the same height in every row,
+/// so that a draw's bursts read across the rows), the base pattern's burst
+/// outlined in red. Bursts that run past the cycle's end wrap to its start.
+pub fn inferred_raster(rows: &[BurstRow], periods: (f64, f64)) -> String {
+    let draws = rows.iter().map(|r| r.bursts.len()).max().unwrap_or(0);
+    let rh = (draws as f64 * 1.5).clamp(30.0, 90.0);
+    let h = 80.0 + rows.len() as f64 * (rh + 12.0);
+    let mut out = String::new();
+    let period = if (periods.1 - periods.0).abs() < 1e-9 {
+        format!("period {} s", fmt_tick(periods.0))
+    } else {
+        format!(
+            "periods {} to {} s",
+            fmt_tick(periods.0),
+            fmt_tick(periods.1)
+        )
+    };
+    header(
+        &mut out,
+        h,
+        &format!(
+            "inferred motor pattern: one cycle, a line per draw ({draws} draws; {period}); red: the base pattern"
+        ),
+    );
+    let x0 = LEFT;
+    let x1 = W - RIGHT;
+    let x = |phase: f64| x0 + phase * (x1 - x0);
+    for (r, row) in rows.iter().enumerate() {
+        let y0 = 50.0 + r as f64 * (rh + 12.0);
+        let _ = writeln!(
+            out,
+            r##"<rect x="{x0}" y="{y0:.1}" width="{:.1}" height="{rh:.1}" fill="#f7f7f7" stroke="#444"/>"##,
+            x1 - x0
+        );
+        let _ = writeln!(
+            out,
+            r#"<text x="{:.1}" y="{:.1}" font-size="11" text-anchor="end">{}</text>"#,
+            x0 - 6.0,
+            y0 + rh / 2.0 + 4.0,
+            escape(row.neuron)
+        );
+        let dy = rh / draws.max(1) as f64;
+        for (k, &(onset, duty)) in row.bursts.iter().enumerate() {
+            let y = y0 + (k as f64 + 0.5) * dy;
+            for (a, b) in wrapped(onset, duty) {
+                let _ = writeln!(
+                    out,
+                    r##"<line class="burst" x1="{:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#1f77b4" stroke-width="{:.2}"/>"##,
+                    x(a),
+                    x(b),
+                    (dy * 0.8).max(0.5)
+                );
+            }
+        }
+        for (a, b) in wrapped(row.base.0, row.base.1) {
+            let _ = writeln!(
+                out,
+                r##"<rect class="base" x="{:.1}" y="{y0:.1}" width="{:.1}" height="{rh:.1}" fill="none" stroke="#d62728" stroke-width="1.2"/>"##,
+                x(a),
+                x(b) - x(a)
+            );
+        }
+    }
+    let yb = 50.0 + rows.len() as f64 * (rh + 12.0);
+    for t in [0.0, 0.25, 0.5, 0.75, 1.0] {
+        let _ = writeln!(
+            out,
+            r#"<text x="{:.1}" y="{:.1}" font-size="10" text-anchor="middle">{t}</text>"#,
+            x(t),
+            yb + 4.0
+        );
+    }
+    let _ = writeln!(
+        out,
+        r#"<text x="{:.1}" y="{:.1}" font-size="11" text-anchor="middle">phase (fraction of the period; 0: the cycle's start)</text>"#,
+        (x0 + x1) / 2.0,
+        yb + 20.0
+    );
+    out.push_str("</svg>\n");
+    out
+}
+
+/// A burst from `onset` for `duty` of the cycle as intervals of [0, 1].
+fn wrapped(onset: f64, duty: f64) -> Vec<(f64, f64)> {
+    let a = onset.rem_euclid(1.0);
+    let b = a + duty.clamp(0.0, 1.0);
+    if b <= 1.0 {
+        vec![(a, b)]
+    } else {
+        vec![(a, 1.0), (0.0, b - 1.0)]
+    }
 }

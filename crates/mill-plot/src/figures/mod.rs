@@ -31,7 +31,9 @@ mod sweep;
 pub use actions::muscle_actions;
 pub use compare::*;
 pub use fit::*;
-pub use inverse::{Band, Unknown, posterior_pairs, posterior_predictive};
+pub use inverse::{
+    Band, BurstRow, Unknown, inferred_raster, posterior_pairs, posterior_predictive,
+};
 pub use robustness::{class_shares, robustness_effect, robustness_uncertainty};
 pub use run::*;
 use svg::*;
