@@ -88,6 +88,7 @@ def test_an_abc_file_gives_the_compatible_set_with_its_distances(tmp_path):
     assert res.raw["method"] == "abc" and res.raw["target"] == "chewing"
     assert res.samples.shape == (16,) and np.all(res.samples["distance"] <= 1.0)
     assert levels[0] == float("inf") and levels[-1] == 1.0
+    assert list(res.raw["tolerances"]) == levels[1:]  # each stage's, as its progress said
     assert 0.0 < res.raw["compatible_share"] < 0.5
     assert "Compatible set by ABC-SMC" in res.report
     assert list(res.marginals["name"]) == ["pattern.neurons.LG.onset", "pattern.neurons.LG.duty"]

@@ -341,3 +341,65 @@ def test_the_nwb_export_has_spatial_cusps_and_the_labs_fields(tmp_path):
         medial, lateral = cusps["medial"], cusps["lateral"]
         assert medial.unit == "meters" and medial.conversion == 1e-3 and "x to the animal's left" in medial.reference_frame
         assert np.array_equal(medial.data[:], run.cusps[:, :2]) and np.array_equal(lateral.data[:], run.cusps[:, 2:])
+
+
+def test_an_nwb_tracking_becomes_an_inference_target(tmp_path):
+    pytest.importorskip("pynwb")
+    from datetime import datetime, timezone
+
+    from pynwb import NWBHDF5IO, NWBFile
+    from pynwb.behavior import Position, SpatialSeries
+
+    # The model's own cusps, written to NWB (metres), back as a trajectory target in mm.
+    run = gm.Model().run("proctolin", duration=4.0, lag_check=False)
+    start = datetime(2026, 12, 18, tzinfo=timezone.utc)
+    nwb = gio.write_nwb(run, tmp_path / "run.nwb", session_start_time=start)
+    out = gio.nwb_target(nwb, tmp_path / "target.csv",
+                         {"medial": ["medial_y", "medial_z"], "behavior/cusps/lateral": ["lateral_x", None, "lateral_z"]})
+    text = out.read_text()
+    assert text.startswith("# SYNTHETIC: the NWB file says")
+    rows = np.array([[float(x) for x in l.split(",")] for l in text.splitlines() if not l.startswith(("#", "t,"))])
+    assert "t,medial_y,medial_z,lateral_x,lateral_z\n" in text
+    idx = [gm.CUSPS.index(c) for c in ("medial_y", "medial_z", "lateral_x", "lateral_z")]
+    assert np.allclose(rows[:, 0], run.t) and np.allclose(rows[:, 1:], run.cusps[:, idx], rtol=1e-12, atol=1e-12)
+    # ... which an inference reads: its report names the target and says it is synthetic.
+    cfg = tmp_path / "i.toml"
+    cfg.write_text(
+        'name = "nwb"\npattern = "proctolin"\nduration = 4.0\n\n'
+        '[target]\nfile = "target.csv"\ncolumns = ["medial_y", "lateral_x"]\nnoise_mm = 0.05\n\n'
+        '[method]\nkind = "cmaes"\nseed = 1\nmax_evaluations = 30\nmax_restarts = 0\nsigma0 = 0.3\ntol_fun = 1e-6\n\n'
+        '[solver]\nintegrator = "rosenbrock"\ndt = 0.001\nrtol = 1e-4\natol = 1e-4\nh_max = 0.05\noutput_step = 0.01\n\n'
+        '[[parameter]]\npath = "muscles.gm6b.f_max"\nfactor = [0.5, 2.0]\nsource = "assumed (test)"\n'
+    )
+    res = gm.infer(cfg)
+    assert "target.csv (401 times" in res.report and "SYNTHETIC, its comments say" in res.report
+    # A film's track in pixels, from a time other than 0, with a lost frame.
+    f = NWBFile(session_description="a tracked film (test)", identifier="film", session_start_time=start)
+    px = np.column_stack([np.linspace(10, 20, 6), np.linspace(-3, 3, 6)])
+    px[2, 1] = np.nan
+    pos = Position(name="teeth")
+    pos.add_spatial_series(SpatialSeries(name="medial_tooth", data=px, unit="pixels", reference_frame="image",
+                                         timestamps=100.0 + 0.5 * np.arange(6)))
+    f.create_processing_module(name="behavior", description="tracking").add(pos)
+    film = tmp_path / "film.nwb"
+    with NWBHDF5IO(str(film), "w") as io:
+        io.write(f)
+    track = gio.nwb_target(film, tmp_path / "track.csv", {"medial_tooth": ["medial_u", "medial_v"]}).read_text()
+    assert "SYNTHETIC" not in track and "1 of 6 rows left out for NaN" in track and "pixels" in track
+    body = [l for l in track.splitlines() if not l.startswith(("#", "t,"))]
+    assert body[0] == "0.0,10.0,-3.0" and len(body) == 5 and body[2].startswith("1.5,")
+    # Refused by name, nothing written: unknown series, mixed or unknown columns, a count
+    # that does not match, cusp columns from pixels, an existing file.
+    for series, says in [
+        ({"tail": ["medial_u", "medial_v"]}, "no SpatialSeries 'tail' \\(the file's: behavior/teeth/medial_tooth\\)"),
+        ({"medial_tooth": ["medial_u", "medial_y"]}, "mixed"),
+        ({"medial_tooth": ["medial_u", "medial_w"]}, "\\['medial_w'\\] are not target columns"),
+        ({"medial_tooth": ["medial_u"]}, "has 2 data columns, and the mapping names 1"),
+        ({"medial_tooth": ["medial_y", "medial_z"]}, "is in 'pixels'; cusp columns need a series in metres"),
+    ]:
+        with pytest.raises(gm.InputError, match=says):
+            gio.nwb_target(film, tmp_path / "bad.csv", series)
+        assert not (tmp_path / "bad.csv").exists()
+    with pytest.raises(gm.InputError, match="exists"):
+        gio.nwb_target(film, tmp_path / "track.csv", {"medial_tooth": ["medial_u", None]})
+    assert (tmp_path / "track.csv").read_text() == track

@@ -32,7 +32,7 @@ pub fn report(spec: &InferSpec, outcome: &Outcome) -> Report {
         Target::Trajectory(tr) => {
             let _ = writeln!(
                 t,
-                "Target: {} ({} times from {} to {} s, columns {}; noise {} {}, SYNTHETIC unless the file says otherwise).",
+                "Target: {} ({} times from {} to {} s, columns {}; noise {} {}; {}).",
                 spec.target_file,
                 tr.t.len(),
                 tr.t.first().copied().unwrap_or(0.0),
@@ -45,6 +45,11 @@ pub fn report(spec: &InferSpec, outcome: &Outcome) -> Report {
                         "image units; a {} view, its scale and offsets inferred as the camera.* unknowns",
                         c.view
                     ),
+                },
+                if tr.synthetic {
+                    "SYNTHETIC, its comments say"
+                } else {
+                    "an observation: its comments do not say SYNTHETIC"
                 },
             );
         }

@@ -87,6 +87,9 @@ pub struct Trajectory {
     pub noise: f64,
     /// For a track: the view and the priors of its scale and offsets.
     pub camera: Option<Camera>,
+    /// Whether the file's comment lines say SYNTHETIC (as every target
+    /// made by [`synthetic_target`] does).
+    pub synthetic: bool,
 }
 
 /// A track's columns: each cusp's two image coordinates.
@@ -129,6 +132,7 @@ impl Trajectory {
             values,
             noise: spec.noise_mm,
             camera: None,
+            synthetic: says_synthetic(text),
         })
     }
 
@@ -421,6 +425,13 @@ pub(crate) fn column_indices(
         ks.push(k);
     }
     Ok(ks)
+}
+
+/// Whether a target file's `#` comment lines say SYNTHETIC.
+pub(crate) fn says_synthetic(text: &str) -> bool {
+    text.lines()
+        .take_while(|l| l.starts_with('#'))
+        .any(|l| l.contains("SYNTHETIC"))
 }
 
 pub(crate) fn target_error(file: &str, key: &str, value: String, rule: &str) -> MillInferError {

@@ -10,7 +10,9 @@
 //! one for one against the scale (correlation 1.00 seen in a test).
 
 use crate::MillInferError;
-use crate::target::{TRACK_COLUMNS, Trajectory, column_indices, read_rows, target_error};
+use crate::target::{
+    TRACK_COLUMNS, Trajectory, column_indices, read_rows, says_synthetic, target_error,
+};
 use inference::{Prior, Scale};
 use serde::{Deserialize, Serialize};
 
@@ -177,6 +179,7 @@ impl Trajectory {
                 priors,
                 reference: reference(rest),
             }),
+            synthetic: says_synthetic(text),
         })
     }
 }

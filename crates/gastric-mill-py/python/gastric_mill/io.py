@@ -15,7 +15,7 @@ These need the optional packages of `pip install "gastric-mill[io]"`
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Dict, Iterable, Mapping, Optional, Tuple, Union
+from typing import Dict, Iterable, List, Mapping, Optional, Set, Tuple, Union
 
 import stat
 import warnings
@@ -417,3 +417,148 @@ def write_nwb(
             io.write(nwb)
 
     return write_whole(Path(path), write, suffix=".nwb")
+
+
+CUSP_COLUMNS = ("medial_y", "medial_z", "lateral_x", "lateral_y", "lateral_z")
+TRACK_COLUMNS = ("medial_u", "medial_v", "lateral_u", "lateral_v")
+
+
+def _spatial_series(nwb, wanted: str, source: str):
+    """The SpatialSeries of `nwb` named `wanted`, or whose path (its
+    processing module, interface and name, `behavior/cusps/medial`) ends
+    with it; none or several are refused, listing what the file has."""
+    from pynwb.behavior import SpatialSeries
+
+    found = []
+    for obj in nwb.objects.values():
+        if isinstance(obj, SpatialSeries):
+            parts, o = [], obj
+            while o is not None and o is not nwb:
+                parts.append(o.name)
+                o = o.parent
+            found.append(("/".join(reversed(parts)), obj))
+    hits = [(p, s) for p, s in found if p == wanted or p.endswith("/" + wanted)]
+    have = ", ".join(sorted(p for p, _ in found)) or "none"
+    if not hits:
+        raise InputError(f"{source}: no SpatialSeries {wanted!r} (the file's: {have})")
+    if len(hits) > 1:
+        raise InputError(f"{source}: {wanted!r} names several SpatialSeries ({', '.join(p for p, _ in hits)}); give its path")
+    return hits[0]
+
+
+def nwb_target(
+    path: Union[str, Path],
+    out: Union[str, Path],
+    series: Mapping[str, Iterable[Optional[str]]],
+    t0: Optional[float] = None,
+    overwrite: bool = False,
+) -> Path:
+    """An inference target (docs/inverse.md) from an NWB file's
+    SpatialSeries: the cusps a lab tracked, as the CSV `[target] file`
+    reads. `series` maps each series (its name, or its path such as
+    `behavior/cusps/medial`) to the target column of each of its data
+    columns, `None` to leave one out. Either every column is a cusp column
+    (medial_y, medial_z, lateral_x, lateral_y, lateral_z: a trajectory
+    target; the series must be in metres, and NWB's `conversion` takes the
+    values to mm) or every one a track column (medial_u, medial_v,
+    lateral_u, lateral_v: a 2-D track, in the series' own unit times its
+    `conversion`, e.g. pixels). The series must share their times
+    (timestamps, or starting time and rate); times are written from `t0`
+    (by default the first one), as the runs start at 0. Rows where a kept
+    value is NaN (the tracker lost a cusp) are left out, and the file's
+    comment lines say how many, from which file and series. `out` is
+    written whole or not at all, and an existing one is refused unless
+    `overwrite`. Returns `out`."""
+    from pynwb import NWBHDF5IO
+
+    from ._files import write_whole
+
+    name = _regular_file(path)
+    chosen: Dict[str, List[Optional[str]]] = {k: list(v) for k, v in series.items()}
+    out = Path(out)
+    if out.exists() and not overwrite:
+        raise InputError(f"{out}: exists; remove it, name another, or pass overwrite=True")
+    columns = [c for cols in chosen.values() for c in cols if c is not None]
+    if not columns:
+        raise InputError(f"{name}: the series mapping names no target column")
+    dup = sorted({c for c in columns if columns.count(c) > 1})
+    if dup:
+        raise InputError(f"{name}: target columns {dup} are named more than once")
+    cusp = all(c in CUSP_COLUMNS for c in columns)
+    if not cusp and not all(c in TRACK_COLUMNS for c in columns):
+        bad = [c for c in columns if c not in CUSP_COLUMNS + TRACK_COLUMNS]
+        raise InputError(
+            f"{name}: " + (f"{bad} are not target columns" if bad else "cusp and track columns mixed")
+            + f"; name either cusp columns ({', '.join(CUSP_COLUMNS)}, mm) or track columns "
+            f"({', '.join(TRACK_COLUMNS)}, image units)"
+        )
+    try:
+        with NWBHDF5IO(name, "r") as io:
+            nwb = io.read()
+            times: Optional[np.ndarray] = None
+            first = ""
+            values: Dict[str, np.ndarray] = {}
+            described: List[str] = []
+            units: Set[str] = set()
+            synthetic = "SYNTHETIC" in (nwb.session_description or "")
+            for wanted, cols in chosen.items():
+                where, s = _spatial_series(nwb, wanted, name)
+                data = np.asarray(s.data[:], dtype=float)
+                data = data.reshape(len(data), -1)
+                if data.shape[1] != len(cols):
+                    raise InputError(
+                        f"{name}: {where} has {data.shape[1]} data columns, and the mapping names "
+                        f"{len(cols)}; give a target column or None for each"
+                    )
+                if cusp:
+                    if s.unit not in ("meters", "metres", "m"):
+                        raise InputError(
+                            f"{name}: {where} is in {s.unit!r}; cusp columns need a series in metres "
+                            "(a track in image units takes track columns)"
+                        )
+                    scale = s.conversion * 1e3
+                else:
+                    scale = s.conversion
+                    units.add(s.unit)
+                t = (
+                    np.asarray(s.timestamps[:], dtype=float)
+                    if s.timestamps is not None
+                    else s.starting_time + np.arange(len(data)) / s.rate
+                )
+                if len(t) != len(data):
+                    raise InputError(f"{name}: {where} has {len(t)} times for {len(data)} rows")
+                if times is None:
+                    times, first = t, where
+                elif len(t) != len(times) or not np.allclose(t, times, rtol=0.0, atol=1e-9):
+                    raise InputError(f"{name}: {where} is not sampled at the times of {first}; give series of one tracking")
+                for k, c in enumerate(cols):
+                    if c is not None:
+                        values[c] = data[:, k] * scale
+                described.append(f"{where} ({s.unit}, conversion {s.conversion})")
+                synthetic = synthetic or "SYNTHETIC" in (s.comments or "")
+    except InputError:
+        raise
+    except Exception as e:  # h5py's OSError for a file that is not HDF5, pynwb's for a malformed one
+        raise InputError(f"{name}: not a readable NWB file ({type(e).__name__}: {e})") from e
+    if times is None:
+        raise InputError(f"{name}: the series mapping names no series")
+    if len(units) > 1:
+        raise InputError(f"{name}: the series are in different units ({', '.join(sorted(units))}); one track has one")
+    start = float(times[0]) if t0 is None else float(t0)
+    table = np.column_stack([times - start] + [values[c] for c in columns])
+    keep = ~np.isnan(table).any(axis=1)
+    unit = "mm" if cusp else f"{units.pop()} (the series' unit times its conversion)"
+    head = (
+        ("# SYNTHETIC: the NWB file says its data are.\n" if synthetic else "")
+        + f"# from NWB {name}: {'; '.join(described)}\n"
+        f"# times from t0 = {start} s of the file; {int((~keep).sum())} of {len(table)} rows left out for NaN; "
+        f"values in {unit}.\n"
+        "t," + ",".join(columns) + "\n"
+    )
+    body = "".join(",".join(repr(float(x)) for x in row) + "\n" for row in table[keep])
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w") as f:
+            f.write(head + body)
+
+    return write_whole(out, write, suffix=".csv")

@@ -120,6 +120,8 @@ pub(super) fn infer_file<'py>(
             out.set_item("samples", st.samples())?;
             out.set_item("distance", st.distance.clone())?;
             out.set_item("tolerance", st.tolerance())?;
+            let tolerances: Vec<f64> = st.stages.iter().map(|s| s.epsilon).collect();
+            out.set_item("tolerances", tolerances)?;
             out.set_item("compatible_share", st.log_compatible.exp())?;
             out.set_item("simulations", st.simulations)?;
             out.set_item("failed", st.failed)?;
