@@ -401,8 +401,8 @@ fn cmaes_stops_on_a_bound_and_ranks_failures_last() {
 /// the line: 200 problems, each with its truth drawn from the prior and its
 /// data simulated; the truth's rank among 99 posterior draws must be
 /// uniform (a chi-square test on 10 bins, p > 0.01, for each unknown), and
-/// the 90 % intervals must hold the truth at the nominal rate (within three
-/// binomial standard errors).
+/// the 90 % intervals must hold the truth at the nominal rate for 99
+/// particles, 0.882 (within three binomial standard errors).
 #[test]
 fn smc_posteriors_are_calibrated_over_problems_drawn_from_the_prior() {
     use rand::{Rng, SeedableRng};
@@ -458,11 +458,14 @@ fn smc_posteriors_are_calibrated_over_problems_drawn_from_the_prior() {
             "unknown {k}: ranks {:?}, chi2 {stat:.1}, p {p:.4}",
             ranks[k]
         );
+        // 99 particles' 5 % and 95 % sample quantiles hold a draw of the
+        // same posterior with probability 0.9 (99 - 1) / (99 + 1).
         let rate = covered[k] as f64 / problems as f64;
-        let se = (0.9 * 0.1 / problems as f64).sqrt();
+        let nominal = 0.9 * 98.0 / 100.0;
+        let se = (nominal * (1.0 - nominal) / problems as f64).sqrt();
         assert!(
-            (rate - 0.9).abs() < 3.0 * se,
-            "unknown {k}: 90 % intervals hold {rate}"
+            (rate - nominal).abs() < 3.0 * se,
+            "unknown {k}: 90 % intervals hold {rate}, nominal {nominal}"
         );
     }
 }
