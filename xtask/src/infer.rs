@@ -170,12 +170,17 @@ fn figures(spec: &InferSpec, samples: &[Vec<f64>], pred: &Predictive) -> (String
     };
     let pairs = posterior_pairs(&unknowns, samples, what);
     let observed = spec.target.trajectory();
+    let unit = match observed {
+        Some(o) if o.camera.is_some() => "image units",
+        _ => "mm",
+    };
     let bands: Vec<Band> = pred
         .names
         .iter()
         .enumerate()
         .map(|(k, name)| Band {
             column: name,
+            unit,
             observed: observed.map_or((&[][..], Vec::new()), |o| {
                 (&o.t[..], o.values.iter().map(|v| v[k]).collect())
             }),

@@ -898,6 +898,28 @@ fn a_synthetic_track_is_the_run_seen_by_the_stated_camera() {
         (last[2] - (20.0 * (row[lx] - x_ref) + 3.0)).abs() < 1e-9,
         "{last:?}"
     );
+    // An inference from it: the camera's unknowns in the report, the
+    // predictive figure in image units.
+    std::fs::write(
+        dir.join("track.toml"),
+        "name = \"track\"\npattern = \"spontaneous\"\nduration = 2.0\n\n\
+         [target]\nfile = \"track.csv\"\nview = \"frontal\"\ncolumns = [\"medial_v\", \"lateral_u\"]\nnoise = 1.0\n\n\
+         [target.camera]\nscale = [10.0, 40.0]\noffset_u = [-10.0, 10.0]\noffset_v = [-10.0, 10.0]\nsource = \"assumed (test)\"\n\n\
+         [method]\nkind = \"smc\"\nparticles = 10\nseed = 1\ness_fraction = 0.5\nmax_moves = 2\nmax_simulations = 20000\n\n\
+         [[parameter]]\npath = \"muscles.gm6b.f_max\"\nfactor = [0.5, 2.0]\nsource = \"assumed (test)\"\n",
+    )
+    .unwrap();
+    ok(&dir, &["infer", "track.toml", "--out", "inf"]);
+    let report = std::fs::read_to_string(dir.join("inf/report.txt")).unwrap();
+    assert!(
+        report.contains("| camera.offset_v |") && report.contains("SYNTHETIC, its comments say"),
+        "{report}"
+    );
+    let figure = std::fs::read_to_string(dir.join("inf/predictive.svg")).unwrap();
+    assert!(
+        figure.contains("medial_v (image units)") && !figure.contains("(mm)"),
+        "{figure}"
+    );
     let out = common::xtask(
         &dir,
         &[

@@ -149,11 +149,13 @@ fn histogram(out: &mut String, p: &Panel, xa: &Axis, v: &[f64]) {
 
 /// One observed column and its predictive band.
 pub struct Band<'a> {
-    /// The cusp column (`medial_y`, ...).
+    /// The column (`medial_y`, ..., or a track's `medial_u`, ...).
     pub column: &'a str,
-    /// The target's times and values, s and mm.
+    /// Its unit: "mm", or a track's image units.
+    pub unit: &'a str,
+    /// The target's times and values, s and `unit`.
     pub observed: (&'a [f64], Vec<f64>),
-    /// The band's times and, per time, 5 %, median and 95 %, mm.
+    /// The band's times and, per time, 5 %, median and 95 %, `unit`.
     pub band: (&'a [f64], &'a [[f64; 3]]),
 }
 
@@ -202,7 +204,7 @@ pub fn posterior_predictive(bands: &[Band], draws: (usize, usize)) -> String {
             p,
             &xa,
             &ya,
-            &format!("{} (mm)", b.column),
+            &format!("{} ({})", b.column, b.unit),
             Some(if k + 1 == bands.len() { "t (s)" } else { "" }),
         );
         let f = Frame {
