@@ -15,7 +15,8 @@
 //! a resumed run ends with the same particles as one never stopped.
 
 use crate::walk::{
-    Batch, Counts, adapted_scale, check_resume, initial_scale, prior_draws, random_walk, run_stages,
+    Batch, Counts, Resumable, adapted_scale, initial_scale, prior_draws, random_walk, resumable,
+    run_stages,
 };
 use crate::{InferError, Prior, prior};
 use rand::SeedableRng;
@@ -151,20 +152,20 @@ pub fn abc(
     )
 }
 
-fn resumable(
-    mut s: AbcState,
-    priors: &[Prior],
-    settings: &AbcSettings,
-) -> Result<AbcState, InferError> {
-    let mut budgetless = s.settings.clone();
-    budgetless.max_simulations = settings.max_simulations;
-    check_resume(
-        s.priors == priors,
-        &budgetless == settings,
-        s.unit.len() == settings.particles && s.distance.len() == settings.particles,
-    )?;
-    s.settings.max_simulations = settings.max_simulations;
-    Ok(s)
+impl Resumable for AbcState {
+    type Settings = AbcSettings;
+    fn priors(&self) -> &[Prior] {
+        &self.priors
+    }
+    fn settings_mut(&mut self) -> &mut AbcSettings {
+        &mut self.settings
+    }
+    fn held(&self) -> (usize, usize) {
+        (self.unit.len(), self.distance.len())
+    }
+    fn size_and_budget(s: &mut AbcSettings) -> (usize, &mut u64) {
+        (s.particles, &mut s.max_simulations)
+    }
 }
 
 fn initial(

@@ -15,7 +15,8 @@
 
 use crate::stats::{ess, log_sum_exp, normalise, systematic};
 use crate::walk::{
-    Counts, adapted_scale, check_resume, initial_scale, prior_draws, random_walk, run_stages,
+    Counts, Resumable, adapted_scale, initial_scale, prior_draws, random_walk, resumable,
+    run_stages,
 };
 use crate::{InferError, Prior, prior};
 use rand::SeedableRng;
@@ -181,20 +182,20 @@ pub fn smc(
     )
 }
 
-fn resumable(
-    mut s: SmcState,
-    priors: &[Prior],
-    settings: &SmcSettings,
-) -> Result<SmcState, InferError> {
-    let mut budgetless = s.settings.clone();
-    budgetless.max_simulations = settings.max_simulations;
-    check_resume(
-        s.priors == priors,
-        &budgetless == settings,
-        s.unit.len() == settings.particles && s.log_likelihood.len() == settings.particles,
-    )?;
-    s.settings.max_simulations = settings.max_simulations;
-    Ok(s)
+impl Resumable for SmcState {
+    type Settings = SmcSettings;
+    fn priors(&self) -> &[Prior] {
+        &self.priors
+    }
+    fn settings_mut(&mut self) -> &mut SmcSettings {
+        &mut self.settings
+    }
+    fn held(&self) -> (usize, usize) {
+        (self.unit.len(), self.log_likelihood.len())
+    }
+    fn size_and_budget(s: &mut SmcSettings) -> (usize, &mut u64) {
+        (s.particles, &mut s.max_simulations)
+    }
 }
 
 /// The prior population, evaluated.

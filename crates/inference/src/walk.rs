@@ -90,22 +90,42 @@ pub(crate) fn run_stages<S>(
     Ok(st)
 }
 
-/// Whether a checkpointed population may be resumed: the same unknowns,
-/// the same settings but for the budget (`same_settings`), all `particles`
-/// there.
-pub(crate) fn check_resume(
-    same_priors: bool,
-    same_settings: bool,
-    complete: bool,
-) -> Result<(), InferError> {
-    let why = if !same_priors {
+/// A method's population between stages, as resuming it checks it.
+pub(crate) trait Resumable {
+    /// The method's settings.
+    type Settings: Clone + PartialEq;
+    /// The priors it was run with.
+    fn priors(&self) -> &[Prior];
+    /// Its settings.
+    fn settings_mut(&mut self) -> &mut Self::Settings;
+    /// Particles held, and scored.
+    fn held(&self) -> (usize, usize);
+    /// A settings' population size and budget.
+    fn size_and_budget(settings: &mut Self::Settings) -> (usize, &mut u64);
+}
+
+/// `state` resumed under `priors` and `settings`: the same unknowns, the
+/// same settings but for the budget (which `settings` sets), all the
+/// particles there.
+pub(crate) fn resumable<S: Resumable>(
+    mut state: S,
+    priors: &[Prior],
+    settings: &S::Settings,
+) -> Result<S, InferError> {
+    let mut given = settings.clone();
+    let (particles, budget) = S::size_and_budget(&mut given);
+    let budget = *budget;
+    let mut budgetless = state.settings_mut().clone();
+    *S::size_and_budget(&mut budgetless).1 = budget;
+    let why = if state.priors() != priors {
         "the unknowns or their priors differ"
-    } else if !same_settings {
+    } else if &budgetless != settings {
         "the settings differ (only max_simulations may change)"
-    } else if !complete {
+    } else if state.held() != (particles, particles) {
         "the checkpoint's population is incomplete"
     } else {
-        return Ok(());
+        *S::size_and_budget(state.settings_mut()).1 = budget;
+        return Ok(state);
     };
     Err(InferError::Resume { why: why.into() })
 }

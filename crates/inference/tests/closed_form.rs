@@ -199,11 +199,30 @@ fn a_stopped_run_resumed_from_its_checkpoint_ends_where_an_unbroken_one_does() {
     let mut other = line_priors();
     other[1].upper = 6.0;
     let mut ll = |b: &[Vec<f64>]| b.iter().map(|_| 0.0).collect();
-    let e = smc(&other, &st, Some(unbroken), &mut ll, &mut |_| {
+    let e = smc(&other, &st, Some(unbroken.clone()), &mut ll, &mut |_| {
         ControlFlow::Continue(())
     })
     .unwrap_err();
     assert!(e.to_string().contains("priors differ"), "{e}");
+    // Nor other settings than the budget, nor a population cut short.
+    let mut reseeded = st.clone();
+    reseeded.seed += 1;
+    let e = smc(
+        &line_priors(),
+        &reseeded,
+        Some(unbroken.clone()),
+        &mut ll,
+        &mut |_| ControlFlow::Continue(()),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("settings differ"), "{e}");
+    let mut cut = unbroken;
+    cut.unit.pop();
+    let e = smc(&line_priors(), &st, Some(cut), &mut ll, &mut |_| {
+        ControlFlow::Continue(())
+    })
+    .unwrap_err();
+    assert!(e.to_string().contains("incomplete"), "{e}");
 }
 
 #[test]
