@@ -233,6 +233,12 @@ pub struct TargetArgs {
 }
 
 pub fn synthesize(args: &TargetArgs) -> Result<()> {
+    if args.out.exists() {
+        bail!(
+            "{} exists; remove it or name another --out",
+            args.out.display()
+        );
+    }
     let traj = args.run.join("trajectory.csv");
     let text = crate::output::read_text(&traj)?;
     let name = traj.display().to_string();
@@ -266,12 +272,6 @@ pub fn synthesize(args: &TargetArgs) -> Result<()> {
             )?
         }
     };
-    if args.out.exists() {
-        bail!(
-            "{} exists; remove it or name another --out",
-            args.out.display()
-        );
-    }
     run_folder::write_atomic(&args.out, csv.as_bytes())?;
     eprintln!("wrote {} (synthetic)", args.out.display());
     Ok(())

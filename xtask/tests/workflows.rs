@@ -932,6 +932,13 @@ fn a_synthetic_track_is_the_run_seen_by_the_stated_camera() {
         ],
     );
     assert!(!out.status.success() && !dir.join("bad.csv").exists());
+    // An existing --out is refused and left as it was.
+    let again = common::xtask(&dir, &["synthetic-target", run, "--out", "track.csv"]);
+    assert!(!again.status.success() && text(&again.stderr).contains("exists"));
+    assert_eq!(
+        std::fs::read_to_string(dir.join("track.csv")).unwrap(),
+        track
+    );
     assert!(
         text(&out.stderr).contains("not a cusp column"),
         "{}",

@@ -38,7 +38,6 @@ FACTOR = (0.5, 2.0)  # gm6b's strength about the shipped value, log-uniform
 
 base = gm.Model().run("proctolin", duration=DURATION, lag_check=False, **SOLVER).summary
 target = {k: float(base[k]) for k in TOL}
-F0 = 97.99797569228981  # mN, configs/model: gm6b's f_max (the report's base value)
 
 SPEC = f"""name = "pyabc-compare"
 pattern = "proctolin"
@@ -83,6 +82,8 @@ def ours(d: Path):
     res = gm.infer(cfg)
     wall = time.perf_counter() - t
     s = res.samples
+    global F0
+    F0 = res.raw["base"][1]  # mN: gm6b's shipped f_max, the factor's centre
     x = np.column_stack([s["pattern.neurons.LG.duty"], np.log(s["muscles.gm6b.f_max"] / F0)])
     eps = list(res.raw["tolerances"])
     return x, np.full(len(x), 1.0 / len(x)), res.raw["simulations"], wall, eps
