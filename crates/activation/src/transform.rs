@@ -23,6 +23,7 @@
 //! scaling these ([`Modulation`]).
 
 use crate::{ActivationError, positive};
+use lanes::{F64s, Real, gather};
 use serde::{Deserialize, Serialize};
 
 /// Number of activation states per muscle.
@@ -37,7 +38,7 @@ pub const F: usize = 2;
 pub const X: usize = 3;
 
 /// `(e, a, f, x)`, all dimensionless; zero at rest.
-pub type ActivationState = [f64; N_ACT];
+pub type ActivationState<T = f64> = [T; N_ACT];
 
 /// A facilitation state: `tau df/dt = -f + n`, multiplying the drive by `1 + gain f`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -248,24 +249,42 @@ impl Modulation {
     }
 }
 
-/// The transform of one muscle, validated.
+/// The transform of one muscle, validated; `Activation<F64s<L>>` is L of
+/// them in lanes ([`Activation::lanes`]), evaluated by the same code.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Activation {
-    inv_tau_a: f64,
-    inv_tau_e: f64,
-    facilitation: f64,
-    gain: f64,
-    fac_gain: f64,
-    inv_tau_f: f64,
-    aug_gain: f64,
-    inv_tau_x: f64,
-    aug_half: f64,
+pub struct Activation<T = f64> {
+    inv_tau_a: T,
+    inv_tau_e: T,
+    facilitation: T,
+    gain: T,
+    fac_gain: T,
+    inv_tau_f: T,
+    aug_gain: T,
+    inv_tau_x: T,
+    aug_half: T,
 }
 
-impl Activation {
+impl<const L: usize> Activation<F64s<L>> {
+    /// L transforms side by side.
+    pub fn lanes(a: &[Activation; L]) -> Self {
+        Self {
+            inv_tau_a: gather(a, |a| a.inv_tau_a),
+            inv_tau_e: gather(a, |a| a.inv_tau_e),
+            facilitation: gather(a, |a| a.facilitation),
+            gain: gather(a, |a| a.gain),
+            fac_gain: gather(a, |a| a.fac_gain),
+            inv_tau_f: gather(a, |a| a.inv_tau_f),
+            aug_gain: gather(a, |a| a.aug_gain),
+            inv_tau_x: gather(a, |a| a.inv_tau_x),
+            aug_half: gather(a, |a| a.aug_half),
+        }
+    }
+}
+
+impl<T: Real> Activation<T> {
     /// `d(e, a, f, x)/dt` at state `s` and drive `n` (module docs).
-    #[inline]
-    pub fn derivative(&self, s: &ActivationState, n: f64) -> ActivationState {
+    #[inline(always)]
+    pub fn derivative(&self, s: &ActivationState<T>, n: T) -> ActivationState<T> {
         [
             (self.drive(s, n) - s[E]) * self.inv_tau_e,
             (s[E] - s[A]) * self.inv_tau_a,
@@ -276,24 +295,32 @@ impl Activation {
 
     /// The drive `D = g n^p (1 + k_f f) (1 + k_x x)` of the electrical
     /// stage; exactly `n * n` for the seed.
-    #[inline]
-    pub fn drive(&self, s: &ActivationState, n: f64) -> f64 {
+    #[inline(always)]
+    pub fn drive(&self, s: &ActivationState<T>, n: T) -> T {
         self.gain
             * self.facilitated(n)
-            * (1.0 + self.fac_gain * s[F])
-            * (1.0 + self.aug_gain * s[X])
+            * (self.fac_gain * s[F] + 1.0)
+            * (self.aug_gain * s[X] + 1.0)
     }
 
     /// `n^p`; `n * n` for the seed's `p = 2`.
-    #[inline]
-    pub fn facilitated(&self, n: f64) -> f64 {
-        if self.facilitation == 2.0 {
-            n * n
-        } else {
-            n.max(0.0).powf(self.facilitation)
-        }
+    #[inline(always)]
+    pub fn facilitated(&self, n: T) -> T {
+        T::choose(
+            self.facilitation.eq(T::splat(2.0)),
+            || n * n,
+            || n.max(T::zero()).powf(self.facilitation),
+        )
     }
 
+    /// `1 / tau_a`, 1/s.
+    #[inline(always)]
+    pub fn inv_tau_a(&self) -> T {
+        self.inv_tau_a
+    }
+}
+
+impl Activation {
     /// The Jacobian `d(ds/dt)/ds` (row: rate, column: state), exact.
     pub fn partials(&self, s: &ActivationState, n: f64) -> [[f64; N_ACT]; N_ACT] {
         let base = self.gain * self.facilitated(n);

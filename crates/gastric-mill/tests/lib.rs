@@ -5,6 +5,7 @@
 mod closed_loop;
 mod fit;
 mod isometric;
+mod lanes;
 mod mill;
 mod stability;
 mod stimulation;

@@ -21,14 +21,16 @@ mod rk4;
 mod rosenbrock;
 
 pub use dopri::DormandPrince54;
-pub use rk4::Rk4;
+pub use rk4::{LaneEnd, Rk4};
 pub use rosenbrock::{Rosenbrock, RosenbrockScheme, WFactor};
 
+pub use lanes::{F64s, Real};
 use nalgebra::{SMatrix, SVector};
 use std::ops::ControlFlow;
 
-/// A state vector of dimension `N`, on the stack.
-pub type State<const N: usize> = SVector<f64, N>;
+/// A state vector of dimension `N`, on the stack: `f64` for one run, or
+/// lanes of several ([`lanes::F64s`]) integrated in lockstep.
+pub type State<const N: usize, T = f64> = SVector<T, N>;
 
 /// An ordinary differential equation `dy/dt = f(t, y)` of fixed dimension `N`.
 ///
@@ -37,14 +39,17 @@ pub type State<const N: usize> = SVector<f64, N>;
 /// caller that holds its buffers (a stepper's stages, a composed system's
 /// halves, a heap-backed state) evaluates without a copy; [`OdeSystem::rhs`]
 /// is the allocating convenience on top of it.
-pub trait OdeSystem<const N: usize> {
+///
+/// `T` is the scalar: a system over [`F64s<L>`] is L systems evaluated in
+/// lanes, which [`Rk4::integrate_lanes`] steps in lockstep.
+pub trait OdeSystem<const N: usize, T: Real = f64> {
     /// Writes the right-hand side `f(t, y)` into `dy` (every component).
-    fn rhs_into(&self, t: f64, y: &State<N>, dy: &mut State<N>);
+    fn rhs_into(&self, t: f64, y: &State<N, T>, dy: &mut State<N, T>);
 
     /// The right-hand side `f(t, y)`, as a new vector.
     #[inline]
-    fn rhs(&self, t: f64, y: &State<N>) -> State<N> {
-        let mut dy = State::<N>::zeros();
+    fn rhs(&self, t: f64, y: &State<N, T>) -> State<N, T> {
+        let mut dy = State::<N, T>::zeros();
         self.rhs_into(t, y, &mut dy);
         dy
     }
@@ -365,8 +370,8 @@ impl OutputGrid {
 /// state at `t1`, and the solution inside the step (the method's dense
 /// output; linear for the fixed-step methods): what an analysis that must
 /// not depend on the output grid samples (`gastric-mill`'s chewing metrics).
-pub type StepObserver<'a, const N: usize> =
-    &'a mut dyn FnMut(f64, f64, &State<N>, &dyn Fn(f64) -> State<N>);
+pub type StepObserver<'a, const N: usize, T = f64> =
+    &'a mut dyn FnMut(f64, f64, &State<N, T>, &dyn Fn(f64) -> State<N, T>);
 
 /// One integration's arguments: the system, the output grid, the initial
 /// state at `grid.t0()`, and an optional [`StepObserver`] (borrowed for
@@ -513,19 +518,22 @@ pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<(), Integ
 /// which the grid is resumed, so output times never shift the steps that follow.
 /// `step(t, y, h, stats)` advances one step (and adds any work beyond the
 /// `evals` right-hand sides every step costs).
+/// `check(t, y)` judges each new state ([`check_state`] for one run; the
+/// lanes' own bookkeeping for an ensemble).
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn fixed_steps<const N: usize, O>(
+pub(crate) fn fixed_steps<const N: usize, T: Real, O>(
     dt: f64,
     evals: u64,
     grid: &OutputGrid,
-    y0: State<N>,
+    y0: State<N, T>,
     observer: &mut O,
-    mut on_step: Option<StepObserver<'_, N>>,
+    mut on_step: Option<StepObserver<'_, N, T>>,
     stats: &mut Stats,
-    mut step: impl FnMut(f64, &State<N>, f64, &mut Stats) -> Result<State<N>, IntegratorError>,
+    mut step: impl FnMut(f64, &State<N, T>, f64, &mut Stats) -> Result<State<N, T>, IntegratorError>,
+    mut check: impl FnMut(f64, &State<N, T>) -> Result<(), IntegratorError>,
 ) -> Result<(), IntegratorError>
 where
-    O: FnMut(f64, &State<N>) -> ControlFlow<()>,
+    O: FnMut(f64, &State<N, T>) -> ControlFlow<()>,
 {
     let t0 = grid.t0();
     // Two times closer than this are the same time.
@@ -552,10 +560,12 @@ where
             stats.rhs_evals += evals;
             let t_old = t;
             t = t_next;
-            check_state(t, &y)?;
+            check(t, &y)?;
             if let Some(f) = on_step.as_mut() {
                 let (y1, h) = (y, t - t_old);
-                f(t_old, t, &y, &|s| y_old + (y1 - y_old) * ((s - t_old) / h));
+                f(t_old, t, &y, &|s| {
+                    y_old + (y1 - y_old) * T::splat((s - t_old) / h)
+                });
             }
         }
         observe(observer, t_out, &y)?;
@@ -788,13 +798,13 @@ pub(crate) fn check_state<const N: usize>(t: f64, y: &State<N>) -> Result<(), In
 }
 
 /// Calls the observer and maps a break to [`IntegratorError::Stopped`].
-pub(crate) fn observe<const N: usize, O>(
+pub(crate) fn observe<const N: usize, T: Real, O>(
     observer: &mut O,
     t: f64,
-    y: &State<N>,
+    y: &State<N, T>,
 ) -> Result<(), IntegratorError>
 where
-    O: FnMut(f64, &State<N>) -> ControlFlow<()>,
+    O: FnMut(f64, &State<N, T>) -> ControlFlow<()>,
 {
     match observer(t, y) {
         ControlFlow::Continue(()) => Ok(()),

@@ -20,7 +20,7 @@
 
 use crate::{
     ErrorControl, IntegratorError, Linearization, Linearize, Method, OdeSystem, Run, State, Stats,
-    Stepper, Structure, adaptive_steps, check_positive, fixed_steps,
+    Stepper, Structure, adaptive_steps, check_positive, check_state, fixed_steps,
 };
 use nalgebra::SMatrix;
 use std::ops::ControlFlow;
@@ -336,6 +336,7 @@ impl<const N: usize, S: Linearize<N>> Method<N, S> for Rosenbrock {
                     };
                     Ok(tab.step(sys, &at, h, &mut w, st)?.0)
                 },
+                check_state,
             ),
             Control::Adaptive(ctl) => {
                 let mut stepper = RosenbrockStepper {

@@ -18,6 +18,7 @@ pub use error::SimError;
 
 pub mod actions;
 pub mod closed_loop;
+pub mod ensemble;
 pub mod input;
 pub mod pattern;
 pub mod runs;

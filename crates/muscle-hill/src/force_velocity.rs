@@ -15,20 +15,92 @@
 
 use crate::MuscleError;
 use crate::params::positive;
+use lanes::{F64s, Real, gather};
 
-/// The seed's force-velocity constants and the regularisation limits.
+/// The seed's force-velocity constants and the regularisation limits
+/// (generic over the scalar, as [`crate::ExpSpring`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ForceVelocity {
-    alpha: f64,
-    beta: f64,
+pub struct ForceVelocity<T = f64> {
+    alpha: T,
+    beta: T,
     /// Normalised lengthening speed (negative) where the exact curve ends.
-    u_len: f64,
+    u_len: T,
     /// Force ratio at `u_len`.
-    r_hi: f64,
+    r_hi: T,
     /// `du/dr` beyond `r_hi` (negative).
-    slope_hi: f64,
+    slope_hi: T,
     /// `du/dr` below `r = 0` (negative): `-(1 + 1/alpha)`.
-    slope_lo: f64,
+    slope_lo: T,
+}
+
+impl<const L: usize> ForceVelocity<F64s<L>> {
+    /// L curves side by side.
+    pub fn lanes(c: &[ForceVelocity; L]) -> Self {
+        Self {
+            alpha: gather(c, |c| c.alpha),
+            beta: gather(c, |c| c.beta),
+            u_len: gather(c, |c| c.u_len),
+            r_hi: gather(c, |c| c.r_hi),
+            slope_hi: gather(c, |c| c.slope_hi),
+            slope_lo: gather(c, |c| c.slope_lo),
+        }
+    }
+}
+
+impl<T: Real> ForceVelocity<T> {
+    /// The regularised inverse `u(r)`: normalised shortening speed at force ratio `r`.
+    #[inline(always)]
+    pub fn speed(&self, r: T) -> T {
+        let a = self.alpha;
+        let one = T::one();
+        T::choose(
+            r.le(one),
+            || {
+                T::choose(
+                    r.ge(T::zero()),
+                    || (one - r) / (one + r / a),
+                    || one + self.slope_lo * r,
+                )
+            },
+            || {
+                T::choose(
+                    r.le(self.r_hi),
+                    || {
+                        let s = (r - 1.0) / self.beta;
+                        -s * self.beta * a / (a + 1.0 - s)
+                    },
+                    || self.u_len + self.slope_hi * (r - self.r_hi),
+                )
+            },
+        )
+    }
+
+    /// `du/dr` of the regularised inverse (negative everywhere).
+    #[inline(always)]
+    pub fn speed_slope(&self, r: T) -> T {
+        let a = self.alpha;
+        let one = T::one();
+        T::choose(
+            r.lt(T::zero()),
+            || self.slope_lo,
+            || {
+                T::choose(
+                    r.le(one),
+                    || -(one + one / a) / (one + r / a).powi(2),
+                    || {
+                        T::choose(
+                            r.le(self.r_hi),
+                            || {
+                                let s = (r - 1.0) / self.beta;
+                                -a * (a + 1.0) / (a + 1.0 - s).powi(2)
+                            },
+                            || self.slope_hi,
+                        )
+                    },
+                )
+            },
+        )
+    }
 }
 
 impl ForceVelocity {
@@ -107,40 +179,6 @@ impl ForceVelocity {
             self.r_hi + (u - self.u_len) / self.slope_hi
         } else {
             self.seed_ratio(u)
-        }
-    }
-
-    /// The regularised inverse `u(r)`: normalised shortening speed at force ratio `r`.
-    #[inline]
-    pub fn speed(&self, r: f64) -> f64 {
-        let a = self.alpha;
-        if r <= 1.0 {
-            if r >= 0.0 {
-                (1.0 - r) / (1.0 + r / a)
-            } else {
-                1.0 + self.slope_lo * r
-            }
-        } else if r <= self.r_hi {
-            let s = (r - 1.0) / self.beta;
-            -s * self.beta * a / (a + 1.0 - s)
-        } else {
-            self.u_len + self.slope_hi * (r - self.r_hi)
-        }
-    }
-
-    /// `du/dr` of the regularised inverse (negative everywhere).
-    #[inline]
-    pub fn speed_slope(&self, r: f64) -> f64 {
-        let a = self.alpha;
-        if r < 0.0 {
-            self.slope_lo
-        } else if r <= 1.0 {
-            -(1.0 + 1.0 / a) / (1.0 + r / a).powi(2)
-        } else if r <= self.r_hi {
-            let s = (r - 1.0) / self.beta;
-            -a * (a + 1.0) / (a + 1.0 - s).powi(2)
-        } else {
-            self.slope_hi
         }
     }
 }

@@ -21,6 +21,7 @@ mod spring;
 
 pub use error::MuscleError;
 pub use force_velocity::ForceVelocity;
+pub use lanes::{F64s, Real};
 pub use muscle::{ConnectiveTissue, HillMuscle, MusclePartials, MuscleState};
 pub use params::{ForceVelocityParams, HillParams, Regularisation, SpringParams};
 pub use spring::ExpSpring;
@@ -31,21 +32,21 @@ pub use spring::ExpSpring;
 /// `x^2 (gamma - x) / (gamma - 1)` on `0 < x < gamma`, zero elsewhere. The seed
 /// writes the domain as `0 < l_c < gamma`; it is read as `0 < l_c / l_c0 < gamma`,
 /// so that the curve peaks at exactly 1 at `x = 1` when `gamma = 1.5`.
-#[inline]
-pub fn force_length(x: f64, gamma: f64) -> f64 {
-    if x > 0.0 && x < gamma {
-        x * x * (gamma - x) / (gamma - 1.0)
-    } else {
-        0.0
-    }
+#[inline(always)]
+pub fn force_length<T: Real>(x: T, gamma: T) -> T {
+    T::choose(
+        T::and(x.gt(T::zero()), x.lt(gamma)),
+        || x * x * (gamma - x) / (gamma - 1.0),
+        T::zero,
+    )
 }
 
 /// `d force_length / dx`, the slope of eq. (2) in the normalised CE length.
-#[inline]
-pub fn force_length_slope(x: f64, gamma: f64) -> f64 {
-    if x > 0.0 && x < gamma {
-        x * (2.0 * gamma - 3.0 * x) / (gamma - 1.0)
-    } else {
-        0.0
-    }
+#[inline(always)]
+pub fn force_length_slope<T: Real>(x: T, gamma: T) -> T {
+    T::choose(
+        T::and(x.gt(T::zero()), x.lt(gamma)),
+        || x * (gamma * 2.0 - x * 3.0) / (gamma - 1.0),
+        T::zero,
+    )
 }

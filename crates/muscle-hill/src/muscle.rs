@@ -1,61 +1,166 @@
 //! The muscle state derivative of section 3.1, and the passive connective tissue.
 
 use crate::{ExpSpring, ForceVelocity, MuscleError, force_length, force_length_slope};
+use lanes::{F64s, Real, gather};
 
 /// A validated Hill muscle (build it from [`crate::HillParams`]).
 ///
 /// The state is the CE length `l_c`; the total length `l_m` comes from the
 /// skeleton (or is held fixed in an isometric experiment), the activation `a`
-/// from the activation dynamics (eq. 4).
+/// from the activation dynamics (eq. 4). `HillMuscle<F64s<L>>` is L muscles
+/// in lanes ([`HillMuscle::lanes`]), evaluated by the same code.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HillMuscle {
-    pub(crate) f_max: f64,
-    pub(crate) l_c0: f64,
-    pub(crate) v0: f64,
-    pub(crate) gamma: f64,
-    pub(crate) fv: ForceVelocity,
-    pub(crate) se: ExpSpring,
-    pub(crate) pe: ExpSpring,
+pub struct HillMuscle<T = f64> {
+    pub(crate) f_max: T,
+    pub(crate) l_c0: T,
+    pub(crate) v0: T,
+    pub(crate) gamma: T,
+    pub(crate) fv: ForceVelocity<T>,
+    pub(crate) se: ExpSpring<T>,
+    pub(crate) pe: ExpSpring<T>,
     /// Floor on the denominator of `f_c / f_0`, mN.
-    pub(crate) f0_floor: f64,
+    pub(crate) f0_floor: T,
+}
+
+impl<const L: usize> HillMuscle<F64s<L>> {
+    /// L muscles side by side.
+    pub fn lanes(m: &[HillMuscle; L]) -> Self {
+        Self {
+            f_max: gather(m, |m| m.f_max),
+            l_c0: gather(m, |m| m.l_c0),
+            v0: gather(m, |m| m.v0),
+            gamma: gather(m, |m| m.gamma),
+            fv: ForceVelocity::lanes(&m.map(|m| m.fv)),
+            se: ExpSpring::lanes(&m.map(|m| m.se)),
+            pe: ExpSpring::lanes(&m.map(|m| m.pe)),
+            f0_floor: gather(m, |m| m.f0_floor),
+        }
+    }
 }
 
 /// Everything about a muscle at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct MuscleState {
+pub struct MuscleState<T = f64> {
     /// Output tension `f_m = f_s(l_m - l_c)`, mN.
-    pub tension: f64,
+    pub tension: T,
     /// CE force `f_c = f_s - f_p`, mN.
-    pub ce_force: f64,
+    pub ce_force: T,
     /// Isometric CE force `f_0(l_c, a)` of eq. (2), mN.
-    pub isometric_force: f64,
+    pub isometric_force: T,
     /// CE shortening speed `v_c = -dl_c/dt`, mm/s.
-    pub shortening_speed: f64,
+    pub shortening_speed: T,
 }
 
 /// [`HillMuscle::evaluate`]'s state with the values behind it.
-struct Parts {
-    state: MuscleState,
+struct Parts<T> {
+    state: MuscleState<T>,
     /// PE force `f_p(l_c)`, mN.
-    f_pe: f64,
+    f_pe: T,
     /// Normalised force-length factor of eq. (2).
-    fl: f64,
+    fl: T,
     /// Force ratio of the regularised eq. (1).
-    r: f64,
+    r: T,
 }
 
 /// Partial derivatives of a muscle's outputs in its inputs, for the Jacobian
 /// that linearly implicit integrators need.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct MusclePartials {
+pub struct MusclePartials<T = f64> {
     /// `d tension / d l_m` (the SE stiffness; `d tension / d l_c` is its negative), mN/mm.
-    pub tension_dl: f64,
+    pub tension_dl: T,
     /// `d v_c / d l_m`, 1/s.
-    pub speed_dl: f64,
+    pub speed_dl: T,
     /// `d v_c / d l_c`, 1/s.
-    pub speed_dlc: f64,
+    pub speed_dlc: T,
     /// `d v_c / d a`, mm/s.
-    pub speed_da: f64,
+    pub speed_da: T,
+}
+
+impl<T: Real> HillMuscle<T> {
+    /// Eq. (2): isometric CE force at CE length `l_c` and activation `a`, mN.
+    #[inline]
+    pub fn isometric_force(&self, l_c: T, a: T) -> T {
+        self.f_max * force_length(l_c / self.l_c0, self.gamma) * a.max(T::zero())
+    }
+
+    /// Output tension `f_s(l_m - l_c)`, mN.
+    #[inline]
+    pub fn tension(&self, l_m: T, l_c: T) -> T {
+        self.se.force(l_m - l_c)
+    }
+
+    /// The state derivative of section 3.1: `l_s = l_m - l_c`, `f_m = f_s(l_s)`,
+    /// `f_c = f_m - f_p(l_c)`, `v_c` from the regularised inverse of eq. (1).
+    ///
+    /// Regularisation: the force ratio is `r = 1 + (f_c - f_0) / max(f_0, floor)`,
+    /// which is `f_c / f_0` whenever `f_0 >= floor` and keeps the isometric
+    /// point `f_c = f_0` (so a passive muscle relaxes to `f_c = 0`) with a bounded
+    /// slope when activation or force-length vanish.
+    #[inline(always)]
+    pub fn evaluate(&self, l_m: T, l_c: T, a: T) -> MuscleState<T> {
+        self.parts(l_m, l_c, a).state
+    }
+
+    /// [`HillMuscle::evaluate`] with the intermediate values its partials need.
+    #[inline(always)]
+    fn parts(&self, l_m: T, l_c: T, a: T) -> Parts<T> {
+        let tension = self.se.force(l_m - l_c);
+        let f_pe = self.pe.force(l_c);
+        let ce_force = tension - f_pe;
+        let fl = force_length(l_c / self.l_c0, self.gamma);
+        let f0 = self.f_max * fl * a.max(T::zero());
+        let r = (ce_force - f0) / f0.max(self.f0_floor) + 1.0;
+        Parts {
+            state: MuscleState {
+                tension,
+                ce_force,
+                isometric_force: f0,
+                shortening_speed: self.v0 * self.fv.speed(r),
+            },
+            f_pe,
+            fl,
+            r,
+        }
+    }
+
+    /// [`HillMuscle::evaluate`] and its exact partial derivatives in `l_m`, `l_c` and `a`.
+    #[inline(always)]
+    pub fn evaluate_with_partials(
+        &self,
+        l_m: T,
+        l_c: T,
+        a: T,
+    ) -> (MuscleState<T>, MusclePartials<T>) {
+        let Parts { state, f_pe, fl, r } = self.parts(l_m, l_c, a);
+        let k_se = self.se.stiffness_at_force(l_m - l_c, state.tension);
+        let k_pe = self.pe.stiffness_at_force(l_c, f_pe);
+        let f0 = state.isometric_force;
+        let zero = T::zero();
+        let a_pos = a.max(zero);
+        let df0 = self.f_max * force_length_slope(l_c / self.l_c0, self.gamma) * a_pos / self.l_c0;
+        // df0/da: zero where the activation is clipped, the right-hand
+        // derivative at a = 0 (activations rise from 0).
+        let df0_da = T::select(a.ge(zero), self.f_max * fl, zero);
+        let above = f0.gt(self.f0_floor);
+        let (d, dd, dd_da) = (
+            T::select(above, f0, self.f0_floor),
+            T::select(above, df0, zero),
+            T::select(above, df0_da, zero),
+        );
+        let v_r = self.v0 * self.fv.speed_slope(r);
+        let dr_dl = k_se / d;
+        let dr_dlc = ((-k_se - k_pe - df0) - (r - 1.0) * dd) / d;
+        let dr_da = (-df0_da - (r - 1.0) * dd_da) / d;
+        (
+            state,
+            MusclePartials {
+                tension_dl: k_se,
+                speed_dl: v_r * dr_dl,
+                speed_dlc: v_r * dr_dlc,
+                speed_da: v_r * dr_da,
+            },
+        )
+    }
 }
 
 impl HillMuscle {
@@ -92,89 +197,6 @@ impl HillMuscle {
     /// Total length at which CE and SE are both at rest, `l_c0 + l_s0`, mm.
     pub fn rest_length(&self) -> f64 {
         self.l_c0 + self.se.rest_length
-    }
-
-    /// Eq. (2): isometric CE force at CE length `l_c` and activation `a`, mN.
-    #[inline]
-    pub fn isometric_force(&self, l_c: f64, a: f64) -> f64 {
-        self.f_max * force_length(l_c / self.l_c0, self.gamma) * a.max(0.0)
-    }
-
-    /// Output tension `f_s(l_m - l_c)`, mN.
-    #[inline]
-    pub fn tension(&self, l_m: f64, l_c: f64) -> f64 {
-        self.se.force(l_m - l_c)
-    }
-
-    /// The state derivative of section 3.1: `l_s = l_m - l_c`, `f_m = f_s(l_s)`,
-    /// `f_c = f_m - f_p(l_c)`, `v_c` from the regularised inverse of eq. (1).
-    ///
-    /// Regularisation: the force ratio is `r = 1 + (f_c - f_0) / max(f_0, floor)`,
-    /// which is `f_c / f_0` whenever `f_0 >= floor` and keeps the isometric
-    /// point `f_c = f_0` (so a passive muscle relaxes to `f_c = 0`) with a bounded
-    /// slope when activation or force-length vanish.
-    #[inline]
-    pub fn evaluate(&self, l_m: f64, l_c: f64, a: f64) -> MuscleState {
-        self.parts(l_m, l_c, a).state
-    }
-
-    /// [`HillMuscle::evaluate`] with the intermediate values its partials need.
-    #[inline(always)]
-    fn parts(&self, l_m: f64, l_c: f64, a: f64) -> Parts {
-        let tension = self.se.force(l_m - l_c);
-        let f_pe = self.pe.force(l_c);
-        let ce_force = tension - f_pe;
-        let fl = force_length(l_c / self.l_c0, self.gamma);
-        let f0 = self.f_max * fl * a.max(0.0);
-        let r = 1.0 + (ce_force - f0) / f0.max(self.f0_floor);
-        Parts {
-            state: MuscleState {
-                tension,
-                ce_force,
-                isometric_force: f0,
-                shortening_speed: self.v0 * self.fv.speed(r),
-            },
-            f_pe,
-            fl,
-            r,
-        }
-    }
-
-    /// [`HillMuscle::evaluate`] and its exact partial derivatives in `l_m`, `l_c` and `a`.
-    #[inline]
-    pub fn evaluate_with_partials(
-        &self,
-        l_m: f64,
-        l_c: f64,
-        a: f64,
-    ) -> (MuscleState, MusclePartials) {
-        let Parts { state, f_pe, fl, r } = self.parts(l_m, l_c, a);
-        let k_se = self.se.stiffness_at_force(l_m - l_c, state.tension);
-        let k_pe = self.pe.stiffness_at_force(l_c, f_pe);
-        let f0 = state.isometric_force;
-        let a_pos = a.max(0.0);
-        let df0 = self.f_max * force_length_slope(l_c / self.l_c0, self.gamma) * a_pos / self.l_c0;
-        // df0/da: zero where the activation is clipped, the right-hand
-        // derivative at a = 0 (activations rise from 0).
-        let df0_da = if a >= 0.0 { self.f_max * fl } else { 0.0 };
-        let (d, dd, dd_da) = if f0 > self.f0_floor {
-            (f0, df0, df0_da)
-        } else {
-            (self.f0_floor, 0.0, 0.0)
-        };
-        let v_r = self.v0 * self.fv.speed_slope(r);
-        let dr_dl = k_se / d;
-        let dr_dlc = ((-k_se - k_pe - df0) - (r - 1.0) * dd) / d;
-        let dr_da = (-df0_da - (r - 1.0) * dd_da) / d;
-        (
-            state,
-            MusclePartials {
-                tension_dl: k_se,
-                speed_dl: v_r * dr_dl,
-                speed_dlc: v_r * dr_dlc,
-                speed_da: v_r * dr_da,
-            },
-        )
     }
 
     /// `dl_c/dt = -v_c` (section 3.1), mm/s.
@@ -238,17 +260,28 @@ impl HillMuscle {
 /// A connective tissue: a muscle without contractile element, a passive
 /// exponential spring (eq. 3). Build it with [`crate::SpringParams::build_tissue`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ConnectiveTissue {
-    pub(crate) spring: ExpSpring,
+pub struct ConnectiveTissue<T = f64> {
+    pub(crate) spring: ExpSpring<T>,
+}
+
+impl<const L: usize> ConnectiveTissue<F64s<L>> {
+    /// L tissues side by side.
+    pub fn lanes(t: &[ConnectiveTissue; L]) -> Self {
+        Self {
+            spring: ExpSpring::lanes(&t.map(|t| t.spring)),
+        }
+    }
+}
+
+impl<T: Real> ConnectiveTissue<T> {
+    /// Tension at length `l`, mN.
+    #[inline(always)]
+    pub fn tension(&self, l: T) -> T {
+        self.spring.force(l)
+    }
 }
 
 impl ConnectiveTissue {
-    /// Tension at length `l`, mN.
-    #[inline]
-    pub fn tension(&self, l: f64) -> f64 {
-        self.spring.force(l)
-    }
-
     /// The spring.
     pub fn spring(&self) -> &ExpSpring {
         &self.spring

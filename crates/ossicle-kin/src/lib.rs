@@ -18,12 +18,14 @@ pub mod analysis;
 pub mod draw;
 mod error;
 pub mod geometry;
+pub mod kinematics;
 pub mod load;
 pub mod math;
 pub(crate) mod skeleton;
 
 pub use error::KinError;
 pub use geometry::{GeometryConfig, PathKind, Role};
+pub use kinematics::Kinematics;
 pub use load::{ExternalLoad, LoadConfig};
 pub use math::{Body, Config, DOF, N_BODIES, N_PATHS, PATH_NAMES};
 pub use skeleton::{Cusps, Jacobian, Lengths, Poses, Skeleton};

@@ -6,7 +6,39 @@
 //! about the fixed world axes). All angles are absolute (world-frame), as in
 //! eq. (5); at `Theta = 0` every body frame is aligned with the world.
 
-use nalgebra::{Matrix3, RealField, SVector, Vector3};
+use lanes::Real;
+use nalgebra::{
+    ClosedAddAssign, ClosedMulAssign, ClosedSubAssign, Matrix3, RealField, SVector, Vector3,
+};
+use num_traits::{One, Zero};
+use std::ops::Neg;
+
+/// What both the dual numbers (exact Jacobians) and the lanes
+/// ([`lanes::Real`]) provide: enough to build poses ([`rot_xyz`]) once for
+/// both.
+pub trait Ring:
+    nalgebra::Scalar
+    + Copy
+    + Zero
+    + One
+    + ClosedAddAssign
+    + ClosedSubAssign
+    + ClosedMulAssign
+    + Neg<Output = Self>
+{
+}
+
+impl<T> Ring for T where
+    T: nalgebra::Scalar
+        + Copy
+        + Zero
+        + One
+        + ClosedAddAssign
+        + ClosedSubAssign
+        + ClosedMulAssign
+        + Neg<Output = Self>
+{
+}
 
 /// Dimension of the configuration, eq. (5).
 pub const DOF: usize = 10;
@@ -131,27 +163,17 @@ pub fn c<T: RealField>(x: f64) -> T {
 
 /// The mirror image through the midline (x -> -x).
 #[inline]
-pub fn mirror<T: RealField + Copy>(p: &Vector3<T>) -> Vector3<T> {
+pub fn mirror<T: Ring>(p: &Vector3<T>) -> Vector3<T> {
     Vector3::new(-p.x, p.y, p.z)
 }
 
-/// `(sin x, cos x)` for `f64` without libm calls: Cody-Waite reduction to
-/// `[-pi/4, pi/4]` (fdlibm's split of pi/2, exact for the multiples used) and
-/// fdlibm's minimax kernels there (degree 13 for sin, 14 for cos; within a
-/// few ulp of the correctly rounded value, see the property test).
-/// Arguments beyond `|x| > 1e5` fall back to the standard library. Used on
-/// the hot path ([`crate::Skeleton::lengths_and_jacobian`]).
-// The constants are fdlibm's, digit for digit.
-#[allow(clippy::excessive_precision)]
-#[inline(always)]
-pub fn fast_sin_cos(x: f64) -> (f64, f64) {
-    if !(x.abs() < 1e5) {
-        return x.sin_cos();
-    }
-    // pi/2 = PIO2_1 + PIO2_1T; PIO2_1 has 33 significant bits, so k * PIO2_1 is exact.
-    const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;
-    const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
-    const S: [f64; 6] = [
+/// fdlibm's constants of [`fast_sin_cos`], digit for digit: pi/2 split for
+/// Cody-Waite reduction, and the sine and cosine kernels' coefficients.
+#[allow(clippy::excessive_precision, missing_docs)]
+pub mod fdlibm {
+    pub const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;
+    pub const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
+    pub const S: [f64; 6] = [
         -1.666_666_666_666_663_243_48e-1,
         8.333_333_333_322_489_461_24e-3,
         -1.984_126_982_985_794_931_34e-4,
@@ -159,7 +181,7 @@ pub fn fast_sin_cos(x: f64) -> (f64, f64) {
         -2.505_076_025_340_686_341_95e-8,
         1.589_690_995_211_550_102_21e-10,
     ];
-    const C: [f64; 6] = [
+    pub const C: [f64; 6] = [
         4.166_666_666_666_660_190_37e-2,
         -1.388_888_888_887_410_957_49e-3,
         2.480_158_728_947_672_941_78e-5,
@@ -167,30 +189,48 @@ pub fn fast_sin_cos(x: f64) -> (f64, f64) {
         2.087_572_321_298_174_827_90e-9,
         -1.135_964_755_778_819_482_65e-11,
     ];
-    // Round to nearest by truncating a half-shifted value: plain SSE2, no libm call.
+}
+
+/// `(sin x, cos x)` without libm calls, for `f64` or lanes of it (the same
+/// operations lane by lane, the quadrant chosen by selects): Cody-Waite reduction to
+/// `[-pi/4, pi/4]` (fdlibm's split of pi/2, exact for the multiples used) and
+/// fdlibm's minimax kernels there (degree 13 for sin, 14 for cos; within a
+/// few ulp of the correctly rounded value, see the property test).
+/// Arguments beyond `|x| > 1e5` fall back to the standard library. Used on
+/// the hot path ([`crate::Skeleton::lengths_and_jacobian`]).
+#[allow(clippy::excessive_precision)]
+#[inline(always)]
+pub fn fast_sin_cos<T: Real>(x: T) -> (T, T) {
+    let small = x.abs().lt(T::splat(1e5));
+    if T::LANES == 1 && !T::any(small) {
+        return x.sin_cos();
+    }
+    use fdlibm::{C, PIO2_1, PIO2_1T, S};
     let t = x * std::f64::consts::FRAC_2_PI;
-    let k = (t + if t >= 0.0 { 0.5 } else { -0.5 }) as i64;
-    let kf = k as f64;
+    // The nearest multiple k of pi/2, rounded half away from zero, and its
+    // quadrant `k mod 4` in 0..4 (exact in floating point for |k| < 2^52).
+    let kf = (t + T::select(t.ge(T::zero()), T::splat(0.5), T::splat(-0.5))).trunc_int();
+    let rem = kf - (kf * 0.25).trunc_int() * 4.0;
+    let quadrant = T::select(rem.lt(T::zero()), rem + 4.0, rem);
     let r = (x - kf * PIO2_1) - kf * PIO2_1T;
     let z = r * r;
-    let s = r + r * z * (S[0] + z * (S[1] + z * (S[2] + z * (S[3] + z * (S[4] + z * S[5])))));
-    let c = 1.0 - 0.5 * z
-        + z * z * (C[0] + z * (C[1] + z * (C[2] + z * (C[3] + z * (C[4] + z * C[5])))));
-    match k & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
+    let s =
+        r + r * z * ((z * ((z * ((z * ((z * ((z * S[5]) + S[4])) + S[3])) + S[2])) + S[1])) + S[0]);
+    let c = (-(z * 0.5) + 1.0)
+        + z * z * ((z * ((z * ((z * ((z * ((z * C[5]) + C[4])) + C[3])) + C[2])) + C[1])) + C[0]);
+    let q = |k: f64| quadrant.eq(T::splat(k));
+    let sin = T::select(q(0.0), s, T::select(q(1.0), c, T::select(q(2.0), -s, -c)));
+    let cos = T::select(q(0.0), c, T::select(q(1.0), -s, T::select(q(2.0), -c, s)));
+    if T::any(T::not(small)) {
+        let (ls, lc) = x.sin_cos();
+        return (T::select(small, sin, ls), T::select(small, cos, lc));
     }
+    (sin, cos)
 }
 
 /// `Rx(a) Ry(b) Rz(c)` from the sines and cosines of the three angles.
-#[inline]
-pub fn rot_xyz<T: RealField + Copy>(
-    (sx, cx): (T, T),
-    (sy, cy): (T, T),
-    (sz, cz): (T, T),
-) -> Matrix3<T> {
+#[inline(always)]
+pub fn rot_xyz<T: Ring>((sx, cx): (T, T), (sy, cy): (T, T), (sz, cz): (T, T)) -> Matrix3<T> {
     Matrix3::new(
         cy * cz,
         -cy * sz,

@@ -6,20 +6,19 @@ use crate::error::invalid;
 use crate::geometry::{
     GeometryConfig, Mobility, PathGeom, Suspension, check_path_names, finite3, positive,
 };
-use crate::math::{
-    Body, Config, DOF, N_BODIES, N_PATHS, PATH_NAMES, c, fast_sin_cos, idx, mirror, rot_xyz,
-};
-use nalgebra::{Matrix3, RealField, SMatrix, SVector, Vector3};
+use crate::kinematics::{Kinematics, poses_from_trig};
+use crate::math::{Body, Config, DOF, N_BODIES, N_PATHS, PATH_NAMES, c, idx, mirror};
+use nalgebra::{Matrix3, RealField, SMatrix, SVector, Scalar, Vector3};
 use num_dual::{DualSVec64, jacobian};
 
 /// Lengths of the ten paths, mm (rows in [`PATH_NAMES`] order).
 pub type Lengths<T = f64> = SVector<T, N_PATHS>;
 /// `J = dL_m / dTheta`, one row per path, ten columns (eq. 7).
-pub type Jacobian = SMatrix<f64, N_PATHS, DOF>;
+pub type Jacobian<T = f64> = SMatrix<T, N_PATHS, DOF>;
 
 /// World pose of every body.
 #[derive(Debug, Clone, Copy)]
-pub struct Poses<T: RealField + Copy> {
+pub struct Poses<T: Scalar> {
     /// Frame origins, indexed by [`Body::index`].
     pub origin: [Vector3<T>; N_BODIES],
     /// Orientations, indexed by [`Body::index`].
@@ -35,27 +34,9 @@ impl<T: RealField + Copy> Poses<T> {
     }
 }
 
-impl Poses<f64> {
-    /// [`Poses::point`] for `f64`, using the structure of each body's pose:
-    /// carapace points are fixed, the medial pieces turn about x only.
-    #[inline(always)]
-    pub fn point_fast(&self, body: Body, v: &Vector3<f64>) -> Vector3<f64> {
-        let i = body.index();
-        match body {
-            Body::Carapace => *v,
-            Body::P1 | Body::P2 | Body::P3 => {
-                let (o, r) = (&self.origin[i], &self.rot[i]);
-                let (c, s) = (r[(1, 1)], r[(2, 1)]);
-                Vector3::new(o.x + v.x, o.y + c * v.y - s * v.z, o.z + s * v.y + c * v.z)
-            }
-            Body::P4 | Body::P5 => self.origin[i] + self.rot[i] * v,
-        }
-    }
-}
-
 /// The three cusps, world coordinates, mm.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Cusps<T: RealField + Copy = f64> {
+pub struct Cusps<T: Scalar = f64> {
     /// Medial tooth cusp (on P3), in the midline plane.
     pub medial: Vector3<T>,
     /// Left lateral cusp (on P4).
@@ -77,6 +58,8 @@ pub struct Skeleton {
     suspension: Suspension,
     mobility: Mobility,
     outlines: [Vec<Vector3<f64>>; N_BODIES],
+    /// The hot path's numbers (the same as above, in the form it runs on).
+    kin: Kinematics,
 }
 
 impl Skeleton {
@@ -159,17 +142,36 @@ impl Skeleton {
         for (i, name) in PATH_NAMES.iter().enumerate() {
             paths[i] = cfg.paths[*name].validate(name)?;
         }
+        let rest = Config::from_column_slice(&cfg.rest);
+        let (j23, j34, j45) = (
+            joint(Body::P2, true)?.unwrap_or(zero),
+            joint(Body::P3, true)?.unwrap_or(zero),
+            joint(Body::P4, true)?.unwrap_or(zero),
+        );
+        let cusp_medial = cusp(Body::P3, true)?.unwrap_or(zero);
+        let cusp_lateral = cusp(Body::P4, true)?.unwrap_or(zero);
+        let kin = Kinematics {
+            rest,
+            joints: [j23, j34, j45],
+            ends: paths.map(|p| [p.from, p.to]),
+            multiplicity: Lengths::from_fn(|i, _| paths[i].multiplicity),
+            cusp_medial,
+            cusp_lateral,
+            suspension: (cfg.suspension.translation, cfg.suspension.rotation),
+            mobility: (cfg.mobility.translation, cfg.mobility.rotation),
+        };
         let skeleton = Self {
-            rest: Config::from_column_slice(&cfg.rest),
-            j23: joint(Body::P2, true)?.unwrap_or(zero),
-            j34: joint(Body::P3, true)?.unwrap_or(zero),
-            j45: joint(Body::P4, true)?.unwrap_or(zero),
-            cusp_medial: cusp(Body::P3, true)?.unwrap_or(zero),
-            cusp_lateral: cusp(Body::P4, true)?.unwrap_or(zero),
+            rest,
+            j23,
+            j34,
+            j45,
+            cusp_medial,
+            cusp_lateral,
             paths,
             suspension: cfg.suspension,
             mobility: cfg.mobility,
             outlines,
+            kin,
         };
         let rest_lengths = skeleton.lengths(&skeleton.rest);
         for (i, l) in rest_lengths.iter().enumerate() {
@@ -214,33 +216,19 @@ impl Skeleton {
     /// Poses of all bodies at configuration `q` (generic over the scalar so
     /// that dual numbers give exact derivatives).
     pub fn poses<T: RealField + Copy>(&self, q: &Config<T>) -> Poses<T> {
-        self.poses_from_trig(q, std::array::from_fn(|i| q[2 + i].sin_cos()))
+        let joints = [self.j23, self.j34, self.j45].map(|j| j.map(c::<T>));
+        poses_from_trig(q, std::array::from_fn(|i| q[2 + i].sin_cos()), &joints)
     }
 
     /// [`Skeleton::poses`] for `f64` with the fast sine and cosine.
     #[inline]
     pub fn poses_fast(&self, q: &Config) -> Poses<f64> {
-        self.poses_from_trig(q, std::array::from_fn(|i| fast_sin_cos(q[2 + i])))
+        self.kin.poses(q)
     }
 
-    /// Poses from the translations in `q` and `(sin, cos)` of its eight angles.
-    #[inline(always)]
-    fn poses_from_trig<T: RealField + Copy>(&self, q: &Config<T>, sc: [(T, T); 8]) -> Poses<T> {
-        let a = |i: usize| sc[i - 2];
-        let one = (T::zero(), T::one());
-        let o1 = Vector3::new(T::zero(), q[idx::Y0], q[idx::Z0]);
-        let r1 = rot_xyz(a(idx::THETA1), one, one);
-        let r2 = rot_xyz(a(idx::THETA2), one, one);
-        let r3 = rot_xyz(a(idx::THETA3), one, one);
-        let r4 = rot_xyz(a(idx::THETA4), a(idx::PHI4), a(idx::PSI4));
-        let r5 = rot_xyz(a(idx::THETA5), a(idx::PHI5), one);
-        let o3 = o1 + r2 * self.j23.map(c::<T>);
-        let o4 = o3 + r3 * self.j34.map(c::<T>);
-        let o5 = o4 + r4 * self.j45.map(c::<T>);
-        Poses {
-            origin: [Vector3::zeros(), o1, o1, o3, o4, o5],
-            rot: [Matrix3::identity(), r1, r2, r3, r4, r5],
-        }
+    /// The hot path's numbers ([`Kinematics`]).
+    pub fn kinematics(&self) -> &Kinematics {
+        &self.kin
     }
 
     /// Joint positions in world coordinates: P1-P2, P2-P3, P3-P4, P4-P5.
@@ -265,18 +253,9 @@ impl Skeleton {
     /// where the lever runs from the pivot of the piece that angle turns to the
     /// point (or to the next joint of the chain, for pieces further out).
     /// [`Skeleton::lengths_and_jacobian_ad`] is the dual-number reference.
+    #[inline]
     pub fn lengths_and_jacobian(&self, q: &Config) -> (Lengths, Jacobian) {
-        let (poses, axes) = self.poses_and_axes(q);
-        let mut lengths = Lengths::zeros();
-        let mut jac = Jacobian::zeros();
-        for (i, path) in self.paths.iter().enumerate() {
-            let mut row = [0.0; DOF];
-            lengths[i] = distance_gradient(&poses, &axes, &path.from, &path.to, &mut row);
-            for (k, v) in row.iter().enumerate() {
-                jac[(i, k)] = *v;
-            }
-        }
-        (lengths, jac)
+        self.kin.lengths_and_jacobian(q)
     }
 
     /// The same as [`Skeleton::lengths_and_jacobian`] by forward-mode dual numbers
@@ -289,41 +268,7 @@ impl Skeleton {
     /// Distance between the medial and the left lateral cusp, mm, and its
     /// gradient in `Theta`.
     pub fn cusp_gap(&self, q: &Config) -> (f64, [f64; DOF]) {
-        let (poses, axes) = self.poses_and_axes(q);
-        let mut row = [0.0; DOF];
-        let gap = distance_gradient(
-            &poses,
-            &axes,
-            &(Body::P3, self.cusp_medial),
-            &(Body::P4, self.cusp_lateral),
-            &mut row,
-        );
-        (gap, row)
-    }
-
-    /// The world rotation axis of each coordinate (zero for the translations):
-    /// e_x for every theta, `Rx(theta4) e_y` for phi4, `Rx(theta4) Ry(phi4) e_z`
-    /// (the third column of R4) for psi4, `Rx(theta5) e_y` for phi5.
-    fn axes(poses: &Poses<f64>, sc: &[(f64, f64); 8]) -> [Vector3<f64>; DOF] {
-        let (s4, c4) = sc[idx::THETA4 - 2];
-        let (s5, c5) = sc[idx::THETA5 - 2];
-        let mut axes = [Vector3::x(); DOF];
-        axes[idx::Y0] = Vector3::zeros();
-        axes[idx::Z0] = Vector3::zeros();
-        axes[idx::PHI4] = Vector3::new(0.0, c4, s4);
-        axes[idx::PSI4] = poses.rot[Body::P4.index()].column(2).into_owned();
-        axes[idx::PHI5] = Vector3::new(0.0, c5, s5);
-        axes
-    }
-
-    /// Poses and rotation axes at `q`, with the fast sine and cosine.
-    #[inline(always)]
-    fn poses_and_axes(&self, q: &Config) -> (Poses<f64>, [Vector3<f64>; DOF]) {
-        let f = |i: usize| fast_sin_cos(q[i]);
-        let sc = [f(2), f(3), f(4), f(5), f(6), f(7), f(8), f(9)];
-        let poses = self.poses_from_trig(q, sc);
-        let axes = Self::axes(&poses, &sc);
-        (poses, axes)
+        self.kin.cusp_gap(q)
     }
 
     /// Cusp positions at `q`.
@@ -344,28 +289,14 @@ impl Skeleton {
     /// [`Skeleton::cusps`] with the fast sine and cosine of the hot path
     /// (what the chewing analysis samples at every step).
     pub fn cusps_fast(&self, q: &Config) -> Cusps<f64> {
-        self.cusps_fast_of(&self.poses_fast(q))
-    }
-
-    /// The cusps of fast poses, by the hot path's point transform.
-    fn cusps_fast_of(&self, poses: &Poses<f64>) -> Cusps<f64> {
-        let left = poses.point_fast(Body::P4, &self.cusp_lateral);
-        Cusps {
-            medial: poses.point_fast(Body::P3, &self.cusp_medial),
-            left,
-            right: mirror(&left),
-        }
+        self.kin.cusps_of(&self.kin.poses(q))
     }
 
     /// The path lengths and the cusps at `q` from one set of fast poses (the
     /// hot path's trigonometry): what a simulation reports at every output.
     pub fn lengths_and_cusps(&self, q: &Config) -> (Lengths, Cusps<f64>) {
-        let poses = self.poses_fast(q);
-        let l = Lengths::from_fn(|i, _| {
-            let p = &self.paths[i];
-            (poses.point_fast(p.to.0, &p.to.1) - poses.point_fast(p.from.0, &p.from.1)).norm()
-        });
-        (l, self.cusps_fast_of(&poses))
+        let poses = self.kin.poses(q);
+        (self.kin.lengths_of(&poses), self.kin.cusps_of(&poses))
     }
 
     /// `d(medial y, medial z, left x, left y, left z) / dTheta` at `q`.
@@ -387,23 +318,14 @@ impl Skeleton {
     /// Units: mN for y0, z0; mN mm for the angles.
     #[inline]
     pub fn generalized_force(&self, jac: &Jacobian, tension: &Lengths) -> Config {
-        let weighted = Lengths::from_fn(|i, _| self.paths[i].multiplicity * tension[i]);
-        jac.tr_mul(&weighted)
+        self.kin.generalized_force(jac, tension)
     }
 
     /// Restoring generalised force of the passive suspension,
     /// `K (Theta - Theta_rest)` (diagonal `K`), to be added to `T_m`.
     #[inline]
     pub fn suspension_force(&self, q: &Config) -> Config {
-        let k = &self.suspension;
-        Config::from_fn(|i, _| {
-            let stiff = if idx::is_translation(i) {
-                k.translation
-            } else {
-                k.rotation
-            };
-            stiff * (q[i] - self.rest[i])
-        })
+        self.kin.suspension_force(q)
     }
 
     /// Suspension stiffness as a diagonal, for linear analysis.
@@ -422,83 +344,6 @@ impl Skeleton {
     /// which move both lateral teeth (the mirror images share one coordinate).
     #[inline]
     pub fn flow(&self, total_force: &Config) -> Config {
-        Config::from_fn(|i, _| {
-            let eps = if idx::is_translation(i) {
-                self.mobility.translation
-            } else {
-                self.mobility.rotation
-            };
-            let share = if idx::is_medial(i) { 1.0 } else { 0.5 };
-            -eps * share * total_force[i]
-        })
-    }
-}
-
-/// Distance between two body points and its gradient in `Theta` (into `row`).
-#[inline(always)]
-fn distance_gradient(
-    poses: &Poses<f64>,
-    axes: &[Vector3<f64>; DOF],
-    a: &(Body, Vector3<f64>),
-    b: &(Body, Vector3<f64>),
-    row: &mut [f64; DOF],
-) -> f64 {
-    let pa = poses.point_fast(a.0, &a.1);
-    let pb = poses.point_fast(b.0, &b.1);
-    let d = pb - pa;
-    let l = d.norm();
-    let u = d * (1.0 / l);
-    add_end(row, poses, axes, b.0, &pb, &u, 1.0);
-    add_end(row, poses, axes, a.0, &pa, &u, -1.0);
-    l
-}
-
-/// Adds `sign * u . dp/dq` for a point `p` on `body` to a Jacobian row.
-///
-/// `u . (axis x lever) = axis . (lever x u)`; for the x axis (every theta)
-/// that is one component of `lever x u`, and P4's three angles (P5's two)
-/// share one lever, so each cross product is formed once.
-#[inline(always)]
-fn add_end(
-    row: &mut [f64; DOF],
-    poses: &Poses<f64>,
-    axes: &[Vector3<f64>; DOF],
-    body: Body,
-    p: &Vector3<f64>,
-    u: &Vector3<f64>,
-    sign: f64,
-) {
-    if body == Body::Carapace {
-        return;
-    }
-    let o = &poses.origin;
-    let (o1, o3, o4, o5) = (o[1], o[3], o[4], o[5]);
-    let su = u * sign;
-    // e_x . (lever x su)
-    let ex = |l: Vector3<f64>| l.y * su.z - l.z * su.y;
-    row[idx::Y0] += su.y;
-    row[idx::Z0] += su.z;
-    match body {
-        Body::Carapace => {}
-        Body::P1 => row[idx::THETA1] += ex(p - o1),
-        Body::P2 => row[idx::THETA2] += ex(p - o1),
-        Body::P3 => {
-            row[idx::THETA2] += ex(o3 - o1);
-            row[idx::THETA3] += ex(p - o3);
-        }
-        Body::P4 | Body::P5 => {
-            row[idx::THETA2] += ex(o3 - o1);
-            row[idx::THETA3] += ex(o4 - o3);
-            let lever4 = if body == Body::P4 { p - o4 } else { o5 - o4 };
-            let m4 = lever4.cross(&su);
-            row[idx::THETA4] += m4.x;
-            row[idx::PHI4] += axes[idx::PHI4].dot(&m4);
-            row[idx::PSI4] += axes[idx::PSI4].dot(&m4);
-            if body == Body::P5 {
-                let m5 = (p - o5).cross(&su);
-                row[idx::THETA5] += m5.x;
-                row[idx::PHI5] += axes[idx::PHI5].dot(&m5);
-            }
-        }
+        self.kin.flow(total_force)
     }
 }

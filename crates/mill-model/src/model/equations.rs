@@ -4,6 +4,97 @@
 //! linearisation the Rosenbrock solver uses.
 
 use super::*;
+use lanes::Real;
+use ossicle_kin::Kinematics;
+
+/// What the right-hand side is made of, for one scalar: `f64` for a
+/// [`MillModel`], lanes for a [`super::MillLanes`]. Eqs. 1-8 are written
+/// once, here, over it.
+pub(super) struct Body<'a, T: Real> {
+    pub(super) kin: &'a Kinematics<T>,
+    pub(super) muscles: &'a [HillMuscle<T>; N_MUSCLES],
+    pub(super) tissues: &'a [ConnectiveTissue<T>; N_TISSUES],
+    pub(super) activation: &'a [Activation<T>; N_MUSCLES],
+    pub(super) innervation: &'a [Option<Neuron>; N_MUSCLES],
+}
+
+impl<T: Real> Body<'_, T> {
+    /// The state derivative (eqs. 1-8) for neuron-type drives `n`, muscle
+    /// stimuli `s` and the external load's generalised force `load`; returns
+    /// the path lengths.
+    #[inline(always)]
+    pub(super) fn derivative_into(
+        &self,
+        y: &MillState<T>,
+        n: &NeuronRates,
+        s: Option<&MuscleRates>,
+        load: impl Fn(&Config<T>) -> Config<T>,
+        dy: &mut MillState<T>,
+    ) -> Lengths<T> {
+        let q: Config<T> = y.fixed_rows::<DOF>(0).into_owned();
+        let (l, jac) = self.kin.lengths_and_jacobian(&q);
+        let muscles: [MuscleState<T>; N_MUSCLES] =
+            std::array::from_fn(|i| self.muscles[i].evaluate(l[i], y[LC + i], y[A + i]));
+        self.assemble_into(y, n, s, &q, &l, &jac, &muscles, load, dy);
+        l
+    }
+
+    /// Eqs. (1)-(8) from the kinematics and the muscle states at `y`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn assemble_into(
+        &self,
+        y: &MillState<T>,
+        n: &NeuronRates,
+        s: Option<&MuscleRates>,
+        q: &Config<T>,
+        l: &Lengths<T>,
+        jac: &Jacobian<T>,
+        muscles: &[MuscleState<T>; N_MUSCLES],
+        load: impl Fn(&Config<T>) -> Config<T>,
+        dy: &mut MillState<T>,
+    ) {
+        // Every component of `dy` is written below: Theta's by the flow,
+        // the five per-muscle blocks in the loop.
+        let mut f = Lengths::<T>::zeros();
+        for (i, st) in muscles.iter().enumerate() {
+            f[i] = st.tension;
+            dy[LC + i] = -st.shortening_speed;
+            let nerve = self.innervation[i].map_or(0.0, |k| n[k.index()]);
+            let drive = match s {
+                Some(s) => nerve + s[i],
+                None => nerve,
+            };
+            let s = [y[E + i], y[A + i], y[F + i], y[X + i]];
+            let d = self.activation[i].derivative(&s, T::splat(drive));
+            dy[E + i] = d[activation::E];
+            dy[A + i] = d[activation::A];
+            dy[F + i] = d[activation::F];
+            dy[X + i] = d[activation::X];
+        }
+        for j in 0..N_TISSUES {
+            f[N_MUSCLES + j] = self.tissues[j].tension(l[N_MUSCLES + j]);
+        }
+        let total = self.generalized_total(q, jac, &f, load);
+        dy.fixed_rows_mut::<DOF>(0)
+            .copy_from(&self.kin.flow(&total));
+    }
+
+    /// Eq. (6)'s generalised force on the ossicles at configuration `q`:
+    /// `J^T F` of the path tensions `f` (eq. 7), the suspension `K (Theta -
+    /// Theta_rest)` and the external load `T_e`. The only place it is
+    /// written: the flow (eq. 8) and the quasi-static solver use it.
+    #[inline(always)]
+    pub(super) fn generalized_total(
+        &self,
+        q: &Config<T>,
+        jac: &Jacobian<T>,
+        f: &Lengths<T>,
+        load: impl Fn(&Config<T>) -> Config<T>,
+    ) -> Config<T> {
+        self.kin.generalized_force(jac, f) + self.kin.suspension_force(q) + load(q)
+    }
+}
 
 impl MillModel {
     /// The rest state: `Theta_rest`, no activity, each CE at its passive
@@ -45,15 +136,28 @@ impl MillModel {
         self.generalized_total(q, &jac, &f)
     }
 
-    /// Eq. (6)'s generalised force on the ossicles at configuration `q`:
-    /// `J^T F` of the path tensions `f` (eq. 7), the suspension `K (Theta -
-    /// Theta_rest)` and the external load `T_e`. The only place it is
-    /// written: the flow (eq. 8) and the quasi-static solver use it.
+    /// The model's [`Body`]: its parts in the form the equations take.
+    #[inline(always)]
+    fn body(&self) -> Body<'_, f64> {
+        Body {
+            kin: self.skeleton.kinematics(),
+            muscles: &self.muscles,
+            tissues: &self.tissues,
+            activation: &self.activation,
+            innervation: &self.innervation,
+        }
+    }
+
+    /// The external load's generalised force at `q` ([`ExternalLoad`]).
+    #[inline(always)]
+    fn load_force(&self) -> impl Fn(&Config) -> Config + '_ {
+        |q| self.load.generalized_force(&self.skeleton, q)
+    }
+
+    /// [`Body::generalized_total`] with this model's load.
     #[inline]
     fn generalized_total(&self, q: &Config, jac: &Jacobian, f: &Lengths) -> Config {
-        self.skeleton.generalized_force(jac, f)
-            + self.skeleton.suspension_force(q)
-            + self.load.generalized_force(&self.skeleton, q)
+        self.body().generalized_total(q, jac, f, self.load_force())
     }
 
     /// Elastic energy of the passive elements at `q` with CE lengths from `y`
@@ -91,37 +195,48 @@ impl MillModel {
         drives: &'a Drives,
         stimuli: Option<&'a MuscleDrives>,
     ) -> MillSystem<'a> {
-        let mut used = [usize::MAX; N_MUSCLES];
-        let mut n_used = 0;
-        for ni in self.innervation.iter().flatten() {
-            if !used[..n_used].contains(&ni.index()) {
-                used[n_used] = ni.index();
-                n_used += 1;
-            }
-        }
         MillSystem {
             model: self,
-            drives,
-            stimuli,
-            used,
-            n_used,
+            input: MotorInput::new(&self.innervation, drives, stimuli),
         }
     }
 }
 
-/// The model with its motor input: the ODE system that is integrated.
-pub struct MillSystem<'a> {
-    model: &'a MillModel,
+/// The motor input of a run: each neuron type's drive and, in isometric
+/// protocols, each muscle's direct stimulus; evaluated only for the neuron
+/// types some muscle uses.
+pub(super) struct MotorInput<'a> {
     drives: &'a Drives,
     stimuli: Option<&'a MuscleDrives>,
     used: [usize; N_MUSCLES],
     n_used: usize,
 }
 
-impl MillSystem<'_> {
+impl<'a> MotorInput<'a> {
+    pub(super) fn new(
+        innervation: &[Option<Neuron>; N_MUSCLES],
+        drives: &'a Drives,
+        stimuli: Option<&'a MuscleDrives>,
+    ) -> Self {
+        let mut used = [usize::MAX; N_MUSCLES];
+        let mut n_used = 0;
+        for ni in innervation.iter().flatten() {
+            if !used[..n_used].contains(&ni.index()) {
+                used[n_used] = ni.index();
+                n_used += 1;
+            }
+        }
+        Self {
+            drives,
+            stimuli,
+            used,
+            n_used,
+        }
+    }
+
     /// The drive of every neuron type at `t` (zero for types no muscle uses).
     #[inline]
-    pub fn drive_at(&self, t: f64) -> NeuronRates {
+    pub(super) fn drive_at(&self, t: f64) -> NeuronRates {
         let mut n = [0.0; N_NEURONS];
         for &k in &self.used[..self.n_used] {
             n[k] = self.drives[k].n(t);
@@ -132,8 +247,29 @@ impl MillSystem<'_> {
     /// The drive of each muscle's direct stimulus at `t` (`None` without
     /// stimulation).
     #[inline]
-    pub fn stimulus_at(&self, t: f64) -> Option<MuscleRates> {
+    pub(super) fn stimulus_at(&self, t: f64) -> Option<MuscleRates> {
         self.stimuli.map(|s| std::array::from_fn(|i| s[i].n(t)))
+    }
+}
+
+/// The model with its motor input: the ODE system that is integrated.
+pub struct MillSystem<'a> {
+    model: &'a MillModel,
+    input: MotorInput<'a>,
+}
+
+impl MillSystem<'_> {
+    /// The drive of every neuron type at `t` (zero for types no muscle uses).
+    #[inline]
+    pub fn drive_at(&self, t: f64) -> NeuronRates {
+        self.input.drive_at(t)
+    }
+
+    /// The drive of each muscle's direct stimulus at `t` (`None` without
+    /// stimulation).
+    #[inline]
+    pub fn stimulus_at(&self, t: f64) -> Option<MuscleRates> {
+        self.input.stimulus_at(t)
     }
 }
 
@@ -208,12 +344,7 @@ impl MillModel {
         s: Option<&MuscleRates>,
         dy: &mut MillState,
     ) -> Lengths {
-        let q: Config = y.fixed_rows::<DOF>(0).into_owned();
-        let (l, jac) = self.skeleton.lengths_and_jacobian(&q);
-        let muscles: [MuscleState; N_MUSCLES] =
-            std::array::from_fn(|i| self.muscles[i].evaluate(l[i], y[LC + i], y[A + i]));
-        self.assemble_into(y, n, s, &q, &l, &jac, &muscles, dy);
-        l
+        self.body().derivative_into(y, n, s, self.load_force(), dy)
     }
 
     /// [`MillModel::derivative`] and [`MillModel::linearization`] at one state,
@@ -247,48 +378,9 @@ impl MillModel {
         }
         self.fill_linearization(&q, &l, &jac, &partials, j);
         let mut dy = MillState::zeros();
-        self.assemble_into(y, n, s, &q, &l, &jac, &states, &mut dy);
+        self.body()
+            .assemble_into(y, n, s, &q, &l, &jac, &states, self.load_force(), &mut dy);
         dy
-    }
-
-    /// Eqs. (1)-(8) from the kinematics and the muscle states at `y`.
-    #[inline]
-    #[allow(clippy::too_many_arguments)]
-    fn assemble_into(
-        &self,
-        y: &MillState,
-        n: &NeuronRates,
-        s: Option<&MuscleRates>,
-        q: &Config,
-        l: &Lengths,
-        jac: &Jacobian,
-        muscles: &[MuscleState; N_MUSCLES],
-        dy: &mut MillState,
-    ) {
-        // Every component of `dy` is written below: Theta's by the flow,
-        // the five per-muscle blocks in the loop.
-        let mut f = Lengths::zeros();
-        for (i, st) in muscles.iter().enumerate() {
-            f[i] = st.tension;
-            dy[LC + i] = -st.shortening_speed;
-            let nerve = self.innervation[i].map_or(0.0, |k| n[k.index()]);
-            let drive = match s {
-                Some(s) => nerve + s[i],
-                None => nerve,
-            };
-            let s = [y[E + i], y[A + i], y[F + i], y[X + i]];
-            let d = self.activation[i].derivative(&s, drive);
-            dy[E + i] = d[activation::E];
-            dy[A + i] = d[activation::A];
-            dy[F + i] = d[activation::F];
-            dy[X + i] = d[activation::X];
-        }
-        for j in 0..N_TISSUES {
-            f[N_MUSCLES + j] = self.tissues[j].tension(l[N_MUSCLES + j]);
-        }
-        let total = self.generalized_total(q, jac, &f);
-        dy.fixed_rows_mut::<DOF>(0)
-            .copy_from(&self.skeleton.flow(&total));
     }
 }
 

@@ -130,4 +130,4 @@ impl Neuron {
 }
 
 /// The model state.
-pub type MillState = State<N_STATE>;
+pub type MillState<T = f64> = State<N_STATE, T>;

@@ -19,7 +19,8 @@
 //! | `layout.rs` | the state layout and the topology: counts, block offsets, names, [`Neuron`] |
 //! | `schema.rs` | the model file's schema ([`ModelConfig`], [`SolverConfig`]) |
 //! | `build.rs` | building a [`MillModel`] from its files, with every check |
-//! | `equations.rs` | the right-hand side: eq. 4's states, eq. 6's generalised force (one copy, `generalized_total`), eq. 8's flow, and the analytic linearisation |
+//! | `equations.rs` | the right-hand side, written once over the scalar (`Body`): eq. 4's states, eq. 6's generalised force (one copy, `generalized_total`), eq. 8's flow; and the analytic linearisation |
+//! | `ensemble.rs` | L models side by side in SIMD lanes ([`MillLanes`]), by the same equations |
 //! | `observation.rs` | what one output row shows ([`Observation`]) |
 
 use crate::ModelError;
@@ -39,11 +40,13 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 mod build;
+mod ensemble;
 mod equations;
 mod layout;
 mod observation;
 mod schema;
 
+pub use ensemble::{MillLanes, MillLanesSystem, lane_state};
 pub use equations::MILL_LINEARIZATION;
 pub use equations::{MillSystem, N_STIFF};
 pub use layout::*;

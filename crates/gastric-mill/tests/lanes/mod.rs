@@ -1,0 +1,272 @@
+//! Models in SIMD lanes: every lane equals its one-at-a-time run to the bit
+//! (the lanes do the scalar arithmetic lane by lane), a lane that diverges
+//! is reported alone, and models that cannot share lanes are refused.
+
+use gastric_mill::geometry::{load_model, shipped_pattern};
+use gastric_mill::integrator::{F64s, IntegratorError, LaneEnd, Method, OutputGrid, Rk4, Stats};
+use gastric_mill::model::{MillLanes, MillModel, MillState, lane_state};
+use gastric_mill::overrides::{Override, Overrides};
+use gastric_mill::pattern::{BurstPattern, drives};
+use proptest::prelude::*;
+use std::ops::ControlFlow;
+
+fn model_with(sets: &[(&str, f64)]) -> MillModel {
+    let set = Overrides::new(sets.iter().map(|(p, v)| Override::number(p, *v)).collect()).unwrap();
+    load_model(None, &set).unwrap().0
+}
+
+fn proctolin(duration: f64, model: &MillModel) -> gastric_mill::model::Drives {
+    let src = shipped_pattern("proctolin").unwrap();
+    let p: BurstPattern = gastric_mill::config::parse_toml(&src.name, &src.text).unwrap();
+    drives(&p.generate(duration), model.drive_params(), &p.name).unwrap()
+}
+
+/// States every 10 ms of one model, RK4 at 1 ms.
+fn scalar_run(
+    model: &MillModel,
+    d: &gastric_mill::model::Drives,
+    duration: f64,
+) -> (Vec<MillState>, Result<Stats, IntegratorError>) {
+    let grid = OutputGrid::new(0.0, duration, 0.01).unwrap();
+    let mut out = vec![];
+    let r = Rk4::new(1e-3).unwrap().integrate(
+        &model.system(d),
+        &grid,
+        model.rest_state().unwrap(),
+        |_, y| {
+            out.push(*y);
+            ControlFlow::Continue(())
+        },
+    );
+    (out, r)
+}
+
+/// The same for four models in lanes: each lane's states, and how it ended.
+fn lane_run(
+    models: &[&MillModel; 4],
+    d: &gastric_mill::model::Drives,
+    duration: f64,
+) -> (Vec<Vec<MillState>>, Vec<LaneEnd>) {
+    let lanes = MillLanes::<4>::new(models, "test").unwrap();
+    let grid = OutputGrid::new(0.0, duration, 0.01).unwrap();
+    let mut out = vec![vec![]; 4];
+    let ends = Rk4::new(1e-3).unwrap().integrate_lanes(
+        &lanes.system(d),
+        &grid,
+        lanes.rest_state(),
+        |_, y: &MillState<F64s<4>>, stop: &mut [bool]| {
+            for (lane, o) in out.iter_mut().enumerate() {
+                if !stop[lane] {
+                    o.push(lane_state(y, lane));
+                }
+            }
+        },
+        |_, _, _, _, _| {},
+    );
+    (out, ends)
+}
+
+/// Bit patterns, so that a lane must match to the last bit (and NaN to NaN).
+fn bits(states: &[MillState]) -> Vec<Vec<u64>> {
+    states
+        .iter()
+        .map(|y| y.iter().map(|v| v.to_bits()).collect())
+        .collect()
+}
+
+#[test]
+fn every_lane_is_its_one_at_a_time_run_to_the_bit() {
+    // Four parameter sets that differ in a muscle, the activation, the
+    // suspension, the mobility and a tissue's attachment point, under the
+    // proctolin rhythm for 3 s (every branch of the model is met: springs
+    // slack and taut, shortening and lengthening CEs, bursts and pauses).
+    let models = [
+        model_with(&[]),
+        model_with(&[
+            ("muscles.gm1.f_max", 260.0),
+            ("model.activation.tau_a", 0.15),
+        ]),
+        model_with(&[
+            ("geometry.suspension.translation", 45.0),
+            ("geometry.mobility.rotation", 0.004),
+        ]),
+        model_with(&[
+            ("geometry.paths.ct1.from.at.0", 1.5),
+            ("muscles.gm6b.v0", 6.0),
+        ]),
+    ];
+    let duration = 3.0;
+    let d = proctolin(duration, &models[0]);
+    let refs = [&models[0], &models[1], &models[2], &models[3]];
+    let (lanes, ends) = lane_run(&refs, &d, duration);
+    for (lane, model) in models.iter().enumerate() {
+        let (scalar, r) = scalar_run(model, &d, duration);
+        assert_eq!(ends[lane].result, Ok(()));
+        assert_eq!(ends[lane].stats, r.unwrap(), "lane {lane}'s work");
+        assert_eq!(scalar.len(), lanes[lane].len());
+        assert!(
+            bits(&scalar) == bits(&lanes[lane]),
+            "lane {lane} differs from its own run"
+        );
+    }
+    // The lanes differ from one another (the test is not of one model four times).
+    for lane in 1..4 {
+        assert_ne!(bits(&lanes[0]), bits(&lanes[lane]), "lane {lane}");
+    }
+}
+
+#[test]
+fn a_lane_that_diverges_is_reported_alone_and_the_others_go_on() {
+    // A mobility 10^4 times the shipped one (0.05 mm/(s mN)) takes RK4 at 1 ms far past its
+    // stability limit: that lane blows up, the other three are untouched.
+    let shipped = model_with(&[]);
+    let wild = model_with(&[("geometry.mobility.translation", 500.0)]);
+    let duration = 1.0;
+    let d = proctolin(duration, &shipped);
+    let (wild_alone, r) = scalar_run(&wild, &d, duration);
+    let Err(IntegratorError::NonFinite { t, index }) = r else {
+        panic!("the wild model was meant to diverge: {r:?}");
+    };
+    let refs = [&shipped, &wild, &shipped, &shipped];
+    let (lanes, ends) = lane_run(&refs, &d, duration);
+    assert_eq!(ends[1].result, Err(IntegratorError::NonFinite { t, index }));
+    // The steps it took, the failing one included, as the run alone counts them.
+    assert_eq!(ends[1].stats.steps, (t / 1e-3).round() as u64);
+    for lane in [0, 2, 3] {
+        assert_eq!(ends[lane].result, Ok(()));
+    }
+    let (alone, _) = scalar_run(&shipped, &d, duration);
+    for lane in [0, 2, 3] {
+        assert!(bits(&alone) == bits(&lanes[lane]), "lane {lane}");
+    }
+    // Up to its failure the wild lane is the wild model's own run, and
+    // the observer saw it no further.
+    assert!(bits(&wild_alone) == bits(&lanes[1]));
+}
+
+#[test]
+fn models_that_cannot_share_lanes_are_refused_by_name() {
+    use gastric_mill::geometry::shipped_file;
+    let shipped = model_with(&[]);
+    let patch = |name: &str| {
+        let mut s = shipped_file(name)?;
+        if name == "default.toml" {
+            s.text = s.text.replacen(
+                "kind = \"none\"",
+                "kind = \"food\"\ndiameter = 2.0\nstiffness = 10.0",
+                1,
+            );
+        }
+        Ok(s)
+    };
+    let (food, _) = MillModel::load(&patch("default.toml").unwrap(), |_, n| patch(n)).unwrap();
+    let e = MillLanes::<4>::new(&[&shipped, &shipped, &food, &shipped], "sweep.toml").unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.contains("sweep.toml") && text.contains("load") && text.contains("lane 2"),
+        "{text}"
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 6, ..ProptestConfig::default() })]
+    /// Any four draws of muscle, activation and suspension numbers: each lane
+    /// is its own run, to the bit, over 0.5 s of the proctolin rhythm.
+    #[test]
+    fn lanes_equal_single_runs_for_any_numbers(
+        f in proptest::collection::vec((100.0f64..400.0, 0.1f64..0.4, 10.0f64..80.0, 2.0f64..20.0), 4)
+    ) {
+        let models: Vec<MillModel> = f.iter().map(|&(fmax, tau, k, v0)| model_with(&[
+            ("muscles.gm3c.f_max", fmax),
+            ("model.activation.tau_a", tau),
+            ("geometry.suspension.translation", k),
+            ("muscles.gm1.v0", v0),
+        ])).collect();
+        let d = proctolin(0.5, &models[0]);
+        let refs = [&models[0], &models[1], &models[2], &models[3]];
+        let (lanes, ends) = lane_run(&refs, &d, 0.5);
+        for lane in 0..4 {
+            let (scalar, r) = scalar_run(&models[lane], &d, 0.5);
+            prop_assert_eq!(r.is_ok(), ends[lane].result.is_ok());
+            prop_assert!(bits(&scalar) == bits(&lanes[lane][..scalar.len()]), "lane {}", lane);
+        }
+    }
+}
+
+/// The sweep's run of `model` alone, RK4 at 1 ms, 8 s of proctolin.
+fn run_alone(
+    model: &MillModel,
+    cfg: &gastric_mill::run_config::RunConfig,
+    d: &gastric_mill::model::Drives,
+    starts: &[f64],
+    opts: &gastric_mill::simulate::RunOptions,
+) -> String {
+    let out = gastric_mill::simulate::run(
+        model,
+        cfg,
+        d,
+        starts.to_vec(),
+        opts,
+        |_| ControlFlow::Continue(()),
+        |_| {},
+    );
+    format!("{out:?}")
+}
+
+#[test]
+fn runs_in_lanes_give_each_run_its_own_outcome_to_the_bit() {
+    // Whole runs with the chewing analysis, stability sampling and
+    // divergence checks: lane by lane the outcome (metrics, cycles, work,
+    // divergence) of the run alone; `{:?}` prints every f64 so that it
+    // reads back to the same bits. Lane 2 diverges (its state turns
+    // non-finite), lane 3 leaves a cusp box narrowed to 1 mm in y (its
+    // recorder stops it: the lanes may differ in their run settings but for
+    // the solver).
+    use gastric_mill::simulate::RunOptions;
+    let (base, cfg0) = load_model(None, &Overrides::new(vec![]).unwrap()).unwrap();
+    let mut solver = cfg0.solver;
+    solver.integrator = gastric_mill::model::IntegratorKind::Rk4;
+    let cfg = cfg0.clone().with_solver(solver);
+    let models = [
+        base.clone(),
+        model_with(&[("muscles.gm1.f_max", 300.0), ("muscles.gm4.v0", 4.0)]),
+        model_with(&[("geometry.mobility.translation", 500.0)]),
+        model_with(&[("muscles.gm6b.f_max", 250.0)]),
+    ];
+    let mut narrow = cfg.clone();
+    narrow.limits.cusp_box_max[1] = base.skeleton().cusps(base.skeleton().rest()).medial.y + 1.0;
+    let cfgs = [&cfg, &cfg, &cfg, &narrow];
+    let duration = 8.0;
+    let src = shipped_pattern("proctolin").unwrap();
+    let p: BurstPattern = gastric_mill::config::parse_toml(&src.name, &src.text).unwrap();
+    let d = drives(&p.generate(duration), base.drive_params(), &p.name).unwrap();
+    let starts = p.cycle_starts(duration);
+    let opts = RunOptions {
+        duration,
+        lag_every: None,
+        trace: false,
+    };
+    let refs = [&models[0], &models[1], &models[2], &models[3]];
+    let out =
+        gastric_mill::mill_sim::ensemble::run_lanes(&refs, &cfgs, &d, &starts, &opts).unwrap();
+    for (lane, model) in models.iter().enumerate() {
+        let alone = run_alone(model, cfgs[lane], &d, &starts, &opts);
+        assert_eq!(format!("{:?}", out[lane]), alone, "lane {lane}");
+    }
+    let div = |lane: usize| out[lane].as_ref().unwrap().divergence.clone();
+    assert!(div(0).is_none() && div(1).is_none());
+    assert!(
+        div(2).is_some_and(|d| d.what().contains("non-finite")),
+        "{:?}",
+        div(2)
+    );
+    assert!(
+        div(3).is_some_and(|d| d.what().contains("box")),
+        "{:?}",
+        div(3)
+    );
+    // Settings that cannot share lanes are refused, nothing run.
+    let e = gastric_mill::mill_sim::ensemble::run_lanes(&refs, &[&cfg0; 4], &d, &starts, &opts)
+        .unwrap_err();
+    assert!(e.to_string().contains("RK4"), "{e}");
+}

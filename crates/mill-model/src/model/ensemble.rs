@@ -1,0 +1,139 @@
+//! L models side by side in SIMD lanes: L parameter sets under one motor
+//! pattern, evaluated by the same equations as one model ([`Body`], in
+//! `equations.rs`), lane for lane the same arithmetic.
+
+use super::equations::{Body, MotorInput};
+use super::*;
+use integrator::OdeSystem;
+use lanes::{F64s, Real};
+use ossicle_kin::Kinematics;
+
+/// L validated models in lanes ([`MillLanes::new`]).
+#[derive(Debug, Clone)]
+pub struct MillLanes<const L: usize> {
+    kin: Kinematics<F64s<L>>,
+    muscles: [HillMuscle<F64s<L>>; N_MUSCLES],
+    tissues: [ConnectiveTissue<F64s<L>>; N_TISSUES],
+    activation: [Activation<F64s<L>>; N_MUSCLES],
+    innervation: [Option<Neuron>; N_MUSCLES],
+    rest: MillState<F64s<L>>,
+}
+
+impl<const L: usize> MillLanes<L> {
+    /// The models side by side. They may differ in every number; they must
+    /// share the innervation and the paths' bodies (the structure), and
+    /// carry no external load (the lanes have none yet). `file` names them
+    /// in errors.
+    pub fn new(models: &[&MillModel; L], file: &str) -> Result<Self, ModelError> {
+        let first = models[0];
+        for (lane, m) in models.iter().enumerate() {
+            if m.innervation != first.innervation {
+                return Err(invalid(
+                    file,
+                    "innervation",
+                    format!("lane {lane}"),
+                    "lanes share the innervation (group runs by it)",
+                ));
+            }
+            if !matches!(m.load.config(), LoadConfig::None) {
+                return Err(invalid(
+                    file,
+                    "load",
+                    format!("lane {lane}"),
+                    "runs in lanes carry no external load (run them one at a time)",
+                ));
+            }
+        }
+        let skeletons: [&Skeleton; L] = std::array::from_fn(|i| &models[i].skeleton);
+        let kin = Kinematics::lanes(&skeletons).map_err(|source| ModelError::Geometry {
+            file: file.to_owned(),
+            source,
+        })?;
+        let mut rest = MillState::<F64s<L>>::zeros();
+        for (lane, m) in models.iter().enumerate() {
+            let y = m.rest_state()?;
+            for (r, v) in y.iter().enumerate() {
+                rest[r].0[lane] = *v;
+            }
+        }
+        Ok(Self {
+            kin,
+            muscles: std::array::from_fn(|i| HillMuscle::lanes(&models.map(|m| m.muscles[i]))),
+            tissues: std::array::from_fn(|j| {
+                ConnectiveTissue::lanes(&models.map(|m| m.tissues[j]))
+            }),
+            activation: std::array::from_fn(|i| {
+                Activation::lanes(&models.map(|m| m.activation[i]))
+            }),
+            innervation: first.innervation,
+            rest,
+        })
+    }
+
+    /// Every lane's rest state ([`MillModel::rest_state`]).
+    pub fn rest_state(&self) -> MillState<F64s<L>> {
+        self.rest
+    }
+
+    /// The ODE system of the lanes under one motor input.
+    pub fn system<'a>(&'a self, drives: &'a Drives) -> MillLanesSystem<'a, L> {
+        MillLanesSystem {
+            lanes: self,
+            input: MotorInput::new(&self.innervation, drives, None),
+        }
+    }
+
+    #[inline(always)]
+    fn body(&self) -> Body<'_, F64s<L>> {
+        Body {
+            kin: &self.kin,
+            muscles: &self.muscles,
+            tissues: &self.tissues,
+            activation: &self.activation,
+            innervation: &self.innervation,
+        }
+    }
+
+    /// The state derivative of every lane (eqs. 1-8) for neuron-type drives
+    /// `n`; returns the path lengths.
+    #[inline]
+    pub fn derivative_into(
+        &self,
+        y: &MillState<F64s<L>>,
+        n: &NeuronRates,
+        dy: &mut MillState<F64s<L>>,
+    ) -> Lengths<F64s<L>> {
+        self.body()
+            .derivative_into(y, n, None, |_| Config::<F64s<L>>::zeros(), dy)
+    }
+}
+
+/// [`MillLanes`] with their motor input: the ODE system integrated in lanes.
+pub struct MillLanesSystem<'a, const L: usize> {
+    lanes: &'a MillLanes<L>,
+    input: MotorInput<'a>,
+}
+
+impl<const L: usize> MillLanesSystem<'_, L> {
+    /// The drive of every neuron type at `t`, shared by the lanes.
+    #[inline]
+    pub fn drive_at(&self, t: f64) -> NeuronRates {
+        self.input.drive_at(t)
+    }
+}
+
+impl<const L: usize> OdeSystem<N_STATE, F64s<L>> for MillLanesSystem<'_, L> {
+    #[inline]
+    fn rhs_into(&self, t: f64, y: &MillState<F64s<L>>, dy: &mut MillState<F64s<L>>) {
+        self.lanes.derivative_into(y, &self.input.drive_at(t), dy);
+    }
+
+    fn controlled(&self) -> usize {
+        E
+    }
+}
+
+/// Lane `lane` of a state in lanes.
+pub fn lane_state<const L: usize>(y: &MillState<F64s<L>>, lane: usize) -> MillState {
+    MillState::from_fn(|r, _| y[r].lane(lane))
+}
