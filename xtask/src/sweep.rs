@@ -212,17 +212,24 @@ pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
     let (tx, rx) = std::sync::mpsc::channel::<String>();
     let lost_trajectories = std::sync::atomic::AtomicUsize::new(0);
     let mut written = 0usize;
+    // RK4 sweeps run their runs in SIMD lanes, rows identical (docs/sweep.md).
+    let lanes = plan.lanes_pay();
     std::thread::scope(|s| -> Result<()> {
         s.spawn(|| {
             pool.install(|| {
-                pending.par_iter().for_each_with(tx, |tx, i| {
-                    let row = if args.trajectories {
-                        run_with_trajectory(plan, *i, &runs_dir, &lost_trajectories)
-                    } else {
-                        plan.row(*i)
-                    };
-                    let _ = tx.send(row);
-                });
+                if args.trajectories {
+                    pending.par_iter().for_each_with(tx, |tx, i| {
+                        let _ =
+                            tx.send(run_with_trajectory(plan, *i, &runs_dir, &lost_trajectories));
+                    });
+                } else {
+                    let group = gastric_mill::sweep::LANES;
+                    pending.par_chunks(group).for_each_with(tx, |tx, runs| {
+                        for row in plan.rows(runs, lanes) {
+                            let _ = tx.send(row);
+                        }
+                    });
+                }
             });
         });
         for row in rx {

@@ -130,7 +130,12 @@ impl<T: Real> Kinematics<T> {
 
     #[inline(always)]
     fn poses_and_trig(&self, q: &Config<T>) -> (Poses<T>, [(T, T); 8]) {
-        let sc: [(T, T); 8] = std::array::from_fn(|i| fast_sin_cos(q[2 + i]));
+        // Loops rather than `from_fn` on the hot path: for lanes the
+        // optimiser then keeps the values in registers instead of copying.
+        let mut sc = [(T::zero(), T::zero()); 8];
+        for (i, v) in sc.iter_mut().enumerate() {
+            *v = fast_sin_cos(q[2 + i]);
+        }
         (poses_from_trig(q, sc, &self.joints), sc)
     }
 
@@ -176,10 +181,11 @@ impl<T: Real> Kinematics<T> {
     /// Path lengths from poses made by [`Kinematics::poses`].
     #[inline]
     pub fn lengths_of(&self, poses: &Poses<T>) -> Lengths<T> {
-        Lengths::<T>::from_fn(|i, _| {
-            let [from, to] = &self.ends[i];
-            norm(&(poses.point_fast(to.0, &to.1) - poses.point_fast(from.0, &from.1)))
-        })
+        let mut l = Lengths::<T>::zeros();
+        for (i, [from, to]) in self.ends.iter().enumerate() {
+            l[i] = norm(&(poses.point_fast(to.0, &to.1) - poses.point_fast(from.0, &from.1)));
+        }
+        l
     }
 
     /// The cusps of poses made by [`Kinematics::poses`].
@@ -213,14 +219,21 @@ impl<T: Real> Kinematics<T> {
     /// `T_m = sum_i m_i J_i^T f_i` ([`Skeleton::generalized_force`]).
     #[inline(always)]
     pub fn generalized_force(&self, jac: &Jacobian<T>, tension: &Lengths<T>) -> Config<T> {
-        let weighted = Lengths::<T>::from_fn(|i, _| self.multiplicity[i] * tension[i]);
+        let mut weighted = Lengths::<T>::zeros();
+        for i in 0..N_PATHS {
+            weighted[i] = self.multiplicity[i] * tension[i];
+        }
         jac.tr_mul(&weighted)
     }
 
     /// The suspension's `K (Theta - Theta_rest)` (diagonal `K`).
     #[inline(always)]
     pub fn suspension_force(&self, q: &Config<T>) -> Config<T> {
-        Config::<T>::from_fn(|i, _| self.stiffness(i) * (q[i] - self.rest[i]))
+        let mut f = Config::<T>::zeros();
+        for i in 0..DOF {
+            f[i] = self.stiffness(i) * (q[i] - self.rest[i]);
+        }
+        f
     }
 
     /// The suspension stiffness of coordinate `i`.
@@ -237,15 +250,17 @@ impl<T: Real> Kinematics<T> {
     /// halved for the lateral coordinates ([`Skeleton::flow`]).
     #[inline(always)]
     pub fn flow(&self, total_force: &Config<T>) -> Config<T> {
-        Config::<T>::from_fn(|i, _| {
+        let mut rate = Config::<T>::zeros();
+        for i in 0..DOF {
             let eps = if idx::is_translation(i) {
                 self.mobility.0
             } else {
                 self.mobility.1
             };
             let share = if idx::is_medial(i) { 1.0 } else { 0.5 };
-            -eps * share * total_force[i]
-        })
+            rate[i] = -eps * share * total_force[i];
+        }
+        rate
     }
 
     /// `Theta_rest`.

@@ -95,6 +95,8 @@ pub(super) fn sweep<'py>(
         None => (0..n).collect(),
     };
     let cancel = AtomicBool::new(false);
+    // RK4 sweeps run their runs in SIMD lanes, rows identical (docs/sweep.md).
+    let lanes = plan.lanes_pay();
     let mut interrupted: Option<PyErr> = None;
     let mut write_error: Option<run_folder::FolderError> = None;
     let started = Instant::now();
@@ -103,9 +105,12 @@ pub(super) fn sweep<'py>(
             let (tx, rx) = std::sync::mpsc::channel::<(usize, String)>();
             let worker = s.spawn(|| {
                 pool.install(|| {
-                    pending.par_iter().for_each_with(tx, |tx, &i| {
+                    let group = gastric_mill::sweep::LANES;
+                    pending.par_chunks(group).for_each_with(tx, |tx, runs| {
                         if !cancel.load(Ordering::Relaxed) {
-                            let _ = tx.send((i, plan.row(i)));
+                            for (i, row) in runs.iter().zip(plan.rows(runs, lanes)) {
+                                let _ = tx.send((*i, row));
+                            }
                         }
                     })
                 })

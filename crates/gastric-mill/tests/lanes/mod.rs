@@ -270,3 +270,51 @@ fn runs_in_lanes_give_each_run_its_own_outcome_to_the_bit() {
         .unwrap_err();
     assert!(e.to_string().contains("RK4"), "{e}");
 }
+
+#[test]
+fn an_rk4_sweep_in_lanes_writes_the_rows_it_writes_one_run_at_a_time() {
+    // Nine runs: two groups of four in lanes and one alone; and a sweep of
+    // the pattern's period, whose groups cannot share one motor input and
+    // run one at a time. Rows are compared as text, every number included.
+    use gastric_mill::limits::Limits;
+    use gastric_mill::sweep::{BaseConfigs, Plan, SweepSpec};
+    let solver = "[solver]\nintegrator = \"rk4\"\ndt = 0.001\nrtol = 1e-6\natol = 1e-6\nh_max = 0.05\noutput_step = 0.01\n";
+    let muscles = format!(
+        "name = \"m\"\npattern = \"proctolin\"\nduration = 6.0\ndesign = \"grid\"\n{solver}\
+         [[parameter]]\npath = \"muscles.gm1.v0\"\nvalues = [6.0, 8.0, 10.0]\n\
+         [[parameter]]\npath = \"geometry.suspension.translation\"\nvalues = [150.0, 200.0, 260.0]\n"
+    );
+    let period = format!(
+        "name = \"p\"\npattern = \"proctolin\"\nduration = 6.0\ndesign = \"grid\"\n{solver}\
+         [[parameter]]\npath = \"pattern.period\"\nvalues = [8.0, 9.0, 10.0, 11.0]\n"
+    );
+    for (text, shares) in [(muscles, true), (period, false)] {
+        let spec: SweepSpec = gastric_mill::config::parse_toml("s.toml", &text).unwrap();
+        let base = BaseConfigs::shipped(shipped_pattern("proctolin").unwrap()).unwrap();
+        let plan = Plan::new("s.toml", spec, base, &Limits::default()).unwrap();
+        assert!(plan.lanes_pay());
+        // Whether the first group runs in lanes at all.
+        let group: Vec<&[f64]> = plan.runs[..4].iter().map(Vec::as_slice).collect();
+        let lanes = gastric_mill::sweep::in_lanes(&plan.spec, &plan.base, &group);
+        assert_eq!(lanes.is_some(), shares);
+        let all: Vec<usize> = (0..plan.runs.len()).collect();
+        let alone: Vec<String> = all.iter().map(|&i| plan.row(i)).collect();
+        assert_eq!(plan.rows(&all, true), alone);
+        assert!(alone.iter().all(|r| r.contains(",true,")), "{alone:?}");
+    }
+}
+
+#[test]
+fn a_sweep_with_the_adaptive_solver_does_not_use_lanes() {
+    use gastric_mill::limits::Limits;
+    use gastric_mill::sweep::{BaseConfigs, Plan, SweepSpec};
+    let text = "name = \"a\"\npattern = \"proctolin\"\nduration = 2.0\ndesign = \"grid\"\n\
+                [[parameter]]\npath = \"muscles.gm1.v0\"\nvalues = [6.0, 8.0, 9.0, 10.0]\n";
+    let spec: SweepSpec = gastric_mill::config::parse_toml("s.toml", text).unwrap();
+    let base = BaseConfigs::shipped(shipped_pattern("proctolin").unwrap()).unwrap();
+    let plan = Plan::new("s.toml", spec, base, &Limits::default()).unwrap();
+    assert!(!plan.lanes_pay());
+    let all: Vec<usize> = (0..4).collect();
+    let alone: Vec<String> = all.iter().map(|&i| plan.row(i)).collect();
+    assert_eq!(plan.rows(&all, false), alone);
+}

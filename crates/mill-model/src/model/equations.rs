@@ -33,8 +33,10 @@ impl<T: Real> Body<'_, T> {
     ) -> Lengths<T> {
         let q: Config<T> = y.fixed_rows::<DOF>(0).into_owned();
         let (l, jac) = self.kin.lengths_and_jacobian(&q);
-        let muscles: [MuscleState<T>; N_MUSCLES] =
-            std::array::from_fn(|i| self.muscles[i].evaluate(l[i], y[LC + i], y[A + i]));
+        let mut muscles = [MuscleState::<T>::default(); N_MUSCLES];
+        for (i, m) in muscles.iter_mut().enumerate() {
+            *m = self.muscles[i].evaluate(l[i], y[LC + i], y[A + i]);
+        }
         self.assemble_into(y, n, s, &q, &l, &jac, &muscles, load, dy);
         l
     }

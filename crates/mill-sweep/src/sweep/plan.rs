@@ -239,6 +239,29 @@ impl Plan {
         row
     }
 
+    /// [`Plan::row`] of several runs, the rows in their order and each
+    /// [`Plan::row`]'s own; `lanes` ([`Plan::lanes_pay`]): groups of runs
+    /// that can share SIMD lanes run together ([`super::simulate_points`]).
+    pub fn rows(&self, indices: &[usize], lanes: bool) -> Vec<String> {
+        let points: Vec<(usize, &[f64])> = indices
+            .iter()
+            .map(|&i| (i, self.runs[i].as_slice()))
+            .collect();
+        run_points(&self.spec, &self.base, &points, lanes)
+            .into_iter()
+            .map(|mut row| {
+                row.push(',');
+                row.push_str(&self.fingerprint);
+                row
+            })
+            .collect()
+    }
+
+    /// Whether this sweep's runs go into lanes ([`super::lanes_pay`]).
+    pub fn lanes_pay(&self) -> bool {
+        lanes_pay(&self.spec, &self.base)
+    }
+
     /// The base model (every parameter at its base value) and its run
     /// settings with the sweep's solver.
     pub fn base_model(&self) -> Result<(MillModel, RunConfig), SweepError> {

@@ -26,19 +26,140 @@ pub fn run_point_with(
     values: &[f64],
     sink: Sink<'_>,
 ) -> String {
-    let mut row = format!("{index}");
-    for v in values {
-        row.push_str(&format!(",{v:?}"));
-    }
     let cols = match &base.input {
         InputConfig::Paired(first, second) => paired_columns(spec, base, values, [first, second]),
         _ => outcome_columns(&simulate_point(spec, base, values, sink)),
     };
+    format_row(index, values, cols)
+}
+
+/// A results row: the run's index, its values and its columns.
+fn format_row(index: usize, values: &[f64], cols: Vec<String>) -> String {
+    let mut row = format!("{index}");
+    for v in values {
+        row.push_str(&format!(",{v:?}"));
+    }
     for c in cols {
         row.push(',');
         row.push_str(&c.replace([',', '\n', '\r'], ";"));
     }
     row
+}
+
+/// How many runs share SIMD lanes ([`simulate_points`]).
+pub const LANES: usize = 4;
+
+/// [`run_point`] of several points (index and values), the rows in their
+/// order, identical to [`run_point`]'s: through [`simulate_points`] when
+/// `lanes` (the sweep's solver is RK4: [`lanes_pay`]), else one at a time.
+pub fn run_points(
+    spec: &SweepSpec,
+    base: &BaseConfigs,
+    points: &[(usize, &[f64])],
+    lanes: bool,
+) -> Vec<String> {
+    if !lanes || !matches!(base.input, InputConfig::Pattern(_)) {
+        return points
+            .iter()
+            .map(|(i, v)| run_point(spec, base, *i, v))
+            .collect();
+    }
+    let values: Vec<&[f64]> = points.iter().map(|(_, v)| *v).collect();
+    simulate_points(spec, base, &values)
+        .iter()
+        .zip(points)
+        .map(|(out, (i, v))| format_row(*i, v, outcome_columns(out)))
+        .collect()
+}
+
+/// Whether a sweep's runs go into lanes: its solver is RK4 (lanes step in
+/// lockstep at one step; the adaptive solvers run one at a time) and its
+/// input a burst pattern. Decided once per sweep, from its base model.
+pub fn lanes_pay(spec: &SweepSpec, base: &BaseConfigs) -> bool {
+    matches!(base.input, InputConfig::Pattern(_))
+        && base_model(spec, base).is_ok_and(|(_, cfg)| cfg.solver.integrator == IntegratorKind::Rk4)
+}
+
+/// [`simulate_point`] of several points, the outcomes in their order and
+/// each the one [`simulate_point`] gives, to the bit: groups of [`LANES`]
+/// points whose runs can share SIMD lanes (one burst pattern after their
+/// values, RK4 at one step, models of one structure:
+/// [`mill_sim::ensemble::run_lanes`]) run together; any other group, and
+/// a last incomplete one, run one at a time.
+pub fn simulate_points(
+    spec: &SweepSpec,
+    base: &BaseConfigs,
+    points: &[&[f64]],
+) -> Vec<Result<RunOutcome, SweepError>> {
+    let mut out = Vec::with_capacity(points.len());
+    let mut groups = points.chunks_exact(LANES);
+    for group in &mut groups {
+        match in_lanes(spec, base, group) {
+            Some(outs) => out.extend(outs),
+            None => out.extend(group.iter().map(|v| simulate_point(spec, base, v, None))),
+        }
+    }
+    let rest = groups.remainder();
+    out.extend(rest.iter().map(|v| simulate_point(spec, base, v, None)));
+    out
+}
+
+/// The runs of [`LANES`] points in lanes, or `None` when they cannot share
+/// them (then [`simulate_points`] runs each alone, which also reports any
+/// error in full).
+pub fn in_lanes(
+    spec: &SweepSpec,
+    base: &BaseConfigs,
+    group: &[&[f64]],
+) -> Option<Vec<Result<RunOutcome, SweepError>>> {
+    if !matches!(base.input, InputConfig::Pattern(_)) {
+        return None;
+    }
+    let mut models = Vec::with_capacity(LANES);
+    let mut cfgs = Vec::with_capacity(LANES);
+    let mut input: Option<Source> = None;
+    for values in group {
+        let set = spec.overrides(values);
+        let (model, cfg) = point_model(spec, base, &set).ok()?;
+        let this = set.apply(base.input.head(), base.input.source()).ok()?;
+        match &input {
+            None => input = Some(this),
+            Some(first) if first.text == this.text && first.name == this.name => {}
+            Some(_) => return None,
+        }
+        models.push(model);
+        cfgs.push(cfg);
+    }
+    let input = input?;
+    if models
+        .iter()
+        .any(|m| m.drive_params() != models[0].drive_params())
+    {
+        return None;
+    }
+    let pattern: BurstPattern = parse_toml(&input.name, &input.text).ok()?;
+    pattern.validate(&input.name).ok()?;
+    let d = drives(
+        &pattern.generate(spec.duration),
+        models[0].drive_params(),
+        &input.name,
+    )
+    .ok()?;
+    let m: [&MillModel; LANES] = std::array::from_fn(|i| &models[i]);
+    let c: [&RunConfig; LANES] = std::array::from_fn(|i| &cfgs[i]);
+    let outs = mill_sim::ensemble::run_lanes(
+        &m,
+        &c,
+        &d,
+        &pattern.cycle_starts(spec.duration),
+        &run_options(spec),
+    )
+    .ok()?;
+    Some(
+        outs.into_iter()
+            .map(|o| o.map_err(SweepError::from))
+            .collect(),
+    )
 }
 
 /// The [`METRICS`] columns of a run, or of a run that could not be set up:

@@ -60,8 +60,35 @@ pub fn sensitivity(
     }
     let spec = &fixed_step(spec, base)?;
     let b = base_values(spec, base)?;
-    // The metrics of one run; `moved`: which parameter was moved, for the message.
-    let metric = |values: &[f64], moved: Option<usize>| -> Result<Vec<f64>, SweepError> {
+    // Every run first: the base, then each parameter up and down (in lanes
+    // where they can share them: the outcomes are the runs' own).
+    let points: Vec<Vec<f64>> = std::iter::once(b.clone())
+        .chain((0..b.len()).flat_map(|i| {
+            let mut up = b.clone();
+            let mut down = b.clone();
+            up[i] = b[i] * (1.0 + rel_step);
+            down[i] = b[i] * (1.0 - rel_step);
+            [up, down]
+        }))
+        .collect();
+    let lanes = lanes_pay(spec, base);
+    let outcomes: Vec<Result<RunOutcome, SweepError>> = points
+        .par_chunks(LANES)
+        .flat_map_iter(|group| {
+            let group: Vec<&[f64]> = group.iter().map(Vec::as_slice).collect();
+            if lanes {
+                simulate_points(spec, base, &group)
+            } else {
+                group
+                    .iter()
+                    .map(|v| simulate_point(spec, base, v, None))
+                    .collect()
+            }
+        })
+        .collect();
+    // The metrics of run `k`; `moved`: which parameter was moved, for the message.
+    let metric = |k: usize, moved: Option<usize>| -> Result<Vec<f64>, SweepError> {
+        let values = &points[k];
         let at = || match moved {
             Some(i) => format!(
                 "the run with {} = {:?} (base {:?} {} {rel_step:?} of it)",
@@ -77,13 +104,11 @@ pub fn sensitivity(
             value: moved.map_or(String::new(), |i| format!("{:?}", values[i])),
             rule: format!("{} {why}", at()),
         };
-        let cols = simulate_point(spec, base, values, None)
-            .map(|out| metric_columns(&out))
-            .map_err(|e| {
-                fail(format!(
-                    "cannot be set up ({e}); a smaller --step may keep it valid"
-                ))
-            })?;
+        let cols = outcomes[k].as_ref().map(metric_columns).map_err(|e| {
+            fail(format!(
+                "cannot be set up ({e}); a smaller --step may keep it valid"
+            ))
+        })?;
         // cols follow METRICS: forward_excursion 2, gap_closed 4, closure_phase 5, forward_while_closed 6
         if !cols[METRICS.len() - 1].is_empty() {
             return Err(fail(format!(
@@ -101,17 +126,13 @@ pub fn sensitivity(
             .map(|&k| cols[k].parse::<f64>().unwrap_or(f64::NAN))
             .collect())
     };
-    let m0 = metric(&b, None)?;
+    let m0 = metric(0, None)?;
     let rows: Vec<Result<Sensitivity, SweepError>> = spec
         .parameters
         .par_iter()
         .enumerate()
         .map(|(i, p)| {
-            let mut up = b.clone();
-            let mut down = b.clone();
-            up[i] = b[i] * (1.0 + rel_step);
-            down[i] = b[i] * (1.0 - rel_step);
-            let (mu, md) = (metric(&up, Some(i))?, metric(&down, Some(i))?);
+            let (mu, md) = (metric(1 + 2 * i, Some(i))?, metric(2 + 2 * i, Some(i))?);
             let s = (0..m0.len())
                 .map(|k| {
                     let dm = (mu[k] - md[k]) / (2.0 * rel_step);
