@@ -72,12 +72,12 @@ impl Rk4 {
             rhs_evals: 4 * steps,
             ..Stats::default()
         };
-        let ended =
-            |ends: &[Option<LaneEnd>]| -> Vec<bool> { ends.iter().map(Option::is_some).collect() };
+        // Which lanes have ended, kept beside `ends` (no allocation per step).
+        let ended = std::cell::RefCell::new(vec![false; T::LANES]);
         let mut stop = vec![false; T::LANES];
         let mut step_observer =
             |t0: f64, t1: f64, y: &State<N, T>, within: &dyn Fn(f64) -> State<N, T>| {
-                on_step(t0, t1, y, within, &ended(&ends.borrow()));
+                on_step(t0, t1, y, within, &ended.borrow());
             };
         let mut whole = Stats::default();
         let result = fixed_steps(
@@ -97,6 +97,7 @@ impl Rk4 {
                             result: Err(IntegratorError::Stopped { t }),
                             stats: stats_at(steps.get()),
                         });
+                        ended.borrow_mut()[lane] = true;
                     }
                 }
                 if ends.iter().all(Option::is_some) {
@@ -118,6 +119,7 @@ impl Rk4 {
                                 result: Err(IntegratorError::NonFinite { t, index }),
                                 stats: stats_at(steps.get()),
                             });
+                            ended.borrow_mut()[lane] = true;
                         }
                     }
                 }

@@ -203,7 +203,7 @@ pub mod fdlibm {
 pub fn fast_sin_cos<T: Real>(x: T) -> (T, T) {
     let small = x.abs().lt(T::splat(1e5));
     if T::LANES == 1 && !T::any(small) {
-        return x.sin_cos();
+        return library_sin_cos(x);
     }
     use fdlibm::{C, PIO2_1, PIO2_1T, S};
     let t = x * std::f64::consts::FRAC_2_PI;
@@ -222,10 +222,20 @@ pub fn fast_sin_cos<T: Real>(x: T) -> (T, T) {
     let sin = T::select(q(0.0), s, T::select(q(1.0), c, T::select(q(2.0), -s, -c)));
     let cos = T::select(q(0.0), c, T::select(q(1.0), -s, T::select(q(2.0), -c, s)));
     if T::any(T::not(small)) {
-        let (ls, lc) = x.sin_cos();
+        let (ls, lc) = library_sin_cos(x);
         return (T::select(small, sin, ls), T::select(small, cos, lc));
     }
     (sin, cos)
+}
+
+/// The standard library's sine and cosine, for arguments out of the fast
+/// range: out of line, so that the optimiser cannot hoist the (speculatable)
+/// library calls out of the rare branch into every lane evaluation, which it
+/// did (callgrind: 13 % of four lanes' time in `sincos`).
+#[cold]
+#[inline(never)]
+fn library_sin_cos<T: Real>(x: T) -> (T, T) {
+    x.sin_cos()
 }
 
 /// `Rx(a) Ry(b) Rz(c)` from the sines and cosines of the three angles.
