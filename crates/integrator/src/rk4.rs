@@ -65,15 +65,24 @@ impl Rk4 {
         mut observer: impl FnMut(f64, &State<N, T>, &mut [bool]),
         mut on_step: impl FnMut(f64, f64, &State<N, T>, &dyn Fn(f64) -> State<N, T>, &[bool]),
     ) -> Vec<LaneEnd> {
+        const EVALS: u64 = 4;
+        // Each lane's end once it has one; `ended` says which have, for
+        // the observers (both change only together, in `end`).
         let ends = std::cell::RefCell::new(vec![None::<LaneEnd>; T::LANES]);
-        let steps = std::cell::Cell::new(0u64);
-        let stats_at = |steps: u64| Stats {
-            steps,
-            rhs_evals: 4 * steps,
-            ..Stats::default()
-        };
-        // Which lanes have ended, kept beside `ends` (no allocation per step).
         let ended = std::cell::RefCell::new(vec![false; T::LANES]);
+        let steps = std::cell::Cell::new(0u64);
+        let end = |lane: usize, result: Result<(), IntegratorError>| {
+            ends.borrow_mut()[lane] = Some(LaneEnd {
+                result,
+                stats: Stats {
+                    steps: steps.get(),
+                    rhs_evals: EVALS * steps.get(),
+                    ..Stats::default()
+                },
+            });
+            ended.borrow_mut()[lane] = true;
+            ended.borrow().iter().all(|e| *e)
+        };
         let mut stop = vec![false; T::LANES];
         let mut step_observer =
             |t0: f64, t1: f64, y: &State<N, T>, within: &dyn Fn(f64) -> State<N, T>| {
@@ -82,25 +91,19 @@ impl Rk4 {
         let mut whole = Stats::default();
         let result = fixed_steps(
             self.dt,
-            4,
+            EVALS,
             grid,
             y0,
             &mut |t, y: &State<N, T>| {
-                let mut ends = ends.borrow_mut();
-                for (flag, end) in stop.iter_mut().zip(ends.iter()) {
-                    *flag = end.is_some();
-                }
+                stop.copy_from_slice(&ended.borrow());
                 observer(t, y, &mut stop);
-                for (lane, end) in ends.iter_mut().enumerate() {
-                    if end.is_none() && stop[lane] {
-                        *end = Some(LaneEnd {
-                            result: Err(IntegratorError::Stopped { t }),
-                            stats: stats_at(steps.get()),
-                        });
-                        ended.borrow_mut()[lane] = true;
+                let mut all = false;
+                for (lane, &halt) in stop.iter().enumerate() {
+                    if halt && !ended.borrow()[lane] {
+                        all = end(lane, Err(IntegratorError::Stopped { t }));
                     }
                 }
-                if ends.iter().all(Option::is_some) {
+                if all {
                     ControlFlow::Break(())
                 } else {
                     ControlFlow::Continue(())
@@ -111,19 +114,16 @@ impl Rk4 {
             |t, y, h, _| Ok(Rk4::step(sys, t, y, h)),
             |t, y| {
                 steps.set(steps.get() + 1);
-                let mut ends = ends.borrow_mut();
-                for (lane, end) in ends.iter_mut().enumerate() {
-                    if end.is_none() {
-                        if let Some(index) = y.iter().position(|v| !v.lane(lane).is_finite()) {
-                            *end = Some(LaneEnd {
-                                result: Err(IntegratorError::NonFinite { t, index }),
-                                stats: stats_at(steps.get()),
-                            });
-                            ended.borrow_mut()[lane] = true;
-                        }
+                let mut all = false;
+                for lane in 0..T::LANES {
+                    if ended.borrow()[lane] {
+                        continue;
+                    }
+                    if let Some(index) = y.iter().position(|v| !v.lane(lane).is_finite()) {
+                        all = end(lane, Err(IntegratorError::NonFinite { t, index }));
                     }
                 }
-                if ends.iter().all(Option::is_some) {
+                if all {
                     // Every lane has ended: nothing is left to integrate.
                     Err(IntegratorError::Stopped { t })
                 } else {

@@ -4,8 +4,8 @@
 //! gives ([`crate::simulate::run`]), to the bit.
 
 use crate::SimError;
-use crate::simulate::{Cycles, Recorder, RunOptions, RunOutcome, output_grid, theta_of};
-use integrator::{F64s, Rk4};
+use crate::simulate::{Cycles, Recorder, RunOptions, RunOutcome, output_grid};
+use integrator::{F64s, Real, Rk4};
 use mill_model::model::{Drives, IntegratorKind, MillLanes, MillModel, MillState, lane_state};
 use mill_model::run_config::RunConfig;
 use std::ops::ControlFlow;
@@ -89,8 +89,8 @@ pub fn run_lanes<const L: usize>(
                     rec.sample_step(
                         t0,
                         t1,
-                        &theta_of(&lane_state(y1, lane)),
-                        &|s| theta_of(&lane_state(&within(s), lane)),
+                        &lane_theta(y1, lane),
+                        &|s| lane_theta(&within(s), lane),
                         None,
                     );
                 }
@@ -102,4 +102,10 @@ pub fn run_lanes<const L: usize>(
         .zip(ends)
         .map(|(rec, end)| rec.finish(end.result, end.stats, &mut |_| {}))
         .collect())
+}
+
+/// Lane `lane`'s configuration `Theta` (the leading 10 components), without
+/// gathering the rest of its state.
+fn lane_theta<const L: usize>(y: &MillState<F64s<L>>, lane: usize) -> ossicle_kin::Config {
+    ossicle_kin::Config::from_fn(|i, _| y[i].lane(lane))
 }

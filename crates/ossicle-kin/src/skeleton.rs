@@ -48,17 +48,12 @@ pub struct Cusps<T: Scalar = f64> {
 /// The gastric mill skeleton, validated from a [`GeometryConfig`].
 #[derive(Debug, Clone)]
 pub struct Skeleton {
-    rest: Config,
-    j23: Vector3<f64>,
-    j34: Vector3<f64>,
-    j45: Vector3<f64>,
-    cusp_medial: Vector3<f64>,
-    cusp_lateral: Vector3<f64>,
     paths: [PathGeom; N_PATHS],
     suspension: Suspension,
     mobility: Mobility,
     outlines: [Vec<Vector3<f64>>; N_BODIES],
-    /// The hot path's numbers (the same as above, in the form it runs on).
+    /// The rest configuration, joints, path ends, cusps, suspension and
+    /// mobility in the form the hot path runs on (their one copy).
     kin: Kinematics,
 }
 
@@ -142,38 +137,28 @@ impl Skeleton {
         for (i, name) in PATH_NAMES.iter().enumerate() {
             paths[i] = cfg.paths[*name].validate(name)?;
         }
-        let rest = Config::from_column_slice(&cfg.rest);
-        let (j23, j34, j45) = (
-            joint(Body::P2, true)?.unwrap_or(zero),
-            joint(Body::P3, true)?.unwrap_or(zero),
-            joint(Body::P4, true)?.unwrap_or(zero),
-        );
-        let cusp_medial = cusp(Body::P3, true)?.unwrap_or(zero);
-        let cusp_lateral = cusp(Body::P4, true)?.unwrap_or(zero);
         let kin = Kinematics {
-            rest,
-            joints: [j23, j34, j45],
+            rest: Config::from_column_slice(&cfg.rest),
+            joints: [
+                joint(Body::P2, true)?.unwrap_or(zero),
+                joint(Body::P3, true)?.unwrap_or(zero),
+                joint(Body::P4, true)?.unwrap_or(zero),
+            ],
             ends: paths.map(|p| [p.from, p.to]),
             multiplicity: Lengths::from_fn(|i, _| paths[i].multiplicity),
-            cusp_medial,
-            cusp_lateral,
+            cusp_medial: cusp(Body::P3, true)?.unwrap_or(zero),
+            cusp_lateral: cusp(Body::P4, true)?.unwrap_or(zero),
             suspension: (cfg.suspension.translation, cfg.suspension.rotation),
             mobility: (cfg.mobility.translation, cfg.mobility.rotation),
         };
         let skeleton = Self {
-            rest,
-            j23,
-            j34,
-            j45,
-            cusp_medial,
-            cusp_lateral,
             paths,
             suspension: cfg.suspension,
             mobility: cfg.mobility,
             outlines,
             kin,
         };
-        let rest_lengths = skeleton.lengths(&skeleton.rest);
+        let rest_lengths = skeleton.lengths(skeleton.rest());
         for (i, l) in rest_lengths.iter().enumerate() {
             if !(*l > 1e-6) {
                 return Err(invalid(
@@ -189,7 +174,7 @@ impl Skeleton {
 
     /// `Theta_rest`.
     pub fn rest(&self) -> &Config {
-        &self.rest
+        &self.kin.rest
     }
 
     /// The paths, in [`PATH_NAMES`] order.
@@ -205,7 +190,7 @@ impl Skeleton {
     /// The cusp tips in their bodies' coordinates: the medial (on P3) and
     /// the left lateral (on P4).
     pub fn cusp_points(&self) -> (Vector3<f64>, Vector3<f64>) {
-        (self.cusp_medial, self.cusp_lateral)
+        (self.kin.cusp_medial, self.kin.cusp_lateral)
     }
 
     /// Drawing outline of a body, in its own coordinates.
@@ -216,7 +201,7 @@ impl Skeleton {
     /// Poses of all bodies at configuration `q` (generic over the scalar so
     /// that dual numbers give exact derivatives).
     pub fn poses<T: RealField + Copy>(&self, q: &Config<T>) -> Poses<T> {
-        let joints = [self.j23, self.j34, self.j45].map(|j| j.map(c::<T>));
+        let joints = self.kin.joints.map(|j| j.map(c::<T>));
         poses_from_trig(q, std::array::from_fn(|i| q[2 + i].sin_cos()), &joints)
     }
 
@@ -278,9 +263,9 @@ impl Skeleton {
 
     /// The cusps of a set of poses.
     fn cusps_of<T: RealField + Copy>(&self, poses: &Poses<T>) -> Cusps<T> {
-        let left = poses.point(Body::P4, &self.cusp_lateral);
+        let left = poses.point(Body::P4, &self.kin.cusp_lateral);
         Cusps {
-            medial: poses.point(Body::P3, &self.cusp_medial),
+            medial: poses.point(Body::P3, &self.kin.cusp_medial),
             left,
             right: mirror(&left),
         }

@@ -314,7 +314,10 @@ fn a_sweep_with_the_adaptive_solver_does_not_use_lanes() {
     let base = BaseConfigs::shipped(shipped_pattern("proctolin").unwrap()).unwrap();
     let plan = Plan::new("s.toml", spec, base, &Limits::default()).unwrap();
     assert!(!plan.lanes_pay());
+    // Asked for lanes anyway, its group refuses them and runs alone.
+    let group: Vec<&[f64]> = plan.runs.iter().map(Vec::as_slice).collect();
+    assert!(gastric_mill::sweep::in_lanes(&plan.spec, &plan.base, &group).is_none());
     let all: Vec<usize> = (0..4).collect();
     let alone: Vec<String> = all.iter().map(|&i| plan.row(i)).collect();
-    assert_eq!(plan.rows(&all, false), alone);
+    assert_eq!(plan.rows(&all, true), alone);
 }

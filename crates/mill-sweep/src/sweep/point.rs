@@ -112,25 +112,29 @@ pub fn in_lanes(
     base: &BaseConfigs,
     group: &[&[f64]],
 ) -> Option<Vec<Result<RunOutcome, SweepError>>> {
-    if !matches!(base.input, InputConfig::Pattern(_)) {
+    if group.len() != LANES || !matches!(base.input, InputConfig::Pattern(_)) {
         return None;
     }
-    let mut models = Vec::with_capacity(LANES);
-    let mut cfgs = Vec::with_capacity(LANES);
+    // The pattern first (cheap): a group that differs in it is refused
+    // before any model is built, since its runs are then built again alone.
+    let sets: Vec<Overrides> = group.iter().map(|v| spec.overrides(v)).collect();
     let mut input: Option<Source> = None;
-    for values in group {
-        let set = spec.overrides(values);
-        let (model, cfg) = point_model(spec, base, &set).ok()?;
+    for set in &sets {
         let this = set.apply(base.input.head(), base.input.source()).ok()?;
         match &input {
             None => input = Some(this),
             Some(first) if first.text == this.text && first.name == this.name => {}
             Some(_) => return None,
         }
+    }
+    let input = input?;
+    let mut models = Vec::with_capacity(LANES);
+    let mut cfgs = Vec::with_capacity(LANES);
+    for set in &sets {
+        let (model, cfg) = point_model(spec, base, set).ok()?;
         models.push(model);
         cfgs.push(cfg);
     }
-    let input = input?;
     if models
         .iter()
         .any(|m| m.drive_params() != models[0].drive_params())
