@@ -7,8 +7,8 @@
 use crate::output::{atomic_dir, csv};
 use anyhow::{Result, bail};
 use gastric_mill::mill_infer::{
-    InferSpec, Outcome, Population, Predictive, Target, View, checkpoint_json, infer,
-    predictive_chewing, read_checkpoint, report, synthetic_target, synthetic_track,
+    Effort, InferSpec, Outcome, Population, Predictive, Target, View, checkpoint_json,
+    infer_counted, predictive_chewing, read_checkpoint, report, synthetic_target, synthetic_track,
 };
 use gastric_mill::overrides::Overrides;
 use std::io::IsTerminal;
@@ -28,6 +28,10 @@ pub struct Args {
     /// Start again, discarding the checkpoint of an earlier, unfinished run.
     #[arg(long)]
     fresh: bool,
+    /// Run every simulation to its end, even once its likelihood rules it
+    /// out (the same result, more work: for timing and checks).
+    #[arg(long)]
+    no_early_rejection: bool,
 }
 
 pub fn run(args: &Args) -> Result<()> {
@@ -77,7 +81,15 @@ pub fn run(args: &Args) -> Result<()> {
             eprint!("\rinfer: {used}/{budget} simulations, {what} {at:.4}   ");
         }
     };
-    let outcome = infer(&spec, resume, &mut checkpoint, &mut progress);
+    let effort = Effort::default();
+    let outcome = infer_counted(
+        &spec,
+        resume,
+        &mut checkpoint,
+        &mut progress,
+        !args.no_early_rejection,
+        &effort,
+    );
     if show {
         eprintln!();
     }
@@ -86,6 +98,7 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let outcome = outcome?;
     let mut rep = report(&spec, &outcome);
+    rep.text.push_str(&effort.summary(spec.runs.duration));
     let mut cols: Vec<&str> = spec.priors.iter().map(|p| p.name.as_str()).collect();
     let population = match &outcome {
         Outcome::Posterior(st) => {

@@ -15,8 +15,8 @@
 //! a resumed run ends with the same particles as one never stopped.
 
 use crate::walk::{
-    Batch, Counts, Resumable, adapted_scale, initial_scale, prior_draws, random_walk, resumable,
-    run_stages,
+    Batch, BoundedBatch, Counts, Resumable, adapted_scale, initial_scale, prior_draws, random_walk,
+    resumable, run_stages,
 };
 use crate::{InferError, Prior, prior};
 use rand::SeedableRng;
@@ -141,9 +141,12 @@ pub fn abc(
     prior::check_all(priors)?;
     settings.check()?;
     let resume = resume.map(|s| resumable(s, priors, settings)).transpose()?;
+    // A distance from chewing metrics is known only at a run's end: no
+    // bounds to stop at.
+    let mut distance = |v: &[Vec<f64>], _: &[f64]| distance(v);
     run_stages(
         resume,
-        distance,
+        &mut distance,
         |b| initial(priors, settings, b),
         next_stage,
         |st| st.stage,
@@ -171,7 +174,7 @@ impl Resumable for AbcState {
 fn initial(
     priors: &[Prior],
     settings: &AbcSettings,
-    distance: &mut Batch<'_>,
+    distance: &mut BoundedBatch<'_>,
 ) -> Result<AbcState, InferError> {
     let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
     let d = priors.len();
@@ -197,7 +200,8 @@ fn initial(
         failed: &mut st.failed,
         budget,
     };
-    st.distance = counts.evaluate(&values, distance, f64::INFINITY, &|used| {
+    let unbounded = vec![f64::INFINITY; values.len()];
+    st.distance = counts.evaluate(&values, &unbounded, distance, f64::INFINITY, &|used| {
         budget_error(budget, used, f64::INFINITY, 0)
     })?;
     Ok(st)
@@ -242,7 +246,7 @@ fn next_epsilon(distance: &[f64], current: f64, keep: f64) -> f64 {
 }
 
 /// One stage: lower the tolerance, resample the survivors, move them.
-fn next_stage(mut st: AbcState, distance: &mut Batch<'_>) -> Result<AbcState, InferError> {
+fn next_stage(mut st: AbcState, distance: &mut BoundedBatch<'_>) -> Result<AbcState, InferError> {
     let n = st.unit.len();
     let used_before = st.simulations;
     let current = st.tolerance();
@@ -294,10 +298,11 @@ fn next_stage(mut st: AbcState, distance: &mut Batch<'_>) -> Result<AbcState, In
         rng,
         *scale,
         settings.max_moves,
-        &mut |v| counts.evaluate(v, distance, f64::INFINITY, &spent),
+        &mut |v, b| counts.evaluate(v, b, distance, f64::INFINITY, &spent),
         // Uniform prior on the cube, symmetric proposal: accept whatever
         // stays within the tolerance.
         &|new, _| if new <= eps { 0.0 } else { f64::NEG_INFINITY },
+        &|_, _| f64::INFINITY,
     )?;
     st.scale = adapted_scale(st.scale, walked.acceptance);
     st.stage += 1;

@@ -15,8 +15,8 @@
 
 use crate::stats::{ess, log_sum_exp, normalise, systematic};
 use crate::walk::{
-    Counts, Resumable, adapted_scale, initial_scale, prior_draws, random_walk, resumable,
-    run_stages,
+    BoundedBatch, Counts, Resumable, adapted_scale, initial_scale, prior_draws, random_walk,
+    resumable, run_stages,
 };
 use crate::{InferError, Prior, prior};
 use rand::SeedableRng;
@@ -157,6 +157,15 @@ impl SmcState {
 /// where the simulation failed (counted, and treated as zero).
 pub type BatchLogLikelihood<'a> = crate::walk::Batch<'a>;
 
+/// [`BatchLogLikelihood`] told, for each point, a log likelihood below
+/// which the point is rejected whatever its value (`-inf`: every value
+/// matters). An evaluator whose log likelihood only falls as its
+/// simulation goes on (a sum of squared residuals over time) may stop a
+/// run as soon as it is below the bound and return that partial value:
+/// the result is the same as with every run to its end (early rejection,
+/// Solonen et al. 2012, Bayesian Anal. 7, 715).
+pub type BoundedLogLikelihood<'a> = BoundedBatch<'a>;
+
 /// Runs tempered SMC to the posterior, from `resume` if given (a state an
 /// earlier run checkpointed with the same priors, population and seed; the
 /// budget may differ). `checkpoint` sees the state after every stage;
@@ -166,6 +175,20 @@ pub fn smc(
     settings: &SmcSettings,
     resume: Option<SmcState>,
     log_likelihood: &mut BatchLogLikelihood<'_>,
+    checkpoint: &mut dyn FnMut(&SmcState) -> ControlFlow<()>,
+) -> Result<SmcState, InferError> {
+    let mut bounded = |v: &[Vec<f64>], _: &[f64]| log_likelihood(v);
+    smc_bounded(priors, settings, resume, &mut bounded, checkpoint)
+}
+
+/// [`smc`] with a likelihood that may stop a run early where the moves'
+/// bound allows ([`BoundedLogLikelihood`]): the same particles, fewer
+/// simulated seconds.
+pub fn smc_bounded(
+    priors: &[Prior],
+    settings: &SmcSettings,
+    resume: Option<SmcState>,
+    log_likelihood: &mut BoundedLogLikelihood<'_>,
     checkpoint: &mut dyn FnMut(&SmcState) -> ControlFlow<()>,
 ) -> Result<SmcState, InferError> {
     prior::check_all(priors)?;
@@ -202,7 +225,7 @@ impl Resumable for SmcState {
 fn initial(
     priors: &[Prior],
     settings: &SmcSettings,
-    log_likelihood: &mut BatchLogLikelihood<'_>,
+    log_likelihood: &mut BoundedLogLikelihood<'_>,
 ) -> Result<SmcState, InferError> {
     let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
     let d = priors.len();
@@ -230,7 +253,7 @@ fn initial(
 fn evaluate(
     st: &mut SmcState,
     values: &[Vec<f64>],
-    log_likelihood: &mut BatchLogLikelihood<'_>,
+    log_likelihood: &mut BoundedLogLikelihood<'_>,
 ) -> Result<Vec<f64>, InferError> {
     let (beta, stage) = (st.beta, st.stage);
     let budget = st.settings.max_simulations;
@@ -240,7 +263,14 @@ fn evaluate(
         budget,
     };
     let spent = |used| budget_error(budget, used, beta, stage);
-    let ll = counts.evaluate(values, log_likelihood, f64::NEG_INFINITY, &spent)?;
+    let unbounded = vec![f64::NEG_INFINITY; values.len()];
+    let ll = counts.evaluate(
+        values,
+        &unbounded,
+        log_likelihood,
+        f64::NEG_INFINITY,
+        &spent,
+    )?;
     Ok(ll.into_iter().map(|l| l.min(f64::MAX)).collect())
 }
 
@@ -277,10 +307,24 @@ fn next_delta(ll: &[f64], beta: f64, fraction: f64) -> f64 {
     lo.max(f64::MIN_POSITIVE)
 }
 
+/// The log likelihood below which a move from a particle at `old` is
+/// rejected whatever it is, for the uniform `ln_coin` drawn for it (the
+/// move is accepted iff `ln_coin < beta (new - old)`): `old + ln_coin /
+/// beta`, moved inwards by 1e-9 of the numbers' size so that rounding
+/// cannot turn a decision; `-inf` (every value matters) where the ratio
+/// has no such bound.
+fn rejection_bound(beta: f64, old: f64, ln_coin: f64) -> f64 {
+    if !(beta > 0.0 && old.is_finite()) {
+        return f64::NEG_INFINITY;
+    }
+    let b = old + ln_coin / beta;
+    b - 1e-9 * (1.0 + b.abs() + old.abs())
+}
+
 /// One stage: reweight to the next temperature, resample, move.
 fn next_stage(
     mut st: SmcState,
-    log_likelihood: &mut BatchLogLikelihood<'_>,
+    log_likelihood: &mut BoundedLogLikelihood<'_>,
 ) -> Result<SmcState, InferError> {
     let n = st.unit.len();
     let used_before = st.simulations;
@@ -332,8 +376,8 @@ fn next_stage(
         rng,
         *scale,
         settings.max_moves,
-        &mut |v| {
-            let l = counts.evaluate(v, log_likelihood, f64::NEG_INFINITY, &spent)?;
+        &mut |v, b| {
+            let l = counts.evaluate(v, b, log_likelihood, f64::NEG_INFINITY, &spent)?;
             Ok(l.into_iter().map(|l| l.min(f64::MAX)).collect())
         },
         &|new, old| {
@@ -343,6 +387,7 @@ fn next_stage(
                 f64::NEG_INFINITY
             }
         },
+        &|old, ln_coin| rejection_bound(beta, old, ln_coin),
     )?;
     st.scale = adapted_scale(st.scale, walked.acceptance);
     st.stage += 1;

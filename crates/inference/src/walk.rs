@@ -18,8 +18,16 @@ use std::ops::ControlFlow;
 /// failed.
 pub type Batch<'a> = dyn FnMut(&[Vec<f64>]) -> Vec<f64> + 'a;
 
-/// A batch evaluated within the budget (failures already counted).
-pub(crate) type Budgeted<'a> = dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, InferError> + 'a;
+/// A [`Batch`] told, for each point, a bound on the side where the caller
+/// rejects the point whatever its number is (for a log likelihood, below
+/// the bound; `-inf` when every value matters): the evaluator may stop a
+/// point's simulation as soon as it knows the number lies beyond its
+/// bound, and return any number beyond it (early rejection).
+pub type BoundedBatch<'a> = dyn FnMut(&[Vec<f64>], &[f64]) -> Vec<f64> + 'a;
+
+/// A batch evaluated within the budget (failures already counted), with
+/// each point's bound as [`BoundedBatch`]'s.
+pub(crate) type Budgeted<'a> = dyn FnMut(&[Vec<f64>], &[f64]) -> Result<Vec<f64>, InferError> + 'a;
 
 /// Simulations used and failed, and the most allowed.
 pub(crate) struct Counts<'a> {
@@ -29,12 +37,13 @@ pub(crate) struct Counts<'a> {
 }
 
 impl Counts<'_> {
-    /// Evaluates `values` if the budget allows (else `spent(used)`'s
+    /// Evaluates `values` (each with its bound, as [`BoundedBatch`]'s) if the budget allows (else `spent(used)`'s
     /// error); failures (NaN) are counted and become `failed_as`.
     pub fn evaluate(
         &mut self,
         values: &[Vec<f64>],
-        f: &mut Batch<'_>,
+        bounds: &[f64],
+        f: &mut BoundedBatch<'_>,
         failed_as: f64,
         spent: &dyn Fn(u64) -> InferError,
     ) -> Result<Vec<f64>, InferError> {
@@ -42,7 +51,7 @@ impl Counts<'_> {
         if *self.simulations + n > self.budget {
             return Err(spent(*self.simulations));
         }
-        let out = f(values);
+        let out = f(values, bounds);
         *self.simulations += n;
         Ok(out
             .into_iter()
@@ -64,9 +73,9 @@ impl Counts<'_> {
 /// (`Break` stops the run, resumably).
 pub(crate) fn run_stages<S>(
     resume: Option<S>,
-    batch: &mut Batch<'_>,
-    initial: impl FnOnce(&mut Batch<'_>) -> Result<S, InferError>,
-    next: impl Fn(S, &mut Batch<'_>) -> Result<S, InferError>,
+    batch: &mut BoundedBatch<'_>,
+    initial: impl FnOnce(&mut BoundedBatch<'_>) -> Result<S, InferError>,
+    next: impl Fn(S, &mut BoundedBatch<'_>) -> Result<S, InferError>,
     stage: impl Fn(&S) -> usize,
     done: impl Fn(&S) -> bool,
     checkpoint: &mut dyn FnMut(&S) -> ControlFlow<()>,
@@ -141,7 +150,10 @@ pub(crate) struct Walked {
 /// Moves `unit` (each particle's number in `stat`) by random-walk
 /// Metropolis-Hastings on the unit cube, the proposal the population's
 /// covariance times `scale`; a proposal is accepted when a uniform's log
-/// is below `log_ratio(new, old)` (`-inf` rejects). Sweeps until a
+/// is below `log_ratio(new, old)` (`-inf` rejects). The uniform is drawn
+/// before the proposal is evaluated, so each proposal is evaluated with
+/// `bound(old, ln uniform)`, beyond which it is rejected whatever its
+/// number (the evaluator may stop there). Sweeps until a
 /// particle has moved with probability 0.99 at the first sweep's
 /// acceptance, at most `max_moves`. Proposals outside the cube (prior
 /// zero) are rejected without a simulation.
@@ -155,6 +167,7 @@ pub(crate) fn random_walk(
     max_moves: usize,
     evaluate: &mut Budgeted<'_>,
     log_ratio: &dyn Fn(f64, f64) -> f64,
+    bound: &dyn Fn(f64, f64) -> f64,
 ) -> Result<Walked, InferError> {
     let n = unit.len();
     let d = priors.len();
@@ -183,7 +196,11 @@ pub(crate) fn random_walk(
             .iter()
             .map(|&k| prior::values(priors, &proposals[k]))
             .collect();
-        let new = evaluate(&values)?;
+        let bounds: Vec<f64> = inside
+            .iter()
+            .map(|&k| bound(stat[k], coin[k].ln()))
+            .collect();
+        let new = evaluate(&values, &bounds)?;
         for (j, &k) in inside.iter().enumerate() {
             if coin[k].ln() < log_ratio(new[j], stat[k]) {
                 unit[k] = proposals[k].clone();

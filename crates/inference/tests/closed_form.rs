@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use inference::cmaes::{CmaesSettings, cmaes};
-use inference::smc::{SmcSettings, SmcState, smc};
+use inference::smc::{SmcSettings, SmcState, smc, smc_bounded};
 use inference::stats::{mean_and_covariance, quantile};
 use inference::{InferError, Prior, Scale};
 use nalgebra::{DMatrix, DVector};
@@ -124,6 +124,48 @@ fn smc_finds_the_gaussian_posterior_of_a_line_and_its_evidence() {
     let (lo, hi) = (quantile(&a, 0.05), quantile(&a, 0.95));
     let z = 1.6448536269514722 * c[(0, 0)].sqrt();
     assert!((lo - (m[0] - z)).abs() < 0.1 * z && (hi - (m[0] + z)).abs() < 0.1 * z);
+}
+
+/// Early rejection changes nothing but the work: the line's likelihood
+/// summed point by point, each sum stopped as soon as it falls below the
+/// point's bound, gives the very particles (to the bit) that full sums
+/// give, and stops a good share of the moves' sums early.
+#[test]
+fn early_rejection_gives_the_same_posterior_with_less_work() {
+    let line = Line::new();
+    let n = line.x.len() as f64;
+    let norm = -n * (line.sigma * (2.0 * std::f64::consts::PI).sqrt()).ln();
+    // The sum in the order the full one takes, so that a partial sum is
+    // bounded by the full one exactly; (terms summed, terms in all).
+    let (mut summed, mut all) = (0usize, 0usize);
+    let mut bounded = |b: &[Vec<f64>], bound: &[f64]| {
+        assert_eq!(b.len(), bound.len());
+        b.iter()
+            .zip(bound)
+            .map(|(t, &lo)| {
+                let mut sum = 0.0;
+                all += line.x.len();
+                for (x, y) in line.x.iter().zip(&line.y) {
+                    sum += ((y - t[0] - t[1] * x) / line.sigma).powi(2);
+                    summed += 1;
+                    if -0.5 * sum + norm < lo {
+                        break;
+                    }
+                }
+                -0.5 * sum + norm
+            })
+            .collect()
+    };
+    let go = &mut |_: &SmcState| ControlFlow::Continue(());
+    let st = settings(400, 7);
+    let early = smc_bounded(&line_priors(), &st, None, &mut bounded, go).unwrap();
+    let full = run_line(&st, None, None).unwrap();
+    assert_eq!(early, full);
+    assert!(early.done());
+    // Rejected moves are most of the moves at these acceptance rates, and
+    // most of them are far off after a few points.
+    let share = summed as f64 / all as f64;
+    assert!(share < 0.8, "{summed} of {all} terms summed");
 }
 
 #[test]

@@ -21,17 +21,18 @@ pub use error::MillInferError;
 pub use report::{Report, predictive_chewing, report};
 pub use spec::{InferSpec, MethodSpec};
 pub use target::{
-    Camera, CameraSpec, Chewing, ChewingSpec, TRACK_COLUMNS, Target, TargetSpec, Tolerance,
-    TrackSpec, Trajectory, TrajectorySpec, View, synthetic_target, synthetic_track,
+    Accumulated, Camera, CameraSpec, Chewing, ChewingSpec, TRACK_COLUMNS, Target, TargetSpec,
+    Tolerance, TrackSpec, Trajectory, TrajectorySpec, View, synthetic_target, synthetic_track,
 };
 
 use inference::abc::{AbcState, abc};
 use inference::cmaes::{CmaesResult, cmaes};
-use inference::smc::{SmcState, smc};
+use inference::smc::{SmcState, smc_bounded};
 use mill_model::model::Observation;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// What the run at `values` (the unknowns, in the file's order) scores
 /// against the target: the log likelihood of a trajectory, the distance
@@ -39,16 +40,51 @@ use std::ops::ControlFlow;
 /// be set up; a run that stops early or leaves the cusp box has zero
 /// likelihood (NaN) or an infinite distance.
 pub fn score(spec: &InferSpec, values: &[f64]) -> f64 {
+    score_bounded(spec, values, f64::NEG_INFINITY, &Effort::default())
+}
+
+/// [`score`], told the log likelihood below which the caller rejects the
+/// point whatever it is (`-inf`: every value matters): a trajectory's run
+/// stops as soon as its running log likelihood ([`Trajectory::accumulate`])
+/// falls below `bound`, and that running value (below `bound`, above the
+/// full one) is returned: early rejection, exact. A chewing target's
+/// distance is known only at the run's end and ignores `bound`. The run
+/// is counted in `effort`.
+pub fn score_bounded(spec: &InferSpec, values: &[f64], bound: f64, effort: &Effort) -> f64 {
+    let (model, nuisance) = spec.split(values);
     match &spec.target {
-        Target::Trajectory(t) => match simulate_rows(spec, values) {
-            Ok((out, rows)) if out.divergence.is_none() => t
-                .log_likelihood(&rows, spec.split(values).1)
-                .unwrap_or(f64::NAN),
-            _ => f64::NAN,
-        },
+        Target::Trajectory(t) => {
+            let mut acc = t.accumulate(nuisance);
+            let mut rows: Vec<Row> = Vec::with_capacity(1 + (spec.runs.duration / 0.01) as usize);
+            let mut below = false;
+            let mut sink = |o: &Observation| {
+                rows.push(target::row(o));
+                if bound > f64::NEG_INFINITY
+                    && acc.add(&rows, false).is_some()
+                    && acc.value() < bound
+                {
+                    below = true;
+                    return ControlFlow::Break(());
+                }
+                ControlFlow::Continue(())
+            };
+            let out =
+                mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, model, Some(&mut sink));
+            effort.count(out.as_ref().map_or(0.0, |o| o.t_end), below);
+            if below {
+                return acc.value();
+            }
+            match out {
+                Ok(out) if out.divergence.is_none() => {
+                    acc.add(&rows, true).map_or(f64::NAN, |()| acc.value())
+                }
+                _ => f64::NAN,
+            }
+        }
         Target::Chewing(c) => {
-            let model = spec.split(values).0;
-            match mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, model, None) {
+            let out = mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, model, None);
+            effort.count(out.as_ref().map_or(0.0, |o| o.t_end), false);
+            match out {
                 Ok(out) => c.distance(&out),
                 Err(_) => f64::NAN,
             }
@@ -59,6 +95,69 @@ pub fn score(spec: &InferSpec, values: &[f64]) -> f64 {
 /// [`score`] of a batch, the runs spread over the cores.
 pub fn scores(spec: &InferSpec, batch: &[Vec<f64>]) -> Vec<f64> {
     batch.par_iter().map(|v| score(spec, v)).collect()
+}
+
+/// What an inference's simulations cost, counted as they run (shared by
+/// the threads).
+#[derive(Debug, Default)]
+pub struct Effort {
+    runs: AtomicU64,
+    stopped_early: AtomicU64,
+    /// Model time simulated, in microseconds (an integer, so that the sum
+    /// does not depend on the threads' order).
+    simulated_us: AtomicU64,
+}
+
+/// [`Effort`]'s counts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EffortCounts {
+    /// Simulations started.
+    pub runs: u64,
+    /// Of them, stopped early because their likelihood already ruled them out.
+    pub stopped_early: u64,
+    /// Model time simulated over all runs, s.
+    pub simulated_s: f64,
+}
+
+impl Effort {
+    fn count(&self, t_end: f64, stopped_early: bool) {
+        self.runs.fetch_add(1, Ordering::Relaxed);
+        self.stopped_early
+            .fetch_add(u64::from(stopped_early), Ordering::Relaxed);
+        let us = (t_end.max(0.0) * 1e6).round();
+        self.simulated_us.fetch_add(
+            if us.is_finite() { us as u64 } else { 0 },
+            Ordering::Relaxed,
+        );
+    }
+
+    /// The counts so far.
+    pub fn counts(&self) -> EffortCounts {
+        EffortCounts {
+            runs: self.runs.load(Ordering::Relaxed),
+            stopped_early: self.stopped_early.load(Ordering::Relaxed),
+            simulated_s: self.simulated_us.load(Ordering::Relaxed) as f64 * 1e-6,
+        }
+    }
+
+    /// One line for a report: runs, how many stopped early, and the model
+    /// time simulated against `duration` s per run.
+    pub fn summary(&self, duration: f64) -> String {
+        let c = self.counts();
+        let full = c.runs as f64 * duration;
+        format!(
+            "{} simulations in this process, {} of them stopped early (their likelihood already below what a move needs: early rejection, the same result); {:.0} s of model time simulated, {:.0} % of {:.0} s for every run to its end\n",
+            c.runs,
+            c.stopped_early,
+            c.simulated_s,
+            if full > 0.0 {
+                100.0 * c.simulated_s / full
+            } else {
+                0.0
+            },
+            full
+        )
+    }
 }
 
 /// The population of a resumable method between stages.
@@ -180,7 +279,38 @@ pub fn infer(
     checkpoint: &mut dyn FnMut(&Population) -> ControlFlow<()>,
     progress: &mut dyn FnMut(u64, f64),
 ) -> Result<Outcome, MillInferError> {
-    let mut batch = |b: &[Vec<f64>]| scores(spec, b);
+    infer_counted(spec, resume, checkpoint, progress, true, &Effort::default())
+}
+
+/// [`infer`], its runs counted in `effort`; `early_rejection` false runs
+/// every simulation to its end (the same result, more work: for timing
+/// and checks).
+pub fn infer_counted(
+    spec: &InferSpec,
+    resume: Option<Population>,
+    checkpoint: &mut dyn FnMut(&Population) -> ControlFlow<()>,
+    progress: &mut dyn FnMut(u64, f64),
+    early_rejection: bool,
+    effort: &Effort,
+) -> Result<Outcome, MillInferError> {
+    let mut batch = |b: &[Vec<f64>]| {
+        b.par_iter()
+            .map(|v| score_bounded(spec, v, f64::NEG_INFINITY, effort))
+            .collect()
+    };
+    let mut bounded = |b: &[Vec<f64>], bounds: &[f64]| {
+        b.par_iter()
+            .zip(bounds)
+            .map(|(v, &lo)| {
+                let lo = if early_rejection {
+                    lo
+                } else {
+                    f64::NEG_INFINITY
+                };
+                score_bounded(spec, v, lo, effort)
+            })
+            .collect()
+    };
     let wrong = || MillInferError::Checkpoint {
         file: String::new(),
         rule: "is a checkpoint of another method".into(),
@@ -196,7 +326,7 @@ pub fn infer(
                 progress(st.simulations, st.beta);
                 checkpoint(&Population::Smc(st.clone()))
             };
-            let st = smc(&spec.priors, s, resume, &mut batch, &mut cp)?;
+            let st = smc_bounded(&spec.priors, s, resume, &mut bounded, &mut cp)?;
             Ok(Outcome::Posterior(Box::new(st)))
         }
         MethodSpec::Abc(a) => {
@@ -214,7 +344,7 @@ pub fn infer(
         }
         MethodSpec::Cmaes(c) => {
             let mut cost = |b: &[Vec<f64>]| {
-                let s = scores(spec, b);
+                let s = batch(b);
                 match spec.target {
                     // Minus the log likelihood; a distance as it is.
                     Target::Trajectory(_) => s.into_iter().map(|l| -l).collect(),

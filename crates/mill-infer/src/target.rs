@@ -171,15 +171,60 @@ impl Trajectory {
     /// values), against the observations. `None` if the rows do not cover
     /// the target's times (a run that stopped early).
     pub fn log_likelihood(&self, rows: &[(f64, [f64; 5])], nuisance: &[f64]) -> Option<f64> {
+        let mut acc = self.accumulate(nuisance);
+        acc.add(rows, true)?;
+        Some(acc.value())
+    }
+
+    /// [`Trajectory::log_likelihood`] summed as a run's rows come: the
+    /// running value only falls as rows are added, and ends at the full
+    /// one to the bit (the same terms in the same order), so a run whose
+    /// running value is below what the caller needs may stop there.
+    pub fn accumulate<'a>(&'a self, nuisance: &'a [f64]) -> Accumulated<'a> {
         let s = self.noise;
-        let norm = -(self.len() as f64) * (s * (2.0 * std::f64::consts::PI).sqrt()).ln();
-        let mut sum = 0.0;
-        let mut j = 0;
-        for (ti, obs) in self.t.iter().zip(&self.values) {
-            while j + 1 < rows.len() && rows[j + 1].0 < *ti {
-                j += 1;
+        Accumulated {
+            target: self,
+            nuisance,
+            norm: -(self.len() as f64) * (s * (2.0 * std::f64::consts::PI).sqrt()).ln(),
+            sum: 0.0,
+            next: 0,
+            j: 0,
+        }
+    }
+}
+
+/// A Gaussian log likelihood being summed over a run's rows
+/// ([`Trajectory::accumulate`]).
+#[derive(Debug, Clone)]
+pub struct Accumulated<'a> {
+    target: &'a Trajectory,
+    nuisance: &'a [f64],
+    norm: f64,
+    /// Squared standardised residuals so far.
+    sum: f64,
+    /// The next target time to add.
+    next: usize,
+    /// The row at or before it.
+    j: usize,
+}
+
+impl Accumulated<'_> {
+    /// Adds the target times that `rows` (all the run's rows so far, in
+    /// time order) bracket; with `complete`, every remaining one (`None`
+    /// if the rows do not cover them).
+    pub fn add(&mut self, rows: &[(f64, [f64; 5])], complete: bool) -> Option<()> {
+        let tr = self.target;
+        let s = tr.noise;
+        while let Some(ti) = tr.t.get(self.next) {
+            // A later row may still come and bracket ti more closely.
+            if !complete && rows.last().is_none_or(|r| r.0 < *ti) {
+                break;
             }
-            let (a, b) = (rows.get(j)?, rows.get(j + 1).unwrap_or(rows.get(j)?));
+            let j = &mut self.j;
+            while *j + 1 < rows.len() && rows[*j + 1].0 < *ti {
+                *j += 1;
+            }
+            let (a, b) = (rows.get(*j)?, rows.get(*j + 1).unwrap_or(rows.get(*j)?));
             if *ti < a.0 - 1e-9 || *ti > b.0 + 1e-9 {
                 return None;
             }
@@ -189,11 +234,18 @@ impl Trajectory {
                 0.0
             };
             let cusps: [f64; 5] = std::array::from_fn(|k| a.1[k] + f * (b.1[k] - a.1[k]));
-            for (&c, o) in self.columns.iter().zip(obs) {
-                sum += ((o - self.predicted(c, &cusps, nuisance)) / s).powi(2);
+            for (&c, o) in tr.columns.iter().zip(&tr.values[self.next]) {
+                self.sum += ((o - tr.predicted(c, &cusps, self.nuisance)) / s).powi(2);
             }
+            self.next += 1;
         }
-        Some(norm - 0.5 * sum)
+        Some(())
+    }
+
+    /// The log likelihood of the times added so far (with the whole
+    /// target's normalisation): an upper bound of the full one.
+    pub fn value(&self) -> f64 {
+        self.norm - 0.5 * self.sum
     }
 }
 

@@ -3,7 +3,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
-use mill_infer::{InferSpec, Outcome, checkpoint_json, infer, read_checkpoint, synthetic_target};
+use mill_infer::{
+    Effort, InferSpec, Outcome, checkpoint_json, infer, infer_counted, read_checkpoint,
+    synthetic_target,
+};
 use mill_model::overrides::Overrides;
 use std::ops::ControlFlow;
 use std::path::Path;
@@ -169,10 +172,11 @@ fn bad_targets_priors_and_budgets_are_refused_before_any_run() {
 }
 
 /// The inference of `spec` stopped after `stage`, its last checkpoint's
-/// text, and the outcome of the inference resumed from that text.
-fn stopped_and_resumed(spec: &InferSpec, stage: usize) -> (String, Outcome) {
+/// text, and the outcome of the inference resumed from that text (both
+/// parts counted in `effort`).
+fn stopped_and_resumed(spec: &InferSpec, stage: usize, effort: &Effort) -> (String, Outcome) {
     let mut saved = String::new();
-    let e = infer(
+    let e = infer_counted(
         spec,
         None,
         &mut |st| {
@@ -184,6 +188,8 @@ fn stopped_and_resumed(spec: &InferSpec, stage: usize) -> (String, Outcome) {
             }
         },
         &mut |_, _| {},
+        true,
+        effort,
     )
     .unwrap_err();
     assert!(
@@ -191,11 +197,13 @@ fn stopped_and_resumed(spec: &InferSpec, stage: usize) -> (String, Outcome) {
         "{e}"
     );
     let resume = read_checkpoint(spec, "cp.json", &saved).unwrap();
-    let out = infer(
+    let out = infer_counted(
         spec,
         Some(resume),
         &mut |_| ControlFlow::Continue(()),
         &mut |_, _| {},
+        true,
+        effort,
     )
     .unwrap();
     (saved, out)
@@ -208,21 +216,36 @@ fn a_small_posterior_holds_the_truth_and_resumes_to_the_same_particles() {
     assert!(target.starts_with("# SYNTHETIC"));
     let spec = load(dir.path(), SPEC, &target).unwrap();
     assert_eq!(spec.target.trajectory().unwrap().t.len(), 61);
-    // Stopped after stage 2, its checkpoint through the file format, resumed.
-    let (saved, resumed) = stopped_and_resumed(&spec, 2);
+    // Stopped after stage 2, its checkpoint through the file format,
+    // resumed; runs stopped as soon as their likelihood rules them out.
+    let early = Effort::default();
+    let (saved, resumed) = stopped_and_resumed(&spec, 2, &early);
     let Outcome::Posterior(resumed) = resumed else {
         panic!("an SMC method gives a posterior");
     };
-    let Outcome::Posterior(whole) = infer(
+    // Unstopped, every run to its end: the same particles to the bit.
+    let full = Effort::default();
+    let Outcome::Posterior(whole) = infer_counted(
         &spec,
         None,
         &mut |_| ControlFlow::Continue(()),
         &mut |_, _| {},
+        false,
+        &full,
     )
     .unwrap() else {
         panic!();
     };
     assert_eq!(resumed, whole);
+    let (e, f) = (early.counts(), full.counts());
+    assert_eq!((e.runs, f.runs), (whole.simulations, whole.simulations));
+    assert_eq!(f.stopped_early, 0);
+    assert!((f.simulated_s - 6.0 * f.runs as f64).abs() < 1e-3 * f.runs as f64);
+    // Most moves are rejected, and those runs stop; most of them late
+    // (a proposal near its particle is ruled out only by its last
+    // residuals), so the model time saved is smaller than their share.
+    assert!(e.stopped_early > f.runs / 4, "{e:?}");
+    assert!(e.simulated_s < f.simulated_s, "{e:?} against {f:?}");
     let whole = *whole;
     // The truth (the base values) inside each 90 % interval, which is
     // narrower than the prior's.
@@ -395,7 +418,7 @@ fn bad_chewing_targets_are_refused_before_any_run() {
 fn abc_finds_patterns_whose_every_steady_cycle_is_a_squeeze_and_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let spec = load(dir.path(), CHEWING, "").unwrap();
-    let (saved, resumed) = stopped_and_resumed(&spec, 1);
+    let (saved, resumed) = stopped_and_resumed(&spec, 1, &Effort::default());
     let Outcome::Compatible(st) = resumed else {
         panic!("an ABC method gives a compatible set");
     };

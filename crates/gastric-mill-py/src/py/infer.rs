@@ -5,7 +5,7 @@ use super::*;
 use gastric_mill::MillInferError;
 use gastric_mill::inference::InferError;
 use gastric_mill::mill_infer::{
-    InferSpec, Outcome, checkpoint_json, infer as run_inference, read_checkpoint, report,
+    Effort, InferSpec, Outcome, checkpoint_json, infer_counted, read_checkpoint, report,
 };
 
 impl Classify for MillInferError {
@@ -57,8 +57,9 @@ pub(super) fn infer_file<'py>(
         _ => None,
     };
     let mut stopped: Option<PyErr> = None;
+    let effort = Effort::default();
     let outcome = py.detach(|| {
-        run_inference(
+        infer_counted(
             &spec,
             resume,
             &mut |st| {
@@ -85,6 +86,8 @@ pub(super) fn infer_file<'py>(
                 }
             },
             &mut |_, _| {},
+            true,
+            &effort,
         )
     });
     if let Some(e) = stopped {
@@ -98,6 +101,10 @@ pub(super) fn infer_file<'py>(
     out.set_item("base", spec.base_values.clone())?;
     out.set_item("report", &rep.text)?;
     out.set_item("fingerprint", &spec.fingerprint)?;
+    // This call's runs (a resumed inference's earlier ones are not counted).
+    let counts = effort.counts();
+    out.set_item("stopped_early", counts.stopped_early)?;
+    out.set_item("simulated_s", counts.simulated_s)?;
     out.set_item(
         "target",
         match spec.target {
