@@ -27,27 +27,14 @@ fi
 sweep=$(realpath "$1")
 out=$(realpath -m "$2")
 repo=$(cd "$(dirname "$0")/../.." && pwd)
+source "$repo/configs/slurm/common.sh"
 mkdir -p "$out/logs" "$out/bin"
-
-# Build once, here, and give the shards a copy: the tasks neither compile in
-# their allocation nor run whatever the tree holds when they start.
-if [[ -z "$BIN" ]]; then
-    (cd "$repo" && cargo build --release --locked -p xtask)
-    BIN="$repo/target/release/xtask"
-fi
-if [[ ! -x "$out/bin/xtask" ]] || ! cmp -s "$BIN" "$out/bin/xtask"; then
-    cp "$BIN" "$out/bin/xtask.new" && mv "$out/bin/xtask.new" "$out/bin/xtask"
-fi
-bin="$out/bin/xtask"
+bin=$(install_binary "$repo" "$out/bin")
 
 # Refuse what would pend forever or fail later: a sweep file with errors,
 # more CPUs per shard than any node has.
 "$bin" sweep status "$sweep" --out "$out" > /dev/null
-max_cpus=$(sinfo -h -o %c ${PARTITION:+-p "$PARTITION"} | tr -d '+' | sort -n | tail -1)
-if [[ -n "$max_cpus" && "$CPUS" -gt "$max_cpus" ]]; then
-    echo "CPUS=$CPUS but the largest node has $max_cpus CPUs: the shards would pend forever" >&2
-    exit 1
-fi
+check_cpus "$CPUS" "the shards"
 name=$(sed -n 's/^name *= *"\(.*\)".*/\1/p' "$sweep" | head -1)
 part=${PARTITION:+--partition=$PARTITION}
 

@@ -7,8 +7,9 @@
 use crate::output::{atomic_dir, csv};
 use anyhow::{Result, bail};
 use gastric_mill::mill_infer::{
-    Effort, InferSpec, Outcome, Population, Predictive, Target, View, checkpoint_json,
-    infer_counted, predictive_chewing, read_checkpoint, report, synthetic_target, synthetic_track,
+    Effort, Execution, InferSpec, Outcome, Population, Predictive, Shard, Target, View,
+    checkpoint_json, infer_with, predictive_chewing, read_checkpoint, report, synthetic_target,
+    synthetic_track,
 };
 use gastric_mill::overrides::Overrides;
 use std::io::IsTerminal;
@@ -32,6 +33,19 @@ pub struct Args {
     /// out (the same result, more work: for timing and checks).
     #[arg(long)]
     no_early_rejection: bool,
+    /// This process's share of an inference run by N processes at once
+    /// (a cluster job's tasks): I/N, 0 <= I < N. Each runs the same
+    /// method and simulates every N-th point of each batch; shard 0 writes
+    /// the checkpoints and the results (docs/inverse.md, "On a cluster").
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
+    /// The folder the shards exchange results in, seen by all of them
+    /// [default: beside --out, .NAME.shards].
+    #[arg(long, value_name = "DIR")]
+    shard_dir: Option<PathBuf>,
+    /// How long a shard waits for another's results before it stops, s.
+    #[arg(long, value_name = "S", default_value_t = 3600)]
+    shard_timeout: u64,
 }
 
 pub fn run(args: &Args) -> Result<()> {
@@ -41,12 +55,30 @@ pub fn run(args: &Args) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("out/infer-{}", spec.runs.name)));
+    let shard = match &args.shard {
+        None => None,
+        Some(s) => {
+            let (i, n) = crate::sweep::parse_shard(s)?;
+            let dir = match &args.shard_dir {
+                Some(d) => d.clone(),
+                None => hidden_beside(&out, "shards")?,
+            };
+            let timeout = std::time::Duration::from_secs(args.shard_timeout);
+            Some(Shard::new(i, n, dir, timeout)?)
+        }
+    };
+    let leads = shard.as_ref().is_none_or(Shard::leads);
     let target_file = PathBuf::from(&spec.target_file);
-    let dir = atomic_dir(
-        &out,
-        run_folder::OutputKind::Inference,
-        &[args.config.as_path(), target_file.as_path()],
-    )?;
+    // Only the leading shard writes (the others' results go to the exchange).
+    let dir = if leads {
+        Some(atomic_dir(
+            &out,
+            run_folder::OutputKind::Inference,
+            &[args.config.as_path(), target_file.as_path()],
+        )?)
+    } else {
+        None
+    };
     let cp_path = checkpoint_path(&out)?;
     let resume = if args.fresh || !cp_path.exists() {
         None
@@ -65,6 +97,13 @@ pub fn run(args: &Args) -> Result<()> {
     let show = std::io::stderr().is_terminal();
     let mut write_error = None;
     let mut checkpoint = |st: &_| {
+        if !leads {
+            return if crate::output::interrupted() {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            };
+        }
         if let Err(e) = run_folder::write_atomic(&cp_path, checkpoint_json(&spec, st).as_bytes()) {
             write_error = Some(e);
             return ControlFlow::Break(());
@@ -82,14 +121,12 @@ pub fn run(args: &Args) -> Result<()> {
         }
     };
     let effort = Effort::default();
-    let outcome = infer_counted(
-        &spec,
-        resume,
-        &mut checkpoint,
-        &mut progress,
-        !args.no_early_rejection,
-        &effort,
-    );
+    let how = Execution {
+        early_rejection: !args.no_early_rejection,
+        effort: &effort,
+        shard: shard.as_ref(),
+    };
+    let outcome = infer_with(&spec, resume, &mut checkpoint, &mut progress, &how);
     if show {
         eprintln!();
     }
@@ -97,6 +134,17 @@ pub fn run(args: &Args) -> Result<()> {
         bail!("the checkpoint could not be written: {e}");
     }
     let outcome = outcome?;
+    if let Some(sh) = &shard {
+        sh.finish()?;
+    }
+    let Some(dir) = dir else {
+        eprintln!(
+            "infer: shard {} done; {}",
+            args.shard.as_deref().unwrap_or_default(),
+            effort.summary(spec.runs.duration).trim_end()
+        );
+        return Ok(());
+    };
     let mut rep = report(&spec, &outcome);
     rep.text.push_str(&effort.summary(spec.runs.duration));
     let mut cols: Vec<&str> = spec.priors.iter().map(|p| p.name.as_str()).collect();
@@ -205,10 +253,15 @@ fn figures(spec: &InferSpec, samples: &[Vec<f64>], pred: &Predictive) -> (String
 
 /// The checkpoint of the inference writing `out`: beside it, hidden.
 fn checkpoint_path(out: &Path) -> Result<PathBuf> {
+    hidden_beside(out, "checkpoint.json")
+}
+
+/// `.NAME.WHAT` beside the folder `out` (named NAME).
+fn hidden_beside(out: &Path, what: &str) -> Result<PathBuf> {
     let Some(name) = out.file_name() else {
         bail!("--out {} names no folder", out.display());
     };
-    Ok(run_folder::parent_of(out).join(format!(".{}.checkpoint.json", name.to_string_lossy())))
+    Ok(run_folder::parent_of(out).join(format!(".{}.{what}", name.to_string_lossy())))
 }
 
 #[derive(clap::Args)]

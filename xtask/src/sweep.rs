@@ -86,7 +86,7 @@ pub(crate) fn load_plan(sweep: &Path, set: &[String], limits: &Limits) -> Result
     Ok(Plan::new(&sweep.display().to_string(), spec, base, limits)?)
 }
 
-fn parse_shard(s: &str) -> Result<(usize, usize)> {
+pub(crate) fn parse_shard(s: &str) -> Result<(usize, usize)> {
     let rule = || {
         format!(
             "--shard takes I/N with whole numbers 0 <= I < N (e.g. 0/4 for the first of four), not `{s}`"

@@ -138,15 +138,26 @@ pub fn abc(
     distance: &mut Batch<'_>,
     checkpoint: &mut dyn FnMut(&AbcState) -> ControlFlow<()>,
 ) -> Result<AbcState, InferError> {
+    let mut distance = |v: &[Vec<f64>], _: &[f64]| Ok(distance(v));
+    abc_bounded(priors, settings, resume, &mut distance, checkpoint)
+}
+
+/// [`abc`] with an evaluator of [`BoundedBatch`]'s form, which may fail
+/// as a whole; its bounds are all `inf` (a distance from chewing metrics
+/// is known only at a run's end: nothing to stop at).
+pub fn abc_bounded(
+    priors: &[Prior],
+    settings: &AbcSettings,
+    resume: Option<AbcState>,
+    distance: &mut BoundedBatch<'_>,
+    checkpoint: &mut dyn FnMut(&AbcState) -> ControlFlow<()>,
+) -> Result<AbcState, InferError> {
     prior::check_all(priors)?;
     settings.check()?;
     let resume = resume.map(|s| resumable(s, priors, settings)).transpose()?;
-    // A distance from chewing metrics is known only at a run's end: no
-    // bounds to stop at.
-    let mut distance = |v: &[Vec<f64>], _: &[f64]| distance(v);
     run_stages(
         resume,
-        &mut distance,
+        distance,
         |b| initial(priors, settings, b),
         next_stage,
         |st| st.stage,

@@ -63,6 +63,14 @@ pub enum InferError {
         /// The last stage completed.
         stage: usize,
     },
+    /// The caller's evaluator could not evaluate a batch (not a failed
+    /// simulation, which is a NaN: the evaluation itself, e.g. results
+    /// from other machines that did not come).
+    #[error("a batch could not be evaluated: {why}")]
+    Evaluation {
+        /// What went wrong.
+        why: String,
+    },
     /// A covariance could not be factorised even with a ridge.
     #[error("{what}: the population's covariance is not positive definite")]
     Covariance {

@@ -17,3 +17,4 @@ mod walk;
 
 pub use error::InferError;
 pub use prior::{Prior, Scale};
+pub use walk::{Batch, BoundedBatch};

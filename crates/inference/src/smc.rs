@@ -177,7 +177,7 @@ pub fn smc(
     log_likelihood: &mut BatchLogLikelihood<'_>,
     checkpoint: &mut dyn FnMut(&SmcState) -> ControlFlow<()>,
 ) -> Result<SmcState, InferError> {
-    let mut bounded = |v: &[Vec<f64>], _: &[f64]| log_likelihood(v);
+    let mut bounded = |v: &[Vec<f64>], _: &[f64]| Ok(log_likelihood(v));
     smc_bounded(priors, settings, resume, &mut bounded, checkpoint)
 }
 

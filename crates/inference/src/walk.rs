@@ -22,8 +22,11 @@ pub type Batch<'a> = dyn FnMut(&[Vec<f64>]) -> Vec<f64> + 'a;
 /// rejects the point whatever its number is (for a log likelihood, below
 /// the bound; `-inf` when every value matters): the evaluator may stop a
 /// point's simulation as soon as it knows the number lies beyond its
-/// bound, and return any number beyond it (early rejection).
-pub type BoundedBatch<'a> = dyn FnMut(&[Vec<f64>], &[f64]) -> Vec<f64> + 'a;
+/// bound, and return any number beyond it (early rejection). It may also
+/// fail as a whole ([`InferError::Evaluation`]: results spread over
+/// machines that did not come), which stops the method with that error
+/// and nothing of the batch taken.
+pub type BoundedBatch<'a> = dyn FnMut(&[Vec<f64>], &[f64]) -> Result<Vec<f64>, InferError> + 'a;
 
 /// A batch evaluated within the budget (failures already counted), with
 /// each point's bound as [`BoundedBatch`]'s.
@@ -51,7 +54,12 @@ impl Counts<'_> {
         if *self.simulations + n > self.budget {
             return Err(spent(*self.simulations));
         }
-        let out = f(values, bounds);
+        let out = f(values, bounds)?;
+        if out.len() != values.len() {
+            return Err(InferError::Evaluation {
+                why: format!("{} numbers for {} points", out.len(), values.len()),
+            });
+        }
         *self.simulations += n;
         Ok(out
             .into_iter()

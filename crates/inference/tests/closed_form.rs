@@ -140,7 +140,7 @@ fn early_rejection_gives_the_same_posterior_with_less_work() {
     let (mut summed, mut all) = (0usize, 0usize);
     let mut bounded = |b: &[Vec<f64>], bound: &[f64]| {
         assert_eq!(b.len(), bound.len());
-        b.iter()
+        Ok(b.iter()
             .zip(bound)
             .map(|(t, &lo)| {
                 let mut sum = 0.0;
@@ -154,7 +154,7 @@ fn early_rejection_gives_the_same_posterior_with_less_work() {
                 }
                 -0.5 * sum + norm
             })
-            .collect()
+            .collect())
     };
     let go = &mut |_: &SmcState| ControlFlow::Continue(());
     let st = settings(400, 7);

@@ -33,6 +33,13 @@ pub enum MillInferError {
         /// Why not.
         rule: String,
     },
+    /// Sharding over several processes: a bad `--shard`, a result file
+    /// that cannot be written, another shard's results that did not come.
+    #[error("sharded inference: {why}")]
+    Shard {
+        /// What went wrong.
+        why: String,
+    },
     /// A target row (file and line named).
     #[error(transparent)]
     Table(#[from] csv_table::TableError),

@@ -12,6 +12,7 @@
 mod chewing;
 mod error;
 mod report;
+mod shard;
 mod spec;
 mod target;
 mod track;
@@ -19,13 +20,14 @@ mod track;
 pub use chewing::METRICS as CHEWING_METRICS;
 pub use error::MillInferError;
 pub use report::{Report, predictive_chewing, report};
+pub use shard::{MAX_SHARDS, Shard};
 pub use spec::{InferSpec, MethodSpec};
 pub use target::{
     Accumulated, Camera, CameraSpec, Chewing, ChewingSpec, TRACK_COLUMNS, Target, TargetSpec,
     Tolerance, TrackSpec, Trajectory, TrajectorySpec, View, synthetic_target, synthetic_track,
 };
 
-use inference::abc::{AbcState, abc};
+use inference::abc::{AbcState, abc_bounded};
 use inference::cmaes::{CmaesResult, cmaes};
 use inference::smc::{SmcState, smc_bounded};
 use mill_model::model::Observation;
@@ -279,37 +281,60 @@ pub fn infer(
     checkpoint: &mut dyn FnMut(&Population) -> ControlFlow<()>,
     progress: &mut dyn FnMut(u64, f64),
 ) -> Result<Outcome, MillInferError> {
-    infer_counted(spec, resume, checkpoint, progress, true, &Effort::default())
+    let how = Execution {
+        early_rejection: true,
+        effort: &Effort::default(),
+        shard: None,
+    };
+    infer_with(spec, resume, checkpoint, progress, &how)
 }
 
-/// [`infer`], its runs counted in `effort`; `early_rejection` false runs
-/// every simulation to its end (the same result, more work: for timing
-/// and checks).
-pub fn infer_counted(
+/// How an inference runs its simulations: [`infer`]'s defaults, or
+/// every run to its end, or as one shard of several processes.
+#[derive(Debug, Clone, Copy)]
+pub struct Execution<'a> {
+    /// Stop a run once its likelihood rules it out ([`score_bounded`]);
+    /// false runs every simulation to its end (the same result, more
+    /// work: for timing and checks).
+    pub early_rejection: bool,
+    /// Where the runs are counted.
+    pub effort: &'a Effort,
+    /// This process's part of a sharded inference ([`Shard`]); `None`:
+    /// every run here.
+    pub shard: Option<&'a Shard>,
+}
+
+/// [`infer`] run as `how` says. A sharded inference refuses CMA-ES (its
+/// batches are a dozen points: nothing to share).
+pub fn infer_with(
     spec: &InferSpec,
     resume: Option<Population>,
     checkpoint: &mut dyn FnMut(&Population) -> ControlFlow<()>,
     progress: &mut dyn FnMut(u64, f64),
-    early_rejection: bool,
-    effort: &Effort,
+    how: &Execution<'_>,
 ) -> Result<Outcome, MillInferError> {
-    let mut batch = |b: &[Vec<f64>]| {
-        b.par_iter()
-            .map(|v| score_bounded(spec, v, f64::NEG_INFINITY, effort))
-            .collect()
-    };
-    let mut bounded = |b: &[Vec<f64>], bounds: &[f64]| {
-        b.par_iter()
-            .zip(bounds)
-            .map(|(v, &lo)| {
+    let effort = how.effort;
+    let early_rejection = how.early_rejection;
+    let local = |b: &[Vec<f64>], bounds: &[f64], which: &[usize]| -> Vec<f64> {
+        which
+            .par_iter()
+            .map(|&k| {
                 let lo = if early_rejection {
-                    lo
+                    bounds[k]
                 } else {
                     f64::NEG_INFINITY
                 };
-                score_bounded(spec, v, lo, effort)
+                score_bounded(spec, &b[k], lo, effort)
             })
             .collect()
+    };
+    let mut bounded = |b: &[Vec<f64>], bounds: &[f64]| match how.shard {
+        None => Ok(local(b, bounds, &(0..b.len()).collect::<Vec<_>>())),
+        Some(sh) => sh
+            .evaluate(&spec.fingerprint, b, bounds, |which| {
+                local(b, bounds, which)
+            })
+            .map_err(|e| inference::InferError::Evaluation { why: e.to_string() }),
     };
     let wrong = || MillInferError::Checkpoint {
         file: String::new(),
@@ -339,12 +364,18 @@ pub fn infer_counted(
                 progress(st.simulations, st.tolerance());
                 checkpoint(&Population::Abc(st.clone()))
             };
-            let st = abc(&spec.priors, a, resume, &mut batch, &mut cp)?;
+            let st = abc_bounded(&spec.priors, a, resume, &mut bounded, &mut cp)?;
             Ok(Outcome::Compatible(Box::new(st)))
         }
         MethodSpec::Cmaes(c) => {
+            if how.shard.is_some() {
+                return Err(MillInferError::Shard {
+                    why: "method `cmaes` runs on one machine (its batches are a dozen points); shard `smc` or `abc`".into(),
+                });
+            }
+            let unbounded = |n: usize| vec![f64::NEG_INFINITY; n];
             let mut cost = |b: &[Vec<f64>]| {
-                let s = batch(b);
+                let s = local(b, &unbounded(b.len()), &(0..b.len()).collect::<Vec<_>>());
                 match spec.target {
                     // Minus the log likelihood; a distance as it is.
                     Target::Trajectory(_) => s.into_iter().map(|l| -l).collect(),

@@ -4,12 +4,13 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use mill_infer::{
-    Effort, InferSpec, Outcome, checkpoint_json, infer, infer_counted, read_checkpoint,
-    synthetic_target,
+    Effort, Execution, InferSpec, Outcome, Shard, checkpoint_json, infer, infer_with,
+    read_checkpoint, synthetic_target,
 };
 use mill_model::overrides::Overrides;
 use std::ops::ControlFlow;
 use std::path::Path;
+use std::time::Duration;
 
 const SPEC: &str = r#"name = "small"
 pattern = "proctolin"
@@ -176,7 +177,12 @@ fn bad_targets_priors_and_budgets_are_refused_before_any_run() {
 /// parts counted in `effort`).
 fn stopped_and_resumed(spec: &InferSpec, stage: usize, effort: &Effort) -> (String, Outcome) {
     let mut saved = String::new();
-    let e = infer_counted(
+    let how = Execution {
+        early_rejection: true,
+        effort,
+        shard: None,
+    };
+    let e = infer_with(
         spec,
         None,
         &mut |st| {
@@ -188,8 +194,7 @@ fn stopped_and_resumed(spec: &InferSpec, stage: usize, effort: &Effort) -> (Stri
             }
         },
         &mut |_, _| {},
-        true,
-        effort,
+        &how,
     )
     .unwrap_err();
     assert!(
@@ -197,13 +202,12 @@ fn stopped_and_resumed(spec: &InferSpec, stage: usize, effort: &Effort) -> (Stri
         "{e}"
     );
     let resume = read_checkpoint(spec, "cp.json", &saved).unwrap();
-    let out = infer_counted(
+    let out = infer_with(
         spec,
         Some(resume),
         &mut |_| ControlFlow::Continue(()),
         &mut |_, _| {},
-        true,
-        effort,
+        &how,
     )
     .unwrap();
     (saved, out)
@@ -225,13 +229,17 @@ fn a_small_posterior_holds_the_truth_and_resumes_to_the_same_particles() {
     };
     // Unstopped, every run to its end: the same particles to the bit.
     let full = Effort::default();
-    let Outcome::Posterior(whole) = infer_counted(
+    let how = Execution {
+        early_rejection: false,
+        effort: &full,
+        shard: None,
+    };
+    let Outcome::Posterior(whole) = infer_with(
         &spec,
         None,
         &mut |_| ControlFlow::Continue(()),
         &mut |_, _| {},
-        false,
-        &full,
+        &how,
     )
     .unwrap() else {
         panic!();
@@ -246,6 +254,40 @@ fn a_small_posterior_holds_the_truth_and_resumes_to_the_same_particles() {
     // residuals), so the model time saved is smaller than their share.
     assert!(e.stopped_early > f.runs / 4, "{e:?}");
     assert!(e.simulated_s < f.simulated_s, "{e:?} against {f:?}");
+    // Three processes' shards (threads here) exchanging through a folder:
+    // each holds the unsharded particles; the exchange folder is removed.
+    let exchange = dir.path().join("exchange");
+    let sharded: Vec<Outcome> = std::thread::scope(|s| {
+        let runs: Vec<_> = (0..3)
+            .map(|i| {
+                let (spec, exchange) = (&spec, exchange.clone());
+                s.spawn(move || {
+                    let shard = Shard::new(i, 3, exchange, Duration::from_secs(600)).unwrap();
+                    let effort = Effort::default();
+                    let how = Execution {
+                        early_rejection: true,
+                        effort: &effort,
+                        shard: Some(&shard),
+                    };
+                    let go = &mut |_: &_| ControlFlow::Continue(());
+                    let out = infer_with(spec, None, go, &mut |_, _| {}, &how).unwrap();
+                    shard.finish().unwrap();
+                    // Each ran about a third of the runs.
+                    let runs = effort.counts().runs as f64;
+                    assert!((runs - f.runs as f64 / 3.0).abs() < 0.05 * f.runs as f64);
+                    out
+                })
+            })
+            .collect();
+        runs.into_iter().map(|r| r.join().unwrap()).collect()
+    });
+    for out in &sharded {
+        let Outcome::Posterior(st) = out else {
+            panic!("an SMC method gives a posterior");
+        };
+        assert_eq!(**st, *whole);
+    }
+    assert!(!exchange.exists());
     let whole = *whole;
     // The truth (the base values) inside each 90 % interval, which is
     // narrower than the prior's.

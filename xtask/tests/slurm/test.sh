@@ -3,7 +3,9 @@
 # the shipped job script for a small sweep as an array, waited for and
 # merged, compared byte for byte with a single-machine run; then one shard
 # cancelled, the merge refusing the gap, the shard resubmitted as
-# docs/sweep.md says, and the merge byte-identical again.
+# docs/sweep.md says, and the merge byte-identical again; then an inference
+# as one job of two tasks (configs/slurm/infer.sh), its posterior byte for
+# byte the single-machine one.
 # Usage: test.sh SCRATCH_DIR XTASK_BINARY
 set -euo pipefail
 dir=$(realpath -m "$1")
@@ -60,3 +62,16 @@ grep -q "2 of 8 runs are missing: 3, 7" merge.err
 ARRAY=3 SHARDS=4 CPUS=1 WAIT=1 BIN="$bin" "$repo/configs/slurm/sweep.sh" s.toml arr2
 cmp arr2/g.csv single/g.csv
 echo "after resubmitting the cancelled shard: byte-identical again"
+
+echo "== an inference as one job of two tasks (srun), against one machine"
+sed -e 's/^particles = .*/particles = 40/' -e 's/^max_moves = .*/max_moves = 3/' \
+    "$repo/configs/inverse/cut-and-grind.toml" > inf.toml
+"$bin" infer inf.toml --out inf-single > /dev/null
+TASKS=2 CPUS=1 WAIT=1 TIMEOUT=300 BIN="$bin" "$repo/configs/slurm/infer.sh" inf.toml inf-job
+cmp inf-job/posterior.csv inf-single/posterior.csv
+if [[ -e .inf-job.shards ]]; then
+    echo "the shards' exchange folder was left behind" >&2
+    exit 1
+fi
+grep -q "shard 1/2 done" inf-job.slurm/logs/*.out
+echo "the two tasks' posterior is byte-identical to the single-machine run"

@@ -5,7 +5,7 @@ use super::*;
 use gastric_mill::MillInferError;
 use gastric_mill::inference::InferError;
 use gastric_mill::mill_infer::{
-    Effort, InferSpec, Outcome, checkpoint_json, infer_counted, read_checkpoint, report,
+    Effort, Execution, InferSpec, Outcome, checkpoint_json, infer_with, read_checkpoint, report,
 };
 
 impl Classify for MillInferError {
@@ -17,6 +17,7 @@ impl Classify for MillInferError {
             Self::File { .. } | Self::Target { .. } | Self::Checkpoint { .. } | Self::Table(_) => {
                 Kind::Config
             }
+            Self::Shard { .. } => Kind::Run,
         }
     }
 }
@@ -28,7 +29,8 @@ impl Classify for InferError {
             Self::Degenerate { .. }
             | Self::Budget { .. }
             | Self::Stopped { .. }
-            | Self::Covariance { .. } => Kind::Run,
+            | Self::Covariance { .. }
+            | Self::Evaluation { .. } => Kind::Run,
         }
     }
 }
@@ -59,7 +61,7 @@ pub(super) fn infer_file<'py>(
     let mut stopped: Option<PyErr> = None;
     let effort = Effort::default();
     let outcome = py.detach(|| {
-        infer_counted(
+        infer_with(
             &spec,
             resume,
             &mut |st| {
@@ -86,8 +88,11 @@ pub(super) fn infer_file<'py>(
                 }
             },
             &mut |_, _| {},
-            true,
-            &effort,
+            &Execution {
+                early_rejection: true,
+                effort: &effort,
+                shard: None,
+            },
         )
     });
     if let Some(e) = stopped {
