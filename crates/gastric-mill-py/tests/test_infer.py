@@ -1,6 +1,7 @@
 """`gm.infer`: the inference of `cargo xtask infer` as arrays, resumable
 from its checkpoint file, errors by class (docs/inverse.md)."""
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +43,11 @@ def test_a_posterior_comes_back_as_arrays_and_resumes_from_its_checkpoint(tmp_pa
     assert whole.correlations.shape == (6, 6)
     assert np.allclose(np.diag(whole.correlations), 1.0)
     assert "| pattern.period |" in whole.report
+    # This call's runs: some stopped early (the same particles), and less
+    # model time than every run to its end.
+    duration = float(re.search(r"^duration = ([0-9.]+)", cfg.read_text(), re.M).group(1))
+    assert 0 < whole.raw["stopped_early"] < whole.raw["simulations"]
+    assert 0 < whole.raw["simulated_s"] < whole.raw["simulations"] * duration
     # Stopped by the progress callback after stage 2, then resumed from the file.
     cp = tmp_path / "cp.json"
 
