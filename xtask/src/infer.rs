@@ -134,10 +134,10 @@ pub fn run(args: &Args) -> Result<()> {
         bail!("the checkpoint could not be written: {e}");
     }
     let outcome = outcome?;
-    if let Some(sh) = &shard {
-        sh.finish()?;
-    }
     let Some(dir) = dir else {
+        if let Some(sh) = &shard {
+            sh.finish()?;
+        }
         eprintln!(
             "infer: shard {} done; {}",
             args.shard.as_deref().unwrap_or_default(),
@@ -202,6 +202,13 @@ pub fn run(args: &Args) -> Result<()> {
     dir.write("report.txt", rep.text.as_bytes())?;
     let written = dir.commit()?;
     std::fs::remove_file(&cp_path).ok();
+    // The results are written: the exchange folder's removal may fail
+    // (a shard that never finished) without failing the inference.
+    if let Some(sh) = &shard
+        && let Err(e) = sh.finish()
+    {
+        eprintln!("infer: warning: {e}");
+    }
     eprintln!("wrote {}", written.display());
     Ok(())
 }

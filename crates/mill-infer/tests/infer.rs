@@ -213,6 +213,32 @@ fn stopped_and_resumed(spec: &InferSpec, stage: usize, effort: &Effort) -> (Stri
     (saved, out)
 }
 
+/// `spec`'s inference as `n` shards at once (threads here, processes on a
+/// cluster) exchanging through `exchange`: each one's outcome and runs.
+fn sharded(spec: &InferSpec, n: usize, exchange: &Path) -> Vec<(Outcome, u64)> {
+    std::thread::scope(|s| {
+        let runs: Vec<_> = (0..n)
+            .map(|i| {
+                s.spawn(move || {
+                    let shard =
+                        Shard::new(i, n, exchange.to_owned(), Duration::from_secs(600)).unwrap();
+                    let effort = Effort::default();
+                    let how = Execution {
+                        early_rejection: true,
+                        effort: &effort,
+                        shard: Some(&shard),
+                    };
+                    let go = &mut |_: &_| ControlFlow::Continue(());
+                    let out = infer_with(spec, None, go, &mut |_, _| {}, &how).unwrap();
+                    shard.finish().unwrap();
+                    (out, effort.counts().runs)
+                })
+            })
+            .collect();
+        runs.into_iter().map(|r| r.join().unwrap()).collect()
+    })
+}
+
 #[test]
 fn a_small_posterior_holds_the_truth_and_resumes_to_the_same_particles() {
     let dir = tempfile::tempdir().unwrap();
@@ -257,37 +283,48 @@ fn a_small_posterior_holds_the_truth_and_resumes_to_the_same_particles() {
     // Three processes' shards (threads here) exchanging through a folder:
     // each holds the unsharded particles; the exchange folder is removed.
     let exchange = dir.path().join("exchange");
-    let sharded: Vec<Outcome> = std::thread::scope(|s| {
-        let runs: Vec<_> = (0..3)
-            .map(|i| {
-                let (spec, exchange) = (&spec, exchange.clone());
-                s.spawn(move || {
-                    let shard = Shard::new(i, 3, exchange, Duration::from_secs(600)).unwrap();
-                    let effort = Effort::default();
-                    let how = Execution {
-                        early_rejection: true,
-                        effort: &effort,
-                        shard: Some(&shard),
-                    };
-                    let go = &mut |_: &_| ControlFlow::Continue(());
-                    let out = infer_with(spec, None, go, &mut |_, _| {}, &how).unwrap();
-                    shard.finish().unwrap();
-                    // Each ran about a third of the runs.
-                    let runs = effort.counts().runs as f64;
-                    assert!((runs - f.runs as f64 / 3.0).abs() < 0.05 * f.runs as f64);
-                    out
-                })
-            })
-            .collect();
-        runs.into_iter().map(|r| r.join().unwrap()).collect()
-    });
-    for out in &sharded {
+    let three = sharded(&spec, 3, &exchange);
+    for (_, runs) in &three {
+        // Each ran about a third of the runs.
+        assert!((*runs as f64 - f.runs as f64 / 3.0).abs() < 0.05 * f.runs as f64);
+    }
+    for (out, _) in &three {
         let Outcome::Posterior(st) = out else {
             panic!("an SMC method gives a posterior");
         };
         assert_eq!(**st, *whole);
     }
     assert!(!exchange.exists());
+    // A shard whose partner never comes stops, naming it, after its own
+    // share of the first batch is written; started again beside its
+    // partner, it reads that share instead of running it again.
+    let lone = Shard::new(0, 2, exchange.clone(), Duration::from_millis(300)).unwrap();
+    let lone_effort = Effort::default();
+    let how = Execution {
+        early_rejection: true,
+        effort: &lone_effort,
+        shard: Some(&lone),
+    };
+    let e = infer_with(
+        &spec,
+        None,
+        &mut |_| ControlFlow::Continue(()),
+        &mut |_, _| {},
+        &how,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("shard 1 of 2 wrote no results"), "{e}");
+    let first_share = lone_effort.counts().runs;
+    assert_eq!(first_share, 15); // half of the 30 particles
+    let pair = sharded(&spec, 2, &exchange);
+    for (out, _) in &pair {
+        let Outcome::Posterior(st) = out else {
+            panic!("an SMC method gives a posterior");
+        };
+        assert_eq!(**st, *whole);
+    }
+    assert_eq!(pair[0].1 + pair[1].1 + first_share, f.runs);
     let whole = *whole;
     // The truth (the base values) inside each 90 % interval, which is
     // narrower than the prior's.
