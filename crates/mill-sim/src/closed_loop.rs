@@ -267,6 +267,20 @@ pub fn run_loop(
     mut sink: impl FnMut(&mill_model::model::Observation) -> ControlFlow<()>,
     mut progress: impl FnMut(f64),
 ) -> Result<(RunOutcome, NetTrace), SimError> {
+    run_loop_dyn(model, cfg, net, closed, opts, &mut sink, &mut progress)
+}
+
+/// [`run_loop`]'s body, not generic: compiled once, here (as
+/// [`crate::simulate::run_stimulated`]'s).
+fn run_loop_dyn(
+    model: &MillModel,
+    cfg: &RunConfig,
+    net: &Network,
+    closed: bool,
+    opts: &RunOptions,
+    mut sink: &mut dyn FnMut(&mill_model::model::Observation) -> ControlFlow<()>,
+    mut progress: &mut dyn FnMut(f64),
+) -> Result<(RunOutcome, NetTrace), SimError> {
     use integrator::Method;
     let sys = LoopSystem::new(model, net, closed)?;
     let rec = std::cell::RefCell::new(Recorder::new(model, cfg, sys.cycles(), opts)?);
@@ -318,6 +332,20 @@ pub fn run_loop_multirate(
     opts: &RunOptions,
     mut sink: impl FnMut(&mill_model::model::Observation) -> ControlFlow<()>,
     mut progress: impl FnMut(f64),
+) -> Result<(RunOutcome, NetTrace), SimError> {
+    run_loop_multirate_dyn(model, cfg, net, closed, opts, &mut sink, &mut progress)
+}
+
+/// [`run_loop_multirate`]'s body, not generic: compiled once, here (as
+/// [`crate::simulate::run_stimulated`]'s).
+fn run_loop_multirate_dyn(
+    model: &MillModel,
+    cfg: &RunConfig,
+    net: &Network,
+    closed: bool,
+    opts: &RunOptions,
+    mut sink: &mut dyn FnMut(&mill_model::model::Observation) -> ControlFlow<()>,
+    mut progress: &mut dyn FnMut(f64),
 ) -> Result<(RunOutcome, NetTrace), SimError> {
     use activation::{Drive, SampledDrive};
     use integrator::{IntegratorError, Method, OutputGrid, Rk4, Stats};

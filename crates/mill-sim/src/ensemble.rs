@@ -24,6 +24,22 @@ pub fn lanes_fit(cfgs: &[&RunConfig]) -> bool {
     })
 }
 
+/// The lane width the sweeps run at: 4 f64, an AVX2 register (8 measured
+/// slower here; docs/performance.md).
+pub const LANES: usize = 4;
+
+/// [`run_lanes`] at [`LANES`], not generic: the lanes' model and RK4 are
+/// compiled for it once, here, instead of in every crate that runs them.
+pub fn run_four(
+    models: &[&MillModel; LANES],
+    cfgs: &[&RunConfig; LANES],
+    drives: &Drives,
+    cycle_starts: &[f64],
+    opts: &RunOptions,
+) -> Result<Vec<Result<RunOutcome, SimError>>, SimError> {
+    run_lanes(models, cfgs, drives, cycle_starts, opts)
+}
+
 /// [`crate::simulate::run`] of `L` models (with their run settings) under
 /// one motor input, in lanes: the outcomes in the models' order, each the
 /// outcome its run alone gives. Refused (an error, nothing run) when the

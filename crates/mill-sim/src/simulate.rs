@@ -301,8 +301,35 @@ pub fn run_stimulated(
     stimuli: Option<&MuscleDrives>,
     cycle_starts: Vec<f64>,
     opts: &RunOptions,
-    sink: impl FnMut(&Observation) -> ControlFlow<()>,
-    progress: impl FnMut(f64),
+    mut sink: impl FnMut(&Observation) -> ControlFlow<()>,
+    mut progress: impl FnMut(f64),
+) -> Result<RunOutcome, SimError> {
+    run_stimulated_dyn(
+        model,
+        cfg,
+        drives,
+        stimuli,
+        cycle_starts,
+        opts,
+        &mut sink,
+        &mut progress,
+    )
+}
+
+/// [`run_stimulated`]'s body, not generic: the integrators and the model are
+/// compiled for it once, here, instead of in every crate that runs the
+/// mill with closures of its own (a call through `dyn` per output row
+/// costs nothing beside a row's work).
+#[allow(clippy::too_many_arguments)]
+fn run_stimulated_dyn(
+    model: &MillModel,
+    cfg: &RunConfig,
+    drives: &Drives,
+    stimuli: Option<&MuscleDrives>,
+    cycle_starts: Vec<f64>,
+    opts: &RunOptions,
+    sink: &mut dyn FnMut(&Observation) -> ControlFlow<()>,
+    progress: &mut dyn FnMut(f64),
 ) -> Result<RunOutcome, SimError> {
     let system = model.stimulated_system(drives, stimuli);
     let y0 = model.rest_state()?;

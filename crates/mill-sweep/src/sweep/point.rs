@@ -46,8 +46,8 @@ fn format_row(index: usize, values: &[f64], cols: Vec<String>) -> String {
     row
 }
 
-/// How many runs share SIMD lanes ([`simulate_points`]).
-pub const LANES: usize = 4;
+/// How many runs share SIMD lanes ([`simulate_points`]): mill-sim's width.
+pub use mill_sim::ensemble::LANES;
 
 /// [`run_point`] of several points (index and values), the rows in their
 /// order, identical to [`run_point`]'s: through [`simulate_points`] when
@@ -151,7 +151,7 @@ pub fn in_lanes(
     .ok()?;
     let m: [&MillModel; LANES] = std::array::from_fn(|i| &models[i]);
     let c: [&RunConfig; LANES] = std::array::from_fn(|i| &cfgs[i]);
-    let outs = mill_sim::ensemble::run_lanes(
+    let outs = mill_sim::ensemble::run_four(
         &m,
         &c,
         &d,
