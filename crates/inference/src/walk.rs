@@ -28,9 +28,8 @@ pub type Batch<'a> = dyn FnMut(&[Vec<f64>]) -> Vec<f64> + 'a;
 /// and nothing of the batch taken.
 pub type BoundedBatch<'a> = dyn FnMut(&[Vec<f64>], &[f64]) -> Result<Vec<f64>, InferError> + 'a;
 
-/// A batch evaluated within the budget (failures already counted), with
-/// each point's bound as [`BoundedBatch`]'s.
-pub(crate) type Budgeted<'a> = dyn FnMut(&[Vec<f64>], &[f64]) -> Result<Vec<f64>, InferError> + 'a;
+/// A [`BoundedBatch`] evaluated within the budget (failures already counted).
+pub(crate) type Budgeted<'a> = BoundedBatch<'a>;
 
 /// Simulations used and failed, and the most allowed.
 pub(crate) struct Counts<'a> {
@@ -40,8 +39,9 @@ pub(crate) struct Counts<'a> {
 }
 
 impl Counts<'_> {
-    /// Evaluates `values` (each with its bound, as [`BoundedBatch`]'s) if the budget allows (else `spent(used)`'s
-    /// error); failures (NaN) are counted and become `failed_as`.
+    /// Evaluates `values` (each with its bound, as [`BoundedBatch`]'s) if
+    /// the budget allows (else `spent(used)`'s error); failures (NaN) are
+    /// counted and become `failed_as`.
     pub fn evaluate(
         &mut self,
         values: &[Vec<f64>],

@@ -57,21 +57,9 @@ pub fn score_bounded(spec: &InferSpec, values: &[f64], bound: f64, effort: &Effo
     match &spec.target {
         Target::Trajectory(t) => {
             let mut acc = t.accumulate(nuisance);
-            let mut rows: Vec<Row> = Vec::with_capacity(1 + (spec.runs.duration / 0.01) as usize);
-            let mut below = false;
-            let mut sink = |o: &Observation| {
-                rows.push(target::row(o));
-                if bound > f64::NEG_INFINITY
-                    && acc.add(&rows, false).is_some()
-                    && acc.value() < bound
-                {
-                    below = true;
-                    return ControlFlow::Break(());
-                }
-                ControlFlow::Continue(())
-            };
-            let out =
-                mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, model, Some(&mut sink));
+            let (out, rows, below) = simulate_rows_until(spec, values, |rows| {
+                bound > f64::NEG_INFINITY && acc.add(rows, false).is_some() && acc.value() < bound
+            });
             effort.count(out.as_ref().map_or(0.0, |o| o.t_end), below);
             if below {
                 return acc.value();
@@ -92,11 +80,6 @@ pub fn score_bounded(spec: &InferSpec, values: &[f64], bound: f64, effort: &Effo
             }
         }
     }
-}
-
-/// [`score`] of a batch, the runs spread over the cores.
-pub fn scores(spec: &InferSpec, batch: &[Vec<f64>]) -> Vec<f64> {
-    batch.par_iter().map(|v| score(spec, v)).collect()
 }
 
 /// What an inference's simulations cost, counted as they run (shared by
@@ -313,26 +296,27 @@ pub fn infer_with(
     progress: &mut dyn FnMut(u64, f64),
     how: &Execution<'_>,
 ) -> Result<Outcome, MillInferError> {
-    let effort = how.effort;
-    let early_rejection = how.early_rejection;
-    let local = |b: &[Vec<f64>], bounds: &[f64], which: &[usize]| -> Vec<f64> {
-        which
-            .par_iter()
-            .map(|&k| {
-                let lo = if early_rejection {
-                    bounds[k]
-                } else {
-                    f64::NEG_INFINITY
-                };
-                score_bounded(spec, &b[k], lo, effort)
-            })
-            .collect()
+    // One point, here, with its bound.
+    let score_at = |v: &[f64], bound: f64| {
+        let bound = if how.early_rejection {
+            bound
+        } else {
+            f64::NEG_INFINITY
+        };
+        score_bounded(spec, v, bound, how.effort)
     };
     let mut bounded = |b: &[Vec<f64>], bounds: &[f64]| match how.shard {
-        None => Ok(local(b, bounds, &(0..b.len()).collect::<Vec<_>>())),
+        None => Ok(b
+            .par_iter()
+            .zip(bounds)
+            .map(|(v, &lo)| score_at(v, lo))
+            .collect()),
         Some(sh) => sh
             .evaluate(&spec.fingerprint, b, bounds, |which| {
-                local(b, bounds, which)
+                which
+                    .par_iter()
+                    .map(|&k| score_at(&b[k], bounds[k]))
+                    .collect()
             })
             .map_err(|e| inference::InferError::Evaluation { why: e.to_string() }),
     };
@@ -373,9 +357,11 @@ pub fn infer_with(
                     why: "method `cmaes` runs on one machine (its batches are a dozen points); shard `smc` or `abc`".into(),
                 });
             }
-            let unbounded = |n: usize| vec![f64::NEG_INFINITY; n];
             let mut cost = |b: &[Vec<f64>]| {
-                let s = local(b, &unbounded(b.len()), &(0..b.len()).collect::<Vec<_>>());
+                let s: Vec<f64> = b
+                    .par_iter()
+                    .map(|v| score_at(v, f64::NEG_INFINITY))
+                    .collect();
                 match spec.target {
                     // Minus the log likelihood; a distance as it is.
                     Target::Trajectory(_) => s.into_iter().map(|l| -l).collect(),
@@ -396,14 +382,34 @@ fn simulate_rows(
     spec: &InferSpec,
     values: &[f64],
 ) -> Result<(mill_sim::simulate::RunOutcome, Vec<Row>), MillInferError> {
+    let (out, rows, _) = simulate_rows_until(spec, values, |_| false);
+    Ok((out?, rows))
+}
+
+/// [`simulate_rows`], the run stopped as soon as `stop` (given the rows so
+/// far) says so; whether it did.
+fn simulate_rows_until(
+    spec: &InferSpec,
+    values: &[f64],
+    mut stop: impl FnMut(&[Row]) -> bool,
+) -> (
+    Result<mill_sim::simulate::RunOutcome, mill_sweep::SweepError>,
+    Vec<Row>,
+    bool,
+) {
     let mut rows = Vec::with_capacity(1 + (spec.runs.duration / 0.01) as usize);
+    let mut stopped = false;
     let mut sink = |o: &Observation| {
         rows.push(target::row(o));
+        if stop(&rows) {
+            stopped = true;
+            return ControlFlow::Break(());
+        }
         ControlFlow::Continue(())
     };
     let model = spec.split(values).0;
-    let out = mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, model, Some(&mut sink))?;
-    Ok((out, rows))
+    let out = mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, model, Some(&mut sink));
+    (out, rows, stopped)
 }
 
 /// The posterior predictive of the target: the runs of `samples`

@@ -121,7 +121,7 @@ impl Shard {
                         "shard {j} of {} wrote no results to {} within {} s: is it running? All shards must run at the same time (one job of {} tasks)",
                         self.count,
                         file.display(),
-                        self.timeout.as_secs(),
+                        self.timeout.as_secs_f64(),
                         self.count
                     ),
                 });
@@ -146,7 +146,7 @@ impl Shard {
                 return Err(MillInferError::Shard {
                     why: format!(
                         "not every shard finished within {} s; {} is left in place",
-                        self.timeout.as_secs(),
+                        self.timeout.as_secs_f64(),
                         self.dir.display()
                     ),
                 });
@@ -177,15 +177,16 @@ fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
 
 /// The folder name of a batch: a hash of what its numbers depend on.
 fn batch_id(fingerprint: &str, points: &[Vec<f64>], bounds: &[f64]) -> String {
+    use std::fmt::Write;
     let mut bits = String::with_capacity(17 * (points.len() * 8 + bounds.len()));
     for p in points {
         for v in p {
-            bits.push_str(&format!("{:x},", v.to_bits()));
+            let _ = write!(bits, "{:x},", v.to_bits());
         }
         bits.push(';');
     }
     for b in bounds {
-        bits.push_str(&format!("{:x},", b.to_bits()));
+        let _ = write!(bits, "{:x},", b.to_bits());
     }
     let h = mill_model::model::fnv1a(&[fingerprint, &points.len().to_string(), &bits]);
     format!("batch-{h:016x}")
@@ -198,9 +199,10 @@ fn file_name(index: usize, count: usize) -> String {
 /// A result file's text: the header, the count, one number per line
 /// (Rust's shortest round-trip form, `NaN` and `inf` included).
 fn results_text(values: &[f64]) -> String {
+    use std::fmt::Write;
     let mut s = format!("{HEADER}\n{}\n", values.len());
     for v in values {
-        s.push_str(&format!("{v}\n"));
+        let _ = writeln!(s, "{v}");
     }
     s
 }

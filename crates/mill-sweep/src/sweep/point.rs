@@ -65,7 +65,7 @@ pub fn run_points(
             .collect();
     }
     let values: Vec<&[f64]> = points.iter().map(|(_, v)| *v).collect();
-    simulate_points(spec, base, &values)
+    simulate_points(spec, base, &values, true)
         .iter()
         .zip(points)
         .map(|(out, (i, v))| format_row(*i, v, outcome_columns(out)))
@@ -84,23 +84,28 @@ pub fn lanes_pay(spec: &SweepSpec, base: &BaseConfigs) -> bool {
 /// each the one [`simulate_point`] gives, to the bit: groups of [`LANES`]
 /// points whose runs can share SIMD lanes (one burst pattern after their
 /// values, RK4 at one step, models of one structure:
-/// [`mill_sim::ensemble::run_lanes`]) run together; any other group, and
-/// a last incomplete one, run one at a time.
+/// [`mill_sim::ensemble::run_lanes`]) run together when `lanes`
+/// ([`lanes_pay`]); any other group, and a last incomplete one, run one at
+/// a time.
 pub fn simulate_points(
     spec: &SweepSpec,
     base: &BaseConfigs,
     points: &[&[f64]],
+    lanes: bool,
 ) -> Vec<Result<RunOutcome, SweepError>> {
+    let alone = |v: &&[f64]| simulate_point(spec, base, v, None);
+    if !lanes {
+        return points.iter().map(alone).collect();
+    }
     let mut out = Vec::with_capacity(points.len());
     let mut groups = points.chunks_exact(LANES);
     for group in &mut groups {
         match in_lanes(spec, base, group) {
             Some(outs) => out.extend(outs),
-            None => out.extend(group.iter().map(|v| simulate_point(spec, base, v, None))),
+            None => out.extend(group.iter().map(alone)),
         }
     }
-    let rest = groups.remainder();
-    out.extend(rest.iter().map(|v| simulate_point(spec, base, v, None)));
+    out.extend(groups.remainder().iter().map(alone));
     out
 }
 

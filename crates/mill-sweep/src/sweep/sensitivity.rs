@@ -76,14 +76,7 @@ pub fn sensitivity(
         .par_chunks(LANES)
         .flat_map_iter(|group| {
             let group: Vec<&[f64]> = group.iter().map(Vec::as_slice).collect();
-            if lanes {
-                simulate_points(spec, base, &group)
-            } else {
-                group
-                    .iter()
-                    .map(|v| simulate_point(spec, base, v, None))
-                    .collect()
-            }
+            simulate_points(spec, base, &group, lanes)
         })
         .collect();
     // The metrics of run `k`; `moved`: which parameter was moved, for the message.
