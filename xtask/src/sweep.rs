@@ -37,6 +37,10 @@ pub struct Args {
     /// Worker threads [default: all cores].
     #[arg(long)]
     threads: Option<usize>,
+    /// Run every run alone, not four at a time in SIMD lanes (the rows are
+    /// the same either way; for comparing speed).
+    #[arg(long)]
+    no_lanes: bool,
     /// merge: the sweep file the results belong to (checks the plan and
     /// knows which runs make it complete).
     #[arg(long)]
@@ -212,8 +216,8 @@ pub(crate) fn run_plan(args: &Args, plan: &Plan) -> Result<()> {
     let (tx, rx) = std::sync::mpsc::channel::<String>();
     let lost_trajectories = std::sync::atomic::AtomicUsize::new(0);
     let mut written = 0usize;
-    // RK4 sweeps run their runs in SIMD lanes, rows identical (docs/sweep.md).
-    let lanes = plan.lanes_pay();
+    // Runs go four at a time into SIMD lanes, rows identical (docs/sweep.md).
+    let lanes = plan.lanes_pay() && !args.no_lanes;
     std::thread::scope(|s| -> Result<()> {
         s.spawn(|| {
             pool.install(|| {

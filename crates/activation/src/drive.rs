@@ -127,13 +127,13 @@ impl SpikeDrive {
         })
     }
 
-    /// The number of spikes at or before `t`: a short walk from the cursor,
-    /// a binary search if that is far.
+    /// The number of spikes at or before `t`: a short walk from `cursor`
+    /// (the count at the time of the previous call, updated), a binary
+    /// search if that is far.
     #[inline]
-    fn count_up_to(&self, t: f64) -> usize {
-        use std::sync::atomic::Ordering::Relaxed;
+    fn count_from(&self, t: f64, cursor: &mut usize) -> usize {
         let times = &self.times;
-        let mut j = self.cursor.load(Relaxed).min(times.len());
+        let mut j = (*cursor).min(times.len());
         let mut steps = 0;
         while j < times.len() && times[j] <= t && steps < 8 {
             j += 1;
@@ -146,14 +146,26 @@ impl SpikeDrive {
         if steps == 8 {
             j = times.partition_point(|&tk| tk <= t);
         }
-        self.cursor.store(j, Relaxed);
+        *cursor = j;
         j
     }
 
     /// `n(t)`.
     #[inline]
     pub fn n(&self, t: f64) -> f64 {
-        let j = self.count_up_to(t);
+        use std::sync::atomic::Ordering::Relaxed;
+        let mut cursor = self.cursor.load(Relaxed);
+        let n = self.n_from(t, &mut cursor);
+        self.cursor.store(cursor, Relaxed);
+        n
+    }
+
+    /// `n(t)` with a cursor of the caller's ([`SpikeDrive::n`] keeps one
+    /// of its own): for callers that follow several times at once, as
+    /// lanes at times of their own do. The value does not depend on it.
+    #[inline]
+    pub fn n_from(&self, t: f64, cursor: &mut usize) -> f64 {
+        let j = self.count_from(t, cursor);
         if j == 0 {
             return 0.0;
         }
@@ -279,6 +291,15 @@ impl Drive {
             Drive::Constant(n) => *n,
             Drive::Spikes(d) => d.n(t),
             Drive::Sampled(d) => d.n(t),
+        }
+    }
+
+    /// `n(t)` with a cursor of the caller's ([`SpikeDrive::n_from`]).
+    #[inline]
+    pub fn n_from(&self, t: f64, cursor: &mut usize) -> f64 {
+        match self {
+            Drive::Spikes(d) => d.n_from(t, cursor),
+            _ => self.n(t),
         }
     }
 }

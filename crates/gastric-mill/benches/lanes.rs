@@ -1,12 +1,13 @@
-//! Models in SIMD lanes against one at a time: the right-hand side and
-//! 10 simulated s of RK4 at 1 ms, per model. Run:
+//! Models in SIMD lanes against one at a time: the right-hand side, and
+//! 10 simulated s of RK4 at 1 ms and of the default adaptive Rosenbrock
+//! method, per model. Run:
 //! `cargo bench -p gastric-mill --bench lanes` (docs/performance.md).
 
-#![allow(clippy::unwrap_used, missing_docs)]
+#![allow(clippy::unwrap_used, clippy::panic, missing_docs)]
 
 use gastric_mill::config::parse_toml;
 use gastric_mill::geometry::{load_model, shipped_pattern};
-use gastric_mill::integrator::{F64s, Method, OdeSystem, OutputGrid, Real, Rk4};
+use gastric_mill::integrator::{AnyMethod, F64s, Method, OdeSystem, OutputGrid, Real, Rk4};
 use gastric_mill::model::{A, E, MillLanes, MillModel, MillState};
 use gastric_mill::overrides::{Override, Overrides};
 use gastric_mill::pattern::{BurstPattern, drives};
@@ -68,25 +69,30 @@ fn rhs_lanes<const L: usize>(b: divan::Bencher) {
 
 const SPAN: f64 = 10.0;
 
-/// 10 simulated s of one model, RK4 at 1 ms, every 10 ms to a sink.
-#[divan::bench(sample_count = 20)]
-fn rk4_10s_one_model(b: divan::Bencher) {
+/// 10 simulated s of one model by `method`, every 10 ms to a sink.
+fn ten_seconds_alone(b: divan::Bencher, method: AnyMethod) {
     let m = models(1);
     let d = proctolin(&m[0], SPAN);
     let grid = OutputGrid::new(0.0, SPAN, 0.01).unwrap();
-    let rk4 = Rk4::new(1e-3).unwrap();
     b.bench(|| {
-        rk4.integrate(
-            &m[0].system(&d),
-            &grid,
-            m[0].rest_state().unwrap(),
-            |_, y| {
-                divan::black_box(y);
-                ControlFlow::Continue(())
-            },
-        )
-        .unwrap()
+        method
+            .integrate(
+                &m[0].system(&d),
+                &grid,
+                m[0].rest_state().unwrap(),
+                |_, y| {
+                    divan::black_box(y);
+                    ControlFlow::Continue(())
+                },
+            )
+            .unwrap()
     });
+}
+
+/// 10 simulated s of one model, RK4 at 1 ms.
+#[divan::bench(sample_count = 20)]
+fn rk4_10s_one_model(b: divan::Bencher) {
+    ten_seconds_alone(b, AnyMethod::Rk4(Rk4::new(1e-3).unwrap()));
 }
 
 /// The same for L models in lanes (divide by L for the time per model).
@@ -108,5 +114,46 @@ fn rk4_10s_lanes<const L: usize>(b: divan::Bencher) {
             },
             |_, _, _, _, _| {},
         )
+    });
+}
+
+/// The default solver (the adaptive Rosenbrock method at the shipped
+/// tolerances).
+fn rosenbrock() -> gastric_mill::integrator::Rosenbrock {
+    let (_, cfg) = load_model(None, &Overrides::new(vec![]).unwrap()).unwrap();
+    match cfg.method().unwrap() {
+        AnyMethod::Rosenbrock(r) => r,
+        other => panic!("the default solver is {other:?}"),
+    }
+}
+
+/// 10 simulated s of one model by the default adaptive Rosenbrock method.
+#[divan::bench(sample_count = 20)]
+fn rosenbrock_10s_one_model(b: divan::Bencher) {
+    ten_seconds_alone(b, AnyMethod::Rosenbrock(rosenbrock()));
+}
+
+/// The same for L models in lanes, each lane with its own steps (divide
+/// by L for the time per model).
+#[divan::bench(consts = [2, 4, 8], sample_count = 20)]
+fn rosenbrock_10s_lanes<const L: usize>(b: divan::Bencher) {
+    let m = models(L);
+    let d = proctolin(&m[0], SPAN);
+    let refs: [&MillModel; L] = std::array::from_fn(|i| &m[i]);
+    let lanes = MillLanes::<L>::new(&refs, "bench").unwrap();
+    let grid = OutputGrid::new(0.0, SPAN, 0.01).unwrap();
+    let ros = rosenbrock();
+    b.bench(|| {
+        ros.integrate_lanes(
+            &lanes.system(&d),
+            &grid,
+            lanes.rest_state(),
+            |_, _, y: &MillState| {
+                divan::black_box(y);
+                ControlFlow::Continue(())
+            },
+            None,
+        )
+        .unwrap()
     });
 }

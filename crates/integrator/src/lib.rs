@@ -22,7 +22,7 @@ mod rosenbrock;
 
 pub use dopri::DormandPrince54;
 pub use rk4::{LaneEnd, Rk4};
-pub use rosenbrock::{Rosenbrock, RosenbrockScheme, WFactor};
+pub use rosenbrock::{LaneStepObserver, Rosenbrock, RosenbrockScheme, WFactor};
 
 pub use lanes::{F64s, Real};
 use nalgebra::{SMatrix, SVector};
@@ -104,6 +104,44 @@ pub trait Linearize<const N: usize>: OdeSystem<N> {
         let f = self.rhs(t, y);
         let lin = self.linearize(t, y, &f, jac);
         (f, lin)
+    }
+}
+
+/// A [`Linearize`]d system over a scalar `T` whose lanes may each be at a
+/// time of their own (lane `i` at `t.lane(i)`): what the adaptive
+/// [`Rosenbrock`] method steps, lane by lane with steps of its own
+/// ([`Rosenbrock::integrate_lanes`]). Every [`Linearize`]d system is the
+/// one-lane case (`T = f64`), so one Rosenbrock step serves both.
+pub trait LinearizeLanes<const N: usize, T: Real> {
+    /// [`OdeSystem::rhs_into`] with lane `i` at time `t.lane(i)`.
+    fn rhs_at(&self, t: T, y: &State<N, T>, dy: &mut State<N, T>);
+    /// [`Linearize::rhs_and_linearize`] with lane `i` at time `t.lane(i)`.
+    fn rhs_and_linearize_at(
+        &self,
+        t: T,
+        y: &State<N, T>,
+        jac: &mut SMatrix<T, N, N>,
+    ) -> (State<N, T>, Linearization);
+    /// [`OdeSystem::controlled`].
+    fn controlled_components(&self) -> usize;
+}
+
+impl<const N: usize, S: Linearize<N> + ?Sized> LinearizeLanes<N, f64> for S {
+    #[inline(always)]
+    fn rhs_at(&self, t: f64, y: &State<N>, dy: &mut State<N>) {
+        self.rhs_into(t, y, dy);
+    }
+    #[inline(always)]
+    fn rhs_and_linearize_at(
+        &self,
+        t: f64,
+        y: &State<N>,
+        jac: &mut SMatrix<f64, N, N>,
+    ) -> (State<N>, Linearization) {
+        self.rhs_and_linearize(t, y, jac)
+    }
+    fn controlled_components(&self) -> usize {
+        self.controlled()
     }
 }
 
@@ -734,18 +772,19 @@ impl ErrorControl {
     }
 
     /// The RMS norm of `err` scaled per component by
-    /// `atol + rtol max(|y_i|, |y_new_i|)`, over the leading `controlled` components.
-    pub(crate) fn norm<const N: usize>(
+    /// `atol + rtol max(|y_i|, |y_new_i|)`, over the leading `controlled`
+    /// components; lane by lane for states in lanes.
+    pub(crate) fn norm<const N: usize, T: Real>(
         &self,
         controlled: usize,
-        y: &State<N>,
-        y_new: &State<N>,
-        err: &State<N>,
-    ) -> f64 {
+        y: &State<N, T>,
+        y_new: &State<N, T>,
+        err: &State<N, T>,
+    ) -> T {
         let n = controlled.min(N);
-        let mut sum = 0.0;
+        let mut sum = T::zero();
         for i in 0..n {
-            let sc = self.atol + self.rtol * y[i].abs().max(y_new[i].abs());
+            let sc = y[i].abs().max(y_new[i].abs()) * self.rtol + self.atol;
             let r = err[i] / sc;
             sum += r * r;
         }

@@ -19,11 +19,14 @@
 //! products with `J`.
 
 use crate::{
-    ErrorControl, IntegratorError, Linearization, Linearize, Method, OdeSystem, Run, State, Stats,
-    Stepper, Structure, adaptive_steps, check_positive, check_state, fixed_steps,
+    ErrorControl, IntegratorError, Linearization, Linearize, LinearizeLanes, Method, Real, Run,
+    State, Stats, Stepper, Structure, adaptive_steps, check_positive, check_state, fixed_steps,
 };
 use nalgebra::SMatrix;
 use std::ops::ControlFlow;
+
+mod lanes;
+pub use lanes::LaneStepObserver;
 
 /// Most stages of a scheme here.
 const MAX_STAGES: usize = 4;
@@ -187,25 +190,29 @@ impl Tableau {
         tab
     }
 
-    /// One step of size `h` from `at` (its Jacobian in `w`): the new state and
-    /// the difference to the embedded solution.
+    /// One step of size `h` from `at` (its Jacobian in `w`): the new state,
+    /// the difference to the embedded solution, and where `W` was regular
+    /// (per lane: each lane at its own time and step; the states of a lane
+    /// with a singular `W` mean nothing).
     #[inline]
-    fn step<const N: usize, S: OdeSystem<N>>(
+    fn step<const N: usize, T: Real, S: LinearizeLanes<N, T> + ?Sized>(
         &self,
         sys: &S,
-        at: &Point<'_, N>,
-        h: f64,
-        w: &mut WFactor<N>,
+        at: &Point<'_, N, T>,
+        h: T,
+        w: &mut WFactor<N, T>,
         stats: &mut Stats,
-    ) -> Result<(State<N>, State<N>), IntegratorError> {
+    ) -> (State<N, T>, State<N, T>, T::Mask) {
         let (t, y) = (at.t, at.y);
-        if !w.factor(at.lin, self.gamma * h) {
-            return Err(IntegratorError::SingularMatrix { t, h });
+        let gh = h * self.gamma;
+        let regular = w.factor(at.lin, gh);
+        if !T::any(regular) {
+            return (*y, State::zeros(), regular);
         }
-        let gh = self.gamma * h;
-        let mut u = [State::<N>::zeros(); MAX_STAGES];
+        let mut u = [State::<N, T>::zeros(); MAX_STAGES];
         let mut y_new = *y;
-        let mut err = State::<N>::zeros();
+        let mut err = State::<N, T>::zeros();
+        let one = T::one();
         for i in 0..self.s {
             let (done, rest) = u.split_at_mut(i);
             let ui = &mut rest[0];
@@ -214,29 +221,29 @@ impl Tableau {
             } else {
                 let mut yi = *y;
                 for (uj, aij) in done.iter().zip(&self.a[i]) {
-                    yi.axpy(*aij, uj, 1.0);
+                    yi.axpy(T::splat(*aij), uj, one);
                 }
                 stats.rhs_evals += 1;
-                sys.rhs_into(t + self.t[i] * h, &yi, ui);
+                sys.rhs_at(t + h * self.t[i], &yi, ui);
             }
             // u_i = W^-1 (gamma h f_i + sum_j c_ij u_j), in place.
             *ui *= gh;
             for (uj, cij) in done.iter().zip(&self.c[i]) {
-                ui.axpy(*cij, uj, 1.0);
+                ui.axpy(T::splat(*cij), uj, one);
             }
             w.solve_in_place(ui);
-            y_new.axpy(self.m[i], ui, 1.0);
-            err.axpy(self.e[i], ui, 1.0);
+            y_new.axpy(T::splat(self.m[i]), ui, one);
+            err.axpy(T::splat(self.e[i]), ui, one);
         }
-        Ok((y_new, err))
+        (y_new, err, regular)
     }
 }
 
 /// Where a step starts: time, state, `f(t, y)` and the linearisation there.
-struct Point<'a, const N: usize> {
-    t: f64,
-    y: &'a State<N>,
-    f: &'a State<N>,
+struct Point<'a, const N: usize, T: Real = f64> {
+    t: T,
+    y: &'a State<N, T>,
+    f: &'a State<N, T>,
     lin: &'a Linearization,
 }
 
@@ -334,7 +341,12 @@ impl<const N: usize, S: Linearize<N>> Method<N, S> for Rosenbrock {
                         f: &f,
                         lin: &lin,
                     };
-                    Ok(tab.step(sys, &at, h, &mut w, st)?.0)
+                    let (y_new, _, regular) = tab.step(sys, &at, h, &mut w, st);
+                    if regular {
+                        Ok(y_new)
+                    } else {
+                        Err(IntegratorError::SingularMatrix { t, h })
+                    }
                 },
                 check_state,
             ),
@@ -409,11 +421,9 @@ impl<const N: usize, S: Linearize<N>> Stepper<N> for RosenbrockStepper<'_, N, S>
             lin: &self.lin,
         };
         match self.tab.step(self.sys, &at, h, &mut self.w, stats) {
+            (y_new, err, true) => Ok((y_new, err)),
             // A singular W at this step size: a smaller step may do.
-            Err(IntegratorError::SingularMatrix { .. }) => {
-                Ok((State::repeat(f64::NAN), State::repeat(f64::NAN)))
-            }
-            r => r,
+            (_, _, false) => Ok((State::repeat(f64::NAN), State::repeat(f64::NAN))),
         }
     }
 
@@ -479,14 +489,19 @@ fn hermite<const N: usize>(
 /// the identity on the other components), exploiting its [`Structure`]: dense
 /// LU with partial pivoting, or for [`Structure::Arrow`] the LU of the Schur
 /// complement on the dense part. On the stack, allocation-free.
+///
+/// Generic over the scalar: in lanes, every lane is factorised as it would
+/// be alone (its own pivots), and a skipped zero is skipped only where it
+/// is zero in every lane (adding a zero product changes no value).
 #[derive(Debug, Clone, PartialEq)]
-pub struct WFactor<const N: usize> {
+pub struct WFactor<const N: usize, T: Real = f64> {
     /// `J`, as [`Linearize::linearize`] wrote it; kept, so that a new step
     /// size needs a new factorisation but no new Jacobian.
-    jac: SMatrix<f64, N, N>,
+    jac: SMatrix<T, N, N>,
     /// `W`, with the factors of its dense part, after [`WFactor::factor`].
-    lu: SMatrix<f64, N, N>,
-    perm: [usize; N],
+    lu: SMatrix<T, N, N>,
+    /// The dense part's row order, per lane (row indices, exact as numbers).
+    perm: [T; N],
     /// Implicit components.
     k: usize,
     /// Dense part and end of the diagonal part (both `k` for a dense block).
@@ -494,24 +509,37 @@ pub struct WFactor<const N: usize> {
     d1: usize,
     /// `1 / W_ii` on the diagonal part and the tail; `1 / U_ii` of the
     /// dense part's LU.
-    inv_diag: State<N>,
-    /// For each tail column, the span of rows in `[0, d1)` where `W` is nonzero.
+    inv_diag: State<N, T>,
+    /// For each tail column, the span of rows in `[0, d1)` where `W` is
+    /// nonzero in some lane.
     tail_rows: [(usize, usize); N],
 }
 
-impl<const N: usize> Default for WFactor<N> {
+impl<const N: usize, T: Real> Default for WFactor<N, T> {
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl<const N: usize> WFactor<N> {
+/// Whether `v` is nonzero in some lane.
+#[inline(always)]
+fn some_nonzero<T: Real>(v: T) -> bool {
+    T::any(T::not(v.eq(T::zero())))
+}
+
+/// Per lane: `v` finite and nonzero.
+#[inline(always)]
+fn regular<T: Real>(v: T) -> T::Mask {
+    T::and(v.abs().lt(T::splat(f64::INFINITY)), T::not(v.eq(T::zero())))
+}
+
+impl<const N: usize, T: Real> WFactor<N, T> {
     /// Empty scratch space.
     pub fn new() -> Self {
         Self {
             jac: SMatrix::zeros(),
             lu: SMatrix::zeros(),
-            perm: [0; N],
+            perm: [T::zero(); N],
             k: 0,
             d0: 0,
             d1: 0,
@@ -521,14 +549,15 @@ impl<const N: usize> WFactor<N> {
     }
 
     /// The buffer [`Linearize::linearize`] writes the Jacobian into.
-    pub fn jacobian_mut(&mut self) -> &mut SMatrix<f64, N, N> {
+    pub fn jacobian_mut(&mut self) -> &mut SMatrix<T, N, N> {
         &mut self.jac
     }
 
     /// Turns the Jacobian `J` written for `lin` into the factors of `I - c J`;
-    /// false if that matrix is singular or not finite. The structure is
-    /// trusted (re-checked by [`Linearization::holds`] in debug builds).
-    pub fn factor(&mut self, lin: &Linearization, c: f64) -> bool {
+    /// per lane, false where that matrix is singular or not finite (for
+    /// `f64`, one `bool`). The structure is trusted (re-checked by
+    /// [`Linearization::holds`] in debug builds of one lane).
+    pub fn factor(&mut self, lin: &Linearization, c: T) -> T::Mask {
         let k = lin.stiff.min(N);
         let (d0, d1) = match lin.structure {
             Structure::Dense => (k, k),
@@ -542,7 +571,10 @@ impl<const N: usize> WFactor<N> {
         self.d1 = d1;
         let jac = self.jac.as_slice(); // column-major: jac[i + N j]
         debug_assert!(
-            lin.holds(&self.jac),
+            T::LANES > 1
+                || lin.holds(&SMatrix::<f64, N, N>::from_fn(
+                    |i, j| self.jac[(i, j)].lane(0)
+                )),
             "the Jacobian does not have the structure its system promised"
         );
         // W = I - c J on the entries the structure allows: a dense column
@@ -554,58 +586,64 @@ impl<const N: usize> WFactor<N> {
             let rows = if j < d0 || j >= d1 { d1 } else { d0 };
             let col = &mut a[N * j..N * j + rows];
             for (v, x) in col.iter_mut().zip(&jac[N * j..N * j + rows]) {
-                *v = -c * x;
+                *v = -c * *x;
             }
             if j >= d0 {
                 a[j + N * j] = -c * jac[j + N * j];
             }
-            a[j + N * j] += 1.0;
+            a[j + N * j] += T::one();
             if j >= d1 {
                 let col = &a[N * j..N * j + d1];
-                let lo = col.iter().position(|&v| v != 0.0).unwrap_or(d1);
-                let hi = col.iter().rposition(|&v| v != 0.0).map_or(lo, |i| i + 1);
+                let lo = col.iter().position(|&v| some_nonzero(v)).unwrap_or(d1);
+                let hi = col
+                    .iter()
+                    .rposition(|&v| some_nonzero(v))
+                    .map_or(lo, |i| i + 1);
                 self.tail_rows[j] = (lo, hi);
             }
         }
+        let mut ok = T::zero().eq(T::zero());
         for i in d0..k {
             let w = a[i + N * i];
-            if !(w.is_finite() && w != 0.0) {
-                return false;
-            }
-            self.inv_diag[i] = 1.0 / w;
+            ok = T::and(ok, regular(w));
+            self.inv_diag[i] = T::one() / w;
+        }
+        if !T::any(ok) {
+            return ok;
         }
         // Schur complement on the dense part: S = W00 - W01 D^-1 W10 (the
         // tail rows are diagonal, so the tail does not enter it).
         for j in 0..d0 {
             for l in d0..d1 {
                 let t = a[l + N * j] * self.inv_diag[l];
-                if t != 0.0 {
+                if some_nonzero(t) {
                     let (head, rest) = a.split_at_mut(N * l);
                     let wl = &rest[..d0];
                     for (s, w) in head[N * j..N * j + d0].iter_mut().zip(wl) {
-                        *s -= w * t;
+                        *s -= *w * t;
                     }
                 }
             }
         }
-        if !lu_in_place::<N>(a, &mut self.perm, d0) {
-            return false;
+        ok = T::and(ok, lu_in_place::<N, T>(a, &mut self.perm, d0));
+        if !T::any(ok) {
+            return ok;
         }
         for i in 0..d0 {
-            self.inv_diag[i] = 1.0 / a[i + N * i];
+            self.inv_diag[i] = T::one() / a[i + N * i];
         }
-        true
+        ok
     }
 
     /// Solves `W x = b` with the factors of [`WFactor::factor`].
-    pub fn solve(&self, b: &State<N>) -> State<N> {
+    pub fn solve(&self, b: &State<N, T>) -> State<N, T> {
         let mut x = *b;
         self.solve_in_place(&mut x);
         x
     }
 
     /// [`WFactor::solve`], overwriting `b` with `x`.
-    pub fn solve_in_place(&self, b: &mut State<N>) {
+    pub fn solve_in_place(&self, b: &mut State<N, T>) {
         let (k, d0, d1) = (self.k, self.d0, self.d1);
         let a = self.lu.as_slice();
         let xs = b.as_mut_slice();
@@ -614,93 +652,110 @@ impl<const N: usize> WFactor<N> {
             xs[j] *= self.inv_diag[j];
             let xj = xs[j];
             let (lo, hi) = self.tail_rows[j];
-            if xj != 0.0 {
+            if some_nonzero(xj) {
                 axpy(&mut xs[lo..hi], &a[N * j + lo..N * j + hi], -xj);
             }
         }
         // Diagonal part: b0 - W01 D^-1 b1 for the Schur system.
         for l in d0..d1 {
             let yl = xs[l] * self.inv_diag[l];
-            if yl != 0.0 {
+            if some_nonzero(yl) {
                 axpy(&mut xs[..d0], &a[N * l..N * l + d0], -yl);
             }
         }
-        lu_solve_in_place::<N>(a, &self.perm, &self.inv_diag, d0, xs);
+        lu_solve_in_place::<N, T>(a, &self.perm, &self.inv_diag, d0, xs);
         // Back to the diagonal part: x1 = D^-1 (b1 - W10 x0).
         let (x0, rest) = xs.split_at_mut(d0);
         let x1 = &mut rest[..d1 - d0];
         for (j, xj) in x0.iter().enumerate() {
-            axpy(x1, &a[N * j + d0..N * j + d1], -xj);
+            axpy(x1, &a[N * j + d0..N * j + d1], -*xj);
         }
         for (v, inv) in x1.iter_mut().zip(&self.inv_diag.as_slice()[d0..d1]) {
-            *v *= inv;
+            *v *= *inv;
         }
     }
 }
 
 /// `y += alpha x`.
 #[inline]
-fn axpy(y: &mut [f64], x: &[f64], alpha: f64) {
+fn axpy<T: Real>(y: &mut [T], x: &[T], alpha: T) {
     for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += alpha * xi;
+        *yi += alpha * *xi;
     }
 }
 
+/// Swaps lane `lane` of `a[i]` and `a[j]`.
+#[inline(always)]
+fn swap_lane<T: Real>(a: &mut [T], i: usize, j: usize, lane: usize) {
+    let (x, y) = (a[i].lane(lane), a[j].lane(lane));
+    a[i].set_lane(lane, y);
+    a[j].set_lane(lane, x);
+}
+
 /// LU with partial pivoting of the leading `k x k` block of the column-major
-/// `N x N` matrix `a`, in place; `perm` receives the row order. False if singular.
-fn lu_in_place<const N: usize>(a: &mut [f64], perm: &mut [usize; N], k: usize) -> bool {
+/// `N x N` matrix `a`, in place, each lane with its own pivots; `perm`
+/// receives the row order. Per lane, false if singular.
+fn lu_in_place<const N: usize, T: Real>(a: &mut [T], perm: &mut [T; N], k: usize) -> T::Mask {
     for (i, p) in perm.iter_mut().enumerate() {
-        *p = i;
+        *p = T::splat(i as f64);
     }
+    let mut ok = T::zero().eq(T::zero());
     for j in 0..k {
-        let mut p = j;
+        // The first row of largest |a_rj|, lane by lane.
+        let mut best = a[j + N * j].abs();
+        let mut p = T::splat(j as f64);
         for r in j + 1..k {
-            if a[r + N * j].abs() > a[p + N * j].abs() {
-                p = r;
-            }
+            let v = a[r + N * j].abs();
+            let m = v.gt(best);
+            best = T::select(m, v, best);
+            p = T::select(m, T::splat(r as f64), p);
         }
-        let pivot = a[p + N * j];
-        if !(pivot.is_finite() && pivot != 0.0) {
-            return false;
+        let pivot = T::from_fn(|l| a[p.lane(l) as usize + N * j].lane(l));
+        ok = T::and(ok, regular(pivot));
+        if !T::any(ok) {
+            return ok;
         }
-        if p != j {
-            for c in 0..k {
-                a.swap(p + N * c, j + N * c);
+        for l in 0..T::LANES {
+            let pl = p.lane(l) as usize;
+            if pl != j {
+                for c in 0..k {
+                    swap_lane(a, pl + N * c, j + N * c, l);
+                }
+                swap_lane(perm, pl, j, l);
             }
-            perm.swap(p, j);
         }
         let (left, right) = a.split_at_mut(N * (j + 1));
         let lcol = &mut left[N * j + j + 1..N * j + k];
-        let inv = 1.0 / pivot;
+        let inv = T::one() / pivot;
         for v in lcol.iter_mut() {
             *v *= inv;
         }
         for c in 0..k - j - 1 {
             let col = &mut right[N * c..N * c + k];
             let u = col[j];
-            if u != 0.0 {
+            if some_nonzero(u) {
                 for (x, l) in col[j + 1..].iter_mut().zip(lcol.iter()) {
-                    *x -= l * u;
+                    *x -= *l * u;
                 }
             }
         }
     }
-    true
+    ok
 }
 
 /// Solves with the factors of [`lu_in_place`] on the leading `k` entries of
 /// `x`; `inv_u` holds the reciprocals of `U`'s diagonal (no divisions here).
-fn lu_solve_in_place<const N: usize>(
-    a: &[f64],
-    perm: &[usize; N],
-    inv_u: &State<N>,
+fn lu_solve_in_place<const N: usize, T: Real>(
+    a: &[T],
+    perm: &[T; N],
+    inv_u: &State<N, T>,
     k: usize,
-    x: &mut [f64],
+    x: &mut [T],
 ) {
-    let mut b = [0.0; N];
+    let mut b = [T::zero(); N];
     b[..k].copy_from_slice(&x[..k]);
     for i in 0..k {
-        x[i] = b[perm[i]];
+        x[i] = T::from_fn(|l| b[perm[i].lane(l) as usize].lane(l));
     }
     for j in 0..k {
         let xj = x[j];

@@ -54,6 +54,8 @@ pub trait Real:
     fn lane(self, i: usize) -> f64;
     /// Lanes from a function of the lane index.
     fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
+    /// Sets lane `i` to `x`.
+    fn set_lane(&mut self, i: usize, x: f64);
     /// `f` applied to each lane (for what has no lane form, such as the
     /// trigonometry of an angle out of the fast range).
     #[inline(always)]
@@ -134,6 +136,10 @@ impl Real for f64 {
     #[inline(always)]
     fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
         f(0)
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, _i: usize, x: f64) {
+        *self = x;
     }
     #[inline(always)]
     fn lt(self, o: Self) -> bool {
@@ -348,6 +354,10 @@ impl<const L: usize> Real for F64s<L> {
             *x = f(i);
         }
         Self(out)
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, i: usize, x: f64) {
+        self.0[i] = x;
     }
     #[inline(always)]
     fn lt(self, o: Self) -> [bool; L] {

@@ -1,25 +1,33 @@
 //! Runs of several models under one motor pattern in SIMD lanes
-//! ([`mill_model::model::MillLanes`], RK4 in lockstep): each lane recorded
+//! ([`mill_model::model::MillLanes`]; RK4 in lockstep, or the adaptive
+//! Rosenbrock method with steps of its own per lane): each lane recorded
 //! by its own [`Recorder`], so that each outcome is the one its run alone
 //! gives ([`crate::simulate::run`]), to the bit.
 
 use crate::SimError;
 use crate::simulate::{Cycles, Recorder, RunOptions, RunOutcome, output_grid};
-use integrator::{F64s, Real, Rk4};
-use mill_model::model::{Drives, IntegratorKind, MillLanes, MillModel, MillState, lane_state};
+use integrator::{AnyMethod, F64s, LaneEnd, Real, Rk4, Rosenbrock};
+use mill_model::model::{
+    Drives, IntegratorKind, MillLanes, MillLanesSystem, MillModel, MillState, lane_state,
+};
 use mill_model::run_config::RunConfig;
 use std::ops::ControlFlow;
 
-/// Whether runs under these settings can share lanes: RK4 at one step
-/// with one output grid (the lanes step together). The models must also
-/// fit [`MillLanes::new`].
+/// Whether runs under these settings can share lanes: one output grid, and
+/// RK4 at one step or the adaptive Rosenbrock method with one error
+/// control (tolerances, step limits and budget). The models must also fit
+/// [`MillLanes::new`].
 pub fn lanes_fit(cfgs: &[&RunConfig]) -> bool {
     let Some(first) = cfgs.first() else {
         return false;
     };
-    cfgs.iter().all(|c| {
-        c.solver.integrator == IntegratorKind::Rk4
-            && c.solver.dt == first.solver.dt
+    let method = first.method().ok();
+    matches!(
+        first.solver.integrator,
+        IntegratorKind::Rk4 | IntegratorKind::Rosenbrock
+    ) && cfgs.iter().all(|c| {
+        c.solver.integrator == first.solver.integrator
+            && c.method().ok() == method
             && c.solver.output_step == first.solver.output_step
     })
 }
@@ -58,7 +66,8 @@ pub fn run_lanes<const L: usize>(
             "run settings",
             "solver",
             "",
-            "runs share lanes only with RK4 at one step and one output grid",
+            "runs share lanes only on one output grid, with RK4 at one step or the \
+             Rosenbrock method at one error control",
         )
         .into());
     }
@@ -74,16 +83,38 @@ pub fn run_lanes<const L: usize>(
         })
         .collect::<Result<Vec<_>, _>>()?;
     let grid = output_grid(cfgs[0], opts)?;
-    let rk4 = Rk4::new(cfgs[0].solver.dt).map_err(|source| SimError::Grid {
-        context: "solver.dt".into(),
-        source,
-    })?;
     let system = lanes.system(drives);
-    let recs = std::cell::RefCell::new(&mut recorders);
-    let ends = rk4.integrate_lanes(
-        &system,
-        &grid,
-        lanes.rest_state(),
+    let y0 = lanes.rest_state();
+    let ends = match cfgs[0].method()? {
+        AnyMethod::Rk4(rk4) => rk4_lanes(&rk4, &system, &grid, y0, &mut recorders),
+        AnyMethod::Rosenbrock(ros) => rosenbrock_lanes(&ros, &system, &grid, y0, &mut recorders)
+            .map_err(|source| SimError::Grid {
+                context: "solver".into(),
+                source,
+            })?,
+        // lanes_fit admits no other method.
+        AnyMethod::DormandPrince54(_) => unreachable!("lanes_fit admits RK4 and Rosenbrock"),
+    };
+    Ok(recorders
+        .into_iter()
+        .zip(ends)
+        .map(|(rec, end)| rec.finish(end.result, end.stats, &mut |_| {}))
+        .collect())
+}
+
+/// RK4 in lockstep, each lane recorded by its recorder.
+fn rk4_lanes<const L: usize>(
+    rk4: &Rk4,
+    system: &MillLanesSystem<'_, L>,
+    grid: &integrator::OutputGrid,
+    y0: MillState<F64s<L>>,
+    recorders: &mut [Recorder<'_>],
+) -> Vec<LaneEnd> {
+    let recs = std::cell::RefCell::new(recorders);
+    rk4.integrate_lanes(
+        system,
+        grid,
+        y0,
         |t, y: &MillState<F64s<L>>, stop: &mut [bool]| {
             let n = system.drive_at(t);
             for (lane, rec) in recs.borrow_mut().iter_mut().enumerate() {
@@ -112,12 +143,44 @@ pub fn run_lanes<const L: usize>(
                 }
             }
         },
-    );
-    Ok(recorders
-        .into_iter()
-        .zip(ends)
-        .map(|(rec, end)| rec.finish(end.result, end.stats, &mut |_| {}))
-        .collect())
+    )
+}
+
+/// The adaptive Rosenbrock method in lanes, each lane with its own steps
+/// and recorded by its recorder at its own grid times.
+fn rosenbrock_lanes<const L: usize>(
+    ros: &Rosenbrock,
+    system: &MillLanesSystem<'_, L>,
+    grid: &integrator::OutputGrid,
+    y0: MillState<F64s<L>>,
+    recorders: &mut [Recorder<'_>],
+) -> Result<Vec<LaneEnd>, integrator::IntegratorError> {
+    let recs = std::cell::RefCell::new(recorders);
+    let mut on_step =
+        |lane: usize, t0: f64, t1: f64, y1: &MillState, within: &dyn Fn(f64) -> MillState| {
+            recs.borrow_mut()[lane].sample_step(
+                t0,
+                t1,
+                &crate::simulate::theta_of(y1),
+                &|s| crate::simulate::theta_of(&within(s)),
+                None,
+            );
+        };
+    ros.integrate_lanes(
+        system,
+        grid,
+        y0,
+        |lane, t, y: &MillState| {
+            recs.borrow_mut()[lane].observe(
+                t,
+                y,
+                &system.drive_at(t),
+                &mut |_| ControlFlow::Continue(()),
+                &mut |_| {},
+            )
+        },
+        Some(&mut on_step),
+    )
 }
 
 /// Lane `lane`'s configuration `Theta` (the leading 10 components), without

@@ -279,6 +279,12 @@ impl<T: Real> ConnectiveTissue<T> {
     pub fn tension(&self, l: T) -> T {
         self.spring.force(l)
     }
+
+    /// `d tension / d l` at length `l`, mN/mm.
+    #[inline(always)]
+    pub fn stiffness(&self, l: T) -> T {
+        self.spring.stiffness(l)
+    }
 }
 
 impl ConnectiveTissue {

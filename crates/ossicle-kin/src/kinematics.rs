@@ -236,6 +236,12 @@ impl<T: Real> Kinematics<T> {
         f
     }
 
+    /// How many copies of path `i` act (2 for a paired muscle).
+    #[inline(always)]
+    pub fn multiplicity(&self, i: usize) -> T {
+        self.multiplicity[i]
+    }
+
     /// The suspension stiffness of coordinate `i`.
     #[inline(always)]
     pub fn stiffness(&self, i: usize) -> T {

@@ -213,19 +213,16 @@ fn run_alone(
     format!("{out:?}")
 }
 
-#[test]
-fn runs_in_lanes_give_each_run_its_own_outcome_to_the_bit() {
-    // Whole runs with the chewing analysis, stability sampling and
-    // divergence checks: lane by lane the outcome (metrics, cycles, work,
-    // divergence) of the run alone; `{:?}` prints every f64 so that it
-    // reads back to the same bits. Lane 2 diverges (its state turns
-    // non-finite), lane 3 leaves a cusp box narrowed to 1 mm in y (its
-    // recorder stops it: the lanes may differ in their run settings but for
-    // the solver).
+/// Four models under 8 s of proctolin, in lanes and alone, with `kind`:
+/// the outcomes must agree to the bit (`{:?}` prints every f64 so that it
+/// reads back to the same bits). Returns the lanes' outcomes.
+fn lanes_against_alone(
+    kind: gastric_mill::model::IntegratorKind,
+) -> Vec<Result<gastric_mill::simulate::RunOutcome, gastric_mill::SimError>> {
     use gastric_mill::simulate::RunOptions;
     let (base, cfg0) = load_model(None, &Overrides::new(vec![]).unwrap()).unwrap();
     let mut solver = cfg0.solver;
-    solver.integrator = gastric_mill::model::IntegratorKind::Rk4;
+    solver.integrator = kind;
     let cfg = cfg0.clone().with_solver(solver);
     let models = [
         base.clone(),
@@ -251,24 +248,51 @@ fn runs_in_lanes_give_each_run_its_own_outcome_to_the_bit() {
         gastric_mill::mill_sim::ensemble::run_lanes(&refs, &cfgs, &d, &starts, &opts).unwrap();
     for (lane, model) in models.iter().enumerate() {
         let alone = run_alone(model, cfgs[lane], &d, &starts, &opts);
-        assert_eq!(format!("{:?}", out[lane]), alone, "lane {lane}");
+        assert_eq!(format!("{:?}", out[lane]), alone, "{kind:?} lane {lane}");
     }
-    let div = |lane: usize| out[lane].as_ref().unwrap().divergence.clone();
-    assert!(div(0).is_none() && div(1).is_none());
-    assert!(
-        div(2).is_some_and(|d| d.what().contains("non-finite")),
-        "{:?}",
-        div(2)
-    );
-    assert!(
-        div(3).is_some_and(|d| d.what().contains("box")),
-        "{:?}",
-        div(3)
-    );
-    // Settings that cannot share lanes are refused, nothing run.
-    let e = gastric_mill::mill_sim::ensemble::run_lanes(&refs, &[&cfg0; 4], &d, &starts, &opts)
-        .unwrap_err();
-    assert!(e.to_string().contains("RK4"), "{e}");
+    // Settings that cannot share lanes are refused, nothing run: another
+    // method, or other tolerances.
+    let mut other = cfg.solver;
+    other.integrator = gastric_mill::model::IntegratorKind::Adaptive;
+    let dp = cfg.clone().with_solver(other);
+    let mut other = cfg.solver;
+    other.rtol *= 2.0;
+    other.dt *= 2.0;
+    let loose = cfg.clone().with_solver(other);
+    for refused in [[&dp; 4], [&cfg, &cfg, &loose, &cfg]] {
+        let e = gastric_mill::mill_sim::ensemble::run_lanes(&refs, &refused, &d, &starts, &opts)
+            .unwrap_err();
+        assert!(e.to_string().contains("share lanes"), "{e}");
+    }
+    out
+}
+
+#[test]
+fn runs_in_lanes_give_each_run_its_own_outcome_to_the_bit() {
+    // Whole runs with the chewing analysis, stability sampling and
+    // divergence checks: lane by lane the outcome (metrics, cycles, work,
+    // divergence) of the run alone. At RK4's 1 ms lane 2 diverges (its
+    // state turns non-finite); in both, lane 3 leaves a cusp box narrowed
+    // to 1 mm in y (its recorder stops it: the lanes may differ in their
+    // run settings but for the solver).
+    use gastric_mill::model::IntegratorKind;
+    for kind in [IntegratorKind::Rk4, IntegratorKind::Rosenbrock] {
+        let out = lanes_against_alone(kind);
+        let div = |lane: usize| out[lane].as_ref().unwrap().divergence.clone();
+        assert!(div(0).is_none() && div(1).is_none(), "{kind:?}");
+        if kind == IntegratorKind::Rk4 {
+            assert!(
+                div(2).is_some_and(|d| d.what().contains("non-finite")),
+                "{:?}",
+                div(2)
+            );
+        }
+        assert!(
+            div(3).is_some_and(|d| d.what().contains("box")),
+            "{kind:?} {:?}",
+            div(3)
+        );
+    }
 }
 
 #[test]
@@ -305,19 +329,28 @@ fn an_rk4_sweep_in_lanes_writes_the_rows_it_writes_one_run_at_a_time() {
 }
 
 #[test]
-fn a_sweep_with_the_adaptive_solver_does_not_use_lanes() {
+fn a_rosenbrock_sweep_runs_in_lanes_and_a_dormand_prince_one_alone() {
+    // The model's default solver (the adaptive Rosenbrock method): its
+    // groups share lanes, each lane with steps of its own, and the rows are
+    // the text of the runs alone. With Dormand-Prince the sweep does not use
+    // lanes, and a group asked for them anyway refuses and runs alone.
     use gastric_mill::limits::Limits;
     use gastric_mill::sweep::{BaseConfigs, Plan, SweepSpec};
-    let text = "name = \"a\"\npattern = \"proctolin\"\nduration = 2.0\ndesign = \"grid\"\n\
-                [[parameter]]\npath = \"muscles.gm1.v0\"\nvalues = [6.0, 8.0, 9.0, 10.0]\n";
-    let spec: SweepSpec = gastric_mill::config::parse_toml("s.toml", text).unwrap();
-    let base = BaseConfigs::shipped(shipped_pattern("proctolin").unwrap()).unwrap();
-    let plan = Plan::new("s.toml", spec, base, &Limits::default()).unwrap();
-    assert!(!plan.lanes_pay());
-    // Asked for lanes anyway, its group refuses them and runs alone.
-    let group: Vec<&[f64]> = plan.runs.iter().map(Vec::as_slice).collect();
-    assert!(gastric_mill::sweep::in_lanes(&plan.spec, &plan.base, &group).is_none());
-    let all: Vec<usize> = (0..4).collect();
-    let alone: Vec<String> = all.iter().map(|&i| plan.row(i)).collect();
-    assert_eq!(plan.rows(&all, true), alone);
+    let head = "name = \"a\"\npattern = \"proctolin\"\nduration = 2.0\ndesign = \"grid\"\n";
+    let params = "[[parameter]]\npath = \"muscles.gm1.v0\"\nvalues = [6.0, 8.0, 9.0, 10.0, 11.0]\n";
+    let dopri = "[solver]\nintegrator = \"adaptive\"\ndt = 0.001\nrtol = 1e-6\natol = 1e-6\nh_max = 0.05\noutput_step = 0.01\n";
+    for (solver, shares) in [("", true), (dopri, false)] {
+        let text = format!("{head}{solver}{params}");
+        let spec: SweepSpec = gastric_mill::config::parse_toml("s.toml", &text).unwrap();
+        let base = BaseConfigs::shipped(shipped_pattern("proctolin").unwrap()).unwrap();
+        let plan = Plan::new("s.toml", spec, base, &Limits::default()).unwrap();
+        assert_eq!(plan.lanes_pay(), shares);
+        let group: Vec<&[f64]> = plan.runs[..4].iter().map(Vec::as_slice).collect();
+        let lanes = gastric_mill::sweep::in_lanes(&plan.spec, &plan.base, &group);
+        assert_eq!(lanes.is_some(), shares);
+        let all: Vec<usize> = (0..5).collect();
+        let alone: Vec<String> = all.iter().map(|&i| plan.row(i)).collect();
+        assert_eq!(plan.rows(&all, true), alone);
+        assert!(alone.iter().all(|r| r.contains(",true,")), "{alone:?}");
+    }
 }

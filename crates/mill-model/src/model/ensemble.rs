@@ -4,9 +4,11 @@
 
 use super::equations::{Body, MotorInput};
 use super::*;
-use integrator::OdeSystem;
+use integrator::{Linearization, LinearizeLanes, OdeSystem};
 use lanes::{F64s, Real};
+use muscle_hill::{MusclePartials, MuscleState};
 use ossicle_kin::Kinematics;
+use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 
 /// L validated models in lanes ([`MillLanes::new`]).
 #[derive(Debug, Clone)]
@@ -80,6 +82,7 @@ impl<const L: usize> MillLanes<L> {
         MillLanesSystem {
             lanes: self,
             input: MotorInput::new(&self.innervation, drives, None),
+            cursors: std::array::from_fn(|_| std::array::from_fn(|_| AtomicUsize::new(0))),
         }
     }
 
@@ -103,8 +106,49 @@ impl<const L: usize> MillLanes<L> {
         n: &NeuronRates,
         dy: &mut MillState<F64s<L>>,
     ) -> Lengths<F64s<L>> {
-        self.body()
-            .derivative_into(y, n, None, |_| Config::<F64s<L>>::zeros(), dy)
+        self.body().derivative_into(
+            y,
+            &n.map(F64s::splat),
+            None,
+            |_| Config::<F64s<L>>::zeros(),
+            dy,
+        )
+    }
+}
+
+impl<const L: usize> MillLanes<L> {
+    /// [`MillLanes::derivative_into`] with a drive per lane, and the
+    /// Jacobian of every lane ([`MillModel::linearization`], the same
+    /// equations in `Body`) into `j`.
+    pub fn linearized_derivative(
+        &self,
+        y: &MillState<F64s<L>>,
+        n: &NeuronRates<F64s<L>>,
+        j: &mut nalgebra::SMatrix<F64s<L>, N_STATE, N_STATE>,
+    ) -> MillState<F64s<L>> {
+        let q: Config<F64s<L>> = y.fixed_rows::<DOF>(0).into_owned();
+        let (l, jac) = self.kin.lengths_and_jacobian(&q);
+        let mut states = [MuscleState::<F64s<L>>::default(); N_MUSCLES];
+        let mut partials = [MusclePartials::<F64s<L>>::default(); N_MUSCLES];
+        for i in 0..N_MUSCLES {
+            (states[i], partials[i]) =
+                self.muscles[i].evaluate_with_partials(l[i], y[LC + i], y[A + i]);
+        }
+        let body = self.body();
+        body.fill_linearization(&l, &jac, &partials, None, j);
+        let mut dy = MillState::<F64s<L>>::zeros();
+        body.assemble_into(
+            y,
+            n,
+            None,
+            &q,
+            &l,
+            &jac,
+            &states,
+            |_| Config::zeros(),
+            &mut dy,
+        );
+        dy
     }
 }
 
@@ -112,6 +156,10 @@ impl<const L: usize> MillLanes<L> {
 pub struct MillLanesSystem<'a, const L: usize> {
     lanes: &'a MillLanes<L>,
     input: MotorInput<'a>,
+    /// Each lane's cursors into the spike trains, for lanes at times of
+    /// their own (one shared cursor would be moved back and forth; atomics
+    /// keep the system `Sync`, as [`activation::SpikeDrive`]'s own cursor).
+    cursors: [[AtomicUsize; N_NEURONS]; L],
 }
 
 impl<const L: usize> MillLanesSystem<'_, L> {
@@ -119,6 +167,54 @@ impl<const L: usize> MillLanesSystem<'_, L> {
     #[inline]
     pub fn drive_at(&self, t: f64) -> NeuronRates {
         self.input.drive_at(t)
+    }
+
+    /// The drive of every neuron type, lane `i` at time `t.lane(i)`.
+    #[inline]
+    pub fn drive_at_lanes(&self, t: F64s<L>) -> NeuronRates<F64s<L>> {
+        let mut n = [F64s::<L>::splat(0.0); N_NEURONS];
+        for i in 0..L {
+            let mut cursors = self.cursors[i].each_ref().map(|c| c.load(Relaxed));
+            let ni = self.input.drive_from(t.lane(i), &mut cursors);
+            for (c, v) in self.cursors[i].iter().zip(cursors) {
+                c.store(v, Relaxed);
+            }
+            for (k, v) in ni.iter().enumerate() {
+                n[k].0[i] = *v;
+            }
+        }
+        n
+    }
+}
+
+/// The lanes each at a time of their own, for the adaptive Rosenbrock
+/// method in lanes (`integrator::Rosenbrock::integrate_lanes`).
+impl<const L: usize> LinearizeLanes<N_STATE, F64s<L>> for MillLanesSystem<'_, L> {
+    #[inline]
+    fn rhs_at(&self, t: F64s<L>, y: &MillState<F64s<L>>, dy: &mut MillState<F64s<L>>) {
+        self.lanes.body().derivative_into(
+            y,
+            &self.drive_at_lanes(t),
+            None,
+            |_| Config::<F64s<L>>::zeros(),
+            dy,
+        );
+    }
+
+    fn rhs_and_linearize_at(
+        &self,
+        t: F64s<L>,
+        y: &MillState<F64s<L>>,
+        jac: &mut nalgebra::SMatrix<F64s<L>, N_STATE, N_STATE>,
+    ) -> (MillState<F64s<L>>, Linearization) {
+        let f = self
+            .lanes
+            .linearized_derivative(y, &self.drive_at_lanes(t), jac);
+        (f, MILL_LINEARIZATION)
+    }
+
+    fn controlled_components(&self) -> usize {
+        E
     }
 }
 

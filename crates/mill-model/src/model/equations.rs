@@ -26,7 +26,7 @@ impl<T: Real> Body<'_, T> {
     pub(super) fn derivative_into(
         &self,
         y: &MillState<T>,
-        n: &NeuronRates,
+        n: &NeuronRates<T>,
         s: Option<&MuscleRates>,
         load: impl Fn(&Config<T>) -> Config<T>,
         dy: &mut MillState<T>,
@@ -47,7 +47,7 @@ impl<T: Real> Body<'_, T> {
     pub(super) fn assemble_into(
         &self,
         y: &MillState<T>,
-        n: &NeuronRates,
+        n: &NeuronRates<T>,
         s: Option<&MuscleRates>,
         q: &Config<T>,
         l: &Lengths<T>,
@@ -62,13 +62,13 @@ impl<T: Real> Body<'_, T> {
         for (i, st) in muscles.iter().enumerate() {
             f[i] = st.tension;
             dy[LC + i] = -st.shortening_speed;
-            let nerve = self.innervation[i].map_or(0.0, |k| n[k.index()]);
+            let nerve = self.innervation[i].map_or(T::zero(), |k| n[k.index()]);
             let drive = match s {
                 Some(s) => nerve + s[i],
                 None => nerve,
             };
             let s = [y[E + i], y[A + i], y[F + i], y[X + i]];
-            let d = self.activation[i].derivative(&s, T::splat(drive));
+            let d = self.activation[i].derivative(&s, drive);
             dy[E + i] = d[activation::E];
             dy[A + i] = d[activation::A];
             dy[F + i] = d[activation::F];
@@ -95,6 +95,62 @@ impl<T: Real> Body<'_, T> {
         load: impl Fn(&Config<T>) -> Config<T>,
     ) -> Config<T> {
         self.kin.generalized_force(jac, f) + self.kin.suspension_force(q) + load(q)
+    }
+
+    /// The Jacobian of eqs. 1-8 in `Theta`, the CE lengths and the
+    /// activations ([`MillModel::linearization`]) from the kinematics and
+    /// the muscles' partial derivatives, with the external load's stiffness
+    /// `load` (if any) added to the paths'. Writes the leading `N_STIFF x
+    /// N_STIFF` block of `j`.
+    #[inline(always)]
+    pub(super) fn fill_linearization(
+        &self,
+        l: &Lengths<T>,
+        jac: &Jacobian<T>,
+        partials: &[MusclePartials<T>; N_MUSCLES],
+        load: Option<nalgebra::SMatrix<T, DOF, DOF>>,
+        j: &mut nalgebra::SMatrix<T, N_STATE, N_STATE>,
+    ) {
+        const N: usize = N_STATE;
+        let w = j.as_mut_slice(); // column-major: w[row + N col]
+        for col in w.chunks_exact_mut(N).take(N_STIFF) {
+            col[..N_STIFF].fill(T::zero());
+        }
+        // Path stiffness dF/dl, weighted by multiplicity.
+        let mut k = Lengths::<T>::zeros();
+        let mobility = self.kin.flow(&Config::<T>::repeat(T::one()));
+        for (i, d) in partials.iter().enumerate() {
+            k[i] = self.kin.multiplicity(i) * d.tension_dl;
+            for c in 0..DOF {
+                w[LC + i + N * c] = -d.speed_dl * jac[(i, c)];
+                // dTheta/dt = flow(J^T w F), dF_i/dl_c = -dF_i/dl.
+                w[c + N * (LC + i)] = -mobility[c] * jac[(i, c)] * k[i];
+            }
+            w[LC + i + N * (LC + i)] = -d.speed_dlc;
+            w[LC + i + N * (A + i)] = -d.speed_da;
+            // -1/tau_a, with tau_a = 1/(1/tau_a) as MillModel::tau_a rounds it.
+            let inv = self.activation[i].inv_tau_a();
+            w[A + i + N * (A + i)] = -(T::one() / (T::one() / inv));
+        }
+        for t in 0..N_TISSUES {
+            let i = N_MUSCLES + t;
+            k[i] = self.kin.multiplicity(i) * self.tissues[t].stiffness(l[i]);
+        }
+        let kj = Jacobian::<T>::from_fn(|i, c| k[i] * jac[(i, c)]);
+        let mut h = jac.tr_mul(&kj);
+        if let Some(load) = load {
+            h += load;
+        }
+        for c in 0..DOF {
+            for r in 0..DOF {
+                let diag = if r == c {
+                    self.kin.stiffness(r)
+                } else {
+                    T::zero()
+                };
+                w[r + N * c] = mobility[r] * (h[(r, c)] + diag);
+            }
+        }
     }
 }
 
@@ -154,6 +210,13 @@ impl MillModel {
     #[inline(always)]
     fn load_force(&self) -> impl Fn(&Config) -> Config + '_ {
         |q| self.load.generalized_force(&self.skeleton, q)
+    }
+
+    /// The external load's stiffness at `q`, if there is a load.
+    #[inline]
+    fn load_stiffness(&self, q: &Config) -> Option<nalgebra::SMatrix<f64, DOF, DOF>> {
+        (!matches!(self.load.config(), LoadConfig::None))
+            .then(|| self.load.stiffness(&self.skeleton, q))
     }
 
     /// [`Body::generalized_total`] with this model's load.
@@ -242,6 +305,17 @@ impl<'a> MotorInput<'a> {
         let mut n = [0.0; N_NEURONS];
         for &k in &self.used[..self.n_used] {
             n[k] = self.drives[k].n(t);
+        }
+        n
+    }
+
+    /// [`MotorInput::drive_at`] with the caller's cursors into the spike
+    /// trains ([`activation::SpikeDrive::n_from`]).
+    #[inline]
+    pub(super) fn drive_from(&self, t: f64, cursors: &mut [usize; N_NEURONS]) -> NeuronRates {
+        let mut n = [0.0; N_NEURONS];
+        for &k in &self.used[..self.n_used] {
+            n[k] = self.drives[k].n_from(t, &mut cursors[k]);
         }
         n
     }
@@ -378,7 +452,8 @@ impl MillModel {
             (states[i], partials[i]) =
                 self.muscles[i].evaluate_with_partials(l[i], y[LC + i], y[A + i]);
         }
-        self.fill_linearization(&q, &l, &jac, &partials, j);
+        self.body()
+            .fill_linearization(&l, &jac, &partials, self.load_stiffness(&q), j);
         let mut dy = MillState::zeros();
         self.body()
             .assemble_into(y, n, s, &q, &l, &jac, &states, self.load_force(), &mut dy);
@@ -423,53 +498,7 @@ impl MillModel {
                 .evaluate_with_partials(l[i], y[LC + i], y[A + i])
                 .1
         });
-        self.fill_linearization(&q, &l, &jac, &partials, j);
-    }
-
-    fn fill_linearization(
-        &self,
-        q: &Config,
-        l: &Lengths,
-        jac: &Jacobian,
-        partials: &[MusclePartials; N_MUSCLES],
-        j: &mut nalgebra::SMatrix<f64, N_STATE, N_STATE>,
-    ) {
-        use ossicle_kin::math::DOF;
-        const N: usize = N_STATE;
-        let w = j.as_mut_slice(); // column-major: w[row + N col]
-        for col in w.chunks_exact_mut(N).take(N_STIFF) {
-            col[..N_STIFF].fill(0.0);
-        }
-        // Path stiffness dF/dl, weighted by multiplicity.
-        let mut k = Lengths::zeros();
-        let paths = self.skeleton.paths();
-        let mobility = self.skeleton.flow(&Config::repeat(1.0));
-        for (i, d) in partials.iter().enumerate() {
-            k[i] = paths[i].multiplicity * d.tension_dl;
-            for c in 0..DOF {
-                w[LC + i + N * c] = -d.speed_dl * jac[(i, c)];
-                // dTheta/dt = flow(J^T w F), dF_i/dl_c = -dF_i/dl.
-                w[c + N * (LC + i)] = -mobility[c] * jac[(i, c)] * k[i];
-            }
-            w[LC + i + N * (LC + i)] = -d.speed_dlc;
-            w[LC + i + N * (A + i)] = -d.speed_da;
-            w[A + i + N * (A + i)] = -(1.0 / self.activation[i].tau_a());
-        }
-        for t in 0..N_TISSUES {
-            let i = N_MUSCLES + t;
-            k[i] = paths[i].multiplicity * self.tissues[t].spring().stiffness(l[i]);
-        }
-        let susp = self.skeleton.suspension_stiffness();
-        let kj = Jacobian::from_fn(|i, c| k[i] * jac[(i, c)]);
-        let mut h = jac.tr_mul(&kj);
-        if !matches!(self.load.config(), LoadConfig::None) {
-            h += self.load.stiffness(&self.skeleton, q);
-        }
-        for c in 0..DOF {
-            for r in 0..DOF {
-                let diag = if r == c { susp[r] } else { 0.0 };
-                w[r + N * c] = mobility[r] * (h[(r, c)] + diag);
-            }
-        }
+        self.body()
+            .fill_linearization(&l, &jac, &partials, self.load_stiffness(&q), j);
     }
 }

@@ -68,7 +68,7 @@ pub const N_NEURONS: usize = 7;
 /// every per-neuron array ([`NeuronRates`], [`Drives`]).
 pub const NEURONS: [&str; N_NEURONS] = ["GM", "DG", "LG", "MG", "LPG", "AM", "Int1"];
 /// A value per neuron type, in [`NEURONS`] order (drives `n`, rates).
-pub type NeuronRates = [f64; N_NEURONS];
+pub type NeuronRates<T = f64> = [T; N_NEURONS];
 /// The motor input: one drive per neuron type, in [`NEURONS`] order.
 pub type Drives = [Drive; N_NEURONS];
 /// Direct stimulation (the seed's wire electrode): one drive per muscle, in

@@ -51,7 +51,7 @@ pub use mill_sim::ensemble::LANES;
 
 /// [`run_point`] of several points (index and values), the rows in their
 /// order, identical to [`run_point`]'s: through [`simulate_points`] when
-/// `lanes` (the sweep's solver is RK4: [`lanes_pay`]), else one at a time.
+/// `lanes` (the sweep's solver allows them: [`lanes_pay`]), else one at a time.
 pub fn run_points(
     spec: &SweepSpec,
     base: &BaseConfigs,
@@ -73,17 +73,23 @@ pub fn run_points(
 }
 
 /// Whether a sweep's runs go into lanes: its solver is RK4 (lanes step in
-/// lockstep at one step; the adaptive solvers run one at a time) and its
-/// input a burst pattern. Decided once per sweep, from its base model.
+/// lockstep at one step) or the adaptive Rosenbrock method (each lane with
+/// steps of its own; Dormand-Prince runs one at a time), and its input a
+/// burst pattern. Decided once per sweep, from its base model.
 pub fn lanes_pay(spec: &SweepSpec, base: &BaseConfigs) -> bool {
     matches!(base.input, InputConfig::Pattern(_))
-        && base_model(spec, base).is_ok_and(|(_, cfg)| cfg.solver.integrator == IntegratorKind::Rk4)
+        && base_model(spec, base).is_ok_and(|(_, cfg)| {
+            matches!(
+                cfg.solver.integrator,
+                IntegratorKind::Rk4 | IntegratorKind::Rosenbrock
+            )
+        })
 }
 
 /// [`simulate_point`] of several points, the outcomes in their order and
 /// each the one [`simulate_point`] gives, to the bit: groups of [`LANES`]
 /// points whose runs can share SIMD lanes (one burst pattern after their
-/// values, RK4 at one step, models of one structure:
+/// values, one solver setting, models of one structure:
 /// [`mill_sim::ensemble::run_lanes`]) run together when `lanes`
 /// ([`lanes_pay`]); any other group, and a last incomplete one, run one at
 /// a time.
