@@ -774,6 +774,7 @@ impl ErrorControl {
     /// The RMS norm of `err` scaled per component by
     /// `atol + rtol max(|y_i|, |y_new_i|)`, over the leading `controlled`
     /// components; lane by lane for states in lanes.
+    #[inline(always)]
     pub(crate) fn norm<const N: usize, T: Real>(
         &self,
         controlled: usize,

@@ -194,7 +194,7 @@ impl Tableau {
     /// the difference to the embedded solution, and where `W` was regular
     /// (per lane: each lane at its own time and step; the states of a lane
     /// with a singular `W` mean nothing).
-    #[inline]
+    #[inline(always)]
     fn step<const N: usize, T: Real, S: LinearizeLanes<N, T> + ?Sized>(
         &self,
         sys: &S,
@@ -465,6 +465,7 @@ fn linearize<const N: usize, S: Linearize<N>>(
 }
 
 /// Cubic Hermite interpolation on `[t0, t0 + h]` from the end values and slopes.
+#[inline(always)]
 fn hermite<const N: usize>(
     t0: f64,
     h: f64,
@@ -557,6 +558,7 @@ impl<const N: usize, T: Real> WFactor<N, T> {
     /// per lane, false where that matrix is singular or not finite (for
     /// `f64`, one `bool`). The structure is trusted (re-checked by
     /// [`Linearization::holds`] in debug builds of one lane).
+    #[inline(always)]
     pub fn factor(&mut self, lin: &Linearization, c: T) -> T::Mask {
         let k = lin.stiff.min(N);
         let (d0, d1) = match lin.structure {
@@ -643,6 +645,7 @@ impl<const N: usize, T: Real> WFactor<N, T> {
     }
 
     /// [`WFactor::solve`], overwriting `b` with `x`.
+    #[inline(always)]
     pub fn solve_in_place(&self, b: &mut State<N, T>) {
         let (k, d0, d1) = (self.k, self.d0, self.d1);
         let a = self.lu.as_slice();
@@ -677,7 +680,7 @@ impl<const N: usize, T: Real> WFactor<N, T> {
 }
 
 /// `y += alpha x`.
-#[inline]
+#[inline(always)]
 fn axpy<T: Real>(y: &mut [T], x: &[T], alpha: T) {
     for (yi, xi) in y.iter_mut().zip(x) {
         *yi += alpha * *xi;
@@ -695,6 +698,7 @@ fn swap_lane<T: Real>(a: &mut [T], i: usize, j: usize, lane: usize) {
 /// LU with partial pivoting of the leading `k x k` block of the column-major
 /// `N x N` matrix `a`, in place, each lane with its own pivots; `perm`
 /// receives the row order. Per lane, false if singular.
+#[inline(always)]
 fn lu_in_place<const N: usize, T: Real>(a: &mut [T], perm: &mut [T; N], k: usize) -> T::Mask {
     for (i, p) in perm.iter_mut().enumerate() {
         *p = T::splat(i as f64);
@@ -745,6 +749,7 @@ fn lu_in_place<const N: usize, T: Real>(a: &mut [T], perm: &mut [T; N], k: usize
 
 /// Solves with the factors of [`lu_in_place`] on the leading `k` entries of
 /// `x`; `inv_u` holds the reciprocals of `U`'s diagonal (no divisions here).
+#[inline(always)]
 fn lu_solve_in_place<const N: usize, T: Real>(
     a: &[T],
     perm: &[T; N],

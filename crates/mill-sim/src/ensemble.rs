@@ -84,22 +84,43 @@ pub fn run_lanes<const L: usize>(
         .collect::<Result<Vec<_>, _>>()?;
     let grid = output_grid(cfgs[0], opts)?;
     let system = lanes.system(drives);
-    let y0 = lanes.rest_state();
-    let ends = match cfgs[0].method()? {
-        AnyMethod::Rk4(rk4) => rk4_lanes(&rk4, &system, &grid, y0, &mut recorders),
-        AnyMethod::Rosenbrock(ros) => rosenbrock_lanes(&ros, &system, &grid, y0, &mut recorders)
-            .map_err(|source| SimError::Grid {
-                context: "solver".into(),
-                source,
-            })?,
-        // lanes_fit admits no other method.
-        AnyMethod::DormandPrince54(_) => unreachable!("lanes_fit admits RK4 and Rosenbrock"),
-    };
+    let ends = integrate(
+        &cfgs[0].method()?,
+        &system,
+        &grid,
+        lanes.rest_state(),
+        &mut recorders,
+    )
+    .map_err(|source| SimError::Grid {
+        context: "solver".into(),
+        source,
+    })?;
     Ok(recorders
         .into_iter()
         .zip(ends)
         .map(|(rec, end)| rec.finish(end.result, end.stats, &mut |_| {}))
         .collect())
+}
+
+/// The lanes integrated by `method` (RK4 or Rosenbrock, as [`lanes_fit`]
+/// admits), each recorded by its recorder.
+fn integrate<const L: usize>(
+    method: &AnyMethod,
+    system: &MillLanesSystem<'_, L>,
+    grid: &integrator::OutputGrid,
+    y0: MillState<F64s<L>>,
+    recorders: &mut [Recorder<'_>],
+) -> Result<Vec<LaneEnd>, integrator::IntegratorError> {
+    match method {
+        AnyMethod::Rk4(rk4) => Ok(rk4_lanes(rk4, system, grid, y0, recorders)),
+        AnyMethod::Rosenbrock(ros) => rosenbrock_lanes(ros, system, grid, y0, recorders),
+        // lanes_fit admits no other method.
+        AnyMethod::DormandPrince54(_) => Err(integrator::IntegratorError::InvalidSetting {
+            name: "lanes",
+            value: L as f64,
+            rule: "runs in lanes are integrated by RK4 or the Rosenbrock method",
+        }),
+    }
 }
 
 /// RK4 in lockstep, each lane recorded by its recorder.
@@ -147,8 +168,49 @@ fn rk4_lanes<const L: usize>(
 }
 
 /// The adaptive Rosenbrock method in lanes, each lane with its own steps
-/// and recorded by its recorder at its own grid times.
+/// and recorded by its recorder at its own grid times: compiled twice, for
+/// the baseline x86-64 every build targets and with AVX2 and FMA, chosen at
+/// run time by the CPU. The arithmetic is the same in both (Rust never
+/// fuses a multiply and an add into an FMA of its own accord), so every
+/// lane still equals its run alone to the bit, which the tests check on
+/// whichever machine runs them. (RK4's lanes measured no faster so
+/// compiled, and are not: docs/performance.md.)
+#[allow(unsafe_code)]
 fn rosenbrock_lanes<const L: usize>(
+    ros: &Rosenbrock,
+    system: &MillLanesSystem<'_, L>,
+    grid: &integrator::OutputGrid,
+    y0: MillState<F64s<L>>,
+    recorders: &mut [Recorder<'_>],
+) -> Result<Vec<LaneEnd>, integrator::IntegratorError> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: `rosenbrock_lanes_avx2` is compiled for AVX2 and FMA,
+        // which this CPU has (checked on the line above); nothing else in
+        // it is unsafe.
+        return unsafe { rosenbrock_lanes_avx2(ros, system, grid, y0, recorders) };
+    }
+    rosenbrock_lanes_portable(ros, system, grid, y0, recorders)
+}
+
+/// [`rosenbrock_lanes`] compiled for AVX2 and FMA: the lanes' hot path is
+/// `#[inline(always)]` down to the model's arithmetic, so that it is
+/// generated here, four f64 to a register.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn rosenbrock_lanes_avx2<const L: usize>(
+    ros: &Rosenbrock,
+    system: &MillLanesSystem<'_, L>,
+    grid: &integrator::OutputGrid,
+    y0: MillState<F64s<L>>,
+    recorders: &mut [Recorder<'_>],
+) -> Result<Vec<LaneEnd>, integrator::IntegratorError> {
+    rosenbrock_lanes_portable(ros, system, grid, y0, recorders)
+}
+
+/// [`rosenbrock_lanes`] for any CPU.
+#[inline(always)]
+fn rosenbrock_lanes_portable<const L: usize>(
     ros: &Rosenbrock,
     system: &MillLanesSystem<'_, L>,
     grid: &integrator::OutputGrid,

@@ -38,13 +38,13 @@ impl Lane {
 }
 
 /// Lane `l` of a state in lanes.
-#[inline]
+#[inline(always)]
 fn lane_of<const N: usize, T: Real>(y: &State<N, T>, l: usize) -> State<N> {
     State::<N>::from_fn(|r, _| y[r].lane(l))
 }
 
 /// The mask of the lanes where `on` holds.
-#[inline]
+#[inline(always)]
 fn mask<T: Real>(on: &[bool]) -> T::Mask {
     T::from_fn(|l| if on[l] { 1.0 } else { 0.0 }).eq(T::one())
 }
@@ -61,6 +61,7 @@ impl Rosenbrock {
     ///
     /// Refused at a fixed step (the lanes then run the scalar loop's fixed
     /// grid, which [`crate::Rk4::integrate_lanes`] does for RK4).
+    #[inline(always)]
     pub fn integrate_lanes<const N: usize, T: Real, S: LinearizeLanes<N, T>>(
         &self,
         sys: &S,
@@ -245,6 +246,7 @@ impl Rosenbrock {
     }
 }
 
+#[inline(always)]
 /// The scalar loop's end for a lane that reached `t_end`: its state
 /// checked, and any grid point left (rounding at `t_end`) given it.
 fn finish<const N: usize>(

@@ -99,7 +99,7 @@ impl<const L: usize> MillLanes<L> {
 
     /// The state derivative of every lane (eqs. 1-8) for neuron-type drives
     /// `n`; returns the path lengths.
-    #[inline]
+    #[inline(always)]
     pub fn derivative_into(
         &self,
         y: &MillState<F64s<L>>,
@@ -120,6 +120,7 @@ impl<const L: usize> MillLanes<L> {
     /// [`MillLanes::derivative_into`] with a drive per lane, and the
     /// Jacobian of every lane ([`MillModel::linearization`], the same
     /// equations in `Body`) into `j`.
+    #[inline(always)]
     pub fn linearized_derivative(
         &self,
         y: &MillState<F64s<L>>,
@@ -170,7 +171,7 @@ impl<const L: usize> MillLanesSystem<'_, L> {
     }
 
     /// The drive of every neuron type, lane `i` at time `t.lane(i)`.
-    #[inline]
+    #[inline(always)]
     pub fn drive_at_lanes(&self, t: F64s<L>) -> NeuronRates<F64s<L>> {
         let mut n = [F64s::<L>::splat(0.0); N_NEURONS];
         for i in 0..L {
@@ -190,7 +191,7 @@ impl<const L: usize> MillLanesSystem<'_, L> {
 /// The lanes each at a time of their own, for the adaptive Rosenbrock
 /// method in lanes (`integrator::Rosenbrock::integrate_lanes`).
 impl<const L: usize> LinearizeLanes<N_STATE, F64s<L>> for MillLanesSystem<'_, L> {
-    #[inline]
+    #[inline(always)]
     fn rhs_at(&self, t: F64s<L>, y: &MillState<F64s<L>>, dy: &mut MillState<F64s<L>>) {
         self.lanes.body().derivative_into(
             y,
@@ -201,6 +202,7 @@ impl<const L: usize> LinearizeLanes<N_STATE, F64s<L>> for MillLanesSystem<'_, L>
         );
     }
 
+    #[inline(always)]
     fn rhs_and_linearize_at(
         &self,
         t: F64s<L>,
@@ -219,7 +221,7 @@ impl<const L: usize> LinearizeLanes<N_STATE, F64s<L>> for MillLanesSystem<'_, L>
 }
 
 impl<const L: usize> OdeSystem<N_STATE, F64s<L>> for MillLanesSystem<'_, L> {
-    #[inline]
+    #[inline(always)]
     fn rhs_into(&self, t: f64, y: &MillState<F64s<L>>, dy: &mut MillState<F64s<L>>) {
         self.lanes.derivative_into(y, &self.input.drive_at(t), dy);
     }

@@ -75,7 +75,10 @@ pub fn run_points(
 /// Whether a sweep's runs go into lanes: its solver is RK4 (lanes step in
 /// lockstep at one step) or the adaptive Rosenbrock method (each lane with
 /// steps of its own; Dormand-Prince runs one at a time), and its input a
-/// burst pattern. Decided once per sweep, from its base model.
+/// burst pattern. Decided once per sweep, from its base model. (Paired
+/// runs, a robustness analysis's, measured no faster in lanes: its samples
+/// differ so much in their work that a group waits a quarter of its time
+/// for its slowest lane; docs/performance.md.)
 pub fn lanes_pay(spec: &SweepSpec, base: &BaseConfigs) -> bool {
     matches!(base.input, InputConfig::Pattern(_))
         && base_model(spec, base).is_ok_and(|(_, cfg)| {
@@ -146,9 +149,22 @@ pub fn in_lanes(
         models.push(model);
         cfgs.push(cfg);
     }
-    if models
-        .iter()
-        .any(|m| m.drive_params() != models[0].drive_params())
+    run_group(spec, &models, &cfgs, &input)
+}
+
+/// The runs of [`LANES`] models (with their run settings) under the
+/// pattern `input`, in lanes; `None` when they cannot share them.
+pub(super) fn run_group(
+    spec: &SweepSpec,
+    models: &[MillModel],
+    cfgs: &[RunConfig],
+    input: &Source,
+) -> Option<Vec<Result<RunOutcome, SweepError>>> {
+    if models.len() != LANES
+        || cfgs.len() != LANES
+        || models
+            .iter()
+            .any(|m| m.drive_params() != models[0].drive_params())
     {
         return None;
     }
