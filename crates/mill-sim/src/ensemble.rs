@@ -41,24 +41,25 @@ pub const LANES: usize = 4;
 pub fn run_four(
     models: &[&MillModel; LANES],
     cfgs: &[&RunConfig; LANES],
-    drives: &Drives,
-    cycle_starts: &[f64],
+    drives: &[&Drives; LANES],
+    cycle_starts: &[&[f64]; LANES],
     opts: &RunOptions,
 ) -> Result<Vec<Result<RunOutcome, SimError>>, SimError> {
     run_lanes(models, cfgs, drives, cycle_starts, opts)
 }
 
-/// [`crate::simulate::run`] of `L` models (with their run settings) under
-/// one motor input, in lanes: the outcomes in the models' order, each the
-/// outcome its run alone gives. Refused (an error, nothing run) when the
+/// [`crate::simulate::run`] of `L` models (with their run settings), lane
+/// `i` under the motor input `drives[i]` with its cycles starting at
+/// `cycle_starts[i]` (the same input may serve every lane), in lanes: the
+/// outcomes in the models' order, each the outcome its run alone gives. Refused (an error, nothing run) when the
 /// settings or the models cannot share lanes ([`lanes_fit`],
 /// [`MillLanes::new`]); a run that fails or diverges is that lane's error
 /// or divergence only.
 pub fn run_lanes<const L: usize>(
     models: &[&MillModel; L],
     cfgs: &[&RunConfig; L],
-    drives: &Drives,
-    cycle_starts: &[f64],
+    drives: &[&Drives; L],
+    cycle_starts: &[&[f64]; L],
     opts: &RunOptions,
 ) -> Result<Vec<Result<RunOutcome, SimError>>, SimError> {
     if !lanes_fit(cfgs) {
@@ -77,13 +78,13 @@ pub fn run_lanes<const L: usize>(
             Recorder::new(
                 models[i],
                 cfgs[i],
-                Cycles::Starts(cycle_starts.to_vec()),
+                Cycles::Starts(cycle_starts[i].to_vec()),
                 opts,
             )
         })
         .collect::<Result<Vec<_>, _>>()?;
     let grid = output_grid(cfgs[0], opts)?;
-    let system = lanes.system(drives);
+    let system = lanes.system_each(*drives);
     let ends = integrate(
         &cfgs[0].method()?,
         &system,
@@ -137,13 +138,12 @@ fn rk4_lanes<const L: usize>(
         grid,
         y0,
         |t, y: &MillState<F64s<L>>, stop: &mut [bool]| {
-            let n = system.drive_at(t);
             for (lane, rec) in recs.borrow_mut().iter_mut().enumerate() {
                 if !stop[lane] {
                     let flow = rec.observe(
                         t,
                         &lane_state(y, lane),
-                        &n,
+                        &system.drive_at(lane, t),
                         &mut |_| ControlFlow::Continue(()),
                         &mut |_| {},
                     );
@@ -236,7 +236,7 @@ fn rosenbrock_lanes_portable<const L: usize>(
             recs.borrow_mut()[lane].observe(
                 t,
                 y,
-                &system.drive_at(t),
+                &system.drive_at(lane, t),
                 &mut |_| ControlFlow::Continue(()),
                 &mut |_| {},
             )

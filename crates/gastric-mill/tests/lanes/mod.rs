@@ -213,9 +213,10 @@ fn run_alone(
     format!("{out:?}")
 }
 
-/// Four models under 8 s of proctolin, in lanes and alone, with `kind`:
-/// the outcomes must agree to the bit (`{:?}` prints every f64 so that it
-/// reads back to the same bits). Returns the lanes' outcomes.
+/// Four models under 8 s of proctolin (lane 1 of the spontaneous pattern:
+/// lanes may differ in their motor input), in lanes and alone, with
+/// `kind`: the outcomes must agree to the bit (`{:?}` prints every f64 so
+/// that it reads back to the same bits). Returns the lanes' outcomes.
 fn lanes_against_alone(
     kind: gastric_mill::model::IntegratorKind,
 ) -> Vec<Result<gastric_mill::simulate::RunOutcome, gastric_mill::SimError>> {
@@ -234,10 +235,16 @@ fn lanes_against_alone(
     narrow.limits.cusp_box_max[1] = base.skeleton().cusps(base.skeleton().rest()).medial.y + 1.0;
     let cfgs = [&cfg, &cfg, &cfg, &narrow];
     let duration = 8.0;
-    let src = shipped_pattern("proctolin").unwrap();
-    let p: BurstPattern = gastric_mill::config::parse_toml(&src.name, &src.text).unwrap();
-    let d = drives(&p.generate(duration), base.drive_params(), &p.name).unwrap();
-    let starts = p.cycle_starts(duration);
+    let input = |name: &str| {
+        let src = shipped_pattern(name).unwrap();
+        let p: BurstPattern = gastric_mill::config::parse_toml(&src.name, &src.text).unwrap();
+        let d = drives(&p.generate(duration), base.drive_params(), &p.name).unwrap();
+        (d, p.cycle_starts(duration))
+    };
+    let (proctolin, p_starts) = input("proctolin");
+    let (spontaneous, s_starts) = input("spontaneous");
+    let d = [&proctolin, &spontaneous, &proctolin, &proctolin];
+    let starts = [&p_starts[..], &s_starts[..], &p_starts[..], &p_starts[..]];
     let opts = RunOptions {
         duration,
         lag_every: None,
@@ -247,7 +254,7 @@ fn lanes_against_alone(
     let out =
         gastric_mill::mill_sim::ensemble::run_lanes(&refs, &cfgs, &d, &starts, &opts).unwrap();
     for (lane, model) in models.iter().enumerate() {
-        let alone = run_alone(model, cfgs[lane], &d, &starts, &opts);
+        let alone = run_alone(model, cfgs[lane], d[lane], starts[lane], &opts);
         assert_eq!(format!("{:?}", out[lane]), alone, "{kind:?} lane {lane}");
     }
     // Settings that cannot share lanes are refused, nothing run: another
@@ -298,8 +305,8 @@ fn runs_in_lanes_give_each_run_its_own_outcome_to_the_bit() {
 #[test]
 fn an_rk4_sweep_in_lanes_writes_the_rows_it_writes_one_run_at_a_time() {
     // Nine runs: two groups of four in lanes and one alone; and a sweep of
-    // the pattern's period, whose groups cannot share one motor input and
-    // run one at a time. Rows are compared as text, every number included.
+    // the pattern's period, whose lanes each have a motor input of their
+    // own. Rows are compared as text, every number included.
     use gastric_mill::limits::Limits;
     use gastric_mill::sweep::{BaseConfigs, Plan, SweepSpec};
     let solver = "[solver]\nintegrator = \"rk4\"\ndt = 0.001\nrtol = 1e-6\natol = 1e-6\nh_max = 0.05\noutput_step = 0.01\n";
@@ -312,7 +319,7 @@ fn an_rk4_sweep_in_lanes_writes_the_rows_it_writes_one_run_at_a_time() {
         "name = \"p\"\npattern = \"proctolin\"\nduration = 6.0\ndesign = \"grid\"\n{solver}\
          [[parameter]]\npath = \"pattern.period\"\nvalues = [8.0, 9.0, 10.0, 11.0]\n"
     );
-    for (text, shares) in [(muscles, true), (period, false)] {
+    for (text, shares) in [(muscles, true), (period, true)] {
         let spec: SweepSpec = gastric_mill::config::parse_toml("s.toml", &text).unwrap();
         let base = BaseConfigs::shipped(shipped_pattern("proctolin").unwrap()).unwrap();
         let plan = Plan::new("s.toml", spec, base, &Limits::default()).unwrap();

@@ -79,9 +79,16 @@ impl<const L: usize> MillLanes<L> {
 
     /// The ODE system of the lanes under one motor input.
     pub fn system<'a>(&'a self, drives: &'a Drives) -> MillLanesSystem<'a, L> {
+        self.system_each([drives; L])
+    }
+
+    /// The ODE system of the lanes, lane `i` under the motor input
+    /// `drives[i]` (one input read once for all lanes when they share it).
+    pub fn system_each<'a>(&'a self, drives: [&'a Drives; L]) -> MillLanesSystem<'a, L> {
         MillLanesSystem {
             lanes: self,
-            input: MotorInput::new(&self.innervation, drives, None),
+            shared: drives.iter().all(|d| std::ptr::eq(*d, drives[0])),
+            inputs: drives.map(|d| MotorInput::new(&self.innervation, d, None)),
             cursors: std::array::from_fn(|_| std::array::from_fn(|_| AtomicUsize::new(0))),
         }
     }
@@ -156,7 +163,10 @@ impl<const L: usize> MillLanes<L> {
 /// [`MillLanes`] with their motor input: the ODE system integrated in lanes.
 pub struct MillLanesSystem<'a, const L: usize> {
     lanes: &'a MillLanes<L>,
-    input: MotorInput<'a>,
+    /// Each lane's motor input.
+    inputs: [MotorInput<'a>; L],
+    /// Whether every lane has the same one.
+    shared: bool,
     /// Each lane's cursors into the spike trains, for lanes at times of
     /// their own (one shared cursor would be moved back and forth; atomics
     /// keep the system `Sync`, as [`activation::SpikeDrive`]'s own cursor).
@@ -164,10 +174,20 @@ pub struct MillLanesSystem<'a, const L: usize> {
 }
 
 impl<const L: usize> MillLanesSystem<'_, L> {
-    /// The drive of every neuron type at `t`, shared by the lanes.
+    /// The drive of every neuron type of lane `lane` at `t`.
     #[inline]
-    pub fn drive_at(&self, t: f64) -> NeuronRates {
-        self.input.drive_at(t)
+    pub fn drive_at(&self, lane: usize, t: f64) -> NeuronRates {
+        self.inputs[lane].drive_at(t)
+    }
+
+    /// The drive of every neuron type of every lane at one time `t`.
+    #[inline(always)]
+    fn drive_at_once(&self, t: f64) -> NeuronRates<F64s<L>> {
+        if self.shared {
+            self.inputs[0].drive_at(t).map(F64s::splat)
+        } else {
+            self.drive_at_lanes(F64s::splat(t))
+        }
     }
 
     /// The drive of every neuron type, lane `i` at time `t.lane(i)`.
@@ -176,7 +196,7 @@ impl<const L: usize> MillLanesSystem<'_, L> {
         let mut n = [F64s::<L>::splat(0.0); N_NEURONS];
         for i in 0..L {
             let mut cursors = self.cursors[i].each_ref().map(|c| c.load(Relaxed));
-            let ni = self.input.drive_from(t.lane(i), &mut cursors);
+            let ni = self.inputs[i].drive_from(t.lane(i), &mut cursors);
             for (c, v) in self.cursors[i].iter().zip(cursors) {
                 c.store(v, Relaxed);
             }
@@ -223,7 +243,13 @@ impl<const L: usize> LinearizeLanes<N_STATE, F64s<L>> for MillLanesSystem<'_, L>
 impl<const L: usize> OdeSystem<N_STATE, F64s<L>> for MillLanesSystem<'_, L> {
     #[inline(always)]
     fn rhs_into(&self, t: f64, y: &MillState<F64s<L>>, dy: &mut MillState<F64s<L>>) {
-        self.lanes.derivative_into(y, &self.input.drive_at(t), dy);
+        self.lanes.body().derivative_into(
+            y,
+            &self.drive_at_once(t),
+            None,
+            |_| Config::<F64s<L>>::zeros(),
+            dy,
+        );
     }
 
     fn controlled(&self) -> usize {

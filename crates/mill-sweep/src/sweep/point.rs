@@ -91,7 +91,7 @@ pub fn lanes_pay(spec: &SweepSpec, base: &BaseConfigs) -> bool {
 
 /// [`simulate_point`] of several points, the outcomes in their order and
 /// each the one [`simulate_point`] gives, to the bit: groups of [`LANES`]
-/// points whose runs can share SIMD lanes (one burst pattern after their
+/// points whose runs can share SIMD lanes (each its burst pattern after its
 /// values, one solver setting, models of one structure:
 /// [`mill_sim::ensemble::run_lanes`]) run together when `lanes`
 /// ([`lanes_pay`]); any other group, and a last incomplete one, run one at
@@ -129,63 +129,63 @@ pub fn in_lanes(
     if group.len() != LANES || !matches!(base.input, InputConfig::Pattern(_)) {
         return None;
     }
-    // The pattern first (cheap): a group that differs in it is refused
-    // before any model is built, since its runs are then built again alone.
-    let sets: Vec<Overrides> = group.iter().map(|v| spec.overrides(v)).collect();
-    let mut input: Option<Source> = None;
-    for set in &sets {
-        let this = set.apply(base.input.head(), base.input.source()).ok()?;
-        match &input {
-            None => input = Some(this),
-            Some(first) if first.text == this.text && first.name == this.name => {}
-            Some(_) => return None,
-        }
-    }
-    let input = input?;
+    let mut inputs = Vec::with_capacity(LANES);
     let mut models = Vec::with_capacity(LANES);
     let mut cfgs = Vec::with_capacity(LANES);
-    for set in &sets {
-        let (model, cfg) = point_model(spec, base, set).ok()?;
+    for v in group {
+        let set = spec.overrides(v);
+        inputs.push(set.apply(base.input.head(), base.input.source()).ok()?);
+        let (model, cfg) = point_model(spec, base, &set).ok()?;
         models.push(model);
         cfgs.push(cfg);
     }
-    run_group(spec, &models, &cfgs, &input)
+    run_group(spec, &models, &cfgs, &inputs)
 }
 
-/// The runs of [`LANES`] models (with their run settings) under the
-/// pattern `input`, in lanes; `None` when they cannot share them.
+/// The runs of [`LANES`] models (with their run settings), each under its
+/// pattern `inputs[i]`, in lanes; `None` when they cannot share them.
+/// Lanes whose pattern and drive parameters agree share one motor input.
 pub(super) fn run_group(
     spec: &SweepSpec,
     models: &[MillModel],
     cfgs: &[RunConfig],
-    input: &Source,
+    inputs: &[Source],
 ) -> Option<Vec<Result<RunOutcome, SweepError>>> {
-    if models.len() != LANES
-        || cfgs.len() != LANES
-        || models
-            .iter()
-            .any(|m| m.drive_params() != models[0].drive_params())
-    {
+    if models.len() != LANES || cfgs.len() != LANES || inputs.len() != LANES {
         return None;
     }
-    let pattern: BurstPattern = parse_toml(&input.name, &input.text).ok()?;
-    pattern.validate(&input.name).ok()?;
-    let d = drives(
-        &pattern.generate(spec.duration),
-        models[0].drive_params(),
-        &input.name,
-    )
-    .ok()?;
+    let mut motor = Vec::with_capacity(LANES);
+    let mut which = Vec::with_capacity(LANES);
+    let mut starts = Vec::with_capacity(LANES);
+    for (k, input) in inputs.iter().enumerate() {
+        let pattern: BurstPattern = parse_toml(&input.name, &input.text).ok()?;
+        pattern.validate(&input.name).ok()?;
+        starts.push(pattern.cycle_starts(spec.duration));
+        let same = (0..k).find(|&j| {
+            inputs[j].text == input.text
+                && inputs[j].name == input.name
+                && models[j].drive_params() == models[k].drive_params()
+        });
+        match same {
+            Some(j) => which.push(which[j]),
+            None => {
+                motor.push(
+                    drives(
+                        &pattern.generate(spec.duration),
+                        models[k].drive_params(),
+                        &input.name,
+                    )
+                    .ok()?,
+                );
+                which.push(motor.len() - 1);
+            }
+        }
+    }
+    let d: [&mill_model::model::Drives; LANES] = std::array::from_fn(|i| &motor[which[i]]);
+    let st: [&[f64]; LANES] = std::array::from_fn(|i| starts[i].as_slice());
     let m: [&MillModel; LANES] = std::array::from_fn(|i| &models[i]);
     let c: [&RunConfig; LANES] = std::array::from_fn(|i| &cfgs[i]);
-    let outs = mill_sim::ensemble::run_four(
-        &m,
-        &c,
-        &d,
-        &pattern.cycle_starts(spec.duration),
-        &run_options(spec),
-    )
-    .ok()?;
+    let outs = mill_sim::ensemble::run_four(&m, &c, &d, &st, &run_options(spec)).ok()?;
     Some(
         outs.into_iter()
             .map(|o| o.map_err(SweepError::from))
