@@ -71,14 +71,68 @@ pub fn score_bounded(spec: &InferSpec, values: &[f64], bound: f64, effort: &Effo
                 _ => f64::NAN,
             }
         }
+        Target::Chewing(c) => chewing_score(
+            c,
+            &mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, model, None),
+            effort,
+        ),
+    }
+}
+
+/// A chewing target's distance from a run's outcome (NaN if it could not
+/// be set up), the run counted in `effort`.
+fn chewing_score(
+    c: &Chewing,
+    out: &Result<mill_sim::simulate::RunOutcome, mill_sweep::SweepError>,
+    effort: &Effort,
+) -> f64 {
+    effort.count(out.as_ref().map_or(0.0, |o| o.t_end), false);
+    match out {
+        Ok(out) => c.distance(out),
+        Err(_) => f64::NAN,
+    }
+}
+
+/// [`score_bounded`] of the points `which` of `points` (with their
+/// `bounds`), in that order, on all cores. A chewing target's runs, which
+/// never stop early, go four at a time into SIMD lanes where the solver
+/// allows ([`mill_sweep::sweep::simulate_points`]: each the run alone gives,
+/// to the bit, so the scores are the same); a trajectory's run one at a
+/// time, each stopping at its own bound.
+fn score_points(
+    spec: &InferSpec,
+    points: &[Vec<f64>],
+    bounds: &[f64],
+    which: &[usize],
+    early_rejection: bool,
+    effort: &Effort,
+) -> Vec<f64> {
+    match &spec.target {
         Target::Chewing(c) => {
-            let out = mill_sweep::sweep::simulate_point(&spec.runs, &spec.base, model, None);
-            effort.count(out.as_ref().map_or(0.0, |o| o.t_end), false);
-            match out {
-                Ok(out) => c.distance(&out),
-                Err(_) => f64::NAN,
-            }
+            let lanes = mill_sweep::sweep::lanes_pay(&spec.runs, &spec.base);
+            which
+                .par_chunks(mill_sweep::sweep::LANES)
+                .flat_map_iter(|group| {
+                    let models: Vec<&[f64]> =
+                        group.iter().map(|&k| spec.split(&points[k]).0).collect();
+                    mill_sweep::sweep::simulate_points(&spec.runs, &spec.base, &models, lanes)
+                        .iter()
+                        .map(|out| chewing_score(c, out, effort))
+                        .collect::<Vec<f64>>()
+                })
+                .collect()
         }
+        Target::Trajectory(_) => which
+            .par_iter()
+            .map(|&k| {
+                let bound = if early_rejection {
+                    bounds[k]
+                } else {
+                    f64::NEG_INFINITY
+                };
+                score_bounded(spec, &points[k], bound, effort)
+            })
+            .collect(),
     }
 }
 
@@ -296,27 +350,15 @@ pub fn infer_with(
     progress: &mut dyn FnMut(u64, f64),
     how: &Execution<'_>,
 ) -> Result<Outcome, MillInferError> {
-    // One point, here, with its bound.
-    let score_at = |v: &[f64], bound: f64| {
-        let bound = if how.early_rejection {
-            bound
-        } else {
-            f64::NEG_INFINITY
-        };
-        score_bounded(spec, v, bound, how.effort)
+    // The points `which` of a batch, here, with their bounds.
+    let score_at = |b: &[Vec<f64>], bounds: &[f64], which: &[usize]| {
+        score_points(spec, b, bounds, which, how.early_rejection, how.effort)
     };
     let mut bounded = |b: &[Vec<f64>], bounds: &[f64]| match how.shard {
-        None => Ok(b
-            .par_iter()
-            .zip(bounds)
-            .map(|(v, &lo)| score_at(v, lo))
-            .collect()),
+        None => Ok(score_at(b, bounds, &(0..b.len()).collect::<Vec<_>>())),
         Some(sh) => sh
             .evaluate(&spec.fingerprint, b, bounds, |which| {
-                which
-                    .par_iter()
-                    .map(|&k| score_at(&b[k], bounds[k]))
-                    .collect()
+                score_at(b, bounds, which)
             })
             .map_err(|e| inference::InferError::Evaluation { why: e.to_string() }),
     };
@@ -358,10 +400,8 @@ pub fn infer_with(
                 });
             }
             let mut cost = |b: &[Vec<f64>]| {
-                let s: Vec<f64> = b
-                    .par_iter()
-                    .map(|v| score_at(v, f64::NEG_INFINITY))
-                    .collect();
+                let none = vec![f64::NEG_INFINITY; b.len()];
+                let s = score_at(b, &none, &(0..b.len()).collect::<Vec<_>>());
                 match spec.target {
                     // Minus the log likelihood; a distance as it is.
                     Target::Trajectory(_) => s.into_iter().map(|l| -l).collect(),

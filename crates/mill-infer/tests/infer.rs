@@ -514,6 +514,11 @@ fn abc_finds_patterns_whose_every_steady_cycle_is_a_squeeze_and_resumes() {
         "resumed to the same particles"
     );
     assert!(st.done() && st.distance.iter().all(|d| *d <= 1.0));
+    // The population's runs went four at a time into SIMD lanes: each
+    // particle's distance is the one its run alone gives, to the bit.
+    for (v, d) in st.samples().iter().zip(&st.distance) {
+        assert_eq!(mill_infer::score(&spec, v).to_bits(), d.to_bits(), "{v:?}");
+    }
     // Each particle's run, classed by the classifier itself (not through
     // the distance), has only squeeze steady cycles; the shipped pattern
     // (both closers at 0, cut-and-grind) is not among them.
