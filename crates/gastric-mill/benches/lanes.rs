@@ -1,6 +1,6 @@
 //! Models in SIMD lanes against one at a time: the right-hand side, and
 //! 10 simulated s of RK4 at 1 ms and of the default adaptive Rosenbrock
-//! method, per model. Run:
+//! method, per model; and whole runs by the path sweeps take. Run:
 //! `cargo bench -p gastric-mill --bench lanes` (docs/performance.md).
 
 #![allow(clippy::unwrap_used, clippy::panic, missing_docs)]
@@ -155,5 +155,58 @@ fn rosenbrock_10s_lanes<const L: usize>(b: divan::Bencher) {
             None,
         )
         .unwrap()
+    });
+}
+
+/// Four models, their drives, the default run settings and 10 s options.
+fn four_runs() -> (
+    Vec<MillModel>,
+    gastric_mill::model::Drives,
+    gastric_mill::run_config::RunConfig,
+    gastric_mill::simulate::RunOptions,
+) {
+    let m = models(4);
+    let d = proctolin(&m[0], SPAN);
+    let (_, cfg) = load_model(None, &Overrides::new(vec![]).unwrap()).unwrap();
+    let opts = gastric_mill::simulate::RunOptions {
+        duration: SPAN,
+        lag_every: None,
+        trace: false,
+    };
+    (m, d, cfg, opts)
+}
+
+/// Whole runs (recorders, chewing analysis) of four models by the default
+/// solver through `mill_sim::ensemble::run_lanes`: the path sweeps take,
+/// with its run-time choice of AVX2 (divide by 4 for the time per model).
+#[divan::bench(sample_count = 10)]
+fn rosenbrock_10s_runs_in_lanes(b: divan::Bencher) {
+    let (m, d, cfg, opts) = four_runs();
+    let refs: [&MillModel; 4] = std::array::from_fn(|i| &m[i]);
+    b.bench(|| {
+        gastric_mill::mill_sim::ensemble::run_lanes(&refs, &[&cfg; 4], &[&d; 4], &[&[]; 4], &opts)
+            .unwrap()
+    });
+}
+
+/// The same four runs one at a time.
+#[divan::bench(sample_count = 10)]
+fn rosenbrock_10s_runs_alone(b: divan::Bencher) {
+    let (m, d, cfg, opts) = four_runs();
+    b.bench(|| {
+        m.iter()
+            .map(|model| {
+                gastric_mill::simulate::run(
+                    model,
+                    &cfg,
+                    &d,
+                    Vec::new(),
+                    &opts,
+                    |_| ControlFlow::Continue(()),
+                    |_| {},
+                )
+                .unwrap()
+            })
+            .collect::<Vec<_>>()
     });
 }
