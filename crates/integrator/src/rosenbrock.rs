@@ -402,9 +402,7 @@ impl<const N: usize, S: Linearize<N>> Stepper<N> for RosenbrockStepper<'_, N, S>
 
     fn initial_step(&mut self, t0: f64, y0: &State<N>, span: f64, stats: &mut Stats) -> f64 {
         (self.f0, self.lin) = linearize(self.sys, t0, y0, &mut self.w, stats);
-        // A first step well inside the fastest relaxation; the controller
-        // grows it by up to FAC_MAX per step.
-        (1e-4 * span).min(1e-3)
+        first_step(span)
     }
 
     fn attempt(
@@ -448,6 +446,12 @@ impl<const N: usize, S: Linearize<N>> Stepper<N> for RosenbrockStepper<'_, N, S>
             None => State::repeat(f64::NAN),
         }
     }
+}
+
+/// The first adaptive step over a span of `span` s: well inside the
+/// fastest relaxation; the controller grows it by up to [`FAC_MAX`] per step.
+fn first_step(span: f64) -> f64 {
+    (1e-4 * span).min(1e-3)
 }
 
 /// `f(t, y)` and the Jacobian (into `w`), counted in `stats`.
@@ -604,7 +608,7 @@ impl<const N: usize, T: Real> WFactor<N, T> {
                 self.tail_rows[j] = (lo, hi);
             }
         }
-        let mut ok = T::zero().eq(T::zero());
+        let mut ok = T::mask_from_fn(|_| true);
         for i in d0..k {
             let w = a[i + N * i];
             ok = T::and(ok, regular(w));
@@ -703,7 +707,7 @@ fn lu_in_place<const N: usize, T: Real>(a: &mut [T], perm: &mut [T; N], k: usize
     for (i, p) in perm.iter_mut().enumerate() {
         *p = T::splat(i as f64);
     }
-    let mut ok = T::zero().eq(T::zero());
+    let mut ok = T::mask_from_fn(|_| true);
     for j in 0..k {
         // The first row of largest |a_rj|, lane by lane.
         let mut best = a[j + N * j].abs();

@@ -79,6 +79,10 @@ pub trait Real:
     fn not(m: Self::Mask) -> Self::Mask;
     /// Whether any lane of `m` is set.
     fn any(m: Self::Mask) -> bool;
+    /// Whether lane `i` of `m` is set.
+    fn mask_lane(m: Self::Mask, i: usize) -> bool;
+    /// A mask from a function of the lane index.
+    fn mask_from_fn(f: impl FnMut(usize) -> bool) -> Self::Mask;
 
     /// `a` where `m` holds, else `b`.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
@@ -172,6 +176,14 @@ impl Real for f64 {
     #[inline(always)]
     fn any(m: bool) -> bool {
         m
+    }
+    #[inline(always)]
+    fn mask_lane(m: bool, _i: usize) -> bool {
+        m
+    }
+    #[inline(always)]
+    fn mask_from_fn(mut f: impl FnMut(usize) -> bool) -> bool {
+        f(0)
     }
     #[inline(always)]
     fn select(m: bool, a: Self, b: Self) -> Self {
@@ -396,6 +408,14 @@ impl<const L: usize> Real for F64s<L> {
     #[inline(always)]
     fn any(m: [bool; L]) -> bool {
         m.iter().any(|x| *x)
+    }
+    #[inline(always)]
+    fn mask_lane(m: [bool; L], i: usize) -> bool {
+        m[i]
+    }
+    #[inline(always)]
+    fn mask_from_fn(f: impl FnMut(usize) -> bool) -> [bool; L] {
+        std::array::from_fn(f)
     }
     #[inline(always)]
     fn select(m: [bool; L], a: Self, mut b: Self) -> Self {

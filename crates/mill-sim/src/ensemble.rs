@@ -51,8 +51,9 @@ pub fn run_four(
 /// [`crate::simulate::run`] of `L` models (with their run settings), lane
 /// `i` under the motor input `drives[i]` with its cycles starting at
 /// `cycle_starts[i]` (the same input may serve every lane), in lanes: the
-/// outcomes in the models' order, each the outcome its run alone gives. Refused (an error, nothing run) when the
-/// settings or the models cannot share lanes ([`lanes_fit`],
+/// outcomes in the models' order, each the outcome its run alone gives.
+/// Refused (an error, nothing run) when the settings or the models cannot
+/// share lanes ([`lanes_fit`],
 /// [`MillLanes::new`]); a run that fails or diverges is that lane's error
 /// or divergence only.
 pub fn run_lanes<const L: usize>(

@@ -5,10 +5,10 @@
 //! the bit: the step ([`super::Tableau::step`]) and the factorisation
 //! ([`WFactor`]) are the same generic code for one lane and for many, and
 //! the per-lane control below repeats the scalar loop's decisions in its
-//! order. docs/decisions.md ("Rosenbrock in lanes") says why steps are per
-//! lane and not one for all.
+//! order. docs/decisions.md ("The Rosenbrock solver in lanes") says why
+//! steps are per lane and not one for all.
 
-use super::{Control, Point, Tableau, hermite};
+use super::{Control, Point, Tableau, first_step, hermite};
 use crate::{
     ErrorControl, IntegratorError, LaneEnd, LinearizeLanes, OutputGrid, Real, Rosenbrock, State,
     Stats, WFactor, check_finite, check_state,
@@ -43,12 +43,6 @@ fn lane_of<const N: usize, T: Real>(y: &State<N, T>, l: usize) -> State<N> {
     State::<N>::from_fn(|r, _| y[r].lane(l))
 }
 
-/// The mask of the lanes where `on` holds.
-#[inline(always)]
-fn mask<T: Real>(on: &[bool]) -> T::Mask {
-    T::from_fn(|l| if on[l] { 1.0 } else { 0.0 }).eq(T::one())
-}
-
 impl Rosenbrock {
     /// Integrates `T::LANES` runs of `sys` (adaptive only), each as
     /// [`crate::Method::integrate_run`] would integrate it alone: the same
@@ -59,8 +53,8 @@ impl Rosenbrock {
     /// go on. `on_step` is called after every accepted step of a lane. The
     /// lanes step together until the last has ended.
     ///
-    /// Refused at a fixed step (the lanes then run the scalar loop's fixed
-    /// grid, which [`crate::Rk4::integrate_lanes`] does for RK4).
+    /// Refused at a fixed step (fixed-step lanes in lockstep are
+    /// [`crate::Rk4::integrate_lanes`]'s).
     #[inline(always)]
     pub fn integrate_lanes<const N: usize, T: Real, S: LinearizeLanes<N, T>>(
         &self,
@@ -109,7 +103,7 @@ impl Rosenbrock {
         // The Jacobian at the end of an attempt, for the lanes that accept it.
         let mut jac_new: Box<SMatrix<T, N, N>> = Box::new(SMatrix::zeros());
         let (mut f0, lin) = sys.rhs_and_linearize_at(T::splat(t0), &y, w.jacobian_mut());
-        let h_first = ((1e-4 * (t_end - t0)).min(1e-3)).clamp(ctl.h_min, ctl.h_max);
+        let h_first = first_step(t_end - t0).clamp(ctl.h_min, ctl.h_max);
         for lane in lanes.iter_mut().filter(|l| l.active()) {
             lane.stats.rhs_evals += 1 + lin.rhs_evals;
             lane.stats.linearizations += 1;
@@ -148,25 +142,23 @@ impl Rosenbrock {
                 lin: &lin,
             };
             let (y_new, err, regular) = tab.step(sys, &at, h, &mut w, &mut step_stats);
-            let regular = T::select(regular, T::one(), T::zero());
             let norm = ctl.norm(controlled, &y, &y_new, &err);
-            let mut finite = T::zero().eq(T::zero());
+            let mut finite = T::mask_from_fn(|_| true);
             for v in y_new.iter() {
                 finite = T::and(finite, v.abs().lt(T::splat(f64::INFINITY)));
             }
-            let finite = T::select(finite, T::one(), T::zero());
             for (l, lane) in lanes.iter_mut().enumerate() {
                 accepted[l] = false;
                 if !lane.active() {
                     continue;
                 }
                 // A singular W at this step size: a smaller step may do.
-                let ok_w = regular.lane(l) == 1.0;
+                let ok_w = T::mask_lane(regular, l);
                 if ok_w {
                     lane.stats.rhs_evals += tab.s as u64 - 1;
                 }
                 let en = if ok_w { norm.lane(l) } else { f64::NAN };
-                let ok = en.is_finite() && ok_w && finite.lane(l) == 1.0;
+                let ok = en.is_finite() && ok_w && T::mask_lane(finite, l);
                 if ok && en <= 1.0 {
                     accepted[l] = true;
                     norms[l] = en;
@@ -190,7 +182,7 @@ impl Rosenbrock {
             });
             let (f_new, lin_new) = sys.rhs_and_linearize_at(t_new, &y_new, &mut jac_new);
             debug_assert_eq!(lin_new, lin, "the linearisation's structure changed");
-            let take = mask::<T>(&accepted);
+            let take = T::mask_from_fn(|l| accepted[l]);
             let k = lin.stiff.min(N);
             let jac = w.jacobian_mut();
             for c in 0..k {
@@ -246,9 +238,9 @@ impl Rosenbrock {
     }
 }
 
-#[inline(always)]
 /// The scalar loop's end for a lane that reached `t_end`: its state
 /// checked, and any grid point left (rounding at `t_end`) given it.
+#[inline(always)]
 fn finish<const N: usize>(
     observer: &mut impl FnMut(usize, f64, &State<N>) -> ControlFlow<()>,
     grid: &OutputGrid,

@@ -104,27 +104,20 @@ impl<const L: usize> MillLanes<L> {
         }
     }
 
-    /// The state derivative of every lane (eqs. 1-8) for neuron-type drives
-    /// `n`; returns the path lengths.
+    /// The state derivative of every lane (eqs. 1-8) for each lane's
+    /// neuron-type drives `n`; returns the path lengths.
     #[inline(always)]
     pub fn derivative_into(
         &self,
         y: &MillState<F64s<L>>,
-        n: &NeuronRates,
+        n: &NeuronRates<F64s<L>>,
         dy: &mut MillState<F64s<L>>,
     ) -> Lengths<F64s<L>> {
-        self.body().derivative_into(
-            y,
-            &n.map(F64s::splat),
-            None,
-            |_| Config::<F64s<L>>::zeros(),
-            dy,
-        )
+        self.body()
+            .derivative_into(y, n, None, |_| Config::<F64s<L>>::zeros(), dy)
     }
-}
 
-impl<const L: usize> MillLanes<L> {
-    /// [`MillLanes::derivative_into`] with a drive per lane, and the
+    /// [`MillLanes::derivative_into`], and the
     /// Jacobian of every lane ([`MillModel::linearization`], the same
     /// equations in `Body`) into `j`.
     #[inline(always)]
@@ -213,13 +206,7 @@ impl<const L: usize> MillLanesSystem<'_, L> {
 impl<const L: usize> LinearizeLanes<N_STATE, F64s<L>> for MillLanesSystem<'_, L> {
     #[inline(always)]
     fn rhs_at(&self, t: F64s<L>, y: &MillState<F64s<L>>, dy: &mut MillState<F64s<L>>) {
-        self.lanes.body().derivative_into(
-            y,
-            &self.drive_at_lanes(t),
-            None,
-            |_| Config::<F64s<L>>::zeros(),
-            dy,
-        );
+        self.lanes.derivative_into(y, &self.drive_at_lanes(t), dy);
     }
 
     #[inline(always)]
@@ -243,13 +230,7 @@ impl<const L: usize> LinearizeLanes<N_STATE, F64s<L>> for MillLanesSystem<'_, L>
 impl<const L: usize> OdeSystem<N_STATE, F64s<L>> for MillLanesSystem<'_, L> {
     #[inline(always)]
     fn rhs_into(&self, t: f64, y: &MillState<F64s<L>>, dy: &mut MillState<F64s<L>>) {
-        self.lanes.body().derivative_into(
-            y,
-            &self.drive_at_once(t),
-            None,
-            |_| Config::<F64s<L>>::zeros(),
-            dy,
-        );
+        self.lanes.derivative_into(y, &self.drive_at_once(t), dy);
     }
 
     fn controlled(&self) -> usize {
